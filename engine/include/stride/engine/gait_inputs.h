@@ -1,0 +1,35 @@
+// The input vectors of each subsystem, built the same way at identification and at run time.
+#ifndef STRIDE_ENGINE_GAIT_INPUTS_H_
+#define STRIDE_ENGINE_GAIT_INPUTS_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "stride/engine/walk_model.h"
+
+namespace stride {
+
+// What the pelvis says at one sample, in the heading frame (x lateral-left, y up, z forward).
+struct PelvisFeatures {
+  Eigen::Vector3d rotation = Eigen::Vector3d::Zero();  // pelvis rotation, exp map, radians
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // pelvis velocity, m/s
+  double height = 0.0;                                 // pelvis height above ground, m
+  double phase = 0.0;                                  // gait phase, radians (2*pi per stride)
+};
+
+// Number of inputs of a subsystem of `kind` under `options`.
+int InputCount(const ModelOptions& options, SubsystemKind kind);
+
+// Names of those inputs (for tables and plots).
+std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind kind);
+
+// Writes the input of a subsystem of `kind`: `neck` is the Neck joint's exp map (arms only).
+// Returns false if u has the wrong size.
+bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const PelvisFeatures& pelvis,
+                    const Eigen::Vector3d& neck, Eigen::Ref<Eigen::VectorXd> u);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_GAIT_INPUTS_H_

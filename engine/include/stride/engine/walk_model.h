@@ -1,0 +1,84 @@
+// The identified walking model: skeleton, options of the signal preparation, the subsystems of
+// the paper (SP, S1..S5, and the autonomous oscillator of the pelvis oscillation), the relation
+// between walking speed and cadence, and provenance. ident writes it; engine reads it.
+#ifndef STRIDE_ENGINE_WALK_MODEL_H_
+#define STRIDE_ENGINE_WALK_MODEL_H_
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "stride/engine/skeleton.h"
+#include "stride/engine/state_space_model.h"
+
+namespace stride {
+
+inline constexpr int kModelFileVersion = 1;
+
+// How signals are prepared and models fitted. Stored in the model file, because the runtime must
+// build the same inputs the models were identified with.
+struct ModelOptions {
+  double rate_hz = 30.0;           // output (scoring) rate, Hz; also the step rate in real time
+  int samples_per_stride = 32;     // canonical gait time: samples per stride; 0 = real time
+  double path_cutoff_hz = 0.25;    // low-pass cutoff splitting the pelvis path into main + sway
+  int phase_harmonics = 2;         // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
+  bool velocity_inputs = true;     // pelvis velocity and height (heading frame) as inputs
+  double max_pole_radius = 0.9;    // poles of driven models are pulled inside this radius
+  std::string bd_method = "ls";    // "ls" (least squares, one x0 per trial) or "eq9"
+  double unit_scale = 0.056444;    // metres per BVH length unit (CMU: 1/0.45 inch)
+};
+
+// Which signals drive a subsystem.
+enum class SubsystemKind { kSp, kPelvisDriven, kNeckDriven, kOscillator };
+
+// One identified subsystem with everything needed to run and to warm it up.
+struct Subsystem {
+  std::string name;                  // sp, left_leg, right_leg, spine, left_arm, right_arm, oscillator
+  SubsystemKind kind = SubsystemKind::kPelvisDriven;
+  std::vector<int> joints;           // output joints (chains and sp); empty for the oscillator
+  int alpha = 0;                     // block rows of the Hankel matrices (past = future = alpha)
+  int suggested_order = 0;           // from the singular-value gap
+  StateSpaceModel model;             // on deviations from the means below
+  Eigen::VectorXd input_mean, output_mean;
+  Eigen::VectorXd state_mean;        // prior of the state at warm-up (training statistics)
+  Eigen::MatrixXd state_cov;
+  Eigen::VectorXd bias_var;          // prior variance of a walker's output offset
+  Eigen::VectorXd noise_var;         // output residual variance on training data
+  Eigen::VectorXd singular_values;   // whole spectrum (for plots)
+  double radius_before = 0.0;        // spectral radius of A as identified, before stabilising
+  std::map<std::string, double> held_out;  // leave-one-subject-out figures of `stride fit`
+  int order() const { return model.order(); }
+};
+
+// Stride frequency (Hz) as a linear function of walking speed (m/s), from the clips.
+struct CadenceRelation {
+  double intercept = 0.9, slope = 0.0;
+  double min_speed = 0.5, max_speed = 2.0;
+  double StrideFrequency(double speed) const { return intercept + slope * speed; }
+};
+
+struct WalkModel {
+  int version = kModelFileVersion;
+  Skeleton skeleton;                 // mean bone offsets over the training clips, metres
+  ModelOptions options;
+  std::vector<Subsystem> subsystems;
+  CadenceRelation cadence;
+  std::vector<std::string> clips;    // provenance: training clip names
+  std::string program_version;
+
+  // The subsystem called `name`, or nullptr.
+  const Subsystem* Find(const std::string& name) const;
+  Subsystem* Find(const std::string& name);
+};
+
+// Names of the subsystems in cascade order.
+const std::vector<std::string>& SubsystemNames();
+
+// True when sizes of every subsystem are consistent (models, means, priors); `why` says what is not.
+bool ValidateWalkModel(const WalkModel& model, std::string* why);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_WALK_MODEL_H_

@@ -1,0 +1,282 @@
+#include "stride/engine/model_file.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "stride/engine/atomic_file.h"
+
+namespace stride {
+
+namespace {
+
+using nlohmann::json;
+
+// A schema error: names the JSON location and what was expected.
+struct SchemaError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+json MatrixJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    json row = json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    rows.push_back(std::move(row));
+  }
+  // Keep the column count for matrices with zero rows or columns.
+  return json{{"rows", m.rows()}, {"cols", m.cols()}, {"data", rows}};
+}
+
+json VectorJson(const Eigen::VectorXd& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); }
+
+const json& Field(const json& j, const std::string& key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw SchemaError(where + ": missing field '" + key + "'");
+  return j.at(key);
+}
+
+double Number(const json& j, const std::string& where) {
+  if (!j.is_number()) throw SchemaError(where + ": expected a number");
+  return j.get<double>();
+}
+
+int Integer(const json& j, const std::string& where) {
+  if (!j.is_number_integer()) throw SchemaError(where + ": expected an integer");
+  return j.get<int>();
+}
+
+std::string String(const json& j, const std::string& where) {
+  if (!j.is_string()) throw SchemaError(where + ": expected a string");
+  return j.get<std::string>();
+}
+
+Eigen::MatrixXd Matrix(const json& j, const std::string& where) {
+  const int rows = Integer(Field(j, "rows", where), where + ".rows");
+  const int cols = Integer(Field(j, "cols", where), where + ".cols");
+  const json& data = Field(j, "data", where);
+  if (rows < 0 || cols < 0 || rows > 100000 || cols > 100000 || !data.is_array() ||
+      static_cast<int>(data.size()) != rows) {
+    throw SchemaError(where + ": expected " + std::to_string(rows) + " rows of data");
+  }
+  Eigen::MatrixXd m(rows, cols);
+  for (int i = 0; i < rows; ++i) {
+    const json& row = data[i];
+    if (!row.is_array() || static_cast<int>(row.size()) != cols) {
+      throw SchemaError(where + ": row " + std::to_string(i) + ": expected " +
+                        std::to_string(cols) + " numbers");
+    }
+    for (int k = 0; k < cols; ++k) m(i, k) = Number(row[k], where);
+  }
+  return m;
+}
+
+Eigen::VectorXd Vector(const json& j, const std::string& where) {
+  if (!j.is_array()) throw SchemaError(where + ": expected an array of numbers");
+  Eigen::VectorXd v(j.size());
+  for (size_t i = 0; i < j.size(); ++i) v[i] = Number(j[i], where);
+  return v;
+}
+
+Eigen::Vector3d Vector3(const json& j, const std::string& where) {
+  const Eigen::VectorXd v = Vector(j, where);
+  if (v.size() != 3) throw SchemaError(where + ": expected 3 numbers");
+  return v;
+}
+
+const char* KindName(SubsystemKind k) {
+  switch (k) {
+    case SubsystemKind::kSp: return "sp";
+    case SubsystemKind::kPelvisDriven: return "pelvis_driven";
+    case SubsystemKind::kNeckDriven: return "neck_driven";
+    case SubsystemKind::kOscillator: return "oscillator";
+  }
+  return "?";
+}
+
+SubsystemKind KindFromName(const std::string& s, const std::string& where) {
+  for (SubsystemKind k : {SubsystemKind::kSp, SubsystemKind::kPelvisDriven,
+                          SubsystemKind::kNeckDriven, SubsystemKind::kOscillator}) {
+    if (s == KindName(k)) return k;
+  }
+  throw SchemaError(where + ": unknown kind '" + s + "'");
+}
+
+// Line number (1-based) of a byte offset in text.
+size_t LineOf(const std::string& text, size_t byte) {
+  byte = std::min(byte, text.size());
+  return 1 + static_cast<size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
+}
+
+}  // namespace
+
+std::string WalkModelToJson(const WalkModel& m) {
+  json j;
+  j["format"] = "stride-walk-model";
+  j["version"] = m.version;
+  j["program_version"] = m.program_version;
+  j["clips"] = m.clips;
+  // Skeleton: names, parents and offsets of the 23 joints.
+  json joints = json::array();
+  for (int i = 0; i < kNumJoints; ++i) {
+    joints.push_back({{"name", kJointNames[i]},
+                      {"parent", kJointParents[i]},
+                      {"offset", VectorJson(m.skeleton.offsets[i])},
+                      {"end_offset", VectorJson(m.skeleton.end_offsets[i])}});
+  }
+  j["skeleton"] = {{"units", "m"}, {"joints", joints}};
+  const ModelOptions& o = m.options;
+  j["options"] = {{"rate_hz", o.rate_hz},
+                  {"samples_per_stride", o.samples_per_stride},
+                  {"path_cutoff_hz", o.path_cutoff_hz},
+                  {"phase_harmonics", o.phase_harmonics},
+                  {"velocity_inputs", o.velocity_inputs},
+                  {"max_pole_radius", o.max_pole_radius},
+                  {"bd_method", o.bd_method},
+                  {"unit_scale", o.unit_scale}};
+  j["cadence"] = {{"intercept", m.cadence.intercept},
+                  {"slope", m.cadence.slope},
+                  {"min_speed", m.cadence.min_speed},
+                  {"max_speed", m.cadence.max_speed}};
+  json subs = json::array();
+  for (const Subsystem& s : m.subsystems) {
+    subs.push_back({{"name", s.name},
+                    {"kind", KindName(s.kind)},
+                    {"joints", s.joints},
+                    {"order", s.order()},
+                    {"alpha", s.alpha},
+                    {"suggested_order", s.suggested_order},
+                    {"A", MatrixJson(s.model.A)},
+                    {"B", MatrixJson(s.model.B)},
+                    {"C", MatrixJson(s.model.C)},
+                    {"D", MatrixJson(s.model.D)},
+                    {"input_mean", VectorJson(s.input_mean)},
+                    {"output_mean", VectorJson(s.output_mean)},
+                    {"state_mean", VectorJson(s.state_mean)},
+                    {"state_cov", MatrixJson(s.state_cov)},
+                    {"bias_var", VectorJson(s.bias_var)},
+                    {"noise_var", VectorJson(s.noise_var)},
+                    {"singular_values", VectorJson(s.singular_values)},
+                    {"radius_before", s.radius_before},
+                    {"held_out", s.held_out}});
+  }
+  j["subsystems"] = subs;
+  return j.dump(1);
+}
+
+bool WalkModelFromJson(const std::string& text, const std::string& source, WalkModel* out,
+                       std::string* error) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    if (error) {
+      *error = source + ":" + std::to_string(LineOf(text, e.byte)) +
+               ": not valid JSON (" + e.what() + ")";
+    }
+    return false;
+  }
+  WalkModel m;
+  try {
+    if (!j.is_object() || !j.contains("format") || j["format"] != "stride-walk-model") {
+      throw SchemaError("expected a Stride model file (field \"format\": \"stride-walk-model\")");
+    }
+    m.version = Integer(Field(j, "version", "file"), "version");
+    if (m.version != kModelFileVersion) {
+      throw SchemaError("version " + std::to_string(m.version) + " is not supported (expected " +
+                        std::to_string(kModelFileVersion) + ")");
+    }
+    m.program_version = String(Field(j, "program_version", "file"), "program_version");
+    for (const json& c : Field(j, "clips", "file")) m.clips.push_back(String(c, "clips"));
+    const json& joints = Field(Field(j, "skeleton", "file"), "joints", "skeleton");
+    if (!joints.is_array() || joints.size() != kNumJoints) {
+      throw SchemaError("skeleton.joints: expected " + std::to_string(kNumJoints) + " joints");
+    }
+    for (int i = 0; i < kNumJoints; ++i) {
+      const std::string w = "skeleton.joints[" + std::to_string(i) + "]";
+      if (String(Field(joints[i], "name", w), w) != kJointNames[i] ||
+          Integer(Field(joints[i], "parent", w), w) != kJointParents[i]) {
+        throw SchemaError(w + ": expected joint " + kJointNames[i] + " with parent " +
+                          std::to_string(kJointParents[i]));
+      }
+      m.skeleton.offsets[i] = Vector3(Field(joints[i], "offset", w), w + ".offset");
+      m.skeleton.end_offsets[i] = Vector3(Field(joints[i], "end_offset", w), w + ".end_offset");
+    }
+    const json& o = Field(j, "options", "file");
+    m.options.rate_hz = Number(Field(o, "rate_hz", "options"), "options.rate_hz");
+    m.options.samples_per_stride = Integer(Field(o, "samples_per_stride", "options"), "options");
+    m.options.path_cutoff_hz = Number(Field(o, "path_cutoff_hz", "options"), "options");
+    m.options.phase_harmonics = Integer(Field(o, "phase_harmonics", "options"), "options");
+    const json& vel = Field(o, "velocity_inputs", "options");
+    if (!vel.is_boolean()) throw SchemaError("options.velocity_inputs: expected true or false");
+    m.options.velocity_inputs = vel.get<bool>();
+    m.options.max_pole_radius = Number(Field(o, "max_pole_radius", "options"), "options");
+    m.options.bd_method = String(Field(o, "bd_method", "options"), "options.bd_method");
+    m.options.unit_scale = Number(Field(o, "unit_scale", "options"), "options.unit_scale");
+    const json& c = Field(j, "cadence", "file");
+    m.cadence.intercept = Number(Field(c, "intercept", "cadence"), "cadence.intercept");
+    m.cadence.slope = Number(Field(c, "slope", "cadence"), "cadence.slope");
+    m.cadence.min_speed = Number(Field(c, "min_speed", "cadence"), "cadence.min_speed");
+    m.cadence.max_speed = Number(Field(c, "max_speed", "cadence"), "cadence.max_speed");
+    const json& subs = Field(j, "subsystems", "file");
+    if (!subs.is_array()) throw SchemaError("subsystems: expected an array");
+    for (size_t i = 0; i < subs.size(); ++i) {
+      const json& s = subs[i];
+      const std::string w = "subsystems[" + std::to_string(i) + "]";
+      Subsystem sub;
+      sub.name = String(Field(s, "name", w), w + ".name");
+      const std::string ws = "subsystem " + sub.name;
+      sub.kind = KindFromName(String(Field(s, "kind", ws), ws + ".kind"), ws + ".kind");
+      for (const json& jt : Field(s, "joints", ws)) {
+        const int ji = Integer(jt, ws + ".joints");
+        if (ji < 0 || ji >= kNumJoints) throw SchemaError(ws + ".joints: index out of range");
+        sub.joints.push_back(ji);
+      }
+      sub.alpha = Integer(Field(s, "alpha", ws), ws + ".alpha");
+      sub.suggested_order = Integer(Field(s, "suggested_order", ws), ws + ".suggested_order");
+      sub.model.A = Matrix(Field(s, "A", ws), ws + ".A");
+      sub.model.B = Matrix(Field(s, "B", ws), ws + ".B");
+      sub.model.C = Matrix(Field(s, "C", ws), ws + ".C");
+      sub.model.D = Matrix(Field(s, "D", ws), ws + ".D");
+      sub.input_mean = Vector(Field(s, "input_mean", ws), ws + ".input_mean");
+      sub.output_mean = Vector(Field(s, "output_mean", ws), ws + ".output_mean");
+      sub.state_mean = Vector(Field(s, "state_mean", ws), ws + ".state_mean");
+      sub.state_cov = Matrix(Field(s, "state_cov", ws), ws + ".state_cov");
+      sub.bias_var = Vector(Field(s, "bias_var", ws), ws + ".bias_var");
+      sub.noise_var = Vector(Field(s, "noise_var", ws), ws + ".noise_var");
+      sub.singular_values = Vector(Field(s, "singular_values", ws), ws + ".singular_values");
+      sub.radius_before = Number(Field(s, "radius_before", ws), ws + ".radius_before");
+      const json& ho = Field(s, "held_out", ws);
+      if (!ho.is_object()) throw SchemaError(ws + ".held_out: expected an object");
+      for (auto it = ho.begin(); it != ho.end(); ++it) {
+        sub.held_out[it.key()] = Number(it.value(), ws + ".held_out." + it.key());
+      }
+      if (Integer(Field(s, "order", ws), ws + ".order") != sub.order()) {
+        throw SchemaError(ws + ".order: does not match the size of A");
+      }
+      m.subsystems.push_back(std::move(sub));
+    }
+    std::string why;
+    if (!ValidateWalkModel(m, &why)) throw SchemaError(why);
+  } catch (const SchemaError& e) {
+    if (error) *error = source + ": " + e.what();
+    return false;
+  } catch (const json::exception& e) {
+    if (error) *error = source + ": " + e.what();
+    return false;
+  }
+  *out = std::move(m);
+  return true;
+}
+
+bool SaveWalkModel(const std::string& path, const WalkModel& model, std::string* error) {
+  return WriteFileAtomic(path, WalkModelToJson(model) + "\n", error);
+}
+
+bool LoadWalkModel(const std::string& path, WalkModel* model, std::string* error) {
+  std::string text;
+  if (!ReadFile(path, &text, error)) return false;
+  return WalkModelFromJson(text, path, model, error);
+}
+
+}  // namespace stride

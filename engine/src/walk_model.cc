@@ -1,0 +1,63 @@
+#include "stride/engine/walk_model.h"
+
+#include "stride/engine/gait_inputs.h"
+
+namespace stride {
+
+const Subsystem* WalkModel::Find(const std::string& name) const {
+  for (const Subsystem& s : subsystems) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
+
+Subsystem* WalkModel::Find(const std::string& name) {
+  for (Subsystem& s : subsystems) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
+
+const std::vector<std::string>& SubsystemNames() {
+  static const std::vector<std::string> names = {"sp",       "left_leg",  "right_leg", "spine",
+                                                 "left_arm", "right_arm", "oscillator"};
+  return names;
+}
+
+bool ValidateWalkModel(const WalkModel& model, std::string* why) {
+  auto fail = [why](const std::string& s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (model.options.rate_hz <= 0.0 || model.options.samples_per_stride < 0 ||
+      model.options.phase_harmonics < 0 || model.options.unit_scale <= 0.0) {
+    return fail("options: rate_hz and unit_scale must be positive, counts non-negative");
+  }
+  for (const std::string& name : SubsystemNames()) {
+    const Subsystem* s = model.Find(name);
+    if (s == nullptr) return fail("missing subsystem '" + name + "'");
+    const StateSpaceModel& m = s->model;
+    const int n = m.order();
+    if (!m.Validate()) return fail(name + ": A, B, C, D sizes are inconsistent");
+    if (m.inputs() != InputCount(model.options, s->kind)) {
+      return fail(name + ": expected " + std::to_string(InputCount(model.options, s->kind)) +
+                  " inputs for these options, got " + std::to_string(m.inputs()));
+    }
+    const int p = s->kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s->joints.size());
+    if (m.outputs() != p) {
+      return fail(name + ": expected " + std::to_string(p) + " outputs, got " +
+                  std::to_string(m.outputs()));
+    }
+    if (s->input_mean.size() != m.inputs() || s->output_mean.size() != p ||
+        s->state_mean.size() != n || s->state_cov.rows() != n || s->state_cov.cols() != n ||
+        s->bias_var.size() != p || s->noise_var.size() != p) {
+      return fail(name + ": means or warm-up priors have the wrong size");
+    }
+    if (!m.A.allFinite() || !m.B.allFinite() || !m.C.allFinite() || !m.D.allFinite()) {
+      return fail(name + ": matrices contain NaN or infinity");
+    }
+  }
+  return true;
+}
+
+}  // namespace stride

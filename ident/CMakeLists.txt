@@ -1,0 +1,28 @@
+# ident: offline identification. Depends on engine; no GL.
+add_library(ident STATIC
+  src/bvh_import.cc
+  src/clip.cc
+  src/signals.cc
+  src/po_moesp.cc
+  src/walk_fit.cc
+  src/evaluate.cc
+  src/sysid_csv.cc
+)
+add_library(stride::ident ALIAS ident)
+set_target_properties(ident PROPERTIES OUTPUT_NAME stride_ident POSITION_INDEPENDENT_CODE ON)
+target_include_directories(ident PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(ident PUBLIC engine Eigen3::Eigen)
+target_compile_definitions(ident PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
+target_compile_options(ident PRIVATE ${STRIDE_WARNINGS})
+
+# The command-line tool.
+add_executable(stride tools/stride_main.cc)
+target_link_libraries(stride PRIVATE ident nlohmann_json::nlohmann_json)
+target_compile_options(stride PRIVATE ${STRIDE_WARNINGS})
+target_compile_definitions(stride PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
+
+install(TARGETS ident EXPORT StrideTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS stride RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/stride DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,58 @@
+// A motion clip mapped onto Stride's 23-joint skeleton: per frame, the local rotation of every
+// joint and the pelvis position in metres, plus the clip's own bone offsets and a report of the
+// artefact frames that were removed.
+#ifndef STRIDE_IDENT_CLIP_H_
+#define STRIDE_IDENT_CLIP_H_
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "stride/engine/skeleton.h"
+#include "stride/ident/bvh_import.h"
+
+namespace stride {
+
+// Source joint name for each of the 23 Stride joints. Default: the CMU names themselves.
+struct JointMap {
+  std::map<std::string, std::string> source_of;  // stride name -> name in the file
+  static JointMap Cmu();
+};
+
+// Reads a joint map file: one "StrideName SourceName" pair per line, '#' starts a comment.
+// Unlisted joints keep their CMU name. Errors name the file and line.
+bool LoadJointMap(const std::string& path, JointMap* map, std::string* error);
+
+// What cleaning removed.
+struct CleanReport {
+  int tpose_frames = 0;  // converter T-pose frames (all rotations whole degrees)
+  int zero_frames = 0;   // all-zero frames
+  int first_frame = 0;   // first kept frame of the file
+  std::string Describe() const;
+};
+
+struct Clip {
+  std::string name;      // file stem, e.g. 07_01
+  std::string subject;   // prefix before '_', e.g. 07
+  double frame_time = 0; // seconds
+  Skeleton skeleton;     // metres
+  std::vector<Pose> frames;
+  CleanReport report;
+  double duration() const { return frame_time * static_cast<double>(frames.size()); }
+};
+
+// Maps a parsed BVH onto the 23 joints: pass-through joints between two mapped joints (CMU's
+// LHipJoint/RHipJoint) are folded into their child (rotations multiplied, offsets added), joints
+// with no mapped descendant (fingers, thumbs) are dropped. Artefact frames at either end (T-pose,
+// all-zero) are removed and reported. `unit_scale` converts file units to metres. Returns false
+// with an error naming `source` when a mapped joint is missing or the hierarchy does not match.
+bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale, const std::string& source,
+                 Clip* out, std::string* error);
+
+// Loads a BVH file and maps it (name and subject from the file name).
+bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,
+              std::string* error);
+
+}  // namespace stride
+
+#endif  // STRIDE_IDENT_CLIP_H_

@@ -1,0 +1,66 @@
+// Fitting the whole walking model from clips: SP, the five chains and the oscillator, each by
+// multi-experiment PO-MOESP, with leave-one-subject-out held-out figures.
+#ifndef STRIDE_IDENT_WALK_FIT_H_
+#define STRIDE_IDENT_WALK_FIT_H_
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "stride/engine/walk_model.h"
+#include "stride/ident/clip.h"
+#include "stride/ident/evaluate.h"
+#include "stride/ident/po_moesp.h"
+#include "stride/ident/signals.h"
+
+namespace stride {
+
+struct FitOptions {
+  ModelOptions model;
+  std::map<std::string, int> orders;   // per subsystem; missing names take DefaultOrders()
+  std::map<std::string, int> alphas;   // per subsystem; missing names take DefaultAlphas()
+  bool held_out = true;                // leave-one-subject-out evaluation
+  // Called with a fraction in [0, 1] and what is being done.
+  std::function<void(double, const std::string&)> progress;
+};
+
+std::map<std::string, int> DefaultOrders();
+std::map<std::string, int> DefaultAlphas();
+// The paper's configuration: real time, no velocity or phase inputs, no canonical gait time,
+// B and D by eq. 9 (poles still limited, so that the free simulation stays bounded).
+ModelOptions SeedFaithfulOptions();
+
+// Prepared clips in the model's time base (fs: the clips' native frame rate).
+struct TrainingData {
+  std::vector<SampledClip> clips;
+  std::vector<double> stride_hz, speed, seconds;
+  double fs = 0.0;
+};
+// Prepares clips; all must share one frame rate. Throws std::invalid_argument otherwise.
+TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& options);
+
+// Identification state of one subsystem kept for live order changes: the factorisation of the
+// normalised data and the normalisation itself.
+struct SubsystemIdent {
+  Subsystem subsystem;
+  MoespFactorisation factorisation;
+  Eigen::VectorXd input_scale, output_scale;
+  std::vector<Experiment> experiments;  // normalised training data (for B, D by least squares)
+  double stride_angle = 0.0;            // gait phase advance per sample (radians), for the oscillator
+};
+
+// Builds the factorisation of one subsystem (the expensive part).
+SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& options,
+                                const std::string& name, int alpha);
+// Identifies order n from a prepared subsystem (no new factorisation): A, C, B, D, stabilising,
+// means and warm-up priors. Throws std::invalid_argument when n is out of range.
+void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n);
+
+// Fits every subsystem on all clips, and when opts.held_out runs leave-one-subject-out folds and
+// stores their figures in each subsystem's held_out map. `held_out` (optional) receives them.
+WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts, Evaluation* held_out);
+
+}  // namespace stride
+
+#endif  // STRIDE_IDENT_WALK_FIT_H_

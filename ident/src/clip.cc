@@ -1,0 +1,202 @@
+#include "stride/ident/clip.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "stride/engine/atomic_file.h"
+#include "stride/engine/exp_map.h"
+
+namespace stride {
+
+namespace {
+
+// Rotation and translation of one source joint at one frame.
+Eigen::Quaterniond JointRotation(const RawBvhJoint& j, const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  for (size_t c = 0; c < j.channels.size(); ++c) {
+    const BvhChannel ch = j.channels[c];
+    if (ch < BvhChannel::kXrotation) continue;
+    Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+    axis[static_cast<int>(ch) - static_cast<int>(BvhChannel::kXrotation)] = 1.0;
+    q = q * Eigen::Quaterniond(Eigen::AngleAxisd(row[j.first_channel + c] * M_PI / 180.0, axis));
+  }
+  return q;
+}
+
+Eigen::Vector3d JointTranslation(const RawBvhJoint& j, const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  for (size_t c = 0; c < j.channels.size(); ++c) {
+    const BvhChannel ch = j.channels[c];
+    if (ch < BvhChannel::kXrotation) t[static_cast<int>(ch)] = row[j.first_channel + c];
+  }
+  return t;
+}
+
+bool IsTPoseRow(const RawBvh& bvh, const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+  // The converter's T-pose has every rotation a whole number of degrees, most of them zero.
+  int nonzero = 0;
+  for (const RawBvhJoint& j : bvh.joints) {
+    for (size_t c = 0; c < j.channels.size(); ++c) {
+      if (j.channels[c] < BvhChannel::kXrotation) continue;
+      const double v = row[j.first_channel + c];
+      if (std::abs(v - std::round(v)) > 1e-9) return false;
+      if (v != 0.0) ++nonzero;
+    }
+  }
+  return nonzero * 4 < bvh.channel_count();
+}
+
+bool IsZeroRow(const Eigen::Ref<const Eigen::RowVectorXd>& row) { return row.cwiseAbs().maxCoeff() == 0.0; }
+
+}  // namespace
+
+JointMap JointMap::Cmu() {
+  JointMap m;
+  for (const char* name : kJointNames) m.source_of[name] = name;
+  return m;
+}
+
+bool LoadJointMap(const std::string& path, JointMap* map, std::string* error) {
+  std::string text;
+  if (!ReadFile(path, &text, error)) return false;
+  JointMap m = JointMap::Cmu();
+  std::istringstream in(text);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (const size_t hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    std::istringstream ls(line);
+    std::string stride_name, source_name, extra;
+    if (!(ls >> stride_name)) continue;
+    if (!(ls >> source_name) || (ls >> extra)) {
+      *error = path + ":" + std::to_string(n) + ": expected 'StrideJoint SourceJoint'";
+      return false;
+    }
+    if (JointIndex(stride_name) < 0) {
+      *error = path + ":" + std::to_string(n) + ": '" + stride_name +
+               "' is not one of the 23 Stride joints (CMU names, e.g. LeftUpLeg)";
+      return false;
+    }
+    m.source_of[stride_name] = source_name;
+  }
+  *map = std::move(m);
+  return true;
+}
+
+std::string CleanReport::Describe() const {
+  std::ostringstream s;
+  s << tpose_frames << " T-pose frame(s), " << zero_frames << " all-zero frame(s) removed";
+  return s.str();
+}
+
+bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale, const std::string& source,
+                 Clip* out, std::string* error) {
+  auto fail = [&](const std::string& what) {
+    if (error) *error = source + ": " + what;
+    return false;
+  };
+  if (!bvh.Validate()) return fail("inconsistent BVH data");
+  // Source joint of each Stride joint, and its chain of pass-through ancestors.
+  std::array<int, kNumJoints> src{};
+  std::array<std::vector<int>, kNumJoints> folded;  // pass-through joints, top-down
+  for (int j = 0; j < kNumJoints; ++j) {
+    const auto it = map.source_of.find(kJointNames[j]);
+    src[j] = it == map.source_of.end() ? -1 : bvh.Find(it->second);
+    if (src[j] < 0) {
+      return fail("joint '" + (it == map.source_of.end() ? std::string(kJointNames[j]) : it->second) +
+                  "' (Stride " + kJointNames[j] + ") is missing from the hierarchy");
+    }
+  }
+  if (bvh.joints[src[0]].parent != -1) return fail("the pelvis joint must be the root");
+  for (int j = 1; j < kNumJoints; ++j) {
+    // Walk up from the source joint to the source of the Stride parent.
+    const int target = src[kJointParents[j]];
+    int a = bvh.joints[src[j]].parent;
+    std::vector<int> chain;
+    while (a >= 0 && a != target) {
+      for (int k = 0; k < kNumJoints; ++k) {
+        if (src[k] == a) {
+          return fail("joint '" + bvh.joints[src[j]].name + "' hangs below '" + bvh.joints[a].name +
+                      "', expected it below '" + bvh.joints[target].name + "'");
+        }
+      }
+      chain.insert(chain.begin(), a);
+      a = bvh.joints[a].parent;
+    }
+    if (a != target) {
+      return fail("joint '" + bvh.joints[src[j]].name + "' is not a descendant of '" +
+                  bvh.joints[target].name + "'");
+    }
+    folded[j] = chain;
+  }
+  // Skeleton: offsets of folded joints are added to the child's (exact for zero offsets).
+  Clip clip;
+  for (int j = 0; j < kNumJoints; ++j) {
+    Eigen::Vector3d off = j == 0 ? Eigen::Vector3d::Zero() : bvh.joints[src[j]].offset;
+    for (int f : folded[j]) off += bvh.joints[f].offset;
+    clip.skeleton.offsets[j] = off * unit_scale;
+    const RawBvhJoint& sj = bvh.joints[src[j]];
+    Eigen::Vector3d end = Eigen::Vector3d::Zero();
+    if (sj.has_end_site) {
+      end = sj.end_offset;
+    } else {
+      // Tip of a joint whose children were dropped (hands): the first child's offset.
+      for (const RawBvhJoint& c : bvh.joints) {
+        if (c.parent == src[j]) {
+          end = c.offset;
+          break;
+        }
+      }
+    }
+    clip.skeleton.end_offsets[j] = end * unit_scale;
+  }
+  // Artefact frames at the start and the end.
+  int first = 0, last = bvh.frame_count() - 1;
+  auto classify = [&](int f, bool count) {
+    const auto row = bvh.motion.row(f);
+    if (IsZeroRow(row)) {
+      if (count) ++clip.report.zero_frames;
+      return true;
+    }
+    if (IsTPoseRow(bvh, row)) {
+      if (count) ++clip.report.tpose_frames;
+      return true;
+    }
+    return false;
+  };
+  while (first <= last && classify(first, true)) ++first;
+  while (last >= first && classify(last, true)) --last;
+  if (last - first + 1 < 2) return fail("no motion frames left after removing T-pose/zero frames");
+  clip.report.first_frame = first;
+  clip.frame_time = bvh.frame_time;
+  // Poses: local rotations (folded through pass-through joints) and the root position.
+  clip.frames.resize(last - first + 1);
+  for (int f = first; f <= last; ++f) {
+    const auto row = bvh.motion.row(f);
+    Pose& pose = clip.frames[f - first];
+    for (int j = 0; j < kNumJoints; ++j) {
+      Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+      for (int k : folded[j]) q = q * JointRotation(bvh.joints[k], row);
+      pose.local[j] = (q * JointRotation(bvh.joints[src[j]], row)).normalized();
+    }
+    pose.root = (bvh.joints[src[0]].offset + JointTranslation(bvh.joints[src[0]], row)) * unit_scale;
+  }
+  *out = std::move(clip);
+  return true;
+}
+
+bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,
+              std::string* error) {
+  RawBvh bvh;
+  if (!LoadBvh(path, &bvh, error)) return false;
+  Clip clip;
+  if (!ClipFromBvh(bvh, map, unit_scale, path, &clip, error)) return false;
+  // Name: file stem; subject: the part before the first '_'.
+  std::string stem = path.substr(path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
+  if (const size_t dot = stem.rfind('.'); dot != std::string::npos) stem.resize(dot);
+  clip.name = stem;
+  clip.subject = stem.substr(0, stem.find('_'));
+  *out = std::move(clip);
+  return true;
+}
+
+}  // namespace stride

@@ -1,0 +1,323 @@
+#include "stride/ident/po_moesp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+namespace stride {
+
+namespace {
+
+std::string Dims(Eigen::Index r, Eigen::Index c) { return std::to_string(r) + " x " + std::to_string(c); }
+
+}  // namespace
+
+int MoespFactorisation::MaxOrder() const {
+  return std::max(0, std::min(alpha * p - 1, alpha * (m + p)));
+}
+
+MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alpha) {
+  if (experiments.empty()) throw std::invalid_argument("Factorise: no experiments");
+  if (alpha < 2) throw std::invalid_argument("Factorise: alpha must be at least 2, got " + std::to_string(alpha));
+  const int m = static_cast<int>(experiments[0].u.cols());
+  const int p = static_cast<int>(experiments[0].y.cols());
+  if (p < 1) throw std::invalid_argument("Factorise: experiments need at least one output");
+  const int d = m + p, rows = 2 * alpha * d;
+  // Gram matrix of the Hankel rows in natural order (lag-major), accumulated over experiments.
+  Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(rows, rows);
+  long columns = 0;
+  for (size_t e = 0; e < experiments.size(); ++e) {
+    const Experiment& x = experiments[e];
+    if (x.u.cols() != m || x.y.cols() != p || (m > 0 && x.u.rows() != x.y.rows())) {
+      throw std::invalid_argument("Factorise: experiment " + std::to_string(e) + " has u " +
+                                  Dims(x.u.rows(), x.u.cols()) + " and y " + Dims(x.y.rows(), x.y.cols()) +
+                                  ", expected " + std::to_string(m) + " inputs and " + std::to_string(p) +
+                                  " outputs on the same samples");
+    }
+    const long t_count = x.y.rows();
+    const long nc = t_count - 2 * alpha + 1;
+    if (nc < 1) continue;  // too short for this alpha: contributes no column
+    columns += nc;
+    Eigen::MatrixXd z(t_count, d);
+    if (m > 0) z.leftCols(m) = x.u;
+    z.rightCols(p) = x.y;
+    // First block row directly, then the rest by the Hankel shift recursion.
+    std::vector<Eigen::MatrixXd> blocks(2 * alpha);
+    for (int l = 0; l < 2 * alpha; ++l) blocks[l] = z.topRows(nc).transpose() * z.middleRows(l, nc);
+    for (int delta = 0; delta < 2 * alpha; ++delta) {
+      Eigen::MatrixXd g = blocks[delta];
+      for (int i = 0; i + delta < 2 * alpha; ++i) {
+        if (i > 0) {
+          g.noalias() -= z.row(i - 1).transpose() * z.row(i - 1 + delta);
+          g.noalias() += z.row(nc + i - 1).transpose() * z.row(nc + i - 1 + delta);
+        }
+        gram.block(i * d, (i + delta) * d, d, d) += g;
+        if (delta > 0) gram.block((i + delta) * d, i * d, d, d) += g.transpose();
+      }
+    }
+  }
+  if (columns < rows) {
+    throw std::invalid_argument("Factorise: " + std::to_string(columns) +
+                                " Hankel columns over all experiments, need at least " + std::to_string(rows) +
+                                " for alpha = " + std::to_string(alpha) + " (lower alpha or add data)");
+  }
+  gram /= static_cast<double>(columns);
+  // Row order of the paper: [Uf; Up; Yp; Yf] (future = lags alpha..2 alpha-1).
+  std::vector<int> perm;
+  perm.reserve(rows);
+  for (int i = alpha; i < 2 * alpha; ++i) for (int a = 0; a < m; ++a) perm.push_back(i * d + a);
+  for (int i = 0; i < alpha; ++i) for (int a = 0; a < m; ++a) perm.push_back(i * d + a);
+  for (int i = 0; i < alpha; ++i) for (int a = 0; a < p; ++a) perm.push_back(i * d + m + a);
+  for (int i = alpha; i < 2 * alpha; ++i) for (int a = 0; a < p; ++a) perm.push_back(i * d + m + a);
+  Eigen::MatrixXd g(rows, rows);
+  for (int r = 0; r < rows; ++r) for (int c = 0; c < rows; ++c) g(r, c) = gram(perm[r], perm[c]);
+  // Cholesky of the Gram matrix = the L of the LQ factorisation (up to signs); a tiny ridge keeps
+  // it defined for exactly periodic or constant inputs.
+  const double mean_diag = std::max(g.diagonal().mean(), 1e-300);
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  for (double ridge = 1e-10;; ridge *= 100.0) {
+    Eigen::MatrixXd gr = g;
+    gr.diagonal().array() += ridge * (g.diagonal().array() + mean_diag);
+    llt.compute(gr);
+    if (llt.info() == Eigen::Success) break;
+    if (ridge > 1e-2) throw std::invalid_argument("Factorise: the data's Gram matrix is not positive definite");
+  }
+  MoespFactorisation f;
+  f.m = m;
+  f.p = p;
+  f.alpha = alpha;
+  f.columns = columns;
+  f.L = llt.matrixL();
+  const int am = alpha * m, ap = alpha * p;
+  const Eigen::MatrixXd r4 = f.L.block(2 * am + ap, am, ap, am + ap);  // [R42 R43]
+  Eigen::BDCSVD<Eigen::MatrixXd> svd(r4, Eigen::ComputeFullU);
+  f.U = svd.matrixU();
+  f.singular_values = svd.singularValues();
+  if (f.singular_values.size() < ap) {
+    f.singular_values.conservativeResize(ap);
+    f.singular_values.tail(ap - svd.singularValues().size()).setZero();
+  }
+  if (m > 0) {
+    const Eigen::MatrixXd l11 = f.L.topLeftCorner(am, am);
+    const Eigen::MatrixXd l41 = f.L.block(2 * am + ap, 0, ap, am);
+    // K = L41 * inv(L11), via a triangular solve on the transposes.
+    f.K = l11.transpose().triangularView<Eigen::Upper>().solve(l41.transpose()).transpose();
+  }
+  return f;
+}
+
+StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool with_bd) {
+  if (n < 1 || n > f.MaxOrder()) {
+    throw std::invalid_argument("ModelFromFactorisation: order " + std::to_string(n) +
+                                " is outside [1, " + std::to_string(f.MaxOrder()) + "] for alpha = " +
+                                std::to_string(f.alpha));
+  }
+  const int p = f.p, m = f.m, alpha = f.alpha, ap = alpha * p;
+  // Extended observability matrix from the n dominant singular directions.
+  const Eigen::MatrixXd gamma =
+      f.U.leftCols(n) * f.singular_values.head(n).cwiseMax(1e-300).cwiseSqrt().asDiagonal();
+  StateSpaceModel model;
+  model.C = gamma.topRows(p);
+  model.A = gamma.topRows(ap - p).colPivHouseholderQr().solve(gamma.bottomRows(ap - p));
+  model.B = Eigen::MatrixXd::Zero(n, m);
+  model.D = Eigen::MatrixXd::Zero(p, m);
+  if (m == 0 || !with_bd) return model;
+  // Eq. 9: U_perp^T R41 R11^-1 = U_perp^T T(B, D), linear in [D; B], solved block column by
+  // block column of the Toeplitz matrix T.
+  const int q = ap - n;
+  const Eigen::MatrixXd xi = f.U.rightCols(q).transpose();
+  const Eigen::MatrixXd rhs_all = xi * f.K;
+  Eigen::MatrixXd lhs(alpha * q, p + n), rhs(alpha * q, m);
+  for (int j = 0; j < alpha; ++j) {
+    lhs.block(j * q, 0, q, p) = xi.middleCols(j * p, p);
+    const int rest = (alpha - 1 - j) * p;
+    if (rest > 0) {
+      lhs.block(j * q, p, q, n).noalias() = xi.middleCols((j + 1) * p, rest) * gamma.topRows(rest);
+    } else {
+      lhs.block(j * q, p, q, n).setZero();
+    }
+    rhs.middleRows(j * q, q) = rhs_all.middleCols(j * m, m);
+  }
+  const Eigen::MatrixXd db = lhs.colPivHouseholderQr().solve(rhs);
+  model.D = db.topRows(p);
+  model.B = db.bottomRows(n);
+  return model;
+}
+
+void BdLeastSquares(const std::vector<Experiment>& experiments, const Eigen::Ref<const Eigen::MatrixXd>& A,
+                    const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B, Eigen::MatrixXd* D,
+                    std::vector<Eigen::VectorXd>* x0) {
+  const int n = static_cast<int>(A.rows());
+  const int p = static_cast<int>(C.rows());
+  if (experiments.empty() || A.cols() != n || C.cols() != n) {
+    throw std::invalid_argument("BdLeastSquares: expected square A and C with " + std::to_string(n) + " columns");
+  }
+  const int m = static_cast<int>(experiments[0].u.cols());
+  const int nb = n * m, nd = p * m, shared = nb + nd;
+  const int k_count = static_cast<int>(experiments.size());
+  const int q = shared + k_count * n;
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(q, q);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(q);
+  for (int k = 0; k < k_count; ++k) {
+    const Experiment& e = experiments[k];
+    if (e.u.cols() != m || e.y.cols() != p || e.u.rows() != e.y.rows()) {
+      throw std::invalid_argument("BdLeastSquares: experiment " + std::to_string(k) + " has u " +
+                                  Dims(e.u.rows(), e.u.cols()) + " and y " + Dims(e.y.rows(), e.y.cols()));
+    }
+    const int t_count = static_cast<int>(e.y.rows());
+    // Regressor of this experiment: [d y / d vec(B), d y / d vec(D), C A^t], p rows per sample.
+    Eigen::MatrixXd phi = Eigen::MatrixXd::Zero(t_count * p, shared + n);
+    Eigen::MatrixXd xb = Eigen::MatrixXd::Zero(n, nb), xb_next(n, nb);
+    Eigen::MatrixXd obs = C;  // C A^t
+    for (int t = 0; t < t_count; ++t) {
+      phi.block(t * p, 0, p, nb).noalias() = C * xb;
+      for (int a = 0; a < m; ++a) {
+        phi.block(t * p, nb + a * p, p, p).diagonal().setConstant(e.u(t, a));
+      }
+      phi.block(t * p, shared, p, n) = obs;
+      // Advance the state sensitivities: X_B(t+1) = A X_B(t) + u_t^T (x) I_n.
+      xb_next.noalias() = A * xb;
+      for (int a = 0; a < m; ++a) xb_next.block(0, a * n, n, n).diagonal().array() += e.u(t, a);
+      xb.swap(xb_next);
+      obs = obs * A;
+    }
+    const Eigen::VectorXd y_vec = Eigen::MatrixXd(e.y.transpose()).reshaped();
+    Eigen::MatrixXd g(shared + n, shared + n);
+    g.setZero();
+    g.selfadjointView<Eigen::Lower>().rankUpdate(phi.transpose());
+    g = g.selfadjointView<Eigen::Lower>();
+    const Eigen::VectorXd r = phi.transpose() * y_vec;
+    // Scatter into the shared block and this experiment's x0 block.
+    const int xo = shared + k * n;
+    normal.topLeftCorner(shared, shared) += g.topLeftCorner(shared, shared);
+    normal.block(0, xo, shared, n) += g.topRightCorner(shared, n);
+    normal.block(xo, 0, n, shared) += g.bottomLeftCorner(n, shared);
+    normal.block(xo, xo, n, n) += g.bottomRightCorner(n, n);
+    rhs.head(shared) += r.head(shared);
+    rhs.segment(xo, n) += r.tail(n);
+  }
+  const double ridge = 1e-10 * std::max(normal.diagonal().mean(), 1e-300);
+  normal.diagonal().array() += ridge;
+  const Eigen::VectorXd theta = normal.ldlt().solve(rhs);
+  *B = Eigen::Map<const Eigen::MatrixXd>(theta.data(), n, m);
+  *D = Eigen::Map<const Eigen::MatrixXd>(theta.data() + nb, p, m);
+  if (x0 != nullptr) {
+    x0->clear();
+    for (int k = 0; k < k_count; ++k) x0->push_back(theta.segment(shared + k * n, n));
+  }
+}
+
+Eigen::VectorXd InitialState(const StateSpaceModel& model, const Experiment& e) {
+  const int n = model.order(), p = model.outputs();
+  const int t_count = static_cast<int>(e.y.rows());
+  const Eigen::MatrixXd forced = Simulate(model, Eigen::VectorXd::Zero(n), e.u, t_count);
+  Eigen::MatrixXd obs(t_count * p, n);
+  Eigen::MatrixXd ca = model.C;
+  for (int t = 0; t < t_count; ++t) {
+    obs.middleRows(t * p, p) = ca;
+    ca = ca * model.A;
+  }
+  const Eigen::VectorXd resid = Eigen::MatrixXd((e.y - forced).transpose()).reshaped();
+  return obs.colPivHouseholderQr().solve(resid);
+}
+
+Eigen::VectorXd FitPercent(const Eigen::Ref<const Eigen::MatrixXd>& y,
+                           const Eigen::Ref<const Eigen::MatrixXd>& yhat) {
+  Eigen::VectorXd fit(y.cols());
+  for (Eigen::Index c = 0; c < y.cols(); ++c) {
+    const double den = (y.col(c).array() - y.col(c).mean()).matrix().norm();
+    fit[c] = den > 0 ? 100.0 * (1.0 - (y.col(c) - yhat.col(c)).norm() / den) : 0.0;
+  }
+  return fit;
+}
+
+int SuggestedOrder(const Eigen::Ref<const Eigen::VectorXd>& s, int max_order) {
+  int best = 1;
+  double best_gap = -1.0;
+  const int top = std::min<int>(max_order, static_cast<int>(s.size()) - 1);
+  for (int i = 2; i <= top; ++i) {
+    const double gap = std::log(std::max(s[i - 1], 1e-300)) - std::log(std::max(s[i], 1e-300));
+    if (gap > best_gap) {
+      best_gap = gap;
+      best = i;
+    }
+  }
+  return best;
+}
+
+double Stabilise(StateSpaceModel* model, double radius, const std::vector<double>& sustain_angles) {
+  const int n = model->order();
+  if (n == 0) return 0.0;
+  Eigen::EigenSolver<Eigen::MatrixXd> es(model->A);
+  const Eigen::VectorXcd lambda = es.eigenvalues();
+  const Eigen::MatrixXcd v = es.eigenvectors();
+  const double before = lambda.cwiseAbs().maxCoeff();
+  // Real modal basis: a column per real pole, two (Re, Im) per complex pair.
+  Eigen::MatrixXd t(n, n);
+  Eigen::MatrixXd modal = Eigen::MatrixXd::Zero(n, n);
+  std::vector<int> pair_start;
+  int col = 0;
+  for (int i = 0; i < n && col < n; ++i) {
+    const std::complex<double> l = lambda[i];
+    if (std::abs(l.imag()) < 1e-12) {
+      t.col(col) = v.col(i).real();
+      modal(col, col) = l.real();
+      ++col;
+    } else if (l.imag() > 0.0 && col + 1 < n) {
+      t.col(col) = v.col(i).real();
+      t.col(col + 1) = v.col(i).imag();
+      modal.block<2, 2>(col, col) << l.real(), l.imag(), -l.imag(), l.real();
+      pair_start.push_back(col);
+      col += 2;
+    }
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> tsvd(t);
+  const double cond = tsvd.singularValues()(0) / std::max(tsvd.singularValues()(n - 1), 1e-300);
+  if (col != n || cond > 1e10 || !t.allFinite()) {
+    // Defective or ill-conditioned basis: scale the whole matrix instead.
+    if (before > radius) model->A *= radius / before;
+    return before;
+  }
+  // Sustained gait harmonics: the pair closest to each target angle goes onto the unit circle.
+  std::vector<bool> sustained(n, false);
+  for (double target : sustain_angles) {
+    int best = -1;
+    double best_d = 0.25 * (sustain_angles.empty() ? 1.0 : sustain_angles[0]);
+    for (int c : pair_start) {
+      if (sustained[c]) continue;
+      const double angle = std::atan2(modal(c, c + 1), modal(c, c));
+      if (std::abs(angle - target) < best_d) {
+        best_d = std::abs(angle - target);
+        best = c;
+      }
+    }
+    if (best >= 0) {
+      sustained[best] = true;
+      modal.block<2, 2>(best, best) << std::cos(target), std::sin(target), -std::sin(target), std::cos(target);
+    }
+  }
+  // Every other pole inside `radius`.
+  for (int c = 0; c < n;) {
+    const bool pair = c + 1 < n && modal(c, c + 1) != 0.0;
+    const int size = pair ? 2 : 1;
+    if (!sustained[c]) {
+      const double mod = pair ? std::hypot(modal(c, c), modal(c, c + 1)) : std::abs(modal(c, c));
+      if (mod > radius) modal.block(c, c, size, size) *= radius / mod;
+    }
+    c += size;
+  }
+  const Eigen::MatrixXd t_inv = t.inverse();
+  model->A = modal;
+  model->B = t_inv * model->B;
+  model->C = model->C * t;
+  return before;
+}
+
+}  // namespace stride

@@ -1,0 +1,306 @@
+#include "stride/ident/walk_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+#include "stride/engine/gait_inputs.h"
+
+namespace stride {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+SubsystemKind KindOf(const std::string& name, std::vector<int>* joints) {
+  joints->clear();
+  if (name == "sp") {
+    joints->push_back(0);
+    return SubsystemKind::kSp;
+  }
+  if (name == "oscillator") return SubsystemKind::kOscillator;
+  for (const ChainSpec& c : Chains()) {
+    if (name == c.name) {
+      *joints = c.joints;
+      return c.joints[0] >= 15 ? SubsystemKind::kNeckDriven : SubsystemKind::kPelvisDriven;
+    }
+  }
+  throw std::invalid_argument("unknown subsystem '" + name + "'");
+}
+
+Eigen::VectorXd ColumnStd(const std::vector<Experiment>& e, bool inputs, const Eigen::VectorXd& mean) {
+  Eigen::VectorXd acc = Eigen::VectorXd::Zero(mean.size());
+  double count = 0.0;
+  for (const Experiment& x : e) {
+    const Eigen::MatrixXd& v = inputs ? x.u : x.y;
+    acc += (v.rowwise() - mean.transpose()).colwise().squaredNorm().transpose();
+    count += static_cast<double>(v.rows());
+  }
+  return (acc / std::max(count, 1.0)).cwiseSqrt().cwiseMax(1e-6);
+}
+
+Eigen::VectorXd ColumnMean(const std::vector<Experiment>& e, bool inputs, int cols) {
+  Eigen::VectorXd acc = Eigen::VectorXd::Zero(cols);
+  double count = 0.0;
+  for (const Experiment& x : e) {
+    const Eigen::MatrixXd& v = inputs ? x.u : x.y;
+    if (v.cols() != cols) continue;
+    acc += v.colwise().sum().transpose();
+    count += static_cast<double>(v.rows());
+  }
+  return acc / std::max(count, 1.0);
+}
+
+TrainingData Subset(const TrainingData& data, const std::string& subject, bool keep) {
+  TrainingData out;
+  out.fs = data.fs;
+  for (size_t i = 0; i < data.clips.size(); ++i) {
+    if ((data.clips[i].subject == subject) != keep) continue;
+    out.clips.push_back(data.clips[i]);
+    out.stride_hz.push_back(data.stride_hz[i]);
+    out.speed.push_back(data.speed[i]);
+    out.seconds.push_back(data.seconds[i]);
+  }
+  return out;
+}
+
+// Every subsystem of a model fitted on `data`.
+std::vector<Subsystem> FitSubsystems(const TrainingData& data, const FitOptions& opts,
+                                     const std::function<void(const std::string&)>& step) {
+  const std::map<std::string, int> orders = DefaultOrders(), alphas = DefaultAlphas();
+  std::vector<Subsystem> subs;
+  for (const std::string& name : SubsystemNames()) {
+    if (step) step(name);
+    const auto a = opts.alphas.find(name);
+    const auto o = opts.orders.find(name);
+    SubsystemIdent ident = PrepareSubsystem(data, opts.model, name,
+                                            a != opts.alphas.end() ? a->second : alphas.at(name));
+    IdentifyOrder(&ident, opts.model, o != opts.orders.end() ? o->second : orders.at(name));
+    subs.push_back(std::move(ident.subsystem));
+  }
+  return subs;
+}
+
+CadenceRelation FitCadence(const TrainingData& d) {
+  // Weighted least squares of stride frequency on speed (weights: clip durations).
+  CadenceRelation c;
+  double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+  c.min_speed = 1e9;
+  c.max_speed = 0.0;
+  for (size_t i = 0; i < d.clips.size(); ++i) {
+    const double w = d.seconds[i], x = d.speed[i], y = d.stride_hz[i];
+    sw += w; sx += w * x; sy += w * y; sxx += w * x * x; sxy += w * x * y;
+    c.min_speed = std::min(c.min_speed, x);
+    c.max_speed = std::max(c.max_speed, x);
+  }
+  const double den = sw * sxx - sx * sx;
+  c.slope = std::abs(den) > 1e-12 ? (sw * sxy - sx * sy) / den : 0.0;
+  c.intercept = sw > 0 ? (sy - c.slope * sx) / sw : 0.9;
+  return c;
+}
+
+}  // namespace
+
+std::map<std::string, int> DefaultOrders() {
+  return {{"sp", 8}, {"left_leg", 10}, {"right_leg", 10}, {"spine", 8},
+          {"left_arm", 8}, {"right_arm", 8}, {"oscillator", 6}};
+}
+
+std::map<std::string, int> DefaultAlphas() {
+  return {{"sp", 12}, {"left_leg", 12}, {"right_leg", 12}, {"spine", 12},
+          {"left_arm", 12}, {"right_arm", 12}, {"oscillator", 16}};
+}
+
+ModelOptions SeedFaithfulOptions() {
+  ModelOptions o;
+  o.samples_per_stride = 0;
+  o.phase_harmonics = 0;
+  o.velocity_inputs = false;
+  o.bd_method = "eq9";
+  return o;
+}
+
+TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& options) {
+  TrainingData d;
+  for (const Clip& clip : clips) {
+    const double fs = 1.0 / clip.frame_time;
+    if (d.fs == 0.0) d.fs = fs;
+    if (std::abs(fs - d.fs) > 1e-3 * d.fs) {
+      throw std::invalid_argument(clip.name + ": frame rate " + std::to_string(fs) +
+                                  " Hz differs from the other clips' " + std::to_string(d.fs) + " Hz");
+    }
+    const ClipSignals s = SignalsFromClip(clip, options);
+    d.clips.push_back(SampleClip(s, options));
+    d.stride_hz.push_back(s.stride_hz);
+    d.speed.push_back(s.speed);
+    d.seconds.push_back(clip.duration());
+  }
+  return d;
+}
+
+SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& options,
+                                const std::string& name, int alpha) {
+  SubsystemIdent ident;
+  Subsystem& sub = ident.subsystem;
+  sub.name = name;
+  sub.kind = KindOf(name, &sub.joints);
+  sub.alpha = alpha;
+  // Raw experiments, then deviations from the means, scaled to unit variance.
+  std::vector<Experiment> raw;
+  for (const SampledClip& c : data.clips) {
+    Experiment e;
+    SubsystemData(c, options, sub.kind, sub.joints, nullptr, nullptr, &e.u, &e.y);
+    raw.push_back(std::move(e));
+  }
+  if (raw.empty()) throw std::invalid_argument("no training clips");
+  const int m = static_cast<int>(raw[0].u.cols()), p = static_cast<int>(raw[0].y.cols());
+  sub.input_mean = ColumnMean(raw, true, m);
+  sub.output_mean = ColumnMean(raw, false, p);
+  ident.input_scale = m > 0 ? ColumnStd(raw, true, sub.input_mean) : Eigen::VectorXd();
+  ident.output_scale = ColumnStd(raw, false, sub.output_mean);
+  for (Experiment& e : raw) {
+    if (m > 0) {
+      e.u = ((e.u.rowwise() - sub.input_mean.transpose()).array().rowwise() /
+             ident.input_scale.transpose().array()).matrix();
+    }
+    e.y = ((e.y.rowwise() - sub.output_mean.transpose()).array().rowwise() /
+           ident.output_scale.transpose().array()).matrix();
+  }
+  ident.experiments = std::move(raw);
+  ident.factorisation = Factorise(ident.experiments, alpha);
+  sub.singular_values = ident.factorisation.singular_values;
+  sub.suggested_order = SuggestedOrder(sub.singular_values, std::min(30, ident.factorisation.MaxOrder()));
+  // Phase advance per sample: fixed in canonical time, from the mean cadence in real time.
+  double mean_stride = 0.0;
+  for (double f : data.stride_hz) mean_stride += f / data.stride_hz.size();
+  ident.stride_angle = options.samples_per_stride > 0 ? kTwoPi / options.samples_per_stride
+                                                      : kTwoPi * mean_stride / options.rate_hz;
+  return ident;
+}
+
+void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
+  Subsystem& sub = ident->subsystem;
+  const MoespFactorisation& f = ident->factorisation;
+  const bool eq9 = options.bd_method == "eq9";
+  StateSpaceModel model = ModelFromFactorisation(f, n, eq9);
+  // Stability: driven models inside max_pole_radius; the oscillator's gait harmonics sustained.
+  std::vector<double> sustain;
+  if (sub.kind == SubsystemKind::kOscillator) {
+    for (int h = 1; h <= 3 && h * ident->stride_angle < 0.45 * kTwoPi; ++h) sustain.push_back(h * ident->stride_angle);
+  }
+  sub.radius_before = Stabilise(&model, options.max_pole_radius, sustain);
+  if (!eq9 && f.m > 0) BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D);
+  // Back from unit-variance signals to physical units.
+  const Eigen::VectorXd& sy = ident->output_scale;
+  model.C = sy.asDiagonal() * model.C;
+  if (f.m > 0) {
+    const Eigen::VectorXd inv_su = ident->input_scale.cwiseInverse();
+    model.B = model.B * inv_su.asDiagonal();
+    model.D = sy.asDiagonal() * model.D * inv_su.asDiagonal();
+  }
+  sub.model = model;
+  // Warm-up priors from the training trials: state statistics, per-walker offsets, noise.
+  const int p = f.p;
+  Eigen::VectorXd state_sum = Eigen::VectorXd::Zero(n);
+  Eigen::MatrixXd state_sq = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd bias_sum = Eigen::VectorXd::Zero(p), bias_sq = Eigen::VectorXd::Zero(p);
+  Eigen::VectorXd noise_sq = Eigen::VectorXd::Zero(p);
+  double count = 0.0;
+  const int trials = static_cast<int>(ident->experiments.size());
+  for (const Experiment& en : ident->experiments) {
+    Experiment e;
+    e.u = f.m > 0 ? Eigen::MatrixXd((en.u.array().rowwise() * ident->input_scale.transpose().array()).matrix())
+                  : Eigen::MatrixXd(en.u.rows(), 0);
+    e.y = (en.y.array().rowwise() * sy.transpose().array()).matrix();
+    const Eigen::VectorXd x0 = InitialState(model, e);
+    const int t_count = static_cast<int>(e.y.rows());
+    Eigen::VectorXd x = x0, xn(n);
+    Eigen::MatrixXd resid(t_count, p);
+    for (int t = 0; t < t_count; ++t) {
+      state_sum += x;
+      state_sq.noalias() += x * x.transpose();
+      Eigen::VectorXd yhat = model.C * x;
+      xn.noalias() = model.A * x;
+      if (f.m > 0) {
+        yhat.noalias() += model.D * e.u.row(t).transpose();
+        xn.noalias() += model.B * e.u.row(t).transpose();
+      }
+      resid.row(t) = e.y.row(t) - yhat.transpose();
+      x.swap(xn);
+    }
+    const Eigen::VectorXd bias = resid.colwise().mean().transpose();
+    bias_sum += bias;
+    bias_sq += bias.cwiseAbs2();
+    noise_sq += (resid.rowwise() - bias.transpose()).colwise().squaredNorm().transpose();
+    count += t_count;
+  }
+  sub.state_mean = state_sum / count;
+  sub.state_cov = state_sq / count - sub.state_mean * sub.state_mean.transpose();
+  sub.state_cov.diagonal().array() += 1e-6 * std::max(sub.state_cov.trace() / n, 1e-12);
+  // Walker offsets: the spread of the per-trial output means around zero (they are deviations).
+  sub.bias_var = (bias_sq / trials).cwiseMax(1e-10);
+  sub.noise_var = (noise_sq / count).cwiseMax(1e-10);
+}
+
+WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts, Evaluation* held_out) {
+  if (clips.empty()) throw std::invalid_argument("no clips to fit");
+  const TrainingData data = PrepareClips(clips, opts.model);
+  std::set<std::string> subjects;
+  for (const Clip& c : clips) subjects.insert(c.subject);
+  const bool folds = opts.held_out && subjects.size() >= 2;
+  const double total_steps = (folds ? subjects.size() + 1.0 : 1.0) * SubsystemNames().size();
+  double done = 0.0;
+  auto report = [&](const std::string& what) {
+    if (opts.progress) opts.progress(done / total_steps, what);
+    done += 1.0;
+  };
+  WalkModel model;
+  model.options = opts.model;
+  model.program_version = STRIDE_VERSION;
+  for (const Clip& c : clips) model.clips.push_back(c.name);
+  // Mean skeleton over the clips.
+  for (int j = 0; j < kNumJoints; ++j) {
+    model.skeleton.offsets[j].setZero();
+    model.skeleton.end_offsets[j].setZero();
+    for (const Clip& c : clips) {
+      model.skeleton.offsets[j] += c.skeleton.offsets[j] / clips.size();
+      model.skeleton.end_offsets[j] += c.skeleton.end_offsets[j] / clips.size();
+    }
+  }
+  model.cadence = FitCadence(data);
+  model.subsystems = FitSubsystems(data, opts, [&](const std::string& n) { report("fit " + n); });
+  // Leave one subject out: fit on the others, score on the subject's clips.
+  Evaluation eval;
+  if (folds) {
+    for (const std::string& subject : subjects) {
+      WalkModel fold = model;
+      const TrainingData train = Subset(data, subject, false);
+      fold.subsystems = FitSubsystems(train, opts, [&](const std::string& n) {
+        report("held-out " + subject + ": " + n);
+      });
+      eval.Add(Evaluate(fold, Subset(data, subject, true).clips, data.fs).clips);
+    }
+    for (Subsystem& s : model.subsystems) {
+      const SubsystemScores& sc = eval.subsystems[s.name];
+      s.held_out = {{"fit_measured", sc.measured.fit},
+                    {"angle_err_measured_deg", sc.measured.angle_err_deg},
+                    {"fit_b0_measured", sc.measured.fit_b0},
+                    {"fit_cascade", sc.cascade.fit},
+                    {"angle_err_cascade_deg", sc.cascade.angle_err_deg},
+                    {"fit_b0_cascade", sc.cascade.fit_b0},
+                    {"mean_pose_err_deg", sc.cascade.mean_pose_err_deg},
+                    {"frames", sc.cascade.frames}};
+      if (s.kind == SubsystemKind::kOscillator) {
+        s.held_out.erase("angle_err_measured_deg");
+        s.held_out.erase("angle_err_cascade_deg");
+        s.held_out.erase("mean_pose_err_deg");
+      }
+    }
+  }
+  if (opts.progress) opts.progress(1.0, "done");
+  if (held_out) *held_out = eval;
+  return model;
+}
+
+}  // namespace stride
