@@ -1,1 +1,24 @@
+find_package(GTest REQUIRED)
 
+# One CTest entry per test file, mirroring the source tree.
+function(stride_test name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ident GTest::gtest_main ${ARGN})
+  target_compile_options(${name} PRIVATE ${STRIDE_WARNINGS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    STRIDE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STRIDE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+stride_test(po_moesp_test ident/po_moesp_test.cc)
+stride_test(exp_map_test engine/exp_map_test.cc)
+stride_test(model_file_test engine/model_file_test.cc)
+stride_test(bvh_import_test ident/bvh_import_test.cc)
+stride_test(walk_fit_test ident/walk_fit_test.cc)
+if(STRIDE_BUILD_SLICOT_CHECK)
+  enable_language(Fortran)
+  find_library(SLICOT_LIB slicot REQUIRED)
+  find_package(LAPACK REQUIRED)
+  stride_test(slicot_test ident/slicot_test.cc ${SLICOT_LIB} ${LAPACK_LIBRARIES} gfortran)
+endif()

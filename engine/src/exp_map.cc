@@ -61,8 +61,9 @@ Eigen::Vector3d ContinuousExpMap(const Eigen::Vector3d& v, const Eigen::Vector3d
 }
 
 double GeodesicAngle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
-  const double d = std::abs(a.normalized().dot(b.normalized()));
-  return 2.0 * std::acos(std::min(1.0, d));
+  // atan2 of the relative rotation keeps full precision for tiny angles (acos would not).
+  const Eigen::Quaterniond r = a.normalized().conjugate() * b.normalized();
+  return 2.0 * std::atan2(r.vec().norm(), std::abs(r.w()));
 }
 
 Eigen::Quaterniond QuatFromEulerDegrees(const char order[3], const Eigen::Vector3d& degrees) {

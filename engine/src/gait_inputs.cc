@@ -44,6 +44,7 @@ std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind k
 bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const PelvisFeatures& pelvis,
                     const Eigen::Vector3d& neck, Eigen::Ref<Eigen::VectorXd> u) {
   if (u.size() != InputCount(options, kind)) return false;
+  if (kind == SubsystemKind::kOscillator) return true;
   int i = 0;
   // Driving rotation first (the paper's input), then the path, then the gait phase.
   if (kind == SubsystemKind::kPelvisDriven) {

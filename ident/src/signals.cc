@@ -189,29 +189,21 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options) {
   Eigen::MatrixXd root(n, 3);
   for (int i = 0; i < n; ++i) root.row(i) = clip.frames[i].root.transpose();
   const Eigen::MatrixXd main_path = LowPass(root, s.fs, options.path_cutoff_hz);
+  // Heading: the low-passed yaw of the pelvis' forward axis. Walking forward it is the main
+  // path's tangent; unlike the tangent it stays smooth through turn-arounds and backward steps.
   s.heading.resize(n);
   double speed_sum = 0.0;
-  double psi = std::nan("");
-  std::vector<double> raw(n, std::nan(""));
+  Eigen::MatrixXd yaw(n, 1);
   for (int i = 0; i < n; ++i) {
     const int a = std::max(i - 1, 0), b = std::min(i + 1, n - 1);
     const Eigen::Vector3d v = (main_path.row(b) - main_path.row(a)).transpose() * s.fs / std::max(b - a, 1);
-    const double planar = std::hypot(v.x(), v.z());
-    speed_sum += planar;
-    if (planar > 0.05) raw[i] = std::atan2(v.x(), v.z());
+    speed_sum += std::hypot(v.x(), v.z());
+    const Eigen::Vector3d fwd = clip.frames[i].local[0] * Eigen::Vector3d::UnitZ();
+    double psi = std::atan2(fwd.x(), fwd.z());
+    if (i > 0) psi += kTwoPi * std::round((yaw(i - 1, 0) - psi) / kTwoPi);
+    yaw(i, 0) = psi;
   }
-  for (int i = 0; i < n; ++i) {
-    if (std::isnan(psi) && !std::isnan(raw[i])) psi = raw[i];
-  }
-  if (std::isnan(psi)) psi = 0.0;
-  for (int i = 0; i < n; ++i) {
-    if (!std::isnan(raw[i])) {
-      double d = raw[i] - psi;
-      d -= kTwoPi * std::round(d / kTwoPi);
-      psi += d;
-    }
-    s.heading[i] = psi;
-  }
+  s.heading = LowPass(yaw, s.fs, options.path_cutoff_hz).col(0);
   s.speed = speed_sum / n;
   // Per frame: exp maps (pelvis in the heading frame), velocity, height, sway.
   Eigen::MatrixXd joints(n, 3 * kNumJoints), velocity(n, 3), sway(n, 3);

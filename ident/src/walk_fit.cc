@@ -168,6 +168,15 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
            ident.output_scale.transpose().array()).matrix();
   }
   ident.experiments = std::move(raw);
+  // Small training sets (a held-out fold) cannot fill the Hankel matrix for a large alpha: use
+  // the largest alpha the data allows (at least 2 columns per row), and record it.
+  auto columns = [&](int a) {
+    long c = 0;
+    for (const Experiment& e : ident.experiments) c += std::max<long>(0, e.y.rows() - 2 * a + 1);
+    return c;
+  };
+  while (alpha > 2 && columns(alpha) < 2L * 2 * alpha * (m + p)) --alpha;
+  sub.alpha = alpha;
   ident.factorisation = Factorise(ident.experiments, alpha);
   sub.singular_values = ident.factorisation.singular_values;
   sub.suggested_order = SuggestedOrder(sub.singular_values, std::min(30, ident.factorisation.MaxOrder()));

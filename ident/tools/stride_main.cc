@@ -48,7 +48,7 @@ constexpr const char* kFitUsage =
     "  --harmonics H         gait-phase inputs sin/cos of H harmonics (default 2; 0 = none)\n"
     "  --no-velocity         no pelvis velocity/height inputs for the chains\n"
     "  --bd ls|eq9           B and D by least squares (default) or by the paper's eq. 9\n"
-    "  --max-radius R        pole radius limit of driven models (default 0.9)\n"
+    "  --max-radius R        pole radius limit of driven models (default 0.5)\n"
     "  --cutoff HZ           low-pass cutoff of the main pelvis path (default 0.25)\n"
     "  --seed-faithful       the paper's configuration: real time, pelvis rotation only, eq. 9\n"
     "  --unit-scale S        metres per BVH unit (default 0.056444, CMU)\n"

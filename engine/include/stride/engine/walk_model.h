@@ -25,7 +25,7 @@ struct ModelOptions {
   double path_cutoff_hz = 0.25;    // low-pass cutoff splitting the pelvis path into main + sway
   int phase_harmonics = 2;         // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
   bool velocity_inputs = true;     // pelvis velocity and height (heading frame) as inputs
-  double max_pole_radius = 0.9;    // poles of driven models are pulled inside this radius
+  double max_pole_radius = 0.5;    // poles of driven models are pulled inside this radius
   std::string bd_method = "ls";    // "ls" (least squares, one x0 per trial) or "eq9"
   double unit_scale = 0.056444;    // metres per BVH length unit (CMU: 1/0.45 inch)
 };

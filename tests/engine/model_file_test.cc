@@ -1,0 +1,168 @@
+#include "stride/engine/model_file.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "stride/engine/atomic_file.h"
+#include "stride/engine/gait_inputs.h"
+
+namespace stride {
+namespace {
+
+// A small but complete model: every subsystem of order 2 with the right sizes.
+WalkModel SmallModel() {
+  WalkModel m;
+  m.program_version = "test";
+  m.clips = {"a_01", "b_02"};
+  for (int j = 0; j < kNumJoints; ++j) {
+    m.skeleton.offsets[j] = Eigen::Vector3d(0.01 * j, 0.1, -0.02);
+    m.skeleton.end_offsets[j] = Eigen::Vector3d::Zero();
+  }
+  struct Spec {
+    const char* name;
+    SubsystemKind kind;
+    std::vector<int> joints;
+  };
+  const Spec specs[] = {{"sp", SubsystemKind::kSp, {0}},
+                        {"left_leg", SubsystemKind::kPelvisDriven, {1, 2, 3, 4}},
+                        {"right_leg", SubsystemKind::kPelvisDriven, {5, 6, 7, 8}},
+                        {"spine", SubsystemKind::kPelvisDriven, {9, 10, 11, 12, 13, 14}},
+                        {"left_arm", SubsystemKind::kNeckDriven, {15, 16, 17, 18}},
+                        {"right_arm", SubsystemKind::kNeckDriven, {19, 20, 21, 22}},
+                        {"oscillator", SubsystemKind::kOscillator, {}}};
+  for (const Spec& s : specs) {
+    Subsystem sub;
+    sub.name = s.name;
+    sub.kind = s.kind;
+    sub.joints = s.joints;
+    sub.alpha = 5;
+    const int n = 2, mi = InputCount(m.options, s.kind);
+    const int p = s.kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s.joints.size());
+    sub.model.A = Eigen::MatrixXd::Identity(n, n) * 0.5;
+    sub.model.A(0, 1) = 0.1234567890123456789;
+    sub.model.B = Eigen::MatrixXd::Constant(n, mi, 0.25);
+    sub.model.C = Eigen::MatrixXd::Constant(p, n, -1.0 / 3.0);
+    sub.model.D = Eigen::MatrixXd::Constant(p, mi, 1e-17);
+    sub.input_mean = Eigen::VectorXd::Ones(mi);
+    sub.output_mean = Eigen::VectorXd::Zero(p);
+    sub.state_mean = Eigen::VectorXd::Zero(n);
+    sub.state_cov = Eigen::MatrixXd::Identity(n, n);
+    sub.bias_var = Eigen::VectorXd::Ones(p);
+    sub.noise_var = Eigen::VectorXd::Ones(p);
+    sub.singular_values = Eigen::VectorXd::LinSpaced(4, 4, 1);
+    sub.held_out["fit_cascade"] = 12.5;
+    m.subsystems.push_back(sub);
+  }
+  return m;
+}
+
+TEST(ModelFileTest, RoundTripIsExact) {
+  const WalkModel m = SmallModel();
+  std::string err;
+  ASSERT_TRUE(ValidateWalkModel(m, &err)) << err;
+  WalkModel back;
+  ASSERT_TRUE(WalkModelFromJson(WalkModelToJson(m), "mem", &back, &err)) << err;
+  ASSERT_EQ(back.subsystems.size(), m.subsystems.size());
+  for (size_t i = 0; i < m.subsystems.size(); ++i) {
+    EXPECT_EQ(back.subsystems[i].model.A, m.subsystems[i].model.A);  // bit-exact doubles
+    EXPECT_EQ(back.subsystems[i].model.D, m.subsystems[i].model.D);
+    EXPECT_EQ(back.subsystems[i].model.B.cols(), m.subsystems[i].model.B.cols());
+  }
+  EXPECT_EQ(back.subsystems[6].model.B.cols(), 0);  // the oscillator keeps its zero-column B
+  EXPECT_EQ(back.clips, m.clips);
+  EXPECT_EQ(back.skeleton.offsets[5], m.skeleton.offsets[5]);
+  EXPECT_DOUBLE_EQ(back.Find("sp")->held_out.at("fit_cascade"), 12.5);
+}
+
+TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {
+  const std::string good = WalkModelToJson(SmallModel());
+  struct Case {
+    std::string text;
+    const char* expect;
+  };
+  std::string wrong_version = good;
+  wrong_version.replace(wrong_version.find("\"version\": 1"), 12, "\"version\": 99");
+  std::string wrong_size = good;
+  wrong_size.replace(wrong_size.find("\"rows\": 2"), 9, "\"rows\": 3");
+  std::string wrong_joint = good;
+  wrong_joint.replace(wrong_joint.find("LeftLeg"), 7, "LeftLag");
+  std::string nan = good;
+  nan.replace(nan.find("0.25"), 4, "NaN");
+  const Case cases[] = {
+      {good.substr(0, good.size() / 2), "not valid JSON"},
+      {"", "not valid JSON"},
+      {"{}", "stride-walk-model"},
+      {wrong_version, "not supported"},
+      {wrong_size, "rows"},
+      {wrong_joint, "LeftLeg"},
+      {nan, "not valid JSON"},
+  };
+  for (const Case& c : cases) {
+    WalkModel m = SmallModel();
+    m.program_version = "untouched";
+    std::string err;
+    EXPECT_FALSE(WalkModelFromJson(c.text, "model.json", &m, &err)) << c.expect;
+    EXPECT_NE(err.find("model.json"), std::string::npos) << err;
+    EXPECT_NE(err.find(c.expect), std::string::npos) << err;
+    EXPECT_EQ(m.program_version, "untouched") << "the target must stay untouched on failure";
+  }
+  // A syntax error names the line.
+  std::string broken = good;
+  broken.insert(broken.find("\"subsystems\""), "@");
+  WalkModel m;
+  std::string err;
+  EXPECT_FALSE(WalkModelFromJson(broken, "model.json", &m, &err));
+  EXPECT_NE(err.find("model.json:"), std::string::npos) << err;
+}
+
+TEST(ModelFileTest, SaveIsAtomicAndFailsCleanly) {
+  const std::string dir = ::testing::TempDir() + "/stride_model_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/m.json";
+  std::string err;
+  ASSERT_TRUE(SaveWalkModel(path, SmallModel(), &err)) << err;
+  WalkModel back;
+  ASSERT_TRUE(LoadWalkModel(path, &back, &err)) << err;
+  // No temporary file is left behind.
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+  // A write into a missing folder fails with a message and leaves nothing.
+  EXPECT_FALSE(SaveWalkModel(dir + "/missing/m.json", SmallModel(), &err));
+  EXPECT_NE(err.find("missing/m.json"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/missing"));
+  EXPECT_FALSE(LoadWalkModel(dir + "/none.json", &back, &err));
+  EXPECT_NE(err.find("none.json"), std::string::npos);
+}
+
+TEST(StateSpaceTest, StepMatchesSimulateAndRejectsBadSizes) {
+  StateSpaceModel m;
+  m.A = Eigen::Matrix2d{{0.9, 0.1}, {-0.1, 0.9}};
+  m.B = Eigen::Vector2d(1, 0);
+  m.C = Eigen::RowVector2d(1, 2);
+  m.D = Eigen::MatrixXd::Constant(1, 1, 0.5);
+  Eigen::MatrixXd u = Eigen::MatrixXd::Random(20, 1);
+  const Eigen::MatrixXd y = Simulate(m, Eigen::Vector2d(1, -1), u, 20);
+  SimState s;
+  s.Reset(m);
+  s.x = Eigen::Vector2d(1, -1);
+  Eigen::VectorXd out(1);
+  for (int t = 0; t < 20; ++t) {
+    ASSERT_TRUE(Step(m, &s, u.row(t).transpose(), out));
+    EXPECT_NEAR(out[0], y(t, 0), 1e-12);
+  }
+  Eigen::VectorXd wrong(2);
+  EXPECT_FALSE(Step(m, &s, wrong, out));
+  EXPECT_THROW(Simulate(m, Eigen::Vector3d::Zero(), u, 20), std::invalid_argument);
+  // Blow-up is detected and the state reset.
+  m.A *= 1e300;
+  s.x = Eigen::Vector2d(1e300, 1e300);
+  EXPECT_FALSE(Step(m, &s, u.row(0).transpose(), out));
+  EXPECT_TRUE(s.x.allFinite());
+}
+
+}  // namespace
+}  // namespace stride

@@ -1,0 +1,140 @@
+#include "stride/ident/walk_fit.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "stride/engine/model_file.h"
+#include "test_data.h"
+#include "test_systems.h"
+
+namespace stride {
+namespace {
+
+std::vector<Clip> LoadNamed(const std::vector<std::string>& names) {
+  std::vector<Clip> clips;
+  for (const std::string& n : names) {
+    Clip c;
+    std::string err;
+    EXPECT_TRUE(LoadClip(testing::MocapDir() + "/" + n + ".bvh", JointMap::Cmu(), 0.056444, &c, &err)) << err;
+    clips.push_back(std::move(c));
+  }
+  return clips;
+}
+
+// Basis-free comparison: eigenvalues, D and Markov parameters C A^k B, relative tolerance.
+void ExpectSameSystem(const Subsystem& a, const Subsystem& b, double tol) {
+  ASSERT_EQ(a.order(), b.order()) << a.name;
+  const auto ea = testing::SortedEigenvalues(a.model.A), eb = testing::SortedEigenvalues(b.model.A);
+  for (size_t i = 0; i < ea.size(); ++i) EXPECT_LT(std::abs(ea[i] - eb[i]), tol * std::max(1.0, std::abs(eb[i]))) << a.name;
+  const double dscale = std::max(b.model.D.norm(), 1e-12);
+  EXPECT_LT((a.model.D - b.model.D).norm(), tol * dscale) << a.name;
+  Eigen::MatrixXd pa = a.model.C, pb = b.model.C;
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::MatrixXd ma = pa * a.model.B, mb = pb * b.model.B;
+    if (mb.size() > 0) {
+      EXPECT_LT((ma - mb).norm(), tol * std::max(mb.norm(), 1e-12)) << a.name << " k=" << k;
+    }
+    pa = pa * a.model.A;
+    pb = pb * b.model.A;
+  }
+  // The autonomous oscillator: the output's free response C A^k (times any common state) is
+  // basis-dependent, so compare C A^k C^T-free quantities through the eigenvalues only.
+}
+
+TEST(WalkFitTest, RefitReproducesCommittedDefaultModel) {
+  STRIDE_REQUIRE_MOCAP();
+  WalkModel committed;
+  std::string err;
+  ASSERT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &committed, &err)) << err;
+  FitOptions opts;
+  opts.model = committed.options;
+  opts.held_out = false;
+  for (const Subsystem& s : committed.subsystems) {
+    opts.orders[s.name] = s.order();
+    opts.alphas[s.name] = s.alpha;
+  }
+  const WalkModel refit = FitWalkModel(LoadNamed(committed.clips), opts, nullptr);
+  for (const Subsystem& s : committed.subsystems) ExpectSameSystem(*refit.Find(s.name), s, 1e-6);
+}
+
+class WalkFitData : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    STRIDE_REQUIRE_MOCAP();
+    clips_ = LoadNamed({"02_01", "05_01", "07_01", "07_03", "07_05", "07_08", "16_11"});
+  }
+  std::vector<Clip> clips_;
+};
+
+TEST_F(WalkFitData, ModelsAreStableAndOscillatorIsSustainedForTenMinutes) {
+  FitOptions opts;
+  opts.held_out = false;
+  const WalkModel m = FitWalkModel(clips_, opts, nullptr);
+  std::string why;
+  ASSERT_TRUE(ValidateWalkModel(m, &why)) << why;
+  for (const Subsystem& s : m.subsystems) {
+    if (s.kind == SubsystemKind::kOscillator) continue;
+    EXPECT_LE(SpectralRadius(s.model.A), m.options.max_pole_radius + 1e-9) << s.name;
+  }
+  // Free run of the oscillator for 10 minutes of walking (about one stride per second).
+  const Subsystem& osc = *m.Find("oscillator");
+  const int per_minute = static_cast<int>(60.0 * m.cadence.StrideFrequency(1.2) * m.options.samples_per_stride);
+  const Eigen::MatrixXd y = Simulate(osc.model, osc.state_mean + osc.state_cov.diagonal().cwiseSqrt(),
+                                     Eigen::MatrixXd(0, 0), 10 * per_minute);
+  const double first = y.topRows(per_minute).norm(), last = y.bottomRows(per_minute).norm();
+  EXPECT_GT(first, 1e-4);
+  EXPECT_NEAR(last / first, 1.0, 0.05);
+}
+
+TEST_F(WalkFitData, OrderChangesReuseTheFactorisation) {
+  const ModelOptions options;
+  const TrainingData data = PrepareClips(clips_, options);
+  SubsystemIdent ident = PrepareSubsystem(data, options, "right_leg", 10);
+  const Eigen::MatrixXd l_before = ident.factorisation.L;
+  IdentifyOrder(&ident, options, 4);
+  EXPECT_EQ(ident.subsystem.order(), 4);
+  IdentifyOrder(&ident, options, 9);
+  EXPECT_EQ(ident.subsystem.order(), 9);
+  EXPECT_EQ(ident.factorisation.L, l_before);
+  EXPECT_THROW(IdentifyOrder(&ident, options, ident.factorisation.MaxOrder() + 1), std::invalid_argument);
+  EXPECT_EQ(ident.subsystem.singular_values.size(), ident.factorisation.alpha * 12);
+}
+
+TEST_F(WalkFitData, HeldOutFoldsScoreEverySubsystem) {
+  FitOptions opts;
+  Evaluation eval;
+  const WalkModel m = FitWalkModel(clips_, opts, &eval);
+  ASSERT_EQ(eval.clips.size(), clips_.size());
+  for (const std::string& name : SubsystemNames()) {
+    const SubsystemScores& s = eval.subsystems.at(name);
+    EXPECT_GT(s.cascade.frames, 100) << name;
+    EXPECT_TRUE(std::isfinite(s.cascade.fit)) << name;
+    EXPECT_EQ(m.Find(name)->held_out.count("fit_cascade"), 1u) << name;
+    if (name != "oscillator") {
+      EXPECT_GT(s.cascade.angle_err_deg, 0.0) << name;
+      EXPECT_LT(s.cascade.angle_err_deg, 90.0) << name;
+    }
+  }
+}
+
+TEST(SignalsTest, CadenceAndPhaseFromThePelvisOfASyntheticWalk) {
+  // Lateral sway once per stride, vertical bob twice: 1.1 strides per second.
+  const double fs = 120.0, f = 1.1;
+  Eigen::VectorXd lat(600), up(600);
+  for (int i = 0; i < 600; ++i) {
+    const double t = i / fs;
+    lat[i] = 0.03 * std::cos(6.283185307179586 * f * t);
+    up[i] = 0.02 * std::cos(2 * 6.283185307179586 * f * t) + 0.002 * std::sin(17.0 * t);
+  }
+  EXPECT_NEAR(StrideFrequency(lat, up, fs), f, 0.02);
+  const Eigen::VectorXd ph = GaitPhase(lat, up, fs, f);
+  // The phase advances 2 pi per stride and is 0 (mod 2 pi) where the sway is furthest left.
+  EXPECT_NEAR((ph[500] - ph[100]) / (400 / fs), 6.283185307179586 * f, 0.05);
+  const double wrapped = std::remainder(ph[300], 6.283185307179586);
+  const double expected = std::remainder(6.283185307179586 * f * 300 / fs, 6.283185307179586);
+  EXPECT_NEAR(std::remainder(wrapped - expected, 6.283185307179586), 0.0, 0.1);
+}
+
+}  // namespace
+}  // namespace stride

@@ -1,0 +1,38 @@
+// Where the tests find ../shared/mocap, and the rule for when it is missing: under CI=true a test
+// that needs the data fails with a clear message; elsewhere it is skipped.
+#ifndef STRIDE_TESTS_TEST_DATA_H_
+#define STRIDE_TESTS_TEST_DATA_H_
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace stride::testing {
+
+inline std::string MocapDir() {
+  if (const char* env = std::getenv("STRIDE_MOCAP")) return env;
+  return std::string(STRIDE_SHARED_DIR) + "/mocap/cmu";
+}
+
+inline bool InCi() {
+  const char* ci = std::getenv("CI");
+  return ci != nullptr && std::string(ci) == "true";
+}
+
+}  // namespace stride::testing
+
+// Use at the top of a test body that reads the CMU clips.
+#define STRIDE_REQUIRE_MOCAP()                                                                  \
+  do {                                                                                          \
+    if (!std::filesystem::exists(::stride::testing::MocapDir() + "/07_01.bvh")) {               \
+      if (::stride::testing::InCi()) {                                                          \
+        FAIL() << "mocap data missing: expected " << ::stride::testing::MocapDir()              \
+               << "/07_01.bvh (../shared/mocap/cmu beside the checkout, or set STRIDE_MOCAP)";  \
+      }                                                                                         \
+      GTEST_SKIP() << "mocap data not found at " << ::stride::testing::MocapDir();              \
+    }                                                                                           \
+  } while (0)
+
+#endif  // STRIDE_TESTS_TEST_DATA_H_
