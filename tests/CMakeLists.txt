@@ -22,3 +22,5 @@ if(STRIDE_BUILD_SLICOT_CHECK)
   find_package(LAPACK REQUIRED)
   stride_test(slicot_test ident/slicot_test.cc ${SLICOT_LIB} ${LAPACK_LIBRARIES} gfortran)
 endif()
+
+add_test(NAME cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stride> ${PROJECT_SOURCE_DIR})

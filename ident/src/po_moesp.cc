@@ -82,7 +82,7 @@ MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alp
   // it defined for exactly periodic or constant inputs.
   const double mean_diag = std::max(g.diagonal().mean(), 1e-300);
   Eigen::LLT<Eigen::MatrixXd> llt;
-  for (double ridge = 1e-10;; ridge *= 100.0) {
+  for (double ridge = 1e-14;; ridge *= 100.0) {
     Eigen::MatrixXd gr = g;
     gr.diagonal().array() += ridge * (g.diagonal().array() + mean_diag);
     llt.compute(gr);
@@ -203,7 +203,7 @@ void BdLeastSquares(const std::vector<Experiment>& experiments, const Eigen::Ref
     rhs.head(shared) += r.head(shared);
     rhs.segment(xo, n) += r.tail(n);
   }
-  const double ridge = 1e-10 * std::max(normal.diagonal().mean(), 1e-300);
+  const double ridge = 1e-14 * std::max(normal.diagonal().mean(), 1e-300);
   normal.diagonal().array() += ridge;
   const Eigen::VectorXd theta = normal.ldlt().solve(rhs);
   *B = Eigen::Map<const Eigen::MatrixXd>(theta.data(), n, m);

@@ -33,7 +33,7 @@ struct MoespFactorisation {
 
 // Builds the factorisation from experiments sharing m and p. The Gram matrix H*H^T is accumulated
 // from lagged products (O(T * alpha * (m+p)^2)), then factored by Cholesky with a tiny relative
-// ridge (1e-10 of each diagonal), the compression SLICOT's IB01AD calls ALG = C. Throws
+// ridge (1e-14 of each diagonal, raised until the factor exists), the compression SLICOT's IB01AD calls ALG = C. Throws
 // std::invalid_argument on inconsistent sizes, alpha < 2 or too little data.
 MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alpha);
 
