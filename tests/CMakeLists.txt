@@ -24,3 +24,23 @@ if(STRIDE_BUILD_SLICOT_CHECK)
 endif()
 
 add_test(NAME cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stride> ${PROJECT_SOURCE_DIR})
+
+# Benchmarks (figures, not tests): build/tests/bench_ident
+find_package(benchmark QUIET)
+if(benchmark_FOUND AND STRIDE_BUILD_SLICOT_CHECK)
+  add_executable(bench_ident bench/bench_ident.cc)
+  target_link_libraries(bench_ident PRIVATE ident benchmark::benchmark ${SLICOT_LIB} ${LAPACK_LIBRARIES} gfortran)
+  target_include_directories(bench_ident PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(bench_ident PRIVATE
+    STRIDE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STRIDE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+endif()
+
+# libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DSTRIDE_BUILD_FUZZERS=ON
+if(STRIDE_BUILD_FUZZERS)
+  foreach(f bvh_fuzzer model_fuzzer)
+    add_executable(${f} fuzz/${f}.cc)
+    target_link_libraries(${f} PRIVATE ident)
+    target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
+endif()

@@ -45,7 +45,7 @@ constexpr const char* kFitUsage =
     "  --order NAME=N        order of one subsystem (repeatable; NAME in sp, left_leg, right_leg,\n"
     "                        spine, left_arm, right_arm, oscillator)\n"
     "  --samples-per-stride N  canonical gait time with N samples per stride; 0 = real time (32)\n"
-    "  --harmonics H         gait-phase inputs sin/cos of H harmonics (default 2; 0 = none)\n"
+    "  --harmonics H         gait-phase inputs sin/cos of H harmonics (default 0 = none)\n"
     "  --no-velocity         no pelvis velocity/height inputs for the chains\n"
     "  --bd ls|eq9           B and D by least squares (default) or by the paper's eq. 9\n"
     "  --max-radius R        pole radius limit of driven models (default 0.5)\n"

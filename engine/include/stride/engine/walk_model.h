@@ -23,7 +23,7 @@ struct ModelOptions {
   double rate_hz = 30.0;           // output (scoring) rate, Hz; also the step rate in real time
   int samples_per_stride = 32;     // canonical gait time: samples per stride; 0 = real time
   double path_cutoff_hz = 0.25;    // low-pass cutoff splitting the pelvis path into main + sway
-  int phase_harmonics = 2;         // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
+  int phase_harmonics = 0;         // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
   bool velocity_inputs = true;     // pelvis velocity and height (heading frame) as inputs
   double max_pole_radius = 0.5;    // poles of driven models are pulled inside this radius
   std::string bd_method = "ls";    // "ls" (least squares, one x0 per trial) or "eq9"
