@@ -59,14 +59,18 @@ Eigen::MatrixXd Matrix(const json& j, const std::string& where) {
       static_cast<int>(data.size()) != rows) {
     throw SchemaError(where + ": expected " + std::to_string(rows) + " rows of data");
   }
-  Eigen::MatrixXd m(rows, cols);
+  // Check every row's length before allocating, so the size fields cannot ask for more memory
+  // than the file actually holds (found by the model fuzzer).
   for (int i = 0; i < rows; ++i) {
     const json& row = data[i];
     if (!row.is_array() || static_cast<int>(row.size()) != cols) {
       throw SchemaError(where + ": row " + std::to_string(i) + ": expected " +
                         std::to_string(cols) + " numbers");
     }
-    for (int k = 0; k < cols; ++k) m(i, k) = Number(row[k], where);
+  }
+  Eigen::MatrixXd m(rows, cols);
+  for (int i = 0; i < rows; ++i) {
+    for (int k = 0; k < cols; ++k) m(i, k) = Number(data[i][k], where);
   }
   return m;
 }
@@ -175,6 +179,10 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
                ": not valid JSON (" + e.what() + ")";
     }
     return false;
+  } catch (const json::exception& e) {
+    // Out-of-range numbers (e.g. 1e400) throw out_of_range, not parse_error (found by fuzzing).
+    if (error) *error = source + ": not valid JSON (" + e.what() + ")";
+    return false;
   }
   WalkModel m;
   try {
@@ -261,7 +269,8 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
   } catch (const SchemaError& e) {
     if (error) *error = source + ": " + e.what();
     return false;
-  } catch (const json::exception& e) {
+  } catch (const std::exception& e) {
+    // json::exception, or bad_alloc on absurd sizes: never across the module boundary.
     if (error) *error = source + ": " + e.what();
     return false;
   }

@@ -99,6 +99,7 @@ TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {
       {wrong_size, "rows"},
       {wrong_joint, "LeftLeg"},
       {nan, "not valid JSON"},
+      {"{\"format\": 0.026099e404149728587}", "not valid JSON"},  // number overflow, from the fuzzer
   };
   for (const Case& c : cases) {
     WalkModel m = SmallModel();
