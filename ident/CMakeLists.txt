@@ -4,6 +4,7 @@ add_library(ident STATIC
   src/clip.cc
   src/signals.cc
   src/po_moesp.cc
+  src/signal_scaling.cc
   src/walk_fit.cc
   src/evaluate.cc
   src/sysid_csv.cc

@@ -66,14 +66,4 @@ double GeodesicAngle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
   return 2.0 * std::atan2(r.vec().norm(), std::abs(r.w()));
 }
 
-Eigen::Quaterniond QuatFromEulerDegrees(const char order[3], const Eigen::Vector3d& degrees) {
-  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-  for (int i = 0; i < 3; ++i) {
-    Eigen::Vector3d axis = Eigen::Vector3d::Zero();
-    axis[order[i] - 'X'] = 1.0;
-    q = q * Eigen::Quaterniond(Eigen::AngleAxisd(degrees[i] * kPi / 180.0, axis));
-  }
-  return q;
-}
-
 }  // namespace stride

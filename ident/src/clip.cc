@@ -1,6 +1,7 @@
 #include "stride/ident/clip.h"
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include "stride/engine/atomic_file.h"
@@ -191,8 +192,7 @@ bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, C
   Clip clip;
   if (!ClipFromBvh(bvh, map, unit_scale, path, &clip, error)) return false;
   // Name: file stem; subject: the part before the first '_'.
-  std::string stem = path.substr(path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
-  if (const size_t dot = stem.rfind('.'); dot != std::string::npos) stem.resize(dot);
+  const std::string stem = std::filesystem::path(path).stem().string();
   clip.name = stem;
   clip.subject = stem.substr(0, stem.find('_'));
   *out = std::move(clip);

@@ -169,6 +169,9 @@ Evaluation Evaluate(const WalkModel& model, const std::vector<SampledClip>& clip
       const Subsystem* s = model.Find(name);
       if (s == nullptr) continue;
       const bool angles = s->kind != SubsystemKind::kOscillator;
+      // The training mean pose does not depend on the inputs: one score serves both modes.
+      const Scored mean_pose =
+          ScoreOn(*s, c, s->output_mean.transpose().replicate(c.samples(), 1), fs, angles);
       SubsystemScores sc;
       for (int mode = 0; mode < 2; ++mode) {
         const bool cascade = mode == 1;
@@ -181,12 +184,10 @@ Evaluation Evaluate(const WalkModel& model, const std::vector<SampledClip>& clip
         const Eigen::MatrixXd yd = y.rowwise() - s->output_mean.transpose();
         const Eigen::MatrixXd yhat = Predict(*s, ud, yd, warm, false);
         const Eigen::MatrixXd yb0 = Predict(*s, ud, yd, warm, true);
-        const Eigen::MatrixXd ymean = Eigen::MatrixXd(y.rows(), y.cols()).rowwise() = s->output_mean.transpose();
         const Scored full = ScoreOn(*s, c, yhat, fs, angles);
         const Scored b0 = ScoreOn(*s, c, yb0, fs, angles);
-        const Scored mean = ScoreOn(*s, c, ymean, fs, angles);
         Scores& target = cascade ? sc.cascade : sc.measured;
-        target = {full.fit, full.err, b0.fit, mean.err, full.frames};
+        target = {full.fit, full.err, b0.fit, mean_pose.err, full.frames};
         if (cascade && name == "sp") pelvis_cascade = yhat;
         if (cascade && name == "spine") neck_cascade = yhat.middleCols(3 * (kNeckJoint - 9), 3);
       }

@@ -289,7 +289,7 @@ double Stabilise(StateSpaceModel* model, double radius, const std::vector<double
   std::vector<bool> sustained(n, false);
   for (double target : sustain_angles) {
     int best = -1;
-    double best_d = 0.25 * (sustain_angles.empty() ? 1.0 : sustain_angles[0]);
+    double best_d = 0.25 * sustain_angles[0];
     for (int c : pair_start) {
       if (sustained[c]) continue;
       const double angle = std::atan2(modal(c, c + 1), modal(c, c));

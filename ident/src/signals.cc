@@ -71,6 +71,17 @@ Eigen::VectorXd Prewhiten(const Eigen::Ref<const Eigen::VectorXd>& x) {
   return y;
 }
 
+// Central differences of each column (one-sided at the ends), per second.
+Eigen::MatrixXd Derivative(const Eigen::MatrixXd& x, double fs) {
+  const Eigen::Index n = x.rows();
+  Eigen::MatrixXd d(n, x.cols());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Index a = std::max<Eigen::Index>(i - 1, 0), b = std::min<Eigen::Index>(i + 1, n - 1);
+    d.row(i) = (x.row(b) - x.row(a)) * fs / static_cast<double>(std::max<Eigen::Index>(b - a, 1));
+  }
+  return d;
+}
+
 Eigen::Quaterniond Yaw(double psi) { return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY())); }
 
 }  // namespace
@@ -191,13 +202,12 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options) {
   const Eigen::MatrixXd main_path = LowPass(root, s.fs, options.path_cutoff_hz);
   // Heading: the low-passed yaw of the pelvis' forward axis. Walking forward it is the main
   // path's tangent; unlike the tangent it stays smooth through turn-arounds and backward steps.
-  s.heading.resize(n);
+  const Eigen::MatrixXd main_velocity = Derivative(main_path, s.fs);
+  const Eigen::MatrixXd root_velocity = Derivative(root, s.fs);
   double speed_sum = 0.0;
   Eigen::MatrixXd yaw(n, 1);
   for (int i = 0; i < n; ++i) {
-    const int a = std::max(i - 1, 0), b = std::min(i + 1, n - 1);
-    const Eigen::Vector3d v = (main_path.row(b) - main_path.row(a)).transpose() * s.fs / std::max(b - a, 1);
-    speed_sum += std::hypot(v.x(), v.z());
+    speed_sum += std::hypot(main_velocity(i, 0), main_velocity(i, 2));
     const Eigen::Vector3d fwd = clip.frames[i].local[0] * Eigen::Vector3d::UnitZ();
     double psi = std::atan2(fwd.x(), fwd.z());
     if (i > 0) psi += kTwoPi * std::round((yaw(i - 1, 0) - psi) / kTwoPi);
@@ -216,9 +226,7 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options) {
       if (i > 0) v = ContinuousExpMap(v, joints.block<1, 3>(i - 1, 3 * j).transpose());
       joints.block<1, 3>(i, 3 * j) = v.transpose();
     }
-    const int a = std::max(i - 1, 0), b = std::min(i + 1, n - 1);
-    const Eigen::Vector3d vel = (clip.frames[b].root - clip.frames[a].root) * s.fs / std::max(b - a, 1);
-    velocity.row(i) = (to_heading * vel).transpose();
+    velocity.row(i) = (to_heading * Eigen::Vector3d(root_velocity.row(i).transpose())).transpose();
     sway.row(i) = (to_heading * (clip.frames[i].root - main_path.row(i).transpose())).transpose();
     height[i] = clip.frames[i].root.y();
   }
@@ -270,16 +278,14 @@ SampledClip SampleClip(const ClipSignals& s, const ModelOptions& options) {
     c.phase = InterpolateRows(s.phase, c.positions);
   }
   // Scoring grid in real time, within the span of the model samples.
-  c.seconds_per_frame = 1.0 / options.rate_hz;
   if (c.positions.empty()) return c;
   for (double p = c.positions.front(); p <= c.positions.back() + 1e-9; p += frames_per_score) {
     c.score_frames.push_back(p);
-    if (spp > 0) {
-      const double ph = InterpolateRows(s.phase, {p})(0, 0);
-      c.score_samples.push_back(ph * spp / kTwoPi - k_start);
-    } else {
-      c.score_samples.push_back(p / frames_per_score);
-    }
+  }
+  const Eigen::MatrixXd score_phase = InterpolateRows(s.phase, c.score_frames);
+  for (size_t j = 0; j < c.score_frames.size(); ++j) {
+    c.score_samples.push_back(spp > 0 ? score_phase(j, 0) * spp / kTwoPi - k_start
+                                      : c.score_frames[j] / frames_per_score);
   }
   c.score_joints = InterpolateRows(s.joints, c.score_frames);
   c.score_sway = InterpolateRows(s.sway, c.score_frames);

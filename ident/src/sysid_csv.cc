@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/ident/signal_scaling.h"
 
 namespace stride {
 
@@ -98,52 +99,20 @@ bool ReadExperimentCsv(const std::string& path, Experiment* out, std::vector<std
 
 SysidResult Sysid(const std::vector<Experiment>& experiments, int order, int alpha, bool least_squares_bd) {
   if (experiments.empty()) throw std::invalid_argument("sysid: no experiments");
-  const int m = static_cast<int>(experiments[0].u.cols()), p = static_cast<int>(experiments[0].y.cols());
-  // Means and scales over all samples.
-  Eigen::VectorXd mu = Eigen::VectorXd::Zero(m), my = Eigen::VectorXd::Zero(p);
-  double count = 0;
-  for (const Experiment& e : experiments) {
-    if (e.u.cols() != m || e.y.cols() != p) {
-      throw std::invalid_argument("sysid: every experiment needs " + std::to_string(m) + " inputs and " +
-                                  std::to_string(p) + " outputs");
-    }
-    if (m > 0) mu += e.u.colwise().sum().transpose();
-    my += e.y.colwise().sum().transpose();
-    count += e.y.rows();
-  }
-  mu /= count;
-  my /= count;
-  Eigen::VectorXd su = Eigen::VectorXd::Zero(m), sy = Eigen::VectorXd::Zero(p);
-  for (const Experiment& e : experiments) {
-    if (m > 0) su += (e.u.rowwise() - mu.transpose()).colwise().squaredNorm().transpose();
-    sy += (e.y.rowwise() - my.transpose()).colwise().squaredNorm().transpose();
-  }
-  su = (su / count).cwiseSqrt().cwiseMax(1e-12);
-  sy = (sy / count).cwiseSqrt().cwiseMax(1e-12);
-  std::vector<Experiment> scaled;
-  for (const Experiment& e : experiments) {
-    Experiment s;
-    s.u = m > 0 ? Eigen::MatrixXd(((e.u.rowwise() - mu.transpose()).array().rowwise() / su.transpose().array()).matrix())
-                : Eigen::MatrixXd(e.y.rows(), 0);
-    s.y = ((e.y.rowwise() - my.transpose()).array().rowwise() / sy.transpose().array()).matrix();
-    scaled.push_back(std::move(s));
-  }
+  const SignalScaling scaling = ScalingOf(experiments);
+  const std::vector<Experiment> scaled = Normalise(experiments, scaling);
   const MoespFactorisation f = Factorise(scaled, alpha);
   SysidResult r;
   r.singular_values = f.singular_values;
   StateSpaceModel model = ModelFromFactorisation(f, order, !least_squares_bd);
-  if (least_squares_bd && m > 0) BdLeastSquares(scaled, model.A, model.C, &model.B, &model.D);
-  // Fit of each experiment (on the scaled data, the same percentages).
+  if (least_squares_bd && f.m > 0) BdLeastSquares(scaled, model.A, model.C, &model.B, &model.D);
+  // Fit of each experiment (on the scaled data: the same percentages).
   for (const Experiment& e : scaled) {
     const Eigen::VectorXd x0 = InitialState(model, e);
     const Eigen::MatrixXd yhat = Simulate(model, x0, e.u, static_cast<int>(e.y.rows()));
     r.fit.push_back(FitPercent(e.y, yhat).mean());
   }
-  model.C = sy.asDiagonal() * model.C;
-  if (m > 0) {
-    model.B = model.B * su.cwiseInverse().asDiagonal();
-    model.D = sy.asDiagonal() * model.D * su.cwiseInverse().asDiagonal();
-  }
+  ToPhysicalUnits(scaling, &model);
   r.model = model;
   return r;
 }

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "stride/engine/gait_inputs.h"
+#include "stride/ident/signal_scaling.h"
 
 namespace stride {
 
@@ -27,29 +28,6 @@ SubsystemKind KindOf(const std::string& name, std::vector<int>* joints) {
     }
   }
   throw std::invalid_argument("unknown subsystem '" + name + "'");
-}
-
-Eigen::VectorXd ColumnStd(const std::vector<Experiment>& e, bool inputs, const Eigen::VectorXd& mean) {
-  Eigen::VectorXd acc = Eigen::VectorXd::Zero(mean.size());
-  double count = 0.0;
-  for (const Experiment& x : e) {
-    const Eigen::MatrixXd& v = inputs ? x.u : x.y;
-    acc += (v.rowwise() - mean.transpose()).colwise().squaredNorm().transpose();
-    count += static_cast<double>(v.rows());
-  }
-  return (acc / std::max(count, 1.0)).cwiseSqrt().cwiseMax(1e-6);
-}
-
-Eigen::VectorXd ColumnMean(const std::vector<Experiment>& e, bool inputs, int cols) {
-  Eigen::VectorXd acc = Eigen::VectorXd::Zero(cols);
-  double count = 0.0;
-  for (const Experiment& x : e) {
-    const Eigen::MatrixXd& v = inputs ? x.u : x.y;
-    if (v.cols() != cols) continue;
-    acc += v.colwise().sum().transpose();
-    count += static_cast<double>(v.rows());
-  }
-  return acc / std::max(count, 1.0);
 }
 
 TrainingData Subset(const TrainingData& data, const std::string& subject, bool keep) {
@@ -155,19 +133,10 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   }
   if (raw.empty()) throw std::invalid_argument("no training clips");
   const int m = static_cast<int>(raw[0].u.cols()), p = static_cast<int>(raw[0].y.cols());
-  sub.input_mean = ColumnMean(raw, true, m);
-  sub.output_mean = ColumnMean(raw, false, p);
-  ident.input_scale = m > 0 ? ColumnStd(raw, true, sub.input_mean) : Eigen::VectorXd();
-  ident.output_scale = ColumnStd(raw, false, sub.output_mean);
-  for (Experiment& e : raw) {
-    if (m > 0) {
-      e.u = ((e.u.rowwise() - sub.input_mean.transpose()).array().rowwise() /
-             ident.input_scale.transpose().array()).matrix();
-    }
-    e.y = ((e.y.rowwise() - sub.output_mean.transpose()).array().rowwise() /
-           ident.output_scale.transpose().array()).matrix();
-  }
-  ident.experiments = std::move(raw);
+  ident.scaling = ScalingOf(raw);
+  sub.input_mean = m > 0 ? ident.scaling.input_mean : Eigen::VectorXd();
+  sub.output_mean = ident.scaling.output_mean;
+  ident.experiments = Normalise(raw, ident.scaling);
   // Small training sets (a held-out fold) cannot fill the Hankel matrix for a large alpha: use
   // the largest alpha the data allows (at least 2 columns per row), and record it.
   auto columns = [&](int a) {
@@ -200,56 +169,42 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
   }
   sub.radius_before = Stabilise(&model, options.max_pole_radius, sustain);
   if (!eq9 && f.m > 0) BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D);
-  // Back from unit-variance signals to physical units.
-  const Eigen::VectorXd& sy = ident->output_scale;
-  model.C = sy.asDiagonal() * model.C;
-  if (f.m > 0) {
-    const Eigen::VectorXd inv_su = ident->input_scale.cwiseInverse();
-    model.B = model.B * inv_su.asDiagonal();
-    model.D = sy.asDiagonal() * model.D * inv_su.asDiagonal();
-  }
-  sub.model = model;
-  // Warm-up priors from the training trials: state statistics, per-walker offsets, noise.
+  // Warm-up priors from the training trials, computed on the normalised data with the normalised
+  // model (scaling changes B, C, D but not the state): state statistics, per-walker offsets and
+  // residual noise, the last two brought back to physical units.
   const int p = f.p;
   Eigen::VectorXd state_sum = Eigen::VectorXd::Zero(n);
   Eigen::MatrixXd state_sq = Eigen::MatrixXd::Zero(n, n);
-  Eigen::VectorXd bias_sum = Eigen::VectorXd::Zero(p), bias_sq = Eigen::VectorXd::Zero(p);
-  Eigen::VectorXd noise_sq = Eigen::VectorXd::Zero(p);
+  Eigen::VectorXd bias_sq = Eigen::VectorXd::Zero(p), noise_sq = Eigen::VectorXd::Zero(p);
   double count = 0.0;
-  const int trials = static_cast<int>(ident->experiments.size());
-  for (const Experiment& en : ident->experiments) {
-    Experiment e;
-    e.u = f.m > 0 ? Eigen::MatrixXd((en.u.array().rowwise() * ident->input_scale.transpose().array()).matrix())
-                  : Eigen::MatrixXd(en.u.rows(), 0);
-    e.y = (en.y.array().rowwise() * sy.transpose().array()).matrix();
-    const Eigen::VectorXd x0 = InitialState(model, e);
+  SimState state;
+  state.Reset(model);
+  Eigen::VectorXd yhat(p);
+  for (const Experiment& e : ident->experiments) {
     const int t_count = static_cast<int>(e.y.rows());
-    Eigen::VectorXd x = x0, xn(n);
+    state.x = InitialState(model, e);
     Eigen::MatrixXd resid(t_count, p);
     for (int t = 0; t < t_count; ++t) {
-      state_sum += x;
-      state_sq.noalias() += x * x.transpose();
-      Eigen::VectorXd yhat = model.C * x;
-      xn.noalias() = model.A * x;
-      if (f.m > 0) {
-        yhat.noalias() += model.D * e.u.row(t).transpose();
-        xn.noalias() += model.B * e.u.row(t).transpose();
-      }
+      state_sum += state.x;
+      state_sq.noalias() += state.x * state.x.transpose();
+      Step(model, &state, e.u.row(t).transpose(), yhat);
       resid.row(t) = e.y.row(t) - yhat.transpose();
-      x.swap(xn);
     }
     const Eigen::VectorXd bias = resid.colwise().mean().transpose();
-    bias_sum += bias;
     bias_sq += bias.cwiseAbs2();
     noise_sq += (resid.rowwise() - bias.transpose()).colwise().squaredNorm().transpose();
     count += t_count;
   }
+  const Eigen::ArrayXd sy2 = ident->scaling.output_scale.array().square();
   sub.state_mean = state_sum / count;
   sub.state_cov = state_sq / count - sub.state_mean * sub.state_mean.transpose();
   sub.state_cov.diagonal().array() += 1e-6 * std::max(sub.state_cov.trace() / n, 1e-12);
   // Walker offsets: the spread of the per-trial output means around zero (they are deviations).
-  sub.bias_var = (bias_sq / trials).cwiseMax(1e-10);
-  sub.noise_var = (noise_sq / count).cwiseMax(1e-10);
+  sub.bias_var = (bias_sq.array() / ident->experiments.size() * sy2).matrix().cwiseMax(1e-10);
+  sub.noise_var = (noise_sq.array() / count * sy2).matrix().cwiseMax(1e-10);
+  // Back from unit-variance signals to physical units.
+  ToPhysicalUnits(ident->scaling, &model);
+  sub.model = model;
 }
 
 WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts, Evaluation* held_out) {

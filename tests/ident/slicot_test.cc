@@ -1,5 +1,6 @@
 // Cross-check of our multi-experiment PO-MOESP against SLICOT's IB01AD/IB01BD.
 #include <complex>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 
@@ -59,11 +60,12 @@ TEST(SlicotTest, SameEigenvaluesOnRealChainData) {
   ASSERT_GT(ident.factorisation.alpha, n) << "SLICOT needs NOBR > N";
   const testing::SlicotResult ref = testing::SlicotMoesp(ident.experiments, ident.factorisation.alpha, n);
   // Real chain data is ill-conditioned: the Gram/Cholesky route squares the condition number of
-  // the Hankel matrix and adds a 1e-10 relative ridge, and the poles of an order-6 fit of real
-  // data are sensitive to the resulting tiny change of the dominant subspace. Measured: 1.9e-3
-  // (Debian 12, this data); 5e-3 bounds it while still catching any real difference (a wrong
-  // row order or block moves poles by 0.1 or more).
-  EXPECT_LT(EigenvalueDistance(ours.A, ref.A), 5e-3);
+  // the Hankel matrix (plus a 1e-14 relative ridge), where SLICOT uses Householder QR. Measured
+  // 2.2e-6 on this data (printed below); 1e-4 bounds it with margin while still catching a real
+  // difference (a wrong row order or block moves poles by 0.1 or more).
+  const double distance = EigenvalueDistance(ours.A, ref.A);
+  std::printf("real left-leg data: largest eigenvalue distance to SLICOT %.3g\n", distance);
+  EXPECT_LT(distance, 1e-4);
 }
 
 }  // namespace

@@ -2,11 +2,13 @@
 #ifndef STRIDE_TESTS_IDENT_TEST_SYSTEMS_H_
 #define STRIDE_TESTS_IDENT_TEST_SYSTEMS_H_
 
+#include <algorithm>
+#include <complex>
 #include <random>
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/Geometry>
+#include <Eigen/Eigenvalues>
 
 #include "stride/engine/state_space_model.h"
 #include "stride/ident/po_moesp.h"
@@ -60,15 +62,6 @@ inline std::vector<Experiment> SimulatedExperiments(const StateSpaceModel& syste
 }
 
 // Eigenvalues sorted by (real, imag) for comparison.
-inline std::vector<std::complex<double>> SortedEigenvalues(const Eigen::MatrixXd& a);
-
-}  // namespace stride::testing
-
-#include <Eigen/Eigenvalues>
-#include <algorithm>
-#include <complex>
-
-namespace stride::testing {
 inline std::vector<std::complex<double>> SortedEigenvalues(const Eigen::MatrixXd& a) {
   Eigen::EigenSolver<Eigen::MatrixXd> es(a, false);
   std::vector<std::complex<double>> v(es.eigenvalues().data(), es.eigenvalues().data() + a.rows());

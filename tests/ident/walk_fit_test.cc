@@ -38,8 +38,7 @@ void ExpectSameSystem(const Subsystem& a, const Subsystem& b, double tol) {
     pa = pa * a.model.A;
     pb = pb * b.model.A;
   }
-  // The autonomous oscillator: the output's free response C A^k (times any common state) is
-  // basis-dependent, so compare C A^k C^T-free quantities through the eigenvalues only.
+  // The oscillator has no input (B, D have zero columns): it is compared by its eigenvalues.
 }
 
 TEST(WalkFitTest, RefitReproducesCommittedDefaultModel) {

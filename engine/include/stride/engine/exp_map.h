@@ -22,10 +22,6 @@ Eigen::Vector3d ContinuousExpMap(const Eigen::Vector3d& v, const Eigen::Vector3d
 // Geodesic angle between two rotations, radians in [0, pi].
 double GeodesicAngle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
-// Rotation from ZYX-style channel lists: `order` names the axes in the order the BVH file lists
-// them ('X', 'Y' or 'Z'), angles in degrees; the rotation is R = R(order[0]) R(order[1]) ...
-Eigen::Quaterniond QuatFromEulerDegrees(const char order[3], const Eigen::Vector3d& degrees);
-
 }  // namespace stride
 
 #endif  // STRIDE_ENGINE_EXP_MAP_H_

@@ -62,7 +62,6 @@ struct SampledClip {
   std::vector<double> score_frames;
   std::vector<double> score_samples;
   Eigen::MatrixXd score_joints, score_sway;  // truth on the scoring grid
-  double seconds_per_frame = 0.0;          // of the scoring grid
   int samples() const { return static_cast<int>(joints.rows()); }
 };
 

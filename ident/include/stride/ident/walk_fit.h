@@ -12,6 +12,7 @@
 #include "stride/ident/clip.h"
 #include "stride/ident/evaluate.h"
 #include "stride/ident/po_moesp.h"
+#include "stride/ident/signal_scaling.h"
 #include "stride/ident/signals.h"
 
 namespace stride {
@@ -45,7 +46,7 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
 struct SubsystemIdent {
   Subsystem subsystem;
   MoespFactorisation factorisation;
-  Eigen::VectorXd input_scale, output_scale;
+  SignalScaling scaling;
   std::vector<Experiment> experiments;  // normalised training data (for B, D by least squares)
   double stride_angle = 0.0;            // gait phase advance per sample (radians), for the oscillator
 };
