@@ -3,11 +3,11 @@
 #ifndef STRIDE_TESTS_TEST_DATA_H_
 #define STRIDE_TESTS_TEST_DATA_H_
 
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace stride::testing {
 
@@ -24,15 +24,15 @@ inline bool InCi() {
 }  // namespace stride::testing
 
 // Use at the top of a test body that reads the CMU clips.
-#define STRIDE_REQUIRE_MOCAP()                                                                  \
-  do {                                                                                          \
-    if (!std::filesystem::exists(::stride::testing::MocapDir() + "/07_01.bvh")) {               \
-      if (::stride::testing::InCi()) {                                                          \
-        FAIL() << "mocap data missing: expected " << ::stride::testing::MocapDir()              \
-               << "/07_01.bvh (../shared/mocap/cmu beside the checkout, or set STRIDE_MOCAP)";  \
-      }                                                                                         \
-      GTEST_SKIP() << "mocap data not found at " << ::stride::testing::MocapDir();              \
-    }                                                                                           \
+#define STRIDE_REQUIRE_MOCAP()                                                                 \
+  do {                                                                                         \
+    if (!std::filesystem::exists(::stride::testing::MocapDir() + "/07_01.bvh")) {              \
+      if (::stride::testing::InCi()) {                                                         \
+        FAIL() << "mocap data missing: expected " << ::stride::testing::MocapDir()             \
+               << "/07_01.bvh (../shared/mocap/cmu beside the checkout, or set STRIDE_MOCAP)"; \
+      }                                                                                        \
+      GTEST_SKIP() << "mocap data not found at " << ::stride::testing::MocapDir();             \
+    }                                                                                          \
   } while (0)
 
 #endif  // STRIDE_TESTS_TEST_DATA_H_

@@ -1,9 +1,8 @@
 #include "stride/engine/model_file.h"
 
 #include <algorithm>
-#include <stdexcept>
-
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "stride/engine/atomic_file.h"
 
@@ -29,10 +28,13 @@ json MatrixJson(const Eigen::MatrixXd& m) {
   return json{{"rows", m.rows()}, {"cols", m.cols()}, {"data", rows}};
 }
 
-json VectorJson(const Eigen::VectorXd& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); }
+json VectorJson(const Eigen::VectorXd& v) {
+  return json(std::vector<double>(v.data(), v.data() + v.size()));
+}
 
 const json& Field(const json& j, const std::string& key, const std::string& where) {
-  if (!j.is_object() || !j.contains(key)) throw SchemaError(where + ": missing field '" + key + "'");
+  if (!j.is_object() || !j.contains(key))
+    throw SchemaError(where + ": missing field '" + key + "'");
   return j.at(key);
 }
 
@@ -90,10 +92,14 @@ Eigen::Vector3d Vector3(const json& j, const std::string& where) {
 
 const char* KindName(SubsystemKind k) {
   switch (k) {
-    case SubsystemKind::kSp: return "sp";
-    case SubsystemKind::kPelvisDriven: return "pelvis_driven";
-    case SubsystemKind::kNeckDriven: return "neck_driven";
-    case SubsystemKind::kOscillator: return "oscillator";
+    case SubsystemKind::kSp:
+      return "sp";
+    case SubsystemKind::kPelvisDriven:
+      return "pelvis_driven";
+    case SubsystemKind::kNeckDriven:
+      return "neck_driven";
+    case SubsystemKind::kOscillator:
+      return "oscillator";
   }
   return "?";
 }
@@ -175,8 +181,8 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     j = json::parse(text);
   } catch (const json::parse_error& e) {
     if (error) {
-      *error = source + ":" + std::to_string(LineOf(text, e.byte)) +
-               ": not valid JSON (" + e.what() + ")";
+      *error = source + ":" + std::to_string(LineOf(text, e.byte)) + ": not valid JSON (" +
+               e.what() + ")";
     }
     return false;
   } catch (const json::exception& e) {

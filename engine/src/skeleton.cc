@@ -3,12 +3,12 @@
 namespace stride {
 
 const std::array<const char*, kNumJoints> kJointNames = {
-    "Hips",         "LeftUpLeg",     "LeftLeg",  "LeftFoot",    "LeftToeBase",  "RightUpLeg",
-    "RightLeg",     "RightFoot",     "RightToeBase", "LowerBack", "Spine",      "Spine1",
-    "Neck",         "Neck1",         "Head",     "LeftShoulder", "LeftArm",     "LeftForeArm",
-    "LeftHand",     "RightShoulder", "RightArm", "RightForeArm", "RightHand"};
+    "Hips",     "LeftUpLeg",     "LeftLeg",      "LeftFoot",     "LeftToeBase", "RightUpLeg",
+    "RightLeg", "RightFoot",     "RightToeBase", "LowerBack",    "Spine",       "Spine1",
+    "Neck",     "Neck1",         "Head",         "LeftShoulder", "LeftArm",     "LeftForeArm",
+    "LeftHand", "RightShoulder", "RightArm",     "RightForeArm", "RightHand"};
 
-const std::array<int, kNumJoints> kJointParents = {-1, 0, 1, 2,  3,  0,  5,  6,  7,  0,  9, 10,
+const std::array<int, kNumJoints> kJointParents = {-1, 0,  1,  2,  3,  0,  5,  6,  7,  0,  9, 10,
                                                    11, 12, 13, 11, 15, 16, 17, 11, 19, 20, 21};
 
 int JointIndex(const std::string& name) {
@@ -20,10 +20,8 @@ int JointIndex(const std::string& name) {
 
 const std::vector<ChainSpec>& Chains() {
   static const std::vector<ChainSpec> chains = {
-      {"left_leg", {1, 2, 3, 4}},
-      {"right_leg", {5, 6, 7, 8}},
-      {"spine", {9, 10, 11, 12, 13, 14}},
-      {"left_arm", {15, 16, 17, 18}},
+      {"left_leg", {1, 2, 3, 4}},         {"right_leg", {5, 6, 7, 8}},
+      {"spine", {9, 10, 11, 12, 13, 14}}, {"left_arm", {15, 16, 17, 18}},
       {"right_arm", {19, 20, 21, 22}},
   };
   return chains;

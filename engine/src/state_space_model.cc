@@ -1,9 +1,8 @@
 #include "stride/engine/state_space_model.h"
 
+#include <Eigen/Eigenvalues>
 #include <stdexcept>
 #include <string>
-
-#include <Eigen/Eigenvalues>
 
 namespace stride {
 

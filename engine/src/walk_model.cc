@@ -43,7 +43,8 @@ bool ValidateWalkModel(const WalkModel& model, std::string* why) {
       return fail(name + ": expected " + std::to_string(InputCount(model.options, s->kind)) +
                   " inputs for these options, got " + std::to_string(m.inputs()));
     }
-    const int p = s->kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s->joints.size());
+    const int p =
+        s->kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s->joints.size());
     if (m.outputs() != p) {
       return fail(name + ": expected " + std::to_string(p) + " outputs, got " +
                   std::to_string(m.outputs()));

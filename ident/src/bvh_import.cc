@@ -157,7 +157,8 @@ class Parser {
       const std::string_view t = lex_.Next();
       BvhChannel c;
       if (!ChannelFromName(t, &c)) {
-        return Fail("expected a channel name (Xposition ... Zrotation), found '" + std::string(t) + "'");
+        return Fail("expected a channel name (Xposition ... Zrotation), found '" + std::string(t) +
+                    "'");
       }
       for (BvhChannel prev : joint.channels) {
         if (prev == c) return Fail("channel '" + std::string(t) + "' listed twice");
@@ -237,8 +238,9 @@ class Parser {
     if (!lex_.AtEnd()) {
       return Fail("expected " + std::to_string(n) + " frames, found more motion lines");
     }
-    out->motion = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        values.data(), n, channels_);
+    out->motion =
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            values.data(), n, channels_);
     return true;
   }
 

@@ -12,7 +12,8 @@ namespace stride {
 namespace {
 
 // Rotation and translation of one source joint at one frame.
-Eigen::Quaterniond JointRotation(const RawBvhJoint& j, const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+Eigen::Quaterniond JointRotation(const RawBvhJoint& j,
+                                 const Eigen::Ref<const Eigen::RowVectorXd>& row) {
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   for (size_t c = 0; c < j.channels.size(); ++c) {
     const BvhChannel ch = j.channels[c];
@@ -24,7 +25,8 @@ Eigen::Quaterniond JointRotation(const RawBvhJoint& j, const Eigen::Ref<const Ei
   return q;
 }
 
-Eigen::Vector3d JointTranslation(const RawBvhJoint& j, const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+Eigen::Vector3d JointTranslation(const RawBvhJoint& j,
+                                 const Eigen::Ref<const Eigen::RowVectorXd>& row) {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   for (size_t c = 0; c < j.channels.size(); ++c) {
     const BvhChannel ch = j.channels[c];
@@ -47,7 +49,9 @@ bool IsTPoseRow(const RawBvh& bvh, const Eigen::Ref<const Eigen::RowVectorXd>& r
   return nonzero * 4 < bvh.channel_count();
 }
 
-bool IsZeroRow(const Eigen::Ref<const Eigen::RowVectorXd>& row) { return row.cwiseAbs().maxCoeff() == 0.0; }
+bool IsZeroRow(const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+  return row.cwiseAbs().maxCoeff() == 0.0;
+}
 
 }  // namespace
 
@@ -89,8 +93,8 @@ std::string CleanReport::Describe() const {
   return s.str();
 }
 
-bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale, const std::string& source,
-                 Clip* out, std::string* error) {
+bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale,
+                 const std::string& source, Clip* out, std::string* error) {
   auto fail = [&](const std::string& what) {
     if (error) *error = source + ": " + what;
     return false;
@@ -103,7 +107,8 @@ bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale, cons
     const auto it = map.source_of.find(kJointNames[j]);
     src[j] = it == map.source_of.end() ? -1 : bvh.Find(it->second);
     if (src[j] < 0) {
-      return fail("joint '" + (it == map.source_of.end() ? std::string(kJointNames[j]) : it->second) +
+      return fail("joint '" +
+                  (it == map.source_of.end() ? std::string(kJointNames[j]) : it->second) +
                   "' (Stride " + kJointNames[j] + ") is missing from the hierarchy");
     }
   }
@@ -179,7 +184,8 @@ bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale, cons
       for (int k : folded[j]) q = q * JointRotation(bvh.joints[k], row);
       pose.local[j] = (q * JointRotation(bvh.joints[src[j]], row)).normalized();
     }
-    pose.root = (bvh.joints[src[0]].offset + JointTranslation(bvh.joints[src[0]], row)) * unit_scale;
+    pose.root =
+        (bvh.joints[src[0]].offset + JointTranslation(bvh.joints[src[0]], row)) * unit_scale;
   }
   *out = std::move(clip);
   return true;

@@ -1,9 +1,8 @@
 #include "stride/ident/evaluate.h"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Cholesky>
 
 #include "stride/engine/exp_map.h"
 
@@ -109,7 +108,8 @@ void WarmUp(const Subsystem& s, const Eigen::Ref<const Eigen::MatrixXd>& u,
   warm = std::min<int>(warm, static_cast<int>(y.rows()));
   // Forced response from a zero state over the warm-up.
   Eigen::MatrixXd forced = Eigen::MatrixXd::Zero(warm, p);
-  if (!zero_b && m.inputs() > 0) forced = Simulate(m, Eigen::VectorXd::Zero(n), u.topRows(warm), warm);
+  if (!zero_b && m.inputs() > 0)
+    forced = Simulate(m, Eigen::VectorXd::Zero(n), u.topRows(warm), warm);
   // MAP estimate of [x0; b]: Gaussian priors on the state (training statistics) and the offset.
   const int q = n + p;
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(q, q);
@@ -176,8 +176,10 @@ Evaluation Evaluate(const WalkModel& model, const std::vector<SampledClip>& clip
       for (int mode = 0; mode < 2; ++mode) {
         const bool cascade = mode == 1;
         // Inputs: measured, or in the cascade the upstream subsystems' predictions.
-        const Eigen::MatrixXd* pelvis = cascade && s->kind == SubsystemKind::kPelvisDriven ? &pelvis_cascade : nullptr;
-        const Eigen::MatrixXd* neck = cascade && s->kind == SubsystemKind::kNeckDriven ? &neck_cascade : nullptr;
+        const Eigen::MatrixXd* pelvis =
+            cascade && s->kind == SubsystemKind::kPelvisDriven ? &pelvis_cascade : nullptr;
+        const Eigen::MatrixXd* neck =
+            cascade && s->kind == SubsystemKind::kNeckDriven ? &neck_cascade : nullptr;
         Eigen::MatrixXd u, y;
         SubsystemData(c, model.options, s->kind, s->joints, pelvis, neck, &u, &y);
         const Eigen::MatrixXd ud = u.rowwise() - s->input_mean.transpose();

@@ -1,21 +1,22 @@
 #include "stride/ident/po_moesp.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <stdexcept>
 #include <string>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
-#include <Eigen/QR>
-#include <Eigen/SVD>
-
 namespace stride {
 
 namespace {
 
-std::string Dims(Eigen::Index r, Eigen::Index c) { return std::to_string(r) + " x " + std::to_string(c); }
+std::string Dims(Eigen::Index r, Eigen::Index c) {
+  return std::to_string(r) + " x " + std::to_string(c);
+}
 
 }  // namespace
 
@@ -25,7 +26,9 @@ int MoespFactorisation::MaxOrder() const {
 
 MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alpha) {
   if (experiments.empty()) throw std::invalid_argument("Factorise: no experiments");
-  if (alpha < 2) throw std::invalid_argument("Factorise: alpha must be at least 2, got " + std::to_string(alpha));
+  if (alpha < 2)
+    throw std::invalid_argument("Factorise: alpha must be at least 2, got " +
+                                std::to_string(alpha));
   const int m = static_cast<int>(experiments[0].u.cols());
   const int p = static_cast<int>(experiments[0].y.cols());
   if (p < 1) throw std::invalid_argument("Factorise: experiments need at least one output");
@@ -36,10 +39,10 @@ MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alp
   for (size_t e = 0; e < experiments.size(); ++e) {
     const Experiment& x = experiments[e];
     if (x.u.cols() != m || x.y.cols() != p || (m > 0 && x.u.rows() != x.y.rows())) {
-      throw std::invalid_argument("Factorise: experiment " + std::to_string(e) + " has u " +
-                                  Dims(x.u.rows(), x.u.cols()) + " and y " + Dims(x.y.rows(), x.y.cols()) +
-                                  ", expected " + std::to_string(m) + " inputs and " + std::to_string(p) +
-                                  " outputs on the same samples");
+      throw std::invalid_argument(
+          "Factorise: experiment " + std::to_string(e) + " has u " + Dims(x.u.rows(), x.u.cols()) +
+          " and y " + Dims(x.y.rows(), x.y.cols()) + ", expected " + std::to_string(m) +
+          " inputs and " + std::to_string(p) + " outputs on the same samples");
     }
     const long t_count = x.y.rows();
     const long nc = t_count - 2 * alpha + 1;
@@ -65,19 +68,25 @@ MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alp
   }
   if (columns < rows) {
     throw std::invalid_argument("Factorise: " + std::to_string(columns) +
-                                " Hankel columns over all experiments, need at least " + std::to_string(rows) +
-                                " for alpha = " + std::to_string(alpha) + " (lower alpha or add data)");
+                                " Hankel columns over all experiments, need at least " +
+                                std::to_string(rows) + " for alpha = " + std::to_string(alpha) +
+                                " (lower alpha or add data)");
   }
   gram /= static_cast<double>(columns);
   // Row order of the paper: [Uf; Up; Yp; Yf] (future = lags alpha..2 alpha-1).
   std::vector<int> perm;
   perm.reserve(rows);
-  for (int i = alpha; i < 2 * alpha; ++i) for (int a = 0; a < m; ++a) perm.push_back(i * d + a);
-  for (int i = 0; i < alpha; ++i) for (int a = 0; a < m; ++a) perm.push_back(i * d + a);
-  for (int i = 0; i < alpha; ++i) for (int a = 0; a < p; ++a) perm.push_back(i * d + m + a);
-  for (int i = alpha; i < 2 * alpha; ++i) for (int a = 0; a < p; ++a) perm.push_back(i * d + m + a);
+  for (int i = alpha; i < 2 * alpha; ++i)
+    for (int a = 0; a < m; ++a) perm.push_back(i * d + a);
+  for (int i = 0; i < alpha; ++i)
+    for (int a = 0; a < m; ++a) perm.push_back(i * d + a);
+  for (int i = 0; i < alpha; ++i)
+    for (int a = 0; a < p; ++a) perm.push_back(i * d + m + a);
+  for (int i = alpha; i < 2 * alpha; ++i)
+    for (int a = 0; a < p; ++a) perm.push_back(i * d + m + a);
   Eigen::MatrixXd g(rows, rows);
-  for (int r = 0; r < rows; ++r) for (int c = 0; c < rows; ++c) g(r, c) = gram(perm[r], perm[c]);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < rows; ++c) g(r, c) = gram(perm[r], perm[c]);
   // Cholesky of the Gram matrix = the L of the LQ factorisation (up to signs); a tiny ridge keeps
   // it defined for exactly periodic or constant inputs.
   const double mean_diag = std::max(g.diagonal().mean(), 1e-300);
@@ -87,7 +96,8 @@ MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alp
     gr.diagonal().array() += ridge * (g.diagonal().array() + mean_diag);
     llt.compute(gr);
     if (llt.info() == Eigen::Success) break;
-    if (ridge > 1e-2) throw std::invalid_argument("Factorise: the data's Gram matrix is not positive definite");
+    if (ridge > 1e-2)
+      throw std::invalid_argument("Factorise: the data's Gram matrix is not positive definite");
   }
   MoespFactorisation f;
   f.m = m;
@@ -116,8 +126,8 @@ MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alp
 StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool with_bd) {
   if (n < 1 || n > f.MaxOrder()) {
     throw std::invalid_argument("ModelFromFactorisation: order " + std::to_string(n) +
-                                " is outside [1, " + std::to_string(f.MaxOrder()) + "] for alpha = " +
-                                std::to_string(f.alpha));
+                                " is outside [1, " + std::to_string(f.MaxOrder()) +
+                                "] for alpha = " + std::to_string(f.alpha));
   }
   const int p = f.p, m = f.m, alpha = f.alpha, ap = alpha * p;
   // Extended observability matrix from the n dominant singular directions.
@@ -151,13 +161,15 @@ StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool 
   return model;
 }
 
-void BdLeastSquares(const std::vector<Experiment>& experiments, const Eigen::Ref<const Eigen::MatrixXd>& A,
-                    const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B, Eigen::MatrixXd* D,
-                    std::vector<Eigen::VectorXd>* x0) {
+void BdLeastSquares(const std::vector<Experiment>& experiments,
+                    const Eigen::Ref<const Eigen::MatrixXd>& A,
+                    const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
+                    Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0) {
   const int n = static_cast<int>(A.rows());
   const int p = static_cast<int>(C.rows());
   if (experiments.empty() || A.cols() != n || C.cols() != n) {
-    throw std::invalid_argument("BdLeastSquares: expected square A and C with " + std::to_string(n) + " columns");
+    throw std::invalid_argument("BdLeastSquares: expected square A and C with " +
+                                std::to_string(n) + " columns");
   }
   const int m = static_cast<int>(experiments[0].u.cols());
   const int nb = n * m, nd = p * m, shared = nb + nd;
@@ -169,7 +181,8 @@ void BdLeastSquares(const std::vector<Experiment>& experiments, const Eigen::Ref
     const Experiment& e = experiments[k];
     if (e.u.cols() != m || e.y.cols() != p || e.u.rows() != e.y.rows()) {
       throw std::invalid_argument("BdLeastSquares: experiment " + std::to_string(k) + " has u " +
-                                  Dims(e.u.rows(), e.u.cols()) + " and y " + Dims(e.y.rows(), e.y.cols()));
+                                  Dims(e.u.rows(), e.u.cols()) + " and y " +
+                                  Dims(e.y.rows(), e.y.cols()));
     }
     const int t_count = static_cast<int>(e.y.rows());
     // Regressor of this experiment: [d y / d vec(B), d y / d vec(D), C A^t], p rows per sample.
@@ -300,7 +313,8 @@ double Stabilise(StateSpaceModel* model, double radius, const std::vector<double
     }
     if (best >= 0) {
       sustained[best] = true;
-      modal.block<2, 2>(best, best) << std::cos(target), std::sin(target), -std::sin(target), std::cos(target);
+      modal.block<2, 2>(best, best) << std::cos(target), std::sin(target), -std::sin(target),
+          std::cos(target);
     }
   }
   // Every other pole inside `radius`.

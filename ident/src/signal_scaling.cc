@@ -8,7 +8,8 @@ namespace stride {
 namespace {
 
 // Column means and standard deviations of the stacked rows of `blocks`.
-void Moments(const std::vector<const Eigen::MatrixXd*>& blocks, Eigen::VectorXd* mean, Eigen::VectorXd* scale) {
+void Moments(const std::vector<const Eigen::MatrixXd*>& blocks, Eigen::VectorXd* mean,
+             Eigen::VectorXd* scale) {
   const Eigen::Index cols = blocks.empty() ? 0 : blocks[0]->cols();
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(cols), sq = Eigen::VectorXd::Zero(cols);
   double count = 0.0;
@@ -17,7 +18,8 @@ void Moments(const std::vector<const Eigen::MatrixXd*>& blocks, Eigen::VectorXd*
     count += static_cast<double>(b->rows());
   }
   *mean = sum / count;
-  for (const Eigen::MatrixXd* b : blocks) sq += (b->rowwise() - mean->transpose()).colwise().squaredNorm().transpose();
+  for (const Eigen::MatrixXd* b : blocks)
+    sq += (b->rowwise() - mean->transpose()).colwise().squaredNorm().transpose();
   *scale = (sq / count).cwiseSqrt();
   for (Eigen::Index c = 0; c < cols; ++c) {
     if (!((*scale)[c] > 0.0)) (*scale)[c] = 1.0;
@@ -34,9 +36,10 @@ SignalScaling ScalingOf(const std::vector<Experiment>& experiments) {
   for (size_t k = 0; k < experiments.size(); ++k) {
     const Experiment& e = experiments[k];
     if (e.u.cols() != m || e.y.cols() != p || (m > 0 && e.u.rows() != e.y.rows())) {
-      throw std::invalid_argument("experiment " + std::to_string(k) + " has " + std::to_string(e.u.cols()) +
-                                  " inputs and " + std::to_string(e.y.cols()) + " outputs, expected " +
-                                  std::to_string(m) + " and " + std::to_string(p) + " on the same samples");
+      throw std::invalid_argument(
+          "experiment " + std::to_string(k) + " has " + std::to_string(e.u.cols()) +
+          " inputs and " + std::to_string(e.y.cols()) + " outputs, expected " + std::to_string(m) +
+          " and " + std::to_string(p) + " on the same samples");
     }
     us.push_back(&e.u);
     ys.push_back(&e.y);
@@ -49,15 +52,20 @@ SignalScaling ScalingOf(const std::vector<Experiment>& experiments) {
   return s;
 }
 
-std::vector<Experiment> Normalise(const std::vector<Experiment>& experiments, const SignalScaling& s) {
+std::vector<Experiment> Normalise(const std::vector<Experiment>& experiments,
+                                  const SignalScaling& s) {
   std::vector<Experiment> out;
   out.reserve(experiments.size());
   for (const Experiment& e : experiments) {
     Experiment n;
-    n.u = e.u.cols() > 0 ? Eigen::MatrixXd(((e.u.rowwise() - s.input_mean.transpose()).array().rowwise() /
-                                            s.input_scale.transpose().array()).matrix())
-                         : Eigen::MatrixXd(e.y.rows(), 0);
-    n.y = ((e.y.rowwise() - s.output_mean.transpose()).array().rowwise() / s.output_scale.transpose().array()).matrix();
+    n.u = e.u.cols() > 0
+              ? Eigen::MatrixXd(((e.u.rowwise() - s.input_mean.transpose()).array().rowwise() /
+                                 s.input_scale.transpose().array())
+                                    .matrix())
+              : Eigen::MatrixXd(e.y.rows(), 0);
+    n.y = ((e.y.rowwise() - s.output_mean.transpose()).array().rowwise() /
+           s.output_scale.transpose().array())
+              .matrix();
     out.push_back(std::move(n));
   }
   return out;

@@ -76,13 +76,16 @@ Eigen::MatrixXd Derivative(const Eigen::MatrixXd& x, double fs) {
   const Eigen::Index n = x.rows();
   Eigen::MatrixXd d(n, x.cols());
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Index a = std::max<Eigen::Index>(i - 1, 0), b = std::min<Eigen::Index>(i + 1, n - 1);
+    const Eigen::Index a = std::max<Eigen::Index>(i - 1, 0),
+                       b = std::min<Eigen::Index>(i + 1, n - 1);
     d.row(i) = (x.row(b) - x.row(a)) * fs / static_cast<double>(std::max<Eigen::Index>(b - a, 1));
   }
   return d;
 }
 
-Eigen::Quaterniond Yaw(double psi) { return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY())); }
+Eigen::Quaterniond Yaw(double psi) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
+}
 
 }  // namespace
 
@@ -92,7 +95,8 @@ Eigen::MatrixXd LowPass(const Eigen::Ref<const Eigen::MatrixXd>& x, double fs, d
   if (x.rows() < 2 || sigma < 0.3) return x;
   const int radius = static_cast<int>(std::ceil(4.0 * sigma));
   Eigen::VectorXd kernel(2 * radius + 1);
-  for (int k = -radius; k <= radius; ++k) kernel[k + radius] = std::exp(-0.5 * k * k / (sigma * sigma));
+  for (int k = -radius; k <= radius; ++k)
+    kernel[k + radius] = std::exp(-0.5 * k * k / (sigma * sigma));
   kernel /= kernel.sum();
   Eigen::MatrixXd y(x.rows(), x.cols());
   for (Eigen::Index c = 0; c < x.cols(); ++c) {
@@ -116,7 +120,8 @@ Eigen::MatrixXd InterpolateRows(const Eigen::Ref<const Eigen::MatrixXd>& x,
   const double last = static_cast<double>(x.rows() - 1);
   for (size_t r = 0; r < positions.size(); ++r) {
     const double p = std::clamp(positions[r], 0.0, last);
-    const Eigen::Index i = std::min(static_cast<Eigen::Index>(p), x.rows() - 2 < 0 ? 0 : x.rows() - 2);
+    const Eigen::Index i =
+        std::min(static_cast<Eigen::Index>(p), x.rows() - 2 < 0 ? 0 : x.rows() - 2);
     const double a = p - static_cast<double>(i);
     if (x.rows() == 1) {
       y.row(r) = x.row(0);
@@ -165,7 +170,8 @@ Eigen::VectorXd GaitPhase(const Eigen::Ref<const Eigen::VectorXd>& lateral,
   const double f0 = 2.0 * stride_hz, width = 0.35 * stride_hz;
   for (size_t k = 0; k < size; ++k) {
     const double f = static_cast<double>(k) * fs / static_cast<double>(size);
-    const double g = (k == 0 || k >= size / 2) ? 0.0 : 2.0 * std::exp(-0.5 * std::pow((f - f0) / width, 2));
+    const double g =
+        (k == 0 || k >= size / 2) ? 0.0 : 2.0 * std::exp(-0.5 * std::pow((f - f0) / width, 2));
     a[k] *= g;
   }
   Fft(&a, true);
@@ -221,7 +227,8 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options) {
   for (int i = 0; i < n; ++i) {
     const Eigen::Quaterniond to_heading = Yaw(-s.heading[i]);
     for (int j = 0; j < kNumJoints; ++j) {
-      const Eigen::Quaterniond q = j == 0 ? to_heading * clip.frames[i].local[0] : clip.frames[i].local[j];
+      const Eigen::Quaterniond q =
+          j == 0 ? to_heading * clip.frames[i].local[0] : clip.frames[i].local[j];
       Eigen::Vector3d v = ExpMapFromQuat(q);
       if (i > 0) v = ContinuousExpMap(v, joints.block<1, 3>(i - 1, 3 * j).transpose());
       joints.block<1, 3>(i, 3 * j) = v.transpose();
@@ -309,7 +316,8 @@ void SubsystemData(const SampledClip& c, const ModelOptions& options, SubsystemK
     *y = c.sway;
   } else {
     y->resize(t_count, 3 * joints.size());
-    for (size_t j = 0; j < joints.size(); ++j) y->middleCols(3 * j, 3) = c.joints.middleCols(3 * joints[j], 3);
+    for (size_t j = 0; j < joints.size(); ++j)
+      y->middleCols(3 * j, 3) = c.joints.middleCols(3 * joints[j], 3);
   }
   u->resize(t_count, m);
   PelvisFeatures f;
@@ -317,8 +325,9 @@ void SubsystemData(const SampledClip& c, const ModelOptions& options, SubsystemK
   for (int k = 0; k < t_count; ++k) {
     PelvisFeaturesAt(c, k, &f);
     if (pelvis_rotation != nullptr) f.rotation = pelvis_rotation->row(k).transpose();
-    const Eigen::Vector3d nk = neck != nullptr ? Eigen::Vector3d(neck->row(k).transpose())
-                                               : Eigen::Vector3d(c.joints.block<1, 3>(k, 3 * kNeckJoint).transpose());
+    const Eigen::Vector3d nk =
+        neck != nullptr ? Eigen::Vector3d(neck->row(k).transpose())
+                        : Eigen::Vector3d(c.joints.block<1, 3>(k, 3 * kNeckJoint).transpose());
     SubsystemInput(options, kind, f, nk, row);
     u->row(k) = row.transpose();
   }

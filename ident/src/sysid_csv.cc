@@ -27,7 +27,8 @@ std::vector<std::string> SplitCsv(const std::string& line) {
 
 }  // namespace
 
-bool ReadExperimentCsv(const std::string& path, Experiment* out, std::vector<std::string>* input_names,
+bool ReadExperimentCsv(const std::string& path, Experiment* out,
+                       std::vector<std::string>* input_names,
                        std::vector<std::string>* output_names, std::string* error) {
   std::string text;
   if (!ReadFile(path, &text, error)) return false;
@@ -73,8 +74,8 @@ bool ReadExperimentCsv(const std::string& path, Experiment* out, std::vector<std
       if (b != e && *b == '+') ++b;
       const auto r = std::from_chars(b, e, row[c]);
       if (cells[c].empty() || r.ec != std::errc() || r.ptr != e || !std::isfinite(row[c])) {
-        *error = path + ":" + std::to_string(n) + ": column " + header[c] + ": expected a finite number, found '" +
-                 cells[c] + "'";
+        *error = path + ":" + std::to_string(n) + ": column " + header[c] +
+                 ": expected a finite number, found '" + cells[c] + "'";
         return false;
       }
     }
@@ -97,7 +98,8 @@ bool ReadExperimentCsv(const std::string& path, Experiment* out, std::vector<std
   return true;
 }
 
-SysidResult Sysid(const std::vector<Experiment>& experiments, int order, int alpha, bool least_squares_bd) {
+SysidResult Sysid(const std::vector<Experiment>& experiments, int order, int alpha,
+                  bool least_squares_bd) {
   if (experiments.empty()) throw std::invalid_argument("sysid: no experiments");
   const SignalScaling scaling = ScalingOf(experiments);
   const std::vector<Experiment> scaled = Normalise(experiments, scaling);

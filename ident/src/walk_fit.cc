@@ -68,7 +68,11 @@ CadenceRelation FitCadence(const TrainingData& d) {
   c.max_speed = 0.0;
   for (size_t i = 0; i < d.clips.size(); ++i) {
     const double w = d.seconds[i], x = d.speed[i], y = d.stride_hz[i];
-    sw += w; sx += w * x; sy += w * y; sxx += w * x * x; sxy += w * x * y;
+    sw += w;
+    sx += w * x;
+    sy += w * y;
+    sxx += w * x * x;
+    sxy += w * x * y;
     c.min_speed = std::min(c.min_speed, x);
     c.max_speed = std::max(c.max_speed, x);
   }
@@ -81,12 +85,12 @@ CadenceRelation FitCadence(const TrainingData& d) {
 }  // namespace
 
 std::map<std::string, int> DefaultOrders() {
-  return {{"sp", 8}, {"left_leg", 10}, {"right_leg", 10}, {"spine", 8},
+  return {{"sp", 8},       {"left_leg", 10}, {"right_leg", 10}, {"spine", 8},
           {"left_arm", 8}, {"right_arm", 8}, {"oscillator", 6}};
 }
 
 std::map<std::string, int> DefaultAlphas() {
-  return {{"sp", 12}, {"left_leg", 12}, {"right_leg", 12}, {"spine", 12},
+  return {{"sp", 12},       {"left_leg", 12},  {"right_leg", 12}, {"spine", 12},
           {"left_arm", 12}, {"right_arm", 12}, {"oscillator", 16}};
 }
 
@@ -106,7 +110,8 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
     if (d.fs == 0.0) d.fs = fs;
     if (std::abs(fs - d.fs) > 1e-3 * d.fs) {
       throw std::invalid_argument(clip.name + ": frame rate " + std::to_string(fs) +
-                                  " Hz differs from the other clips' " + std::to_string(d.fs) + " Hz");
+                                  " Hz differs from the other clips' " + std::to_string(d.fs) +
+                                  " Hz");
     }
     const ClipSignals s = SignalsFromClip(clip, options);
     d.clips.push_back(SampleClip(s, options));
@@ -148,7 +153,8 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   sub.alpha = alpha;
   ident.factorisation = Factorise(ident.experiments, alpha);
   sub.singular_values = ident.factorisation.singular_values;
-  sub.suggested_order = SuggestedOrder(sub.singular_values, std::min(30, ident.factorisation.MaxOrder()));
+  sub.suggested_order =
+      SuggestedOrder(sub.singular_values, std::min(30, ident.factorisation.MaxOrder()));
   // Phase advance per sample: fixed in canonical time, from the mean cadence in real time.
   double mean_stride = 0.0;
   for (double f : data.stride_hz) mean_stride += f / data.stride_hz.size();
@@ -165,7 +171,8 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
   // Stability: driven models inside max_pole_radius; the oscillator's gait harmonics sustained.
   std::vector<double> sustain;
   if (sub.kind == SubsystemKind::kOscillator) {
-    for (int h = 1; h <= 3 && h * ident->stride_angle < 0.45 * kTwoPi; ++h) sustain.push_back(h * ident->stride_angle);
+    for (int h = 1; h <= 3 && h * ident->stride_angle < 0.45 * kTwoPi; ++h)
+      sustain.push_back(h * ident->stride_angle);
   }
   sub.radius_before = Stabilise(&model, options.max_pole_radius, sustain);
   if (!eq9 && f.m > 0) BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D);
@@ -207,7 +214,8 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
   sub.model = model;
 }
 
-WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts, Evaluation* held_out) {
+WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
+                       Evaluation* held_out) {
   if (clips.empty()) throw std::invalid_argument("no clips to fit");
   const TrainingData data = PrepareClips(clips, opts.model);
   std::set<std::string> subjects;
@@ -240,9 +248,8 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts, E
     for (const std::string& subject : subjects) {
       WalkModel fold = model;
       const TrainingData train = Subset(data, subject, false);
-      fold.subsystems = FitSubsystems(train, opts, [&](const std::string& n) {
-        report("held-out " + subject + ": " + n);
-      });
+      fold.subsystems = FitSubsystems(
+          train, opts, [&](const std::string& n) { report("held-out " + subject + ": " + n); });
       eval.Add(Evaluate(fold, Subset(data, subject, true).clips, data.fs).clips);
     }
     for (Subsystem& s : model.subsystems) {

@@ -6,11 +6,10 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "stride/engine/model_file.h"
 #include "stride/ident/clip.h"
@@ -25,7 +24,8 @@ using stride::Evaluation;
 using stride::Scores;
 
 constexpr const char* kUsage =
-    "stride " STRIDE_VERSION " - linear state-space models of human walking\n"
+    "stride " STRIDE_VERSION
+    " - linear state-space models of human walking\n"
     "\n"
     "usage:\n"
     "  stride fit CLIPS... --out MODEL [options]   identify a walking model from BVH clips\n"
@@ -36,7 +36,8 @@ constexpr const char* kUsage =
 
 constexpr const char* kFitUsage =
     "usage: stride fit CLIPS... --out MODEL [options]\n"
-    "  CLIPS are BVH files or folders of them; the subject is the file name's prefix (07_01 -> 07).\n"
+    "  CLIPS are BVH files or folders of them; the subject is the file name's prefix (07_01 -> "
+    "07).\n"
     "  Prints leave-one-subject-out held-out figures per subsystem and stores them in MODEL.\n"
     "options:\n"
     "  --out MODEL           model file to write (JSON, written atomically)\n"
@@ -95,7 +96,8 @@ std::vector<std::string> ExpandClips(const std::vector<std::string>& args) {
     if (std::filesystem::is_directory(a, ec)) {
       std::vector<std::string> files;
       for (const auto& e : std::filesystem::directory_iterator(a)) {
-        if (e.path().extension() == ".bvh" || e.path().extension() == ".BVH") files.push_back(e.path().string());
+        if (e.path().extension() == ".bvh" || e.path().extension() == ".BVH")
+          files.push_back(e.path().string());
       }
       std::sort(files.begin(), files.end());
       out.insert(out.end(), files.begin(), files.end());
@@ -130,10 +132,11 @@ std::string Num(double v, int prec = 1) {
 
 void PrintTable(const Evaluation& e, std::ostream& out) {
   char line[256];
-  std::snprintf(line, sizeof line, "%-11s | %28s | %28s\n", "", "measured inputs", "cascade from the pelvis path");
+  std::snprintf(line, sizeof line, "%-11s | %28s | %28s\n", "", "measured inputs",
+                "cascade from the pelvis path");
   out << line;
-  std::snprintf(line, sizeof line, "%-11s | %6s %6s %7s %7s | %6s %6s %7s %7s\n", "subsystem", "fit%", "err°",
-                "fitB=0", "mean°", "fit%", "err°", "fitB=0", "mean°");
+  std::snprintf(line, sizeof line, "%-11s | %6s %6s %7s %7s | %6s %6s %7s %7s\n", "subsystem",
+                "fit%", "err°", "fitB=0", "mean°", "fit%", "err°", "fitB=0", "mean°");
   out << line << std::string(72, '-') << "\n";
   for (const std::string& name : stride::SubsystemNames()) {
     const auto it = e.subsystems.find(name);
@@ -142,21 +145,25 @@ void PrintTable(const Evaluation& e, std::ostream& out) {
     const Scores& c = it->second.cascade;
     std::snprintf(line, sizeof line, "%-11s | %6s %6s %7s %7s | %6s %6s %7s %7s\n", name.c_str(),
                   Num(m.fit).c_str(), Num(m.angle_err_deg).c_str(), Num(m.fit_b0).c_str(),
-                  Num(m.mean_pose_err_deg).c_str(), Num(c.fit).c_str(), Num(c.angle_err_deg).c_str(),
-                  Num(c.fit_b0).c_str(), Num(c.mean_pose_err_deg).c_str());
+                  Num(m.mean_pose_err_deg).c_str(), Num(c.fit).c_str(),
+                  Num(c.angle_err_deg).c_str(), Num(c.fit_b0).c_str(),
+                  Num(c.mean_pose_err_deg).c_str());
     out << line;
   }
 }
 
 json ScoresJson(const Scores& s) {
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  return {{"fit", num(s.fit)}, {"angle_err_deg", num(s.angle_err_deg)}, {"fit_b0", num(s.fit_b0)},
+  return {{"fit", num(s.fit)},
+          {"angle_err_deg", num(s.angle_err_deg)},
+          {"fit_b0", num(s.fit_b0)},
           {"mean_pose_err_deg", num(s.mean_pose_err_deg)}};
 }
 
 json ChainsJson(const std::map<std::string, stride::SubsystemScores>& m) {
   json j = json::object();
-  for (const auto& [name, sc] : m) j[name] = {{"measured", ScoresJson(sc.measured)}, {"cascade", ScoresJson(sc.cascade)}};
+  for (const auto& [name, sc] : m)
+    j[name] = {{"measured", ScoresJson(sc.measured)}, {"cascade", ScoresJson(sc.cascade)}};
   return j;
 }
 
@@ -167,7 +174,8 @@ class ProgressBar {
     if (!on_) return;
     const int width = 30, filled = static_cast<int>(std::round(f * width));
     std::fprintf(stderr, "\r[%s%s] %3d%% %-40.40s", std::string(filled, '#').c_str(),
-                 std::string(width - filled, ' ').c_str(), static_cast<int>(std::round(100 * f)), what.c_str());
+                 std::string(width - filled, ' ').c_str(), static_cast<int>(std::round(100 * f)),
+                 what.c_str());
     if (f >= 1.0) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
@@ -196,11 +204,13 @@ int CmdFit(const std::vector<std::string>& args) {
     } else if (a == "--out") {
       if (!value(&out)) return Fail("--out needs a file name");
     } else if (a == "--rate") {
-      if (!value(&v) || !ParseDouble(v, &opts.model.rate_hz) || opts.model.rate_hz < 5 || opts.model.rate_hz > 120) {
+      if (!value(&v) || !ParseDouble(v, &opts.model.rate_hz) || opts.model.rate_hz < 5 ||
+          opts.model.rate_hz > 120) {
         return Fail("--rate expects a rate in Hz between 5 and 120");
       }
     } else if (a == "--alpha") {
-      if (!value(&v) || !ParseInt(v, &alpha) || alpha < 2 || alpha > 200) return Fail("--alpha expects an integer in [2, 200]");
+      if (!value(&v) || !ParseInt(v, &alpha) || alpha < 2 || alpha > 200)
+        return Fail("--alpha expects an integer in [2, 200]");
     } else if (a == "--order") {
       if (!value(&v)) return Fail("--order expects NAME=N");
       std::istringstream list(v);
@@ -212,19 +222,24 @@ int CmdFit(const std::vector<std::string>& args) {
         const auto& names = stride::SubsystemNames();
         if (eq == std::string::npos || !ParseInt(item.substr(eq + 1), &n) || n < 1 ||
             std::find(names.begin(), names.end(), name) == names.end()) {
-          return Fail("--order expects NAME=N with NAME in sp, left_leg, right_leg, spine, left_arm, right_arm, "
-                      "oscillator and N >= 1, got '" + item + "'");
+          return Fail(
+              "--order expects NAME=N with NAME in sp, left_leg, right_leg, spine, left_arm, "
+              "right_arm, "
+              "oscillator and N >= 1, got '" +
+              item + "'");
         }
         opts.orders[name] = n;
       }
     } else if (a == "--samples-per-stride") {
-      if (!value(&v) || !ParseInt(v, &opts.model.samples_per_stride) || opts.model.samples_per_stride < 0 ||
-          (opts.model.samples_per_stride > 0 && opts.model.samples_per_stride < 8) || opts.model.samples_per_stride > 200) {
+      if (!value(&v) || !ParseInt(v, &opts.model.samples_per_stride) ||
+          opts.model.samples_per_stride < 0 ||
+          (opts.model.samples_per_stride > 0 && opts.model.samples_per_stride < 8) ||
+          opts.model.samples_per_stride > 200) {
         return Fail("--samples-per-stride expects 0 or an integer in [8, 200]");
       }
     } else if (a == "--harmonics") {
-      if (!value(&v) || !ParseInt(v, &opts.model.phase_harmonics) || opts.model.phase_harmonics < 0 ||
-          opts.model.phase_harmonics > 6) {
+      if (!value(&v) || !ParseInt(v, &opts.model.phase_harmonics) ||
+          opts.model.phase_harmonics < 0 || opts.model.phase_harmonics > 6) {
         return Fail("--harmonics expects an integer in [0, 6]");
       }
     } else if (a == "--no-velocity") {
@@ -233,13 +248,13 @@ int CmdFit(const std::vector<std::string>& args) {
       if (!value(&v) || (v != "ls" && v != "eq9")) return Fail("--bd expects ls or eq9");
       opts.model.bd_method = v;
     } else if (a == "--max-radius") {
-      if (!value(&v) || !ParseDouble(v, &opts.model.max_pole_radius) || opts.model.max_pole_radius <= 0 ||
-          opts.model.max_pole_radius >= 1) {
+      if (!value(&v) || !ParseDouble(v, &opts.model.max_pole_radius) ||
+          opts.model.max_pole_radius <= 0 || opts.model.max_pole_radius >= 1) {
         return Fail("--max-radius expects a number in (0, 1)");
       }
     } else if (a == "--cutoff") {
-      if (!value(&v) || !ParseDouble(v, &opts.model.path_cutoff_hz) || opts.model.path_cutoff_hz < 0.05 ||
-          opts.model.path_cutoff_hz > 2) {
+      if (!value(&v) || !ParseDouble(v, &opts.model.path_cutoff_hz) ||
+          opts.model.path_cutoff_hz < 0.05 || opts.model.path_cutoff_hz > 2) {
         return Fail("--cutoff expects a frequency in Hz between 0.05 and 2");
       }
     } else if (a == "--unit-scale") {
@@ -266,7 +281,8 @@ int CmdFit(const std::vector<std::string>& args) {
   if (out.empty()) return Fail("fit: --out MODEL is required (see stride fit --help)");
   clips = ExpandClips(clips);
   if (clips.empty()) return Fail("fit: no clips given");
-  if (alpha > 0) for (const std::string& n : stride::SubsystemNames()) opts.alphas[n] = alpha;
+  if (alpha > 0)
+    for (const std::string& n : stride::SubsystemNames()) opts.alphas[n] = alpha;
   stride::JointMap map = stride::JointMap::Cmu();
   std::string error;
   if (!joint_map.empty() && !stride::LoadJointMap(joint_map, &map, &error)) return Fail(error);
@@ -285,8 +301,8 @@ int CmdFit(const std::vector<std::string>& args) {
   std::cout << "fitted " << loaded.size() << " clips; model written to " << out << "\n";
   std::cout << "orders:";
   for (const stride::Subsystem& s : model.subsystems) {
-    std::cout << " " << s.name << "=" << s.order() << " (alpha " << s.alpha << ", suggested " << s.suggested_order
-              << ", radius " << Num(s.radius_before, 3) << ")";
+    std::cout << " " << s.name << "=" << s.order() << " (alpha " << s.alpha << ", suggested "
+              << s.suggested_order << ", radius " << Num(s.radius_before, 3) << ")";
   }
   std::cout << "\n";
   if (!held_out.clips.empty()) {
@@ -340,7 +356,8 @@ int CmdEval(const std::vector<std::string>& args) {
     json j;
     j["chains"] = ChainsJson(e.subsystems);
     j["clips"] = json::array();
-    for (const stride::ClipEvaluation& c : e.clips) j["clips"].push_back({{"name", c.name}, {"chains", ChainsJson(c.subsystems)}});
+    for (const stride::ClipEvaluation& c : e.clips)
+      j["clips"].push_back({{"name", c.name}, {"chains", ChainsJson(c.subsystems)}});
     std::cout << j.dump() << "\n";
   } else {
     PrintTable(e, std::cout);
@@ -368,13 +385,16 @@ int CmdSysid(const std::vector<std::string>& args) {
       std::cout << kSysidUsage;
       return 0;
     } else if (a == "--order") {
-      if (i + 1 >= args.size() || !ParseInt(args[++i], &order) || order < 1) return Fail("--order expects N >= 1");
+      if (i + 1 >= args.size() || !ParseInt(args[++i], &order) || order < 1)
+        return Fail("--order expects N >= 1");
     } else if (a == "--alpha") {
-      if (i + 1 >= args.size() || !ParseInt(args[++i], &alpha) || alpha < 2) return Fail("--alpha expects K >= 2");
+      if (i + 1 >= args.size() || !ParseInt(args[++i], &alpha) || alpha < 2)
+        return Fail("--alpha expects K >= 2");
     } else if (a == "--json") {
       as_json = true;
     } else if (a == "--bd") {
-      if (i + 1 >= args.size() || (args[i + 1] != "ls" && args[i + 1] != "eq9")) return Fail("--bd expects ls or eq9");
+      if (i + 1 >= args.size() || (args[i + 1] != "ls" && args[i + 1] != "eq9"))
+        return Fail("--bd expects ls or eq9");
       ls = args[++i] == "ls";
     } else if (!a.empty() && a[0] == '-') {
       return Fail("sysid: unknown option '" + a + "' (see stride sysid --help)");
@@ -382,7 +402,8 @@ int CmdSysid(const std::vector<std::string>& args) {
       files.push_back(a);
     }
   }
-  if (order < 1 || alpha < 2) return Fail("sysid: --order N and --alpha K are required (see stride sysid --help)");
+  if (order < 1 || alpha < 2)
+    return Fail("sysid: --order N and --alpha K are required (see stride sysid --help)");
   if (files.empty()) return Fail("sysid: no experiment files given");
   std::vector<stride::Experiment> exps;
   std::vector<std::string> in0, out0;
@@ -392,7 +413,8 @@ int CmdSysid(const std::vector<std::string>& args) {
     std::string error;
     if (!stride::ReadExperimentCsv(f, &e, &in, &out, &error)) return Fail(error);
     if (!exps.empty() && (in != in0 || out != out0)) {
-      return Fail(f + ": columns differ from " + files[0] + " (every experiment needs the same u/y columns)");
+      return Fail(f + ": columns differ from " + files[0] +
+                  " (every experiment needs the same u/y columns)");
     }
     in0 = in;
     out0 = out;
@@ -410,14 +432,19 @@ int CmdSysid(const std::vector<std::string>& args) {
     j["B"] = MatrixJson(r.model.B);
     j["C"] = MatrixJson(r.model.C);
     j["D"] = MatrixJson(r.model.D);
-    j["singular_values"] = std::vector<double>(r.singular_values.data(), r.singular_values.data() + r.singular_values.size());
+    j["singular_values"] = std::vector<double>(r.singular_values.data(),
+                                               r.singular_values.data() + r.singular_values.size());
     j["fit"] = r.fit;
     std::cout << j.dump() << "\n";
   } else {
     Eigen::IOFormat fmt(6, 0, "  ", "\n", "  ");
-    std::cout << "A =\n" << r.model.A.format(fmt) << "\nB =\n" << r.model.B.format(fmt) << "\nC =\n"
-              << r.model.C.format(fmt) << "\nD =\n" << r.model.D.format(fmt) << "\nsingular values:";
-    for (Eigen::Index i = 0; i < r.singular_values.size(); ++i) std::cout << " " << r.singular_values[i];
+    std::cout << "A =\n"
+              << r.model.A.format(fmt) << "\nB =\n"
+              << r.model.B.format(fmt) << "\nC =\n"
+              << r.model.C.format(fmt) << "\nD =\n"
+              << r.model.D.format(fmt) << "\nsingular values:";
+    for (Eigen::Index i = 0; i < r.singular_values.size(); ++i)
+      std::cout << " " << r.singular_values[i];
     std::cout << "\nfit %:";
     for (double f : r.fit) std::cout << " " << Num(f, 2);
     std::cout << "\n";

@@ -45,7 +45,8 @@ void BM_FactoriseLeftLeg(benchmark::State& state) {
   const stride::ModelOptions options;
   const stride::TrainingData data = stride::PrepareClips(DevClips(), options);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(stride::PrepareSubsystem(data, options, "left_leg", static_cast<int>(state.range(0))));
+    benchmark::DoNotOptimize(
+        stride::PrepareSubsystem(data, options, "left_leg", static_cast<int>(state.range(0))));
   }
 }
 BENCHMARK(BM_FactoriseLeftLeg)->Arg(12)->Arg(25)->Unit(benchmark::kMillisecond);
@@ -56,7 +57,8 @@ void BM_OrderChangeEq9(benchmark::State& state) {
   const stride::TrainingData data = stride::PrepareClips(DevClips(), options);
   const stride::SubsystemIdent ident = stride::PrepareSubsystem(data, options, "left_leg", 25);
   const int n = static_cast<int>(state.range(0));
-  for (auto _ : state) benchmark::DoNotOptimize(stride::ModelFromFactorisation(ident.factorisation, n, true));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(stride::ModelFromFactorisation(ident.factorisation, n, true));
   state.counters["alpha"] = ident.factorisation.alpha;
 }
 BENCHMARK(BM_OrderChangeEq9)->Arg(10)->Arg(24)->Unit(benchmark::kMillisecond);
@@ -69,10 +71,11 @@ void BM_OursVsSlicot(benchmark::State& state) {
   const bool slicot = state.range(0) == 1;
   for (auto _ : state) {
     if (slicot) {
-      benchmark::DoNotOptimize(stride::testing::SlicotMoesp(ident.experiments, ident.factorisation.alpha, 10));
-    } else {
       benchmark::DoNotOptimize(
-          stride::ModelFromFactorisation(stride::Factorise(ident.experiments, ident.factorisation.alpha), 10, false));
+          stride::testing::SlicotMoesp(ident.experiments, ident.factorisation.alpha, 10));
+    } else {
+      benchmark::DoNotOptimize(stride::ModelFromFactorisation(
+          stride::Factorise(ident.experiments, ident.factorisation.alpha), 10, false));
     }
   }
   state.SetLabel(slicot ? "SLICOT IB01AD(Q)+IB01BD" : "stride Factorise+ModelFromFactorisation");

@@ -1,9 +1,9 @@
 #include "stride/engine/exp_map.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace stride {
 namespace {

@@ -1,10 +1,10 @@
 #include "stride/engine/model_file.h"
 
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/gait_inputs.h"
@@ -99,7 +99,8 @@ TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {
       {wrong_size, "rows"},
       {wrong_joint, "LeftLeg"},
       {nan, "not valid JSON"},
-      {"{\"format\": 0.026099e404149728587}", "not valid JSON"},  // number overflow, from the fuzzer
+      {"{\"format\": 0.026099e404149728587}",
+       "not valid JSON"},  // number overflow, from the fuzzer
   };
   for (const Case& c : cases) {
     WalkModel m = SmallModel();

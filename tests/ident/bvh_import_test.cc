@@ -1,8 +1,8 @@
 #include "stride/ident/bvh_import.h"
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "stride/ident/clip.h"
 #include "test_data.h"
@@ -38,7 +38,9 @@ Frame Time: 0.04
 4 5 6 0 0 0 1 2 3 -4 -5 -6
 )";
 
-bool Parse(const std::string& text, RawBvh* out, std::string* err) { return ParseBvh(text, "t.bvh", out, err); }
+bool Parse(const std::string& text, RawBvh* out, std::string* err) {
+  return ParseBvh(text, "t.bvh", out, err);
+}
 
 std::string Replace(std::string s, const std::string& from, const std::string& to) {
   const size_t at = s.find(from);
@@ -87,16 +89,22 @@ TEST(BvhImportTest, RejectsMalformedInputWithLineAndExpectation) {
   const std::string s = kSmall;
   const BadCase cases[] = {
       {"truncated motion", Replace(s, "Frames: 2", "Frames: 3"), "truncated", 26},
-      {"short line", Replace(s, "4 5 6 0 0 0 1 2 3 -4 -5 -6", "4 5 6 0 0 0 1 2 3 -4 -5"), "expected 12 values", 25},
-      {"long line", Replace(s, "4 5 6 0 0 0 1 2 3 -4 -5 -6", "4 5 6 0 0 0 1 2 3 -4 -5 -6 7"), "found more", 25},
-      {"unknown channel", Replace(s, "Yrotation Xrotation Zrotation", "Yrotation Xrotation Wrotation"), "channel name", 9},
+      {"short line", Replace(s, "4 5 6 0 0 0 1 2 3 -4 -5 -6", "4 5 6 0 0 0 1 2 3 -4 -5"),
+       "expected 12 values", 25},
+      {"long line", Replace(s, "4 5 6 0 0 0 1 2 3 -4 -5 -6", "4 5 6 0 0 0 1 2 3 -4 -5 -6 7"),
+       "found more", 25},
+      {"unknown channel",
+       Replace(s, "Yrotation Xrotation Zrotation", "Yrotation Xrotation Wrotation"), "channel name",
+       9},
       {"non-numeric", Replace(s, "1 2 3 10", "1 2 x 10"), "finite number", 24},
       {"nan", Replace(s, "1 2 3 10", "1 2 nan 10"), "finite number", 24},
       {"inf", Replace(s, "1 2 3 10", "1 2 inf 10"), "finite number", 24},
       {"unbalanced braces", Replace(s, "\t\t}\n\t}\n}", "\t\t}\n\t}\n"), "expected JOINT", 21},
       {"zero frames", Replace(s, "Frames: 2", "Frames: 0"), "positive whole number", 22},
-      {"bad frame time", Replace(s, "Frame Time: 0.04", "Frame Time: -1"), "positive frame time", 23},
-      {"bad channel count", Replace(s, "CHANNELS 3 Yrotation", "CHANNELS 4 Yrotation"), "3 or 6", 9},
+      {"bad frame time", Replace(s, "Frame Time: 0.04", "Frame Time: -1"), "positive frame time",
+       23},
+      {"bad channel count", Replace(s, "CHANNELS 3 Yrotation", "CHANNELS 4 Yrotation"), "3 or 6",
+       9},
       {"empty", "", "expected 'HIERARCHY'", 1},
       {"extra motion", s + "1 2 3 4 5 6 7 8 9 10 11 12\n", "found more motion", 26},
   };
@@ -107,7 +115,8 @@ TEST(BvhImportTest, RejectsMalformedInputWithLineAndExpectation) {
     EXPECT_NE(err.find("t.bvh:"), std::string::npos) << c.what << ": " << err;
     EXPECT_NE(err.find(c.expect), std::string::npos) << c.what << ": " << err;
     if (c.line > 0) {
-      EXPECT_NE(err.find("t.bvh:" + std::to_string(c.line) + ":"), std::string::npos) << c.what << ": " << err;
+      EXPECT_NE(err.find("t.bvh:" + std::to_string(c.line) + ":"), std::string::npos)
+          << c.what << ": " << err;
     }
     EXPECT_TRUE(b.joints.empty()) << "no half-built object: " << c.what;
   }

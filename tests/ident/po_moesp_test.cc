@@ -1,8 +1,8 @@
 #include "stride/ident/po_moesp.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "test_systems.h"
 

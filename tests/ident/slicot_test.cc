@@ -1,8 +1,8 @@
 // Cross-check of our multi-experiment PO-MOESP against SLICOT's IB01AD/IB01BD.
+#include <gtest/gtest.h>
+
 #include <complex>
 #include <cstdio>
-
-#include <gtest/gtest.h>
 
 #include "slicot_moesp.h"
 #include "stride/ident/clip.h"
@@ -43,22 +43,26 @@ TEST(SlicotTest, SameEigenvaluesOnSyntheticSystem) {
 TEST(SlicotTest, SameEigenvaluesOnRealChainData) {
   STRIDE_REQUIRE_MOCAP();
   std::vector<Clip> clips;
-  for (const char* name : {"02_01", "05_01", "06_01", "07_01", "07_02", "07_03", "07_04", "07_05", "07_06", "07_07", "07_08", "16_11"}) {
+  for (const char* name : {"02_01", "05_01", "06_01", "07_01", "07_02", "07_03", "07_04", "07_05",
+                           "07_06", "07_07", "07_08", "16_11"}) {
     Clip c;
     std::string err;
-    ASSERT_TRUE(LoadClip(testing::MocapDir() + "/" + name + ".bvh", JointMap::Cmu(), 0.056444, &c, &err)) << err;
+    ASSERT_TRUE(
+        LoadClip(testing::MocapDir() + "/" + name + ".bvh", JointMap::Cmu(), 0.056444, &c, &err))
+        << err;
     clips.push_back(std::move(c));
   }
   // The seed-faithful inputs (pelvis rotation only): the phase inputs of the default options are
-  // exact sinusoids whose Hankel block is rank-deficient, where SLICOT's QR and our ridge-regularised
-  // Cholesky pick different (equally valid) projections.
+  // exact sinusoids whose Hankel block is rank-deficient, where SLICOT's QR and our
+  // ridge-regularised Cholesky pick different (equally valid) projections.
   const ModelOptions options = SeedFaithfulOptions();
   const TrainingData data = PrepareClips(clips, options);
   const SubsystemIdent ident = PrepareSubsystem(data, options, "left_leg", 8);
   const int n = 6;
   const StateSpaceModel ours = ModelFromFactorisation(ident.factorisation, n, false);
   ASSERT_GT(ident.factorisation.alpha, n) << "SLICOT needs NOBR > N";
-  const testing::SlicotResult ref = testing::SlicotMoesp(ident.experiments, ident.factorisation.alpha, n);
+  const testing::SlicotResult ref =
+      testing::SlicotMoesp(ident.experiments, ident.factorisation.alpha, n);
   // Real chain data is ill-conditioned: the Gram/Cholesky route squares the condition number of
   // the Hankel matrix (plus a 1e-14 relative ridge), where SLICOT uses Householder QR. Measured
   // 2.2e-6 on this data (printed below); 1e-4 bounds it with margin while still catching a real

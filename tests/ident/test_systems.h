@@ -2,13 +2,12 @@
 #ifndef STRIDE_TESTS_IDENT_TEST_SYSTEMS_H_
 #define STRIDE_TESTS_IDENT_TEST_SYSTEMS_H_
 
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <complex>
 #include <random>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 
 #include "stride/engine/state_space_model.h"
 #include "stride/ident/po_moesp.h"
@@ -24,27 +23,32 @@ inline StateSpaceModel RandomStableSystem(int n, int m, int p, unsigned seed) {
   for (int i = 0; i < n; i += 2) {
     const double r = mod(rng), a = ang(rng);
     if (i + 1 < n) {
-      modal.block<2, 2>(i, i) << r * std::cos(a), r * std::sin(a), -r * std::sin(a), r * std::cos(a);
+      modal.block<2, 2>(i, i) << r * std::cos(a), r * std::sin(a), -r * std::sin(a),
+          r * std::cos(a);
     } else {
       modal(i, i) = r;
     }
   }
   Eigen::MatrixXd t(n, n);
-  for (int i = 0; i < n; ++i) for (int j = 0; j < n; ++j) t(i, j) = coef(rng) + (i == j ? 2.0 : 0.0);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) t(i, j) = coef(rng) + (i == j ? 2.0 : 0.0);
   s.A = t * modal * t.inverse();
   s.B.resize(n, m);
   s.C.resize(p, n);
   s.D.resize(p, m);
-  for (int i = 0; i < n; ++i) for (int j = 0; j < m; ++j) s.B(i, j) = coef(rng);
-  for (int i = 0; i < p; ++i) for (int j = 0; j < n; ++j) s.C(i, j) = coef(rng);
-  for (int i = 0; i < p; ++i) for (int j = 0; j < m; ++j) s.D(i, j) = 0.3 * coef(rng);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) s.B(i, j) = coef(rng);
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < n; ++j) s.C(i, j) = coef(rng);
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < m; ++j) s.D(i, j) = 0.3 * coef(rng);
   return s;
 }
 
 // Experiments of `system` driven by white noise, each from its own random initial state, with
 // output noise of standard deviation `noise`.
-inline std::vector<Experiment> SimulatedExperiments(const StateSpaceModel& system, int count, int samples,
-                                                    double noise, unsigned seed) {
+inline std::vector<Experiment> SimulatedExperiments(const StateSpaceModel& system, int count,
+                                                    int samples, double noise, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0.0, 1.0);
   std::vector<Experiment> out;

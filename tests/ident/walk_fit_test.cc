@@ -1,8 +1,8 @@
 #include "stride/ident/walk_fit.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "stride/engine/model_file.h"
 #include "test_data.h"
@@ -16,7 +16,9 @@ std::vector<Clip> LoadNamed(const std::vector<std::string>& names) {
   for (const std::string& n : names) {
     Clip c;
     std::string err;
-    EXPECT_TRUE(LoadClip(testing::MocapDir() + "/" + n + ".bvh", JointMap::Cmu(), 0.056444, &c, &err)) << err;
+    EXPECT_TRUE(
+        LoadClip(testing::MocapDir() + "/" + n + ".bvh", JointMap::Cmu(), 0.056444, &c, &err))
+        << err;
     clips.push_back(std::move(c));
   }
   return clips;
@@ -26,7 +28,8 @@ std::vector<Clip> LoadNamed(const std::vector<std::string>& names) {
 void ExpectSameSystem(const Subsystem& a, const Subsystem& b, double tol) {
   ASSERT_EQ(a.order(), b.order()) << a.name;
   const auto ea = testing::SortedEigenvalues(a.model.A), eb = testing::SortedEigenvalues(b.model.A);
-  for (size_t i = 0; i < ea.size(); ++i) EXPECT_LT(std::abs(ea[i] - eb[i]), tol * std::max(1.0, std::abs(eb[i]))) << a.name;
+  for (size_t i = 0; i < ea.size(); ++i)
+    EXPECT_LT(std::abs(ea[i] - eb[i]), tol * std::max(1.0, std::abs(eb[i]))) << a.name;
   const double dscale = std::max(b.model.D.norm(), 1e-12);
   EXPECT_LT((a.model.D - b.model.D).norm(), tol * dscale) << a.name;
   Eigen::MatrixXd pa = a.model.C, pb = b.model.C;
@@ -45,7 +48,9 @@ TEST(WalkFitTest, RefitReproducesCommittedDefaultModel) {
   STRIDE_REQUIRE_MOCAP();
   WalkModel committed;
   std::string err;
-  ASSERT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &committed, &err)) << err;
+  ASSERT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json",
+                            &committed, &err))
+      << err;
   FitOptions opts;
   opts.model = committed.options;
   opts.held_out = false;
@@ -78,9 +83,11 @@ TEST_F(WalkFitData, ModelsAreStableAndOscillatorIsSustainedForTenMinutes) {
   }
   // Free run of the oscillator for 10 minutes of walking (about one stride per second).
   const Subsystem& osc = *m.Find("oscillator");
-  const int per_minute = static_cast<int>(60.0 * m.cadence.StrideFrequency(1.2) * m.options.samples_per_stride);
-  const Eigen::MatrixXd y = Simulate(osc.model, osc.state_mean + osc.state_cov.diagonal().cwiseSqrt(),
-                                     Eigen::MatrixXd(0, 0), 10 * per_minute);
+  const int per_minute =
+      static_cast<int>(60.0 * m.cadence.StrideFrequency(1.2) * m.options.samples_per_stride);
+  const Eigen::MatrixXd y =
+      Simulate(osc.model, osc.state_mean + osc.state_cov.diagonal().cwiseSqrt(),
+               Eigen::MatrixXd(0, 0), 10 * per_minute);
   const double first = y.topRows(per_minute).norm(), last = y.bottomRows(per_minute).norm();
   EXPECT_GT(first, 1e-4);
   EXPECT_NEAR(last / first, 1.0, 0.05);
@@ -96,7 +103,8 @@ TEST_F(WalkFitData, OrderChangesReuseTheFactorisation) {
   IdentifyOrder(&ident, options, 9);
   EXPECT_EQ(ident.subsystem.order(), 9);
   EXPECT_EQ(ident.factorisation.L, l_before);
-  EXPECT_THROW(IdentifyOrder(&ident, options, ident.factorisation.MaxOrder() + 1), std::invalid_argument);
+  EXPECT_THROW(IdentifyOrder(&ident, options, ident.factorisation.MaxOrder() + 1),
+               std::invalid_argument);
   EXPECT_EQ(ident.subsystem.singular_values.size(), ident.factorisation.alpha * 12);
 }
 

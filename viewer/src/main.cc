@@ -2,7 +2,8 @@
 #include <cstdio>
 
 int main() {
-  std::fprintf(stderr, "stride-viewer: the interactive viewer is not implemented yet (issue 4).\n"
-                       "Use `stride fit` and `stride eval` (see README).\n");
+  std::fprintf(stderr,
+               "stride-viewer: the interactive viewer is not implemented yet (issue 4).\n"
+               "Use `stride fit` and `stride eval` (see README).\n");
   return 1;
 }

@@ -2,10 +2,9 @@
 #ifndef STRIDE_ENGINE_GAIT_INPUTS_H_
 #define STRIDE_ENGINE_GAIT_INPUTS_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "stride/engine/walk_model.h"
 

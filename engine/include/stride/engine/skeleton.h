@@ -3,12 +3,11 @@
 #ifndef STRIDE_ENGINE_SKELETON_H_
 #define STRIDE_ENGINE_SKELETON_H_
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 namespace stride {
 
@@ -24,8 +23,8 @@ int JointIndex(const std::string& name);
 
 // One kinematic chain of the paper: the joints it outputs (3 exp-map angles each).
 struct ChainSpec {
-  const char* name;             // sp/left_leg/... as used in model files and `stride eval`
-  std::vector<int> joints;      // output joints
+  const char* name;         // sp/left_leg/... as used in model files and `stride eval`
+  std::vector<int> joints;  // output joints
 };
 
 // The five chains S1..S5 in cascade order (legs, spine, then arms).

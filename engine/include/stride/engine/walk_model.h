@@ -4,11 +4,10 @@
 #ifndef STRIDE_ENGINE_WALK_MODEL_H_
 #define STRIDE_ENGINE_WALK_MODEL_H_
 
+#include <Eigen/Core>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "stride/engine/skeleton.h"
 #include "stride/engine/state_space_model.h"
@@ -20,14 +19,14 @@ inline constexpr int kModelFileVersion = 1;
 // How signals are prepared and models fitted. Stored in the model file, because the runtime must
 // build the same inputs the models were identified with.
 struct ModelOptions {
-  double rate_hz = 30.0;           // output (scoring) rate, Hz; also the step rate in real time
-  int samples_per_stride = 32;     // canonical gait time: samples per stride; 0 = real time
-  double path_cutoff_hz = 0.25;    // low-pass cutoff splitting the pelvis path into main + sway
-  int phase_harmonics = 0;         // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
-  bool velocity_inputs = true;     // pelvis velocity and height (heading frame) as inputs
-  double max_pole_radius = 0.5;    // poles of driven models are pulled inside this radius
-  std::string bd_method = "ls";    // "ls" (least squares, one x0 per trial) or "eq9"
-  double unit_scale = 0.056444;    // metres per BVH length unit (CMU: 1/0.45 inch)
+  double rate_hz = 30.0;         // output (scoring) rate, Hz; also the step rate in real time
+  int samples_per_stride = 32;   // canonical gait time: samples per stride; 0 = real time
+  double path_cutoff_hz = 0.25;  // low-pass cutoff splitting the pelvis path into main + sway
+  int phase_harmonics = 0;       // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
+  bool velocity_inputs = true;   // pelvis velocity and height (heading frame) as inputs
+  double max_pole_radius = 0.5;  // poles of driven models are pulled inside this radius
+  std::string bd_method = "ls";  // "ls" (least squares, one x0 per trial) or "eq9"
+  double unit_scale = 0.056444;  // metres per BVH length unit (CMU: 1/0.45 inch)
 };
 
 // Which signals drive a subsystem.
@@ -35,19 +34,19 @@ enum class SubsystemKind { kSp, kPelvisDriven, kNeckDriven, kOscillator };
 
 // One identified subsystem with everything needed to run and to warm it up.
 struct Subsystem {
-  std::string name;                  // sp, left_leg, right_leg, spine, left_arm, right_arm, oscillator
+  std::string name;  // sp, left_leg, right_leg, spine, left_arm, right_arm, oscillator
   SubsystemKind kind = SubsystemKind::kPelvisDriven;
-  std::vector<int> joints;           // output joints (chains and sp); empty for the oscillator
-  int alpha = 0;                     // block rows of the Hankel matrices (past = future = alpha)
-  int suggested_order = 0;           // from the singular-value gap
-  StateSpaceModel model;             // on deviations from the means below
+  std::vector<int> joints;  // output joints (chains and sp); empty for the oscillator
+  int alpha = 0;            // block rows of the Hankel matrices (past = future = alpha)
+  int suggested_order = 0;  // from the singular-value gap
+  StateSpaceModel model;    // on deviations from the means below
   Eigen::VectorXd input_mean, output_mean;
-  Eigen::VectorXd state_mean;        // prior of the state at warm-up (training statistics)
+  Eigen::VectorXd state_mean;  // prior of the state at warm-up (training statistics)
   Eigen::MatrixXd state_cov;
-  Eigen::VectorXd bias_var;          // prior variance of a walker's output offset
-  Eigen::VectorXd noise_var;         // output residual variance on training data
-  Eigen::VectorXd singular_values;   // whole spectrum (for plots)
-  double radius_before = 0.0;        // spectral radius of A as identified, before stabilising
+  Eigen::VectorXd bias_var;                // prior variance of a walker's output offset
+  Eigen::VectorXd noise_var;               // output residual variance on training data
+  Eigen::VectorXd singular_values;         // whole spectrum (for plots)
+  double radius_before = 0.0;              // spectral radius of A as identified, before stabilising
   std::map<std::string, double> held_out;  // leave-one-subject-out figures of `stride fit`
   int order() const { return model.order(); }
 };
@@ -61,11 +60,11 @@ struct CadenceRelation {
 
 struct WalkModel {
   int version = kModelFileVersion;
-  Skeleton skeleton;                 // mean bone offsets over the training clips, metres
+  Skeleton skeleton;  // mean bone offsets over the training clips, metres
   ModelOptions options;
   std::vector<Subsystem> subsystems;
   CadenceRelation cadence;
-  std::vector<std::string> clips;    // provenance: training clip names
+  std::vector<std::string> clips;  // provenance: training clip names
   std::string program_version;
 
   // The subsystem called `name`, or nullptr.
@@ -76,7 +75,8 @@ struct WalkModel {
 // Names of the subsystems in cascade order.
 const std::vector<std::string>& SubsystemNames();
 
-// True when sizes of every subsystem are consistent (models, means, priors); `why` says what is not.
+// True when sizes of every subsystem are consistent (models, means, priors); `why` says what is
+// not.
 bool ValidateWalkModel(const WalkModel& model, std::string* why);
 
 }  // namespace stride

@@ -4,10 +4,9 @@
 #ifndef STRIDE_IDENT_BVH_IMPORT_H_
 #define STRIDE_IDENT_BVH_IMPORT_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace stride {
 
@@ -15,10 +14,10 @@ enum class BvhChannel { kXposition, kYposition, kZposition, kXrotation, kYrotati
 
 struct RawBvhJoint {
   std::string name;
-  int parent = -1;                         // index into RawBvh::joints, -1 for the root
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();   // file units
-  std::vector<BvhChannel> channels;        // as listed in the file
-  int first_channel = 0;                   // column of channels[0] in a motion row
+  int parent = -1;                                   // index into RawBvh::joints, -1 for the root
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // file units
+  std::vector<BvhChannel> channels;                  // as listed in the file
+  int first_channel = 0;                             // column of channels[0] in a motion row
   bool has_end_site = false;
   Eigen::Vector3d end_offset = Eigen::Vector3d::Zero();
 };

@@ -32,10 +32,10 @@ struct CleanReport {
 };
 
 struct Clip {
-  std::string name;      // file stem, e.g. 07_01
-  std::string subject;   // prefix before '_', e.g. 07
-  double frame_time = 0; // seconds
-  Skeleton skeleton;     // metres
+  std::string name;       // file stem, e.g. 07_01
+  std::string subject;    // prefix before '_', e.g. 07
+  double frame_time = 0;  // seconds
+  Skeleton skeleton;      // metres
   std::vector<Pose> frames;
   CleanReport report;
   double duration() const { return frame_time * static_cast<double>(frames.size()); }
@@ -46,8 +46,8 @@ struct Clip {
 // with no mapped descendant (fingers, thumbs) are dropped. Artefact frames at either end (T-pose,
 // all-zero) are removed and reported. `unit_scale` converts file units to metres. Returns false
 // with an error naming `source` when a mapped joint is missing or the hierarchy does not match.
-bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale, const std::string& source,
-                 Clip* out, std::string* error);
+bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale,
+                 const std::string& source, Clip* out, std::string* error);
 
 // Loads a BVH file and maps it (name and subject from the file name).
 bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,

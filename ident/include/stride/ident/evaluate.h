@@ -4,11 +4,10 @@
 #ifndef STRIDE_IDENT_EVALUATE_H_
 #define STRIDE_IDENT_EVALUATE_H_
 
+#include <Eigen/Core>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "stride/engine/walk_model.h"
 #include "stride/ident/signals.h"

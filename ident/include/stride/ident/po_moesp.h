@@ -5,9 +5,8 @@
 #ifndef STRIDE_IDENT_PO_MOESP_H_
 #define STRIDE_IDENT_PO_MOESP_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "stride/engine/state_space_model.h"
 
@@ -22,19 +21,19 @@ struct Experiment {
 // matrix [Uf; Up; Yp; Yf] (2*alpha*(m+p) rows), the SVD of [R42 R43] and L31 * inv(L11).
 struct MoespFactorisation {
   int m = 0, p = 0, alpha = 0;
-  long columns = 0;            // Hankel columns over all experiments
-  Eigen::MatrixXd L;           // lower triangular, L * L^T = H * H^T / columns
-  Eigen::MatrixXd U;           // left singular vectors of [R42 R43], alpha*p x alpha*p
+  long columns = 0;   // Hankel columns over all experiments
+  Eigen::MatrixXd L;  // lower triangular, L * L^T = H * H^T / columns
+  Eigen::MatrixXd U;  // left singular vectors of [R42 R43], alpha*p x alpha*p
   Eigen::VectorXd singular_values;
-  Eigen::MatrixXd K;           // R41 * inv(R11): alpha*p x alpha*m (eq. 9 needs only this)
+  Eigen::MatrixXd K;  // R41 * inv(R11): alpha*p x alpha*m (eq. 9 needs only this)
   // Largest order the factorisation allows (alpha*p - 1, and below alpha*(m+p) columns of R4x).
   int MaxOrder() const;
 };
 
 // Builds the factorisation from experiments sharing m and p. The Gram matrix H*H^T is accumulated
 // from lagged products (O(T * alpha * (m+p)^2)), then factored by Cholesky with a tiny relative
-// ridge (1e-14 of each diagonal, raised until the factor exists), the compression SLICOT's IB01AD calls ALG = C. Throws
-// std::invalid_argument on inconsistent sizes, alpha < 2 or too little data.
+// ridge (1e-14 of each diagonal, raised until the factor exists), the compression SLICOT's IB01AD
+// calls ALG = C. Throws std::invalid_argument on inconsistent sizes, alpha < 2 or too little data.
 MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alpha);
 
 // A and C of order n by shift invariance of the extended observability matrix
@@ -44,9 +43,10 @@ StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool 
 
 // B and D by least squares once A and C are known, with one free initial state per experiment.
 // x0 (optional) receives those initial states. Throws std::invalid_argument on size mismatch.
-void BdLeastSquares(const std::vector<Experiment>& experiments, const Eigen::Ref<const Eigen::MatrixXd>& A,
-                    const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B, Eigen::MatrixXd* D,
-                    std::vector<Eigen::VectorXd>* x0 = nullptr);
+void BdLeastSquares(const std::vector<Experiment>& experiments,
+                    const Eigen::Ref<const Eigen::MatrixXd>& A,
+                    const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
+                    Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0 = nullptr);
 
 // Least-squares initial state of one experiment for a known model.
 Eigen::VectorXd InitialState(const StateSpaceModel& model, const Experiment& e);

@@ -4,9 +4,8 @@
 #ifndef STRIDE_IDENT_SIGNAL_SCALING_H_
 #define STRIDE_IDENT_SIGNAL_SCALING_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "stride/engine/state_space_model.h"
 #include "stride/ident/po_moesp.h"
@@ -23,7 +22,8 @@ struct SignalScaling {
 SignalScaling ScalingOf(const std::vector<Experiment>& experiments);
 
 // (signal - mean) / scale for every input and output.
-std::vector<Experiment> Normalise(const std::vector<Experiment>& experiments, const SignalScaling& s);
+std::vector<Experiment> Normalise(const std::vector<Experiment>& experiments,
+                                  const SignalScaling& s);
 
 // A model identified on normalised signals, rewritten for deviations in physical units:
 // B <- B diag(1/su), C <- diag(sy) C, D <- diag(sy) D diag(1/su). A and the state are unchanged.

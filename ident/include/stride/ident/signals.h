@@ -4,10 +4,9 @@
 #ifndef STRIDE_IDENT_SIGNALS_H_
 #define STRIDE_IDENT_SIGNALS_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "stride/engine/walk_model.h"
 #include "stride/ident/clip.h"
@@ -37,15 +36,15 @@ Eigen::VectorXd GaitPhase(const Eigen::Ref<const Eigen::VectorXd>& lateral,
 // A clip's signals at its own frame rate, after anti-alias filtering.
 struct ClipSignals {
   std::string name, subject;
-  double fs = 0.0;               // Hz
-  Eigen::MatrixXd joints;        // N x 69: exp maps; joint 0 = pelvis rotation in the heading frame
-  Eigen::MatrixXd velocity;      // N x 3: pelvis velocity, heading frame (lateral, up, forward), m/s
-  Eigen::VectorXd height;        // N: pelvis height, m
-  Eigen::MatrixXd sway;          // N x 3: pelvis oscillation around the main path, heading frame, m
-  Eigen::VectorXd heading;       // N: yaw of the main path, radians
-  Eigen::VectorXd phase;         // N: gait phase, radians
-  double stride_hz = 0.0;        // from the pelvis
-  double speed = 0.0;            // mean speed along the main path, m/s
+  double fs = 0.0;           // Hz
+  Eigen::MatrixXd joints;    // N x 69: exp maps; joint 0 = pelvis rotation in the heading frame
+  Eigen::MatrixXd velocity;  // N x 3: pelvis velocity, heading frame (lateral, up, forward), m/s
+  Eigen::VectorXd height;    // N: pelvis height, m
+  Eigen::MatrixXd sway;      // N x 3: pelvis oscillation around the main path, heading frame, m
+  Eigen::VectorXd heading;   // N: yaw of the main path, radians
+  Eigen::VectorXd phase;     // N: gait phase, radians
+  double stride_hz = 0.0;    // from the pelvis
+  double speed = 0.0;        // mean speed along the main path, m/s
   int frames() const { return static_cast<int>(joints.rows()); }
 };
 
@@ -54,7 +53,7 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options);
 // One clip in the model's time base: inputs/outputs are built per subsystem from these rows.
 struct SampledClip {
   std::string name, subject;
-  std::vector<double> positions;  // native frame index of each model sample (fractional)
+  std::vector<double> positions;           // native frame index of each model sample (fractional)
   Eigen::MatrixXd joints, velocity, sway;  // rows: model samples
   Eigen::VectorXd height, phase;
   // Real-time scoring grid at options.rate_hz: native frame positions and the (fractional) model

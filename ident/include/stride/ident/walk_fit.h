@@ -19,9 +19,9 @@ namespace stride {
 
 struct FitOptions {
   ModelOptions model;
-  std::map<std::string, int> orders;   // per subsystem; missing names take DefaultOrders()
-  std::map<std::string, int> alphas;   // per subsystem; missing names take DefaultAlphas()
-  bool held_out = true;                // leave-one-subject-out evaluation
+  std::map<std::string, int> orders;  // per subsystem; missing names take DefaultOrders()
+  std::map<std::string, int> alphas;  // per subsystem; missing names take DefaultAlphas()
+  bool held_out = true;               // leave-one-subject-out evaluation
   // Called with a fraction in [0, 1] and what is being done.
   std::function<void(double, const std::string&)> progress;
 };
@@ -48,7 +48,7 @@ struct SubsystemIdent {
   MoespFactorisation factorisation;
   SignalScaling scaling;
   std::vector<Experiment> experiments;  // normalised training data (for B, D by least squares)
-  double stride_angle = 0.0;            // gait phase advance per sample (radians), for the oscillator
+  double stride_angle = 0.0;  // gait phase advance per sample (radians), for the oscillator
 };
 
 // Builds the factorisation of one subsystem (the expensive part).
@@ -60,7 +60,8 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n);
 
 // Fits every subsystem on all clips, and when opts.held_out runs leave-one-subject-out folds and
 // stores their figures in each subsystem's held_out map. `held_out` (optional) receives them.
-WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts, Evaluation* held_out);
+WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
+                       Evaluation* held_out);
 
 }  // namespace stride
 
