@@ -20,6 +20,7 @@ set(STRIDE_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-unused-parameter)
 include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(TinyGLTF REQUIRED)
 
 add_subdirectory(engine)
 add_subdirectory(ident)
@@ -39,6 +40,7 @@ configure_package_config_file(cmake/StrideConfig.cmake.in
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Stride)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/StrideConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
+install(FILES assets/default_model.json DESTINATION ${CMAKE_INSTALL_DATADIR}/stride)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/StrideConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/StrideConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Stride)

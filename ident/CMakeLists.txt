@@ -8,6 +8,7 @@ add_library(ident STATIC
   src/walk_fit.cc
   src/evaluate.cc
   src/sysid_csv.cc
+  src/gait_report.cc
 )
 add_library(stride::ident ALIAS ident)
 set_target_properties(ident PROPERTIES OUTPUT_NAME stride_ident POSITION_INDEPENDENT_CODE ON)
@@ -19,10 +20,12 @@ target_compile_definitions(ident PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
 target_compile_options(ident PRIVATE ${STRIDE_WARNINGS})
 
 # The command-line tool.
-add_executable(stride tools/stride_main.cc)
+add_executable(stride tools/stride_main.cc tools/synth_command.cc)
 target_link_libraries(stride PRIVATE ident nlohmann_json::nlohmann_json)
 target_compile_options(stride PRIVATE ${STRIDE_WARNINGS})
-target_compile_definitions(stride PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(stride PRIVATE STRIDE_VERSION="${PROJECT_VERSION}"
+  STRIDE_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets"
+  STRIDE_INSTALL_ASSETS="${CMAKE_INSTALL_FULL_DATADIR}/stride")
 
 install(TARGETS ident EXPORT StrideTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS stride RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -148,6 +148,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"slope", m.cadence.slope},
                   {"min_speed", m.cadence.min_speed},
                   {"max_speed", m.cadence.max_speed}};
+  j["toe_floor_height"] = m.toe_floor_height;
   json subs = json::array();
   for (const Subsystem& s : m.subsystems) {
     subs.push_back({{"name", s.name},
@@ -168,6 +169,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                     {"noise_var", VectorJson(s.noise_var)},
                     {"singular_values", VectorJson(s.singular_values)},
                     {"radius_before", s.radius_before},
+                    {"reference_state", VectorJson(s.reference_state)},
                     {"held_out", s.held_out}});
   }
   j["subsystems"] = subs;
@@ -232,6 +234,11 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.cadence.slope = Number(Field(c, "slope", "cadence"), "cadence.slope");
     m.cadence.min_speed = Number(Field(c, "min_speed", "cadence"), "cadence.min_speed");
     m.cadence.max_speed = Number(Field(c, "max_speed", "cadence"), "cadence.max_speed");
+    if (j.contains("toe_floor_height")) {
+      m.toe_floor_height = Number(j["toe_floor_height"], "toe_floor_height");
+      if (!(m.toe_floor_height > -0.5 && m.toe_floor_height < 0.5))
+        throw SchemaError("toe_floor_height: expected metres between -0.5 and 0.5");
+    }
     const json& subs = Field(j, "subsystems", "file");
     if (!subs.is_array()) throw SchemaError("subsystems: expected an array");
     for (size_t i = 0; i < subs.size(); ++i) {
@@ -260,6 +267,12 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
       sub.noise_var = Vector(Field(s, "noise_var", ws), ws + ".noise_var");
       sub.singular_values = Vector(Field(s, "singular_values", ws), ws + ".singular_values");
       sub.radius_before = Number(Field(s, "radius_before", ws), ws + ".radius_before");
+      if (s.contains("reference_state")) {
+        sub.reference_state = Vector(s["reference_state"], ws + ".reference_state");
+        if (sub.reference_state.size() != 0 && sub.reference_state.size() != sub.model.order())
+          throw SchemaError(ws + ".reference_state: expected " + std::to_string(sub.model.order()) +
+                            " numbers (the order)");
+      }
       const json& ho = Field(s, "held_out", ws);
       if (!ho.is_object()) throw SchemaError(ws + ".held_out: expected an object");
       for (auto it = ho.begin(); it != ho.end(); ++it) {

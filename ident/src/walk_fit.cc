@@ -82,6 +82,28 @@ CadenceRelation FitCadence(const TrainingData& d) {
   return c;
 }
 
+// Median over clips and toes of the toe joint's 5th-percentile height (the floor is y = 0).
+double ToeFloorHeight(const std::vector<Clip>& clips) {
+  std::vector<double> per_clip;
+  WorldPose world;
+  for (const Clip& c : clips) {
+    for (int toe : {JointIndex("LeftToeBase"), JointIndex("RightToeBase")}) {
+      std::vector<double> h;
+      for (const Pose& p : c.frames) {
+        ForwardKinematics(c.skeleton, p, &world);
+        h.push_back(world.position[toe].y());
+      }
+      if (h.empty()) continue;
+      const size_t k = h.size() / 20;
+      std::nth_element(h.begin(), h.begin() + k, h.end());
+      per_clip.push_back(h[k]);
+    }
+  }
+  if (per_clip.empty()) return 0.03;
+  std::sort(per_clip.begin(), per_clip.end());
+  return per_clip[per_clip.size() / 2];
+}
+
 }  // namespace
 
 std::map<std::string, int> DefaultOrders() {
@@ -187,9 +209,11 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
   SimState state;
   state.Reset(model);
   Eigen::VectorXd yhat(p);
+  std::vector<Eigen::VectorXd> starts;
   for (const Experiment& e : ident->experiments) {
     const int t_count = static_cast<int>(e.y.rows());
     state.x = InitialState(model, e);
+    starts.push_back(state.x);
     Eigen::MatrixXd resid(t_count, p);
     for (int t = 0; t < t_count; ++t) {
       state_sum += state.x;
@@ -203,6 +227,31 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
     count += t_count;
   }
   const Eigen::ArrayXd sy2 = ident->scaling.output_scale.array().square();
+  sub.reference_state.resize(0);
+  if (sub.kind == SubsystemKind::kOscillator && !starts.empty()) {
+    // Align each trial's start with the first one by advancing it along the cycle (A^k), then
+    // average: a typical point of the limit cycle, with the harmonics in their usual phases.
+    const Eigen::VectorXd& ref = starts.front();
+    Eigen::VectorXd sum = Eigen::VectorXd::Zero(n);
+    double norm_sum = 0.0;
+    const int period = std::max(2, static_cast<int>(std::lround(kTwoPi / ident->stride_angle)));
+    for (const Eigen::VectorXd& x0 : starts) {
+      Eigen::VectorXd x = x0, best = x0;
+      double best_score = -1e300;
+      for (int k = 0; k < period; ++k) {
+        const double score = x.dot(ref) / std::max(x.norm() * ref.norm(), 1e-300);
+        if (score > best_score) {
+          best_score = score;
+          best = x;
+        }
+        x = model.A * x;
+      }
+      sum += best;
+      norm_sum += x0.norm();
+    }
+    // The average's direction with the trials' mean amplitude (averaging alone shrinks it).
+    sub.reference_state = sum.normalized() * (norm_sum / starts.size());
+  }
   sub.state_mean = state_sum / count;
   sub.state_cov = state_sq / count - sub.state_mean * sub.state_mean.transpose();
   sub.state_cov.diagonal().array() += 1e-6 * std::max(sub.state_cov.trace() / n, 1e-12);
@@ -241,6 +290,7 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
     }
   }
   model.cadence = FitCadence(data);
+  model.toe_floor_height = ToeFloorHeight(clips);
   model.subsystems = FitSubsystems(data, opts, [&](const std::string& n) { report("fit " + n); });
   // Leave one subject out: fit on the others, score on the subject's clips.
   Evaluation eval;

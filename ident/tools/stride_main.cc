@@ -16,12 +16,16 @@
 #include "stride/ident/evaluate.h"
 #include "stride/ident/sysid_csv.h"
 #include "stride/ident/walk_fit.h"
+#include "cli_util.h"
+
+int CmdSynth(const std::vector<std::string>& args);
 
 namespace {
 
 using nlohmann::json;
 using stride::Evaluation;
 using stride::Scores;
+using namespace stride_cli;  // NOLINT: the tool's own helpers
 
 constexpr const char* kUsage =
     "stride " STRIDE_VERSION
@@ -32,6 +36,9 @@ constexpr const char* kUsage =
     "  stride eval --model MODEL [--json] CLIPS... score a model on BVH clips\n"
     "  stride sysid --order N --alpha K [--json] EXPERIMENT.csv...\n"
     "                                              multi-experiment PO-MOESP on CSV data\n"
+    "  stride synth --path FILE|preset:NAME --out FILE.glb|.gltf|.bvh [options]\n"
+    "                                              walk a path and export the walk\n"
+    "  stride synth --report                       gait realism against the mocap\n"
     "  stride COMMAND --help                       options of one command\n";
 
 constexpr const char* kFitUsage =
@@ -69,67 +76,6 @@ constexpr const char* kSysidUsage =
     "  column gives an autonomous model. Prints A, B, C, D, the singular values and each\n"
     "  experiment's simulation fit % (x0 by least squares).\n";
 
-int Fail(const std::string& msg) {
-  std::cerr << "stride: " << msg << "\n";
-  return 2;
-}
-
-bool ParseInt(const std::string& s, int* v) {
-  char* end = nullptr;
-  const long x = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || x < -1000000 || x > 1000000) return false;
-  *v = static_cast<int>(x);
-  return true;
-}
-
-bool ParseDouble(const std::string& s, double* v) {
-  char* end = nullptr;
-  *v = std::strtod(s.c_str(), &end);
-  return !s.empty() && *end == '\0' && std::isfinite(*v);
-}
-
-// Expands folders into their .bvh files (sorted).
-std::vector<std::string> ExpandClips(const std::vector<std::string>& args) {
-  std::vector<std::string> out;
-  for (const std::string& a : args) {
-    std::error_code ec;
-    if (std::filesystem::is_directory(a, ec)) {
-      std::vector<std::string> files;
-      for (const auto& e : std::filesystem::directory_iterator(a)) {
-        if (e.path().extension() == ".bvh" || e.path().extension() == ".BVH")
-          files.push_back(e.path().string());
-      }
-      std::sort(files.begin(), files.end());
-      out.insert(out.end(), files.begin(), files.end());
-    } else {
-      out.push_back(a);
-    }
-  }
-  return out;
-}
-
-bool LoadClips(const std::vector<std::string>& paths, const stride::JointMap& map, double scale,
-               std::vector<stride::Clip>* clips, std::string* error) {
-  for (const std::string& p : paths) {
-    stride::Clip c;
-    if (!stride::LoadClip(p, map, scale, &c, error)) return false;
-    if (c.report.tpose_frames + c.report.zero_frames > 0) {
-      std::cerr << "  " << c.name << ": " << c.report.Describe() << "\n";
-    }
-    clips->push_back(std::move(c));
-  }
-  return true;
-}
-
-std::string Num(double v, int prec = 1) {
-  if (!std::isfinite(v)) return "-";
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
-
 void PrintTable(const Evaluation& e, std::ostream& out) {
   char line[256];
   std::snprintf(line, sizeof line, "%-11s | %28s | %28s\n", "", "measured inputs",
@@ -166,23 +112,6 @@ json ChainsJson(const std::map<std::string, stride::SubsystemScores>& m) {
     j[name] = {{"measured", ScoresJson(sc.measured)}, {"cascade", ScoresJson(sc.cascade)}};
   return j;
 }
-
-class ProgressBar {
- public:
-  explicit ProgressBar(bool on) : on_(on) {}
-  void operator()(double f, const std::string& what) {
-    if (!on_) return;
-    const int width = 30, filled = static_cast<int>(std::round(f * width));
-    std::fprintf(stderr, "\r[%s%s] %3d%% %-40.40s", std::string(filled, '#').c_str(),
-                 std::string(width - filled, ' ').c_str(), static_cast<int>(std::round(100 * f)),
-                 what.c_str());
-    if (f >= 1.0) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
-  }
-
- private:
-  bool on_;
-};
 
 int CmdFit(const std::vector<std::string>& args) {
   stride::FitOptions opts;
@@ -473,6 +402,7 @@ int main(int argc, char** argv) {
   if (cmd == "fit") return CmdFit(args);
   if (cmd == "eval") return CmdEval(args);
   if (cmd == "sysid") return CmdSysid(args);
+  if (cmd == "synth") return CmdSynth(args);
   std::cerr << "stride: unknown command '" << cmd << "'\n" << kUsage;
   return 2;
 }

@@ -47,6 +47,9 @@ struct Subsystem {
   Eigen::VectorXd noise_var;               // output residual variance on training data
   Eigen::VectorXd singular_values;         // whole spectrum (for plots)
   double radius_before = 0.0;              // spectral radius of A as identified, before stabilising
+  // A typical state on the oscillator's limit cycle (training trials aligned in phase and
+  // averaged): where synthesis starts the autonomous model. Empty for driven subsystems.
+  Eigen::VectorXd reference_state;
   std::map<std::string, double> held_out;  // leave-one-subject-out figures of `stride fit`
   int order() const { return model.order(); }
 };
@@ -64,6 +67,9 @@ struct WalkModel {
   ModelOptions options;
   std::vector<Subsystem> subsystems;
   CadenceRelation cadence;
+  // Height of the toe joints above the floor when planted: the median over the training clips of
+  // each toe's 5th-percentile height, metres. Synthesis puts the ground under the feet with it.
+  double toe_floor_height = 0.03;
   std::vector<std::string> clips;  // provenance: training clip names
   std::string program_version;
 

@@ -1,0 +1,96 @@
+// Composite cubic Bezier paths on the ground plane (x, z), their arc-length parameterisation, the
+// versioned path file, and the built-in presets. The path plays the role of the main path X-bar of
+// the paper: the pelvis follows it, and the oscillator adds the sway around it.
+#ifndef STRIDE_ENGINE_BEZIER_PATH_H_
+#define STRIDE_ENGINE_BEZIER_PATH_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace stride {
+
+inline constexpr int kPathFileVersion = 1;
+
+// One anchor with its two tangent handles (absolute ground positions, metres). A smooth point
+// keeps its handles collinear (C1 where the handle lengths match); a corner breaks them apart.
+struct PathPoint {
+  Eigen::Vector2d anchor = Eigen::Vector2d::Zero();
+  Eigen::Vector2d handle_in = Eigen::Vector2d::Zero();   // towards the previous anchor
+  Eigen::Vector2d handle_out = Eigen::Vector2d::Zero();  // towards the next anchor
+  bool corner = false;
+};
+
+// The editable path. Ground coordinates are (x, z) of a Y-up world.
+struct BezierPath {
+  std::vector<PathPoint> points;
+  bool closed = false;
+  int segments() const;
+  // Segment i as its four control points.
+  void Segment(int i, Eigen::Vector2d p[4]) const;
+};
+
+// Largest coordinate accepted, metres.
+inline constexpr double kMaxPathCoordinate = 10000.0;
+// Shortest path that can be walked, metres.
+inline constexpr double kMinPathLength = 0.05;
+
+// True when the path can be walked: at least two anchors, finite coordinates within
+// kMaxPathCoordinate, and a length of at least kMinPathLength. `why` says what is wrong.
+bool ValidatePath(const BezierPath& path, std::string* why);
+
+// A smooth path through `anchors` (Catmull-Rom tangents turned into Bezier handles).
+BezierPath SmoothPathThrough(const std::vector<Eigen::Vector2d>& anchors, bool closed);
+
+// Recomputes the handles of point i from its neighbours (as SmoothPathThrough does).
+void AutoHandles(BezierPath* path, int i);
+
+// Names of the presets: line, circle, s-curve, figure-eight.
+const std::vector<std::string>& PathPresetNames();
+// A preset by name; false if there is no such preset.
+bool PathPreset(const std::string& name, BezierPath* path);
+
+// Where the path is at one arc length.
+struct PathSample {
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();
+  Eigen::Vector2d tangent = Eigen::Vector2d::UnitY();  // unit, ground plane
+  double heading = 0.0;  // yaw of the tangent: atan2(tangent.x, tangent.z), radians
+};
+
+// Arc-length table of a validated path. Immutable; Sample never allocates.
+class ArcLengthPath {
+ public:
+  ArcLengthPath() = default;
+  // Builds the table; returns false (and stays empty) when the path fails ValidatePath.
+  bool Build(const BezierPath& path, std::string* why);
+  double length() const { return length_; }
+  bool closed() const { return closed_; }
+  bool empty() const { return s_.empty(); }
+  // The sample at arc length s: clamped to [0, length] on an open path, wrapped on a closed one.
+  // Headings are continuous along the table (no jump of 2*pi within one lap).
+  PathSample Sample(double s) const;
+  // Polyline of the path for drawing (the table's points).
+  const std::vector<Eigen::Vector2d>& polyline() const { return points_; }
+
+ private:
+  std::vector<double> s_;                  // cumulative arc length at each table point
+  std::vector<Eigen::Vector2d> points_;    // positions
+  std::vector<Eigen::Vector2d> tangents_;  // unit tangents
+  std::vector<double> headings_;           // unwrapped yaw
+  double length_ = 0.0;
+  bool closed_ = false;
+};
+
+// Path files: JSON {"format": "stride-path", "version": 1, "closed": bool, "points": [{"anchor":
+// [x, z], "in": [x, z], "out": [x, z], "corner": bool}, ...]}. Errors name the file, the line
+// and what was expected.
+bool ParsePath(const std::string& text, const std::string& source, BezierPath* path,
+               std::string* error);
+bool LoadPath(const std::string& filename, BezierPath* path, std::string* error);
+std::string PathToJson(const BezierPath& path);
+// Atomic write (temporary file, then rename).
+bool SavePath(const BezierPath& path, const std::string& filename, std::string* error);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_BEZIER_PATH_H_

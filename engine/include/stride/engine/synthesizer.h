@@ -1,0 +1,88 @@
+// The locomotion synthesizer: a path goes in, a full-body walk comes out. Per model step it takes
+// the main path X-bar at the current arc length, adds the oscillation X-tilde of the identified
+// autonomous model in the heading frame, and runs the cascade of the paper: SP -> pelvis rotation
+// -> legs and spine -> neck -> arms. The models step at their own rate; Walk::Sample serves any
+// display or export rate by slerp, then locks planted feet with two-bone leg IK.
+#ifndef STRIDE_ENGINE_SYNTHESIZER_H_
+#define STRIDE_ENGINE_SYNTHESIZER_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "stride/engine/bezier_path.h"
+#include "stride/engine/skeleton.h"
+#include "stride/engine/walk_model.h"
+
+namespace stride {
+
+struct SynthOptions {
+  double speed = 1.3;          // walking speed along the path, m/s (clamped to the model's range)
+  double duration = 0.0;       // seconds; 0: an open path once, a closed path one lap
+  double blend_seconds = 1.0;  // blend in from standing and out to standing (not identified)
+  bool foot_lock = true;       // lock planted feet with two-bone IK
+  bool stand_at_ends = true;   // false: steady walking from the first to the last frame
+  double start_arc = 0.0;      // arc length where the walk starts, metres
+};
+
+// One model step of a synthesized walk.
+struct WalkKey {
+  double time = 0.0;  // seconds from the start
+  double arc = 0.0;   // arc length of the main path, metres
+  double walk_weight = 1.0;  // 1 walking, 0 standing (the blend at the ends)
+  Eigen::Vector3d ground = Eigen::Vector3d::Zero();  // main path point under the pelvis (y = 0)
+  double heading = 0.0;                              // main path's yaw there, radians
+  Pose pose;                 // as the models give it (before foot locking)
+  // Foot locking (left, right): planted toe position and the weight of the lock.
+  std::array<Eigen::Vector3d, 2> lock_target{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  std::array<double, 2> lock_weight{0.0, 0.0};
+  std::array<bool, 2> contact{false, false};
+};
+
+// A synthesized walk: model-rate keys and what is needed to sample it at any time.
+struct Walk {
+  Skeleton skeleton;
+  std::vector<WalkKey> keys;
+  double duration = 0.0;       // seconds
+  double step_seconds = 0.0;   // real time of one model step while walking
+  double speed = 0.0;          // after clamping, m/s
+  double stride_hz = 0.0;      // from the model's cadence relation at that speed
+  double distance = 0.0;       // walked along the path, metres
+  double toe_floor = 0.03;     // toe joint height when planted, metres (ground at y = 0)
+  bool foot_lock = true;
+  std::vector<std::string> messages;  // e.g. "speed clamped to ..."
+  int steps() const { return static_cast<int>(keys.size()); }
+  // The pose at time t (clamped to [0, duration]): slerp between the bracketing keys, then foot
+  // locking and ground clamping if foot_lock. Never allocates.
+  void Sample(double t, Pose* pose) const;
+  // Same without foot locking (for reports: "without locking").
+  void SampleUnlocked(double t, Pose* pose) const;
+  // The main path's point and heading at time t (the root motion of an in-place export).
+  void SampleGround(double t, Eigen::Vector3d* ground, double* heading) const;
+  // The walk's time span [0, duration] in `fps` frames: frame count of a sampled export.
+  int FrameCount(double fps) const;
+};
+
+// Synthesizes a walk along `path`. Returns false with `error` set when the model lacks a
+// subsystem, the path cannot be walked (see ValidatePath) or the options are not numbers.
+// `progress` (optional) gets a fraction in [0, 1].
+bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthOptions& options,
+                    Walk* walk, std::string* error,
+                    const std::function<void(double)>& progress = nullptr);
+
+// Two-bone IK on one leg (hip, knee, ankle joints given by the chain of the toe joint): moves the
+// hip and knee so that the toe joint reaches `toe_target` while the foot keeps its world
+// orientation. `world` must be FK of `pose`; it is updated. Returns false when the target is out
+// of reach (the leg is then stretched toward it).
+bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& toe_target,
+                Pose* pose, WorldPose* world);
+
+// Standing pose of a model: the mean pose of every chain, pelvis upright in the heading frame.
+void StandingPose(const WalkModel& model, Pose* pose);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_SYNTHESIZER_H_

@@ -1,0 +1,206 @@
+#include "stride/engine/gait_metrics.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "stride/engine/exp_map.h"
+
+namespace stride {
+
+namespace {
+
+constexpr double kRadToDeg = 57.29577951308232;
+constexpr int kToes[2] = {4, 8};
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * v.size()));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+// Angle between two vectors, degrees.
+double Between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return kRadToDeg * std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// Forward swing of a bone vector in the pelvis' heading frame (sagittal plane), degrees.
+double Swing(const Eigen::Vector3d& v, const Eigen::Quaterniond& pelvis) {
+  const Eigen::Vector3d fwd3 = pelvis * Eigen::Vector3d::UnitZ();
+  const double yaw = std::atan2(fwd3.x(), fwd3.z());
+  const Eigen::Vector3d h =
+      Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitY()) * v;  // into the heading frame
+  return kRadToDeg * std::atan2(h.z(), -h.y());
+}
+
+// Lag (in samples, 0..period-1) maximising the correlation of a(t) and b(t + lag).
+double BestLag(const std::vector<double>& a, const std::vector<double>& b, int lo, int hi) {
+  const int n = static_cast<int>(a.size());
+  std::vector<double> corr;
+  for (int lag = lo; lag <= hi; ++lag) {
+    double s = 0.0;
+    int count = 0;
+    for (int t = 0; t + lag < n; ++t) {
+      s += a[t] * b[t + lag];
+      ++count;
+    }
+    if (count < n / 3) break;
+    corr.push_back(s / count);
+  }
+  if (corr.empty()) return lo;
+  const double top = *std::max_element(corr.begin(), corr.end());
+  // The first local maximum within 90 % of the highest (not a multiple of the period).
+  for (size_t i = 0; i < corr.size(); ++i) {
+    const bool peak = (i == 0 || corr[i] >= corr[i - 1]) &&
+                      (i + 1 == corr.size() || corr[i] >= corr[i + 1]);
+    if (peak && corr[i] >= 0.9 * top) {
+      // Parabolic refinement around the peak.
+      if (i > 0 && i + 1 < corr.size()) {
+        const double den = corr[i - 1] - 2 * corr[i] + corr[i + 1];
+        if (std::abs(den) > 1e-300) return lo + i + 0.5 * (corr[i - 1] - corr[i + 1]) / den;
+      }
+      return lo + static_cast<double>(i);
+    }
+  }
+  return lo;
+}
+
+std::vector<double> Centered(std::vector<double> v) {
+  double m = 0.0;
+  for (double x : v) m += x / v.size();
+  for (double& x : v) x -= m;
+  return v;
+}
+
+}  // namespace
+
+FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames,
+                               double fs) {
+  FootSkating out;
+  const int n = static_cast<int>(frames.size());
+  if (n < 3 || !(fs > 0)) return out;
+  const double leg = LegLength(skeleton);
+  const double scale = leg > 1e-6 ? kReferenceLegLength / leg : 1.0;
+  std::vector<Eigen::Vector3d> toe[2];
+  WorldPose world;
+  for (const Pose& p : frames) {
+    ForwardKinematics(skeleton, p, &world);
+    for (int f = 0; f < 2; ++f) toe[f].push_back(world.position[kToes[f]] * scale);
+  }
+  double per_foot[2] = {0.0, 0.0};
+  for (int f = 0; f < 2; ++f) {
+    std::vector<double> h(n);
+    for (int i = 0; i < n; ++i) h[i] = toe[f][i].y();
+    const double floor = Percentile(h, 0.05);
+    double sum = 0.0;
+    int count = 0;
+    for (int i = 1; i + 1 < n; ++i) {
+      if (h[i] > floor + kContactHeight) continue;
+      const Eigen::Vector3d d = (toe[f][i + 1] - toe[f][i - 1]) * (fs / 2.0);
+      sum += std::hypot(d.x(), d.z());
+      ++count;
+    }
+    per_foot[f] = count > 0 ? 100.0 * sum / count : 0.0;
+  }
+  out.left = per_foot[0];
+  out.right = per_foot[1];
+  out.mean = 0.5 * (out.left + out.right);
+  return out;
+}
+
+GaitMeasures MeasureGait(const Skeleton& skeleton, const std::vector<Pose>& frames, double fs,
+                         double toe_floor) {
+  GaitMeasures g;
+  const int n = static_cast<int>(frames.size());
+  if (n < 8 || !(fs > 0)) return g;
+  // Joints: hips 1/5, knees 2/6, ankles 3/7, toes 4/8, shoulders (arm) 16/20, elbows 17/21,
+  // hands 18/22.
+  const int hip[2] = {1, 5}, knee[2] = {2, 6}, ankle[2] = {3, 7}, toe[2] = {4, 8};
+  const int arm[2] = {16, 20}, elbow[2] = {17, 21}, hand[2] = {18, 22};
+  std::array<std::vector<double>, 2> hip_s, knee_a, ankle_a, shoulder_s, elbow_a;
+  WorldPose w;
+  double lowest = 1e300, travelled = 0.0;
+  Eigen::Vector3d prev_root = frames[0].root;
+  for (const Pose& p : frames) {
+    ForwardKinematics(skeleton, p, &w);
+    for (int s = 0; s < 2; ++s) {
+      const Eigen::Vector3d thigh = w.position[knee[s]] - w.position[hip[s]];
+      const Eigen::Vector3d shank = w.position[ankle[s]] - w.position[knee[s]];
+      const Eigen::Vector3d foot = w.position[toe[s]] - w.position[ankle[s]];
+      const Eigen::Vector3d upper = w.position[elbow[s]] - w.position[arm[s]];
+      const Eigen::Vector3d fore = w.position[hand[s]] - w.position[elbow[s]];
+      hip_s[s].push_back(Swing(thigh, w.rotation[0]));
+      knee_a[s].push_back(Between(thigh, shank));
+      ankle_a[s].push_back(Between(shank, foot));
+      shoulder_s[s].push_back(Swing(upper, w.rotation[0]));
+      elbow_a[s].push_back(Between(upper, fore));
+      lowest = std::min(lowest, w.position[toe[s]].y());
+    }
+    travelled += std::hypot(p.root.x() - prev_root.x(), p.root.z() - prev_root.z());
+    prev_root = p.root;
+  }
+  g.speed = travelled / ((n - 1) / fs);
+  auto range = [](const std::vector<double>& v) {
+    return Percentile(v, 0.95) - Percentile(v, 0.05);
+  };
+  const std::array<std::vector<double>, 2>* sets[5] = {&hip_s, &knee_a, &ankle_a, &shoulder_s,
+                                                       &elbow_a};
+  for (int r = 0; r < 5; ++r)
+    g.range_deg[r] = 0.5 * (range((*sets[r])[0]) + range((*sets[r])[1]));
+  // Cadence: the autocorrelation peak of the left hip swing between 0.6 and 2.2 s.
+  const std::vector<double> left = Centered(hip_s[0]), right = Centered(hip_s[1]);
+  const int lo = std::max(2, static_cast<int>(0.6 * fs));
+  const int hi = std::min(n / 2, static_cast<int>(2.2 * fs));
+  if (hi > lo) {
+    const double period = BestLag(left, left, lo, hi);
+    g.stride_hz = fs / period;
+    const double lag = BestLag(left, right, 0, static_cast<int>(period));
+    g.left_right_phase = std::fmod(lag / period, 1.0);
+  }
+  g.skating = MeasureFootSkating(skeleton, frames, fs);
+  g.penetration_cm = std::max(0.0, 100.0 * (toe_floor - lowest));
+  return g;
+}
+
+double AmplitudeDrift(const std::vector<Pose>& frames, double fs, double window_s,
+                      std::string* worst) {
+  const int win = static_cast<int>(window_s * fs);
+  const int n = static_cast<int>(frames.size());
+  if (win < 4 || n < 2 * win) return 0.0;
+  const int windows = n / win;
+  // Per window, per joint angle: standard deviation.
+  std::vector<std::array<double, 3 * kNumJoints>> sd(windows);
+  for (int wi = 0; wi < windows; ++wi) {
+    std::array<double, 3 * kNumJoints> sum{}, sq{};
+    std::array<Eigen::Vector3d, kNumJoints> prev;
+    for (int i = wi * win; i < (wi + 1) * win; ++i) {
+      for (int j = 1; j < kNumJoints; ++j) {  // the pelvis' yaw follows the path: leave it out
+        Eigen::Vector3d v = ExpMapFromQuat(frames[i].local[j]);
+        if (i > wi * win) v = ContinuousExpMap(v, prev[j]);
+        prev[j] = v;
+        for (int c = 0; c < 3; ++c) {
+          sum[3 * j + c] += v[c];
+          sq[3 * j + c] += v[c] * v[c];
+        }
+      }
+    }
+    for (int k = 0; k < 3 * kNumJoints; ++k) {
+      const double m = sum[k] / win;
+      sd[wi][k] = std::sqrt(std::max(0.0, sq[k] / win - m * m));
+    }
+  }
+  double drift = 0.0;
+  for (int k = 3; k < 3 * kNumJoints; ++k) {
+    if (sd[0][k] * kRadToDeg < 0.5) continue;
+    for (int wi = 1; wi < windows; ++wi) {
+      const double d = std::abs(sd[wi][k] - sd[0][k]) / sd[0][k];
+      if (d > drift) {
+        drift = d;
+        if (worst) *worst = std::string(kJointNames[k / 3]) + " axis " + "xyz"[k % 3];
+      }
+    }
+  }
+  return drift;
+}
+
+}  // namespace stride

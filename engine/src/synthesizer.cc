@@ -1,0 +1,410 @@
+#include "stride/engine/synthesizer.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "stride/engine/exp_map.h"
+#include "stride/engine/gait_inputs.h"
+#include "stride/engine/state_space_model.h"
+
+namespace stride {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+constexpr int kToes[2] = {4, 8};  // LeftToeBase, RightToeBase
+
+Eigen::Quaterniond Yaw(double psi) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
+}
+
+double SmoothStep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+// Integral of the smooth ramp from 0 to t (ramp time tb; a unit step when tb == 0).
+double RampIntegral(double t, double tb) {
+  if (t <= 0.0) return 0.0;
+  if (tb <= 0.0) return t;
+  if (t >= tb) return 0.5 * tb + (t - tb);
+  const double x = t / tb;
+  return tb * (x * x * x - 0.5 * x * x * x * x);
+}
+
+double Ramp(double t, double tb) { return tb <= 0.0 ? (t >= 0.0 ? 1.0 : 0.0) : SmoothStep(t / tb); }
+
+// One driven or autonomous subsystem while stepping: the model, its state, scratch vectors.
+struct Runner {
+  const Subsystem* sub = nullptr;
+  SimState state;
+  Eigen::VectorXd u, y;
+  void Init(const Subsystem& s, bool oscillator) {
+    sub = &s;
+    state.Reset(s.model);
+    if (oscillator && s.reference_state.size() == s.order()) {
+      state.x = s.reference_state;
+    } else if (s.state_mean.size() == s.order()) {
+      state.x = s.state_mean;
+    }
+    u.setZero(s.model.inputs());
+    y.setZero(s.model.outputs());
+  }
+  // Steps with the absolute input `u` already written; y becomes absolute.
+  void Run() {
+    if (u.size() > 0) u -= sub->input_mean;
+    Step(sub->model, &state, u, y);
+    y += sub->output_mean;
+  }
+};
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * v.size()));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+// Marks contacts of one foot on the keys and sets the plant of each contact interval.
+void FootLocks(std::vector<WalkKey>* keys, const std::vector<Eigen::Vector3d>& toe, int foot,
+               double dt, double speed, double toe_floor) {
+  const int n = static_cast<int>(keys->size());
+  std::vector<char> c(n, 0);
+  const double max_speed = std::max(0.3, 0.6 * speed);
+  for (int k = 0; k < n; ++k) {
+    const int a = std::max(0, k - 1), b = std::min(n - 1, k + 1);
+    const Eigen::Vector3d d = toe[b] - toe[a];
+    const double v = b > a ? std::hypot(d.x(), d.z()) / ((b - a) * dt) : 0.0;
+    c[k] = toe[k].y() < toe_floor + 0.04 && v < max_speed;
+  }
+  // Fill short gaps, then drop short contacts.
+  for (int k = 1; k + 2 < n; ++k) {
+    if (c[k - 1] && !c[k] && (c[k + 1] || c[k + 2])) c[k] = 1;
+  }
+  constexpr int kRamp = 3;
+  for (int k = 0; k < n;) {
+    if (!c[k]) {
+      ++k;
+      continue;
+    }
+    int e = k;
+    while (e + 1 < n && c[e + 1]) ++e;
+    if (e - k + 1 < 3) {
+      k = e + 1;
+      continue;
+    }
+    Eigen::Vector3d plant = Eigen::Vector3d::Zero();
+    for (int i = k; i <= e; ++i) plant += toe[i] / (e - k + 1);
+    plant.y() = toe_floor;
+    for (int i = std::max(0, k - kRamp); i <= std::min(n - 1, e + kRamp); ++i) {
+      const double w = i < k ? 1.0 - double(k - i) / (kRamp + 1)
+                             : (i > e ? 1.0 - double(i - e) / (kRamp + 1) : 1.0);
+      WalkKey& key = (*keys)[i];
+      if (i >= k && i <= e) key.contact[foot] = true;
+      if (w > key.lock_weight[foot]) {
+        key.lock_weight[foot] = w;
+        key.lock_target[foot] = plant;
+      }
+    }
+    k = e + 1;
+  }
+}
+
+}  // namespace
+
+void StandingPose(const WalkModel& model, Pose* pose) {
+  for (auto& q : pose->local) q.setIdentity();
+  pose->root.setZero();
+  for (const Subsystem& s : model.subsystems) {
+    if (s.kind == SubsystemKind::kOscillator) continue;
+    for (size_t j = 0; j < s.joints.size(); ++j) {
+      if (s.output_mean.size() < static_cast<Eigen::Index>(3 * (j + 1))) continue;
+      pose->local[s.joints[j]] = QuatFromExpMap(s.output_mean.segment<3>(3 * j));
+    }
+  }
+}
+
+bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& toe_target,
+                Pose* pose, WorldPose* world) {
+  const int foot = kJointParents[toe_joint];
+  const int knee = kJointParents[foot];
+  const int hip = kJointParents[knee];
+  const int pelvis = kJointParents[hip];
+  if (foot < 0 || knee < 0 || hip < 0 || pelvis < 0) return false;
+  const Eigen::Vector3d toe_offset = world->position[toe_joint] - world->position[foot];
+  const Eigen::Vector3d ankle_target = toe_target - toe_offset;
+  const Eigen::Quaterniond foot_world = world->rotation[foot];
+  const Eigen::Vector3d a = world->position[hip], b = world->position[knee],
+                        c = world->position[foot];
+  const double lab = (b - a).norm(), lcb = (c - b).norm();
+  if (lab < 1e-6 || lcb < 1e-6) return false;
+  const double want_dist = (ankle_target - a).norm();
+  const bool reachable = want_dist <= lab + lcb - 1e-6 && want_dist >= std::abs(lab - lcb);
+  const double lat = std::clamp(want_dist, std::abs(lab - lcb) + 1e-4, lab + lcb - 1e-4);
+  // Knee: set the interior angle so that |ankle - hip| = lat.
+  const double cos_want = std::clamp((lab * lab + lcb * lcb - lat * lat) / (2 * lab * lcb), -1.0, 1.0);
+  const double cos_cur = std::clamp((a - b).normalized().dot((c - b).normalized()), -1.0, 1.0);
+  const double delta = std::acos(cos_want) - std::acos(cos_cur);
+  Eigen::Vector3d axis = (b - a).cross(c - b);
+  if (axis.norm() < 1e-9) axis = world->rotation[knee] * Eigen::Vector3d::UnitX();
+  axis.normalize();
+  // Pick the sign that opens the angle the right way.
+  Eigen::Quaterniond knee_turn(Eigen::AngleAxisd(delta, axis));
+  {
+    const Eigen::Quaterniond other(Eigen::AngleAxisd(-delta, axis));
+    const double d1 = std::abs((b + knee_turn * (c - b) - a).norm() - lat);
+    const double d2 = std::abs((b + other * (c - b) - a).norm() - lat);
+    if (d2 < d1) knee_turn = other;
+  }
+  const Eigen::Vector3d c1 = b + knee_turn * (c - b);
+  // Hip: aim the leg at the target.
+  const Eigen::Quaterniond aim = Eigen::Quaterniond::FromTwoVectors(c1 - a, ankle_target - a);
+  const Eigen::Quaterniond hip_world = aim * world->rotation[hip];
+  const Eigen::Quaterniond knee_world = aim * knee_turn * world->rotation[knee];
+  pose->local[hip] = (world->rotation[pelvis].conjugate() * hip_world).normalized();
+  pose->local[knee] = (hip_world.conjugate() * knee_world).normalized();
+  pose->local[foot] = (knee_world.conjugate() * foot_world).normalized();
+  ForwardKinematics(skeleton, *pose, world);
+  return reachable;
+}
+
+int Walk::FrameCount(double fps) const {
+  if (!(fps > 0.0) || keys.empty()) return 0;
+  return static_cast<int>(std::floor(duration * fps + 1e-9)) + 1;
+}
+
+void Walk::SampleUnlocked(double t, Pose* pose) const {
+  if (keys.empty()) return;
+  if (!std::isfinite(t)) t = 0.0;
+  t = std::clamp(t, 0.0, duration);
+  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
+  const int last = static_cast<int>(keys.size()) - 1;
+  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
+  const int j = std::min(i + 1, last);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  const Pose& p = keys[i].pose;
+  const Pose& q = keys[j].pose;
+  for (int k = 0; k < kNumJoints; ++k) pose->local[k] = p.local[k].slerp(a, q.local[k]);
+  pose->root = (1 - a) * p.root + a * q.root;
+}
+
+void Walk::SampleGround(double t, Eigen::Vector3d* ground, double* heading) const {
+  if (keys.empty()) return;
+  t = std::isfinite(t) ? std::clamp(t, 0.0, duration) : 0.0;
+  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
+  const int last = static_cast<int>(keys.size()) - 1;
+  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
+  const int j = std::min(i + 1, last);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  *ground = (1 - a) * keys[i].ground + a * keys[j].ground;
+  *heading = (1 - a) * keys[i].heading + a * keys[j].heading;
+}
+
+void Walk::Sample(double t, Pose* pose) const {
+  SampleUnlocked(t, pose);
+  if (!foot_lock || keys.empty()) return;
+  t = std::isfinite(t) ? std::clamp(t, 0.0, duration) : 0.0;
+  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
+  const int last = static_cast<int>(keys.size()) - 1;
+  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
+  const int j = std::min(i + 1, last);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  WorldPose world;
+  ForwardKinematics(skeleton, *pose, &world);
+  for (int foot = 0; foot < 2; ++foot) {
+    const WalkKey& ki = keys[i];
+    const WalkKey& kj = keys[j];
+    const double w = (1 - a) * ki.lock_weight[foot] + a * kj.lock_weight[foot];
+    Eigen::Vector3d target = world.position[kToes[foot]];
+    if (w > 0.0) {
+      Eigen::Vector3d plant;
+      if (ki.lock_weight[foot] > 0 && kj.lock_weight[foot] > 0) {
+        plant = (1 - a) * ki.lock_target[foot] + a * kj.lock_target[foot];
+      } else {
+        plant = ki.lock_weight[foot] > 0 ? ki.lock_target[foot] : kj.lock_target[foot];
+      }
+      target = (1 - w) * target + w * plant;
+    }
+    target.y() = std::max(target.y(), toe_floor);
+    if ((target - world.position[kToes[foot]]).norm() > 1e-6)
+      SolveLegIk(skeleton, kToes[foot], target, pose, &world);
+  }
+}
+
+bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthOptions& options,
+                    Walk* walk, std::string* error, const std::function<void(double)>& progress) {
+  std::string dummy;
+  if (error == nullptr) error = &dummy;
+  const char* names[] = {"sp", "left_leg", "right_leg", "spine", "left_arm", "right_arm",
+                         "oscillator"};
+  const Subsystem* subs[7];
+  for (int i = 0; i < 7; ++i) {
+    subs[i] = model.Find(names[i]);
+    if (subs[i] == nullptr) {
+      *error = std::string("the model has no subsystem '") + names[i] + "'";
+      return false;
+    }
+  }
+  const Subsystem& spine = *subs[3];
+  const auto neck_it = std::find(spine.joints.begin(), spine.joints.end(), kNeckJoint);
+  if (neck_it == spine.joints.end()) {
+    *error = "the model's spine does not output the Neck joint";
+    return false;
+  }
+  const int neck_row = 3 * static_cast<int>(neck_it - spine.joints.begin());
+  if (!std::isfinite(options.speed) || !std::isfinite(options.duration) ||
+      !std::isfinite(options.blend_seconds) || !std::isfinite(options.start_arc) ||
+      options.duration < 0 || options.blend_seconds < 0) {
+    *error = "speed, duration and blend time must be finite numbers (duration and blend >= 0)";
+    return false;
+  }
+  ArcLengthPath arc;
+  if (!arc.Build(path, error)) return false;
+
+  Walk w;
+  w.skeleton = model.skeleton;
+  w.foot_lock = options.foot_lock;
+  w.toe_floor = model.toe_floor_height;
+  const double lo = model.cadence.min_speed, hi = model.cadence.max_speed;
+  w.speed = std::clamp(options.speed, lo, hi);
+  if (w.speed != options.speed) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "speed %.2f m/s is outside the training data (%.2f to %.2f m/s): using %.2f m/s",
+                  options.speed, lo, hi, w.speed);
+    w.messages.push_back(buf);
+  }
+  w.stride_hz = model.cadence.StrideFrequency(w.speed);
+  if (!(w.stride_hz > 0.2 && w.stride_hz < 5.0)) w.stride_hz = 0.9;
+  const int spp = model.options.samples_per_stride;
+  w.step_seconds = spp > 0 ? 1.0 / (w.stride_hz * spp) : 1.0 / model.options.rate_hz;
+  const double dt = w.step_seconds;
+  const double length = arc.length();
+  double tb = options.stand_at_ends ? options.blend_seconds : 0.0;
+  if (!arc.closed()) tb = std::min(tb, length / w.speed);
+  // Time at which walking has ended (the end of the ramp down).
+  const double walk_end = arc.closed() ? 0.0 : length / w.speed + tb;
+  double duration = options.duration > 0 ? options.duration : length / w.speed + tb;
+  duration = std::min(duration, 48.0 * 3600.0);
+  const double t_end = arc.closed() ? duration : std::min(duration, walk_end);
+  w.duration = duration;
+  if (!arc.closed() && options.duration > 0 && options.duration < walk_end) {
+    w.messages.push_back("the walk stops before the end of the path (--duration is shorter than the " +
+                         std::to_string(walk_end) + " s the path takes)");
+  }
+  auto speed_fraction = [&](double t) {
+    if (!options.stand_at_ends) return 1.0;
+    return Ramp(t, tb) - Ramp(t - (t_end - tb), tb);
+  };
+  auto distance = [&](double t) {
+    if (!options.stand_at_ends) return w.speed * t;
+    return w.speed * (RampIntegral(t, tb) - RampIntegral(t - (t_end - tb), tb));
+  };
+
+  Runner sp, legs[2], spine_r, arms[2], osc;
+  sp.Init(*subs[0], false);
+  legs[0].Init(*subs[1], false);
+  legs[1].Init(*subs[2], false);
+  spine_r.Init(spine, false);
+  arms[0].Init(*subs[4], false);
+  arms[1].Init(*subs[5], false);
+  osc.Init(*subs[6], true);
+  const ModelOptions& mo = model.options;
+  double h0 = LegLength(model.skeleton) * 1.05;
+  if (mo.velocity_inputs && subs[0]->input_mean.size() >= 4) h0 = subs[0]->input_mean[3];
+
+  Pose standing;
+  StandingPose(model, &standing);
+  const int steps = static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1;
+  w.keys.resize(steps);
+  // The oscillator runs one step ahead for a central difference of the sway.
+  Eigen::Vector3d sway_prev, sway_cur, sway_next;
+  osc.Run();
+  sway_cur = osc.y.head<3>();
+  osc.Run();
+  sway_next = osc.y.head<3>();
+  sway_prev = sway_cur - (sway_next - sway_cur);
+  PelvisFeatures f;
+  const Eigen::Vector3d no_neck = Eigen::Vector3d::Zero();
+  for (int k = 0; k < steps; ++k) {
+    WalkKey& key = w.keys[k];
+    key.time = std::min(k * dt, duration);
+    key.arc = distance(key.time);
+    key.walk_weight = std::clamp(speed_fraction(key.time), 0.0, 1.0);
+    const PathSample ps = arc.Sample(options.start_arc + key.arc);
+    const Eigen::Quaterniond heading = Yaw(ps.heading);
+    key.ground = Eigen::Vector3d(ps.position.x(), 0.0, ps.position.y());
+    key.heading = ps.heading;
+    // Inputs of steady walking at the chosen speed (the models never see a standing start).
+    f.velocity = Eigen::Vector3d(0.0, 0.0, w.speed) + (sway_next - sway_prev) / (2.0 * dt);
+    f.height = h0 + sway_cur.y();
+    f.phase = kTwoPi * k / std::max(spp, 1);
+    SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, sp.u);
+    sp.Run();
+    f.rotation = sp.y.head<3>();
+    Runner* driven[3] = {&legs[0], &legs[1], &spine_r};
+    for (Runner* r : driven) {
+      SubsystemInput(mo, SubsystemKind::kPelvisDriven, f, no_neck, r->u);
+      r->Run();
+    }
+    const Eigen::Vector3d neck = spine_r.y.segment<3>(neck_row);
+    for (Runner& r : arms) {
+      SubsystemInput(mo, SubsystemKind::kNeckDriven, f, neck, r.u);
+      r.Run();
+    }
+    // Assemble the pose: chains' joint rotations, pelvis in the world, blended with standing.
+    Pose walking;
+    walking.local[0] = heading * QuatFromExpMap(f.rotation);
+    for (Runner* r : {&legs[0], &legs[1], &spine_r, &arms[0], &arms[1]}) {
+      const std::vector<int>& joints = r->sub->joints;
+      for (size_t j = 0; j < joints.size(); ++j)
+        walking.local[joints[j]] = QuatFromExpMap(r->y.segment<3>(3 * j));
+    }
+    const double ww = key.walk_weight;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const Eigen::Quaterniond stand = j == 0 ? heading * standing.local[0] : standing.local[j];
+      key.pose.local[j] = stand.slerp(ww, walking.local[j]).normalized();
+    }
+    key.pose.root = Eigen::Vector3d(ps.position.x(), h0, ps.position.y()) + ww * (heading * sway_cur);
+    // Advance the oscillator.
+    sway_prev = sway_cur;
+    sway_cur = sway_next;
+    osc.Run();
+    sway_next = osc.y.head<3>();
+    if (progress && (k % 4096) == 0) progress(0.8 * k / steps);
+  }
+  w.distance = distance(duration);
+
+  // Ground: put the planted toes of steady walking, and of the standing pose, at toe_floor.
+  WorldPose world;
+  std::vector<double> toe_h[2];
+  for (const WalkKey& key : w.keys) {
+    if (key.walk_weight < 0.999) continue;
+    ForwardKinematics(w.skeleton, key.pose, &world);
+    for (int foot = 0; foot < 2; ++foot) toe_h[foot].push_back(world.position[kToes[foot]].y());
+  }
+  standing.root = Eigen::Vector3d(0.0, h0, 0.0);
+  ForwardKinematics(w.skeleton, standing, &world);
+  const double stand_offset =
+      w.toe_floor - std::min(world.position[kToes[0]].y(), world.position[kToes[1]].y());
+  const double walk_offset =
+      toe_h[0].empty() ? stand_offset
+                       : w.toe_floor - 0.5 * (Percentile(toe_h[0], 0.05) + Percentile(toe_h[1], 0.05));
+  for (WalkKey& key : w.keys) {
+    key.pose.root.y() += (1 - key.walk_weight) * stand_offset + key.walk_weight * walk_offset;
+  }
+  if (progress) progress(0.9);
+  // Foot contacts and plants on the keys.
+  std::vector<Eigen::Vector3d> toes[2];
+  for (int foot = 0; foot < 2; ++foot) toes[foot].resize(w.keys.size());
+  for (size_t k = 0; k < w.keys.size(); ++k) {
+    ForwardKinematics(w.skeleton, w.keys[k].pose, &world);
+    for (int foot = 0; foot < 2; ++foot) toes[foot][k] = world.position[kToes[foot]];
+  }
+  for (int foot = 0; foot < 2; ++foot) FootLocks(&w.keys, toes[foot], foot, dt, w.speed, w.toe_floor);
+  if (progress) progress(1.0);
+  *walk = std::move(w);
+  return true;
+}
+
+}  // namespace stride

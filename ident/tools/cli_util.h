@@ -1,0 +1,99 @@
+// Small helpers shared by the stride subcommands.
+#ifndef STRIDE_IDENT_TOOLS_CLI_UTIL_H_
+#define STRIDE_IDENT_TOOLS_CLI_UTIL_H_
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "stride/ident/clip.h"
+
+namespace stride_cli {
+
+inline int Fail(const std::string& msg) {
+  std::cerr << "stride: " << msg << "\n";
+  return 2;
+}
+
+inline bool ParseInt(const std::string& s, int* v) {
+  char* end = nullptr;
+  const long x = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || x < -1000000 || x > 1000000) return false;
+  *v = static_cast<int>(x);
+  return true;
+}
+
+inline bool ParseDouble(const std::string& s, double* v) {
+  char* end = nullptr;
+  *v = std::strtod(s.c_str(), &end);
+  return !s.empty() && *end == '\0' && std::isfinite(*v);
+}
+
+// Expands folders into their .bvh files (sorted).
+inline std::vector<std::string> ExpandClips(const std::vector<std::string>& args) {
+  std::vector<std::string> out;
+  for (const std::string& a : args) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(a, ec)) {
+      std::vector<std::string> files;
+      for (const auto& e : std::filesystem::directory_iterator(a)) {
+        if (e.path().extension() == ".bvh" || e.path().extension() == ".BVH")
+          files.push_back(e.path().string());
+      }
+      std::sort(files.begin(), files.end());
+      out.insert(out.end(), files.begin(), files.end());
+    } else {
+      out.push_back(a);
+    }
+  }
+  return out;
+}
+
+inline bool LoadClips(const std::vector<std::string>& paths, const stride::JointMap& map, double scale,
+               std::vector<stride::Clip>* clips, std::string* error) {
+  for (const std::string& p : paths) {
+    stride::Clip c;
+    if (!stride::LoadClip(p, map, scale, &c, error)) return false;
+    if (c.report.tpose_frames + c.report.zero_frames > 0) {
+      std::cerr << "  " << c.name << ": " << c.report.Describe() << "\n";
+    }
+    clips->push_back(std::move(c));
+  }
+  return true;
+}
+
+inline std::string Num(double v, int prec = 1) {
+  if (!std::isfinite(v)) return "-";
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool on) : on_(on) {}
+  void operator()(double f, const std::string& what) {
+    if (!on_) return;
+    const int width = 30, filled = static_cast<int>(std::round(f * width));
+    std::fprintf(stderr, "\r[%s%s] %3d%% %-40.40s", std::string(filled, '#').c_str(),
+                 std::string(width - filled, ' ').c_str(), static_cast<int>(std::round(100 * f)),
+                 what.c_str());
+    if (f >= 1.0) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  bool on_;
+};
+
+}  // namespace stride_cli
+
+#endif  // STRIDE_IDENT_TOOLS_CLI_UTIL_H_
