@@ -12,6 +12,7 @@ namespace stride {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
+constexpr double kPi = 3.14159265358979323846;
 constexpr int kToes[2] = {4, 8};  // LeftToeBase, RightToeBase
 
 Eigen::Quaterniond Yaw(double psi) {
@@ -66,8 +67,19 @@ double Percentile(std::vector<double> v, double q) {
 }
 
 // Marks contacts of one foot on the keys and sets the plant of each contact interval.
-void FootLocks(std::vector<WalkKey>* keys, const std::vector<Eigen::Vector3d>& toe, int foot,
-               double dt, double speed, double toe_floor) {
+// A toe target the leg can reach at a key: hip, ankle and toe positions of the animated pose.
+struct LegAtKey {
+  Eigen::Vector3d hip, ankle, toe;
+};
+
+bool Reachable(const LegAtKey& leg, const Eigen::Vector3d& toe_target, double leg_length) {
+  return (toe_target - (leg.toe - leg.ankle) - leg.hip).norm() <= 1.0 * leg_length;
+}
+
+void FootLocks(std::vector<WalkKey>* keys, const std::vector<LegAtKey>& legs, double leg_length,
+               int foot, double dt, double speed, double toe_floor) {
+  std::vector<Eigen::Vector3d> toe(legs.size());
+  for (size_t k = 0; k < legs.size(); ++k) toe[k] = legs[k].toe;
   const int n = static_cast<int>(keys->size());
   std::vector<char> c(n, 0);
   const double max_speed = std::max(0.3, 0.6 * speed);
@@ -93,9 +105,22 @@ void FootLocks(std::vector<WalkKey>* keys, const std::vector<Eigen::Vector3d>& t
       k = e + 1;
       continue;
     }
-    Eigen::Vector3d plant = Eigen::Vector3d::Zero();
-    for (int i = k; i <= e; ++i) plant += toe[i] / (e - k + 1);
-    plant.y() = toe_floor;
+    auto plant_of = [&](int a, int b) {
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      for (int i = a; i <= b; ++i) p += toe[i] / (b - a + 1);
+      p.y() = toe_floor;
+      return p;
+    };
+    Eigen::Vector3d plant = plant_of(k, e);
+    // Keep only the part of the contact where the leg can reach the plant.
+    const int k0 = k, e0 = e;
+    while (k <= e && !Reachable(legs[k], plant, leg_length)) ++k;
+    while (e >= k && !Reachable(legs[e], plant, leg_length)) --e;
+    if (e - k + 1 < 3) {
+      k = e0 + 1;
+      continue;
+    }
+    if (k != k0 || e != e0) plant = plant_of(k, e);
     for (int i = std::max(0, k - kRamp); i <= std::min(n - 1, e + kRamp); ++i) {
       const double w = i < k ? 1.0 - double(k - i) / (kRamp + 1)
                              : (i > e ? 1.0 - double(i - e) / (kRamp + 1) : 1.0);
@@ -106,7 +131,7 @@ void FootLocks(std::vector<WalkKey>* keys, const std::vector<Eigen::Vector3d>& t
         key.lock_target[foot] = plant;
       }
     }
-    k = e + 1;
+    k = e0 + 1;
   }
 }
 
@@ -125,7 +150,7 @@ void StandingPose(const WalkModel& model, Pose* pose) {
 }
 
 bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& toe_target,
-                Pose* pose, WorldPose* world) {
+                Pose* pose, WorldPose* world, bool keep_knee_side) {
   const int foot = kJointParents[toe_joint];
   const int knee = kJointParents[foot];
   const int hip = kJointParents[knee];
@@ -139,23 +164,47 @@ bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& 
   const double lab = (b - a).norm(), lcb = (c - b).norm();
   if (lab < 1e-6 || lcb < 1e-6) return false;
   const double want_dist = (ankle_target - a).norm();
-  const bool reachable = want_dist <= lab + lcb - 1e-6 && want_dist >= std::abs(lab - lcb);
-  const double lat = std::clamp(want_dist, std::abs(lab - lcb) + 1e-4, lab + lcb - 1e-4);
-  // Knee: set the interior angle so that |ankle - hip| = lat.
-  const double cos_want = std::clamp((lab * lab + lcb * lcb - lat * lat) / (2 * lab * lcb), -1.0, 1.0);
-  const double cos_cur = std::clamp((a - b).normalized().dot((c - b).normalized()), -1.0, 1.0);
-  const double delta = std::acos(cos_want) - std::acos(cos_cur);
-  Eigen::Vector3d axis = (b - a).cross(c - b);
-  if (axis.norm() < 1e-9) axis = world->rotation[knee] * Eigen::Vector3d::UnitX();
-  axis.normalize();
-  // Pick the sign that opens the angle the right way.
-  Eigen::Quaterniond knee_turn(Eigen::AngleAxisd(delta, axis));
-  {
-    const Eigen::Quaterniond other(Eigen::AngleAxisd(-delta, axis));
-    const double d1 = std::abs((b + knee_turn * (c - b) - a).norm() - lat);
-    const double d2 = std::abs((b + other * (c - b) - a).norm() - lat);
-    if (d2 < d1) knee_turn = other;
+  // Knee: turn about its own x axis (the knee's flexion axis in the CMU skeleton) until
+  // |ankle - hip| = lat.
+  const Eigen::Vector3d axis = (world->rotation[knee] * Eigen::Vector3d::UnitX()).normalized();
+  auto dist = [&](double delta) {
+    return (b + Eigen::AngleAxisd(delta, axis) * (c - b) - a).norm();
+  };
+  // The knee straight (for this axis) is where the distance peaks; the knee bends forward from
+  // there (+x), so the solution is on that side, which keeps it continuous. Soft IK: as the target
+  // nears full reach, the distance eases toward it instead of snapping the leg straight.
+  constexpr int kScan = 96;
+  double straight = 0.0, reach = 0.0;
+  for (int i = -kScan / 2; i <= kScan / 2; ++i) {
+    const double x = 2.0 * kPi * i / kScan, d = dist(x);
+    if (d > reach) {
+      reach = d;
+      straight = x;
+    }
   }
+  for (double h = kPi / kScan; h > 1e-7; h *= 0.5) {  // refine the peak
+    for (double x : {straight - h, straight + h}) {
+      const double d = dist(x);
+      if (d > reach) {
+        reach = d;
+        straight = x;
+      }
+    }
+  }
+  const double soft = 0.97 * reach;
+  double goal = std::min(want_dist, reach);
+  // (Small corrections of the animated pose keep its reach: no easing there.)
+  if (!keep_knee_side && want_dist > soft)
+    goal = soft + (reach - soft) * (1.0 - std::exp(-(want_dist - soft) / (reach - soft)));
+  // dist falls from reach to its minimum on either side of straight.
+  const bool backward = keep_knee_side && straight > 0.0;  // the pose's knee is bent backwards
+  double x0 = straight, x1 = backward ? straight - kPi : straight + kPi;
+  for (int it = 0; it < 50; ++it) {
+    const double xm = 0.5 * (x0 + x1);
+    (dist(xm) > goal ? x0 : x1) = xm;
+  }
+  const double delta = 0.5 * (x0 + x1);
+  const Eigen::Quaterniond knee_turn(Eigen::AngleAxisd(delta, axis));
   const Eigen::Vector3d c1 = b + knee_turn * (c - b);
   // Hip: aim the leg at the target.
   const Eigen::Quaterniond aim = Eigen::Quaterniond::FromTwoVectors(c1 - a, ankle_target - a);
@@ -165,7 +214,7 @@ bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& 
   pose->local[knee] = (hip_world.conjugate() * knee_world).normalized();
   pose->local[foot] = (knee_world.conjugate() * foot_world).normalized();
   ForwardKinematics(skeleton, *pose, world);
-  return reachable;
+  return (world->position[toe_joint] - toe_target).norm() < 1e-4;
 }
 
 int Walk::FrameCount(double fps) const {
@@ -212,22 +261,33 @@ void Walk::Sample(double t, Pose* pose) const {
   WorldPose world;
   ForwardKinematics(skeleton, *pose, &world);
   for (int foot = 0; foot < 2; ++foot) {
+    const int toe = kToes[foot];
     const WalkKey& ki = keys[i];
     const WalkKey& kj = keys[j];
     const double w = (1 - a) * ki.lock_weight[foot] + a * kj.lock_weight[foot];
-    Eigen::Vector3d target = world.position[kToes[foot]];
     if (w > 0.0) {
+      // Lock: the leg solved onto the plant, blended in by the lock's weight (a pose blend, so
+      // that the leg returns exactly to the animation as the weight falls to 0).
       Eigen::Vector3d plant;
       if (ki.lock_weight[foot] > 0 && kj.lock_weight[foot] > 0) {
         plant = (1 - a) * ki.lock_target[foot] + a * kj.lock_target[foot];
       } else {
         plant = ki.lock_weight[foot] > 0 ? ki.lock_target[foot] : kj.lock_target[foot];
       }
-      target = (1 - w) * target + w * plant;
+      plant.y() = std::max(plant.y(), toe_floor);
+      Pose solved = *pose;
+      WorldPose solved_world = world;
+      SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false);
+      for (int joint = toe - 3; joint <= toe - 1; ++joint)
+        pose->local[joint] = pose->local[joint].slerp(w, solved.local[joint]);
+      ForwardKinematics(skeleton, *pose, &world);
     }
-    target.y() = std::max(target.y(), toe_floor);
-    if ((target - world.position[kToes[foot]]).norm() > 1e-6)
-      SolveLegIk(skeleton, kToes[foot], target, pose, &world);
+    // Ground: a toe never goes below its planted height.
+    if (world.position[toe].y() < toe_floor) {
+      Eigen::Vector3d target = world.position[toe];
+      target.y() = toe_floor;
+      SolveLegIk(skeleton, toe, target, pose, &world, true);
+    }
   }
 }
 
@@ -395,13 +455,21 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   }
   if (progress) progress(0.9);
   // Foot contacts and plants on the keys.
-  std::vector<Eigen::Vector3d> toes[2];
-  for (int foot = 0; foot < 2; ++foot) toes[foot].resize(w.keys.size());
+  std::vector<LegAtKey> leg_keys[2];
+  for (int foot = 0; foot < 2; ++foot) leg_keys[foot].resize(w.keys.size());
   for (size_t k = 0; k < w.keys.size(); ++k) {
     ForwardKinematics(w.skeleton, w.keys[k].pose, &world);
-    for (int foot = 0; foot < 2; ++foot) toes[foot][k] = world.position[kToes[foot]];
+    for (int foot = 0; foot < 2; ++foot) {
+      const int toe = kToes[foot], ankle = toe - 1, hip = toe - 3;
+      leg_keys[foot][k] = {world.position[hip], world.position[ankle], world.position[toe]};
+    }
   }
-  for (int foot = 0; foot < 2; ++foot) FootLocks(&w.keys, toes[foot], foot, dt, w.speed, w.toe_floor);
+  for (int foot = 0; foot < 2; ++foot) {
+    const int toe = kToes[foot];
+    const double leg_length =
+        w.skeleton.offsets[toe - 2].norm() + w.skeleton.offsets[toe - 1].norm();  // thigh + shank
+    FootLocks(&w.keys, leg_keys[foot], leg_length, foot, dt, w.speed, w.toe_floor);
+  }
   if (progress) progress(1.0);
   *walk = std::move(w);
   return true;

@@ -5,7 +5,8 @@ import path from 'node:path';
 import { createRequire } from 'node:module';
 
 const require = createRequire(import.meta.url);
-const validator = require(path.join(process.env.STRIDE_JS_MODULES || '../js/node_modules', 'gltf-validator'));
+const here = path.dirname(new URL(import.meta.url).pathname);
+const validator = require(path.join(process.env.STRIDE_JS_MODULES || path.join(here, '../js/node_modules'), 'gltf-validator'));
 
 let failed = false;
 for (const file of process.argv.slice(2)) {

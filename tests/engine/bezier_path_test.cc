@@ -1,0 +1,156 @@
+#include "stride/engine/bezier_path.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+namespace stride {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+ArcLengthPath Built(const BezierPath& p) {
+  ArcLengthPath a;
+  std::string why;
+  EXPECT_TRUE(a.Build(p, &why)) << why;
+  return a;
+}
+
+TEST(BezierPath, PresetsHaveTheirDocumentedSizes) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  EXPECT_NEAR(Built(p).length(), 10.0, 1e-3);
+  ASSERT_TRUE(PathPreset("circle", &p));
+  EXPECT_TRUE(p.closed);
+  EXPECT_NEAR(Built(p).length(), 2 * kPi * 3.0, 0.01);
+  // Every point of the circle lies within 2 mm of radius 3.
+  const ArcLengthPath c = Built(p);
+  for (double s = 0; s < c.length(); s += 0.1) EXPECT_NEAR(c.Sample(s).position.norm(), 3.0, 2e-3);
+  ASSERT_TRUE(PathPreset("s-curve", &p));
+  EXPECT_GT(Built(p).length(), 9.5);
+  EXPECT_LT(Built(p).length(), 10.5);
+  ASSERT_TRUE(PathPreset("figure-eight", &p));
+  const ArcLengthPath e = Built(p);
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (double s = 0; s < e.length(); s += 0.05) {
+    lo = lo.cwiseMin(e.Sample(s).position);
+    hi = hi.cwiseMax(e.Sample(s).position);
+  }
+  EXPECT_NEAR(hi.x() - lo.x(), 8.0, 0.05);
+  EXPECT_NEAR(hi.y() - lo.y(), 4.0, 0.05);
+  EXPECT_FALSE(PathPreset("spiral", &p));
+}
+
+TEST(BezierPath, ArcLengthIsUniformAndTangentsAreUnit) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("s-curve", &p));
+  const ArcLengthPath a = Built(p);
+  const double ds = 0.01;
+  for (double s = 0; s + ds < a.length(); s += 0.37) {
+    const PathSample x = a.Sample(s), y = a.Sample(s + ds);
+    EXPECT_NEAR((y.position - x.position).norm(), ds, 1e-4) << "at s = " << s;
+    EXPECT_NEAR(x.tangent.norm(), 1.0, 1e-9);
+    EXPECT_NEAR(x.heading, std::atan2(x.tangent.x(), x.tangent.y()) +
+                               2 * kPi * std::round((x.heading - std::atan2(x.tangent.x(),
+                                                                            x.tangent.y())) /
+                                                    (2 * kPi)),
+                1e-6);
+  }
+}
+
+TEST(BezierPath, ClosedPathsWrapAndTheHeadingKeepsTurning) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("circle", &p));
+  const ArcLengthPath a = Built(p);
+  const double L = a.length();
+  EXPECT_NEAR((a.Sample(0.3).position - a.Sample(0.3 + 2 * L).position).norm(), 0.0, 1e-9);
+  // Counter-clockwise seen from above (+y): heading decreases by 2 pi per lap.
+  EXPECT_NEAR(std::abs(a.Sample(L + 0.3).heading - a.Sample(0.3).heading), 2 * kPi, 1e-6);
+  // No jump in heading anywhere over three laps.
+  double prev = a.Sample(0).heading;
+  for (double s = 0.01; s < 3 * L; s += 0.01) {
+    const double h = a.Sample(s).heading;
+    EXPECT_LT(std::abs(h - prev), 0.05) << "at s = " << s;
+    prev = h;
+  }
+  // Open paths clamp.
+  ASSERT_TRUE(PathPreset("line", &p));
+  const ArcLengthPath l = Built(p);
+  EXPECT_NEAR(l.Sample(1e6).position.y(), 10.0, 1e-9);
+  EXPECT_NEAR(l.Sample(-5).position.y(), 0.0, 1e-9);
+}
+
+TEST(BezierPath, DegeneratePathsGetClearErrors) {
+  ArcLengthPath a;
+  std::string why;
+  BezierPath empty;
+  EXPECT_FALSE(a.Build(empty, &why));
+  EXPECT_NE(why.find("at least two points"), std::string::npos) << why;
+  EXPECT_FALSE(a.Build(SmoothPathThrough({{1, 1}}, false), &why));
+  EXPECT_FALSE(a.Build(SmoothPathThrough({{1, 1}, {1, 1}, {1, 1}}, false), &why));
+  EXPECT_NE(why.find("too short"), std::string::npos) << why;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(a.Build(SmoothPathThrough({{0, 0}, {nan, 1}}, false), &why));
+  EXPECT_NE(why.find("finite"), std::string::npos) << why;
+  EXPECT_FALSE(a.Build(SmoothPathThrough({{0, 0}, {1e9, 1}}, false), &why));
+  EXPECT_NE(why.find("beyond"), std::string::npos) << why;
+  EXPECT_TRUE(a.empty());
+  // Repeated points inside a path are harmless: no NaN anywhere.
+  ASSERT_TRUE(a.Build(SmoothPathThrough({{0, 0}, {0, 0}, {1, 1}, {1, 1}, {2, 0}}, false), &why))
+      << why;
+  for (double s = -1; s < a.length() + 1; s += 0.01) {
+    const PathSample x = a.Sample(s);
+    EXPECT_TRUE(x.position.allFinite() && x.tangent.allFinite() && std::isfinite(x.heading));
+  }
+  // A degenerate table samples to a finite default.
+  ArcLengthPath none;
+  EXPECT_TRUE(none.Sample(1.0).position.allFinite());
+}
+
+TEST(BezierPath, FileRoundTripAndErrors) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("figure-eight", &p));
+  p.points[2].corner = true;
+  BezierPath q;
+  std::string err;
+  ASSERT_TRUE(ParsePath(PathToJson(p), "mem", &q, &err)) << err;
+  ASSERT_EQ(q.points.size(), p.points.size());
+  EXPECT_EQ(q.closed, p.closed);
+  EXPECT_TRUE(q.points[2].corner);
+  for (size_t i = 0; i < p.points.size(); ++i) {
+    EXPECT_EQ(q.points[i].anchor, p.points[i].anchor);
+    EXPECT_EQ(q.points[i].handle_out, p.points[i].handle_out);
+  }
+  EXPECT_FALSE(ParsePath("{\"format\": \"stride-path\",\n \"version\": 1,\n \"points\": [1, }",
+                         "broken.json", &q, &err));
+  EXPECT_NE(err.find("broken.json:3"), std::string::npos) << err;
+  EXPECT_FALSE(ParsePath("{\"format\": \"other\"}", "f.json", &q, &err));
+  EXPECT_NE(err.find("stride-path"), std::string::npos) << err;
+  EXPECT_FALSE(ParsePath("{\"format\": \"stride-path\", \"version\": 9, \"points\": []}", "f.json",
+                         &q, &err));
+  EXPECT_NE(err.find("version"), std::string::npos) << err;
+  EXPECT_FALSE(ParsePath(
+      "{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": [0, \"a\"]}]}",
+      "f.json", &q, &err));
+  EXPECT_NE(err.find("points[0].anchor"), std::string::npos) << err;
+  // Anchors alone get smooth handles.
+  ASSERT_TRUE(ParsePath("{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": "
+                        "[0, 0]}, {\"anchor\": [0, 3]}, {\"anchor\": [2, 5]}]}",
+                        "f.json", &q, &err))
+      << err;
+  EXPECT_GT((q.points[1].handle_out - q.points[1].anchor).norm(), 0.1);
+  // Saving into a missing folder fails and leaves nothing.
+  const std::string bad = "/nonexistent-dir/p.json";
+  EXPECT_FALSE(SavePath(p, bad, &err));
+  EXPECT_FALSE(std::filesystem::exists(bad));
+  const std::string good = ::testing::TempDir() + "/stride_path_test.json";
+  ASSERT_TRUE(SavePath(p, good, &err)) << err;
+  ASSERT_TRUE(LoadPath(good, &q, &err)) << err;
+  EXPECT_EQ(q.points.size(), p.points.size());
+  EXPECT_FALSE(LoadPath("/nonexistent-dir/none.json", &q, &err));
+}
+
+}  // namespace
+}  // namespace stride

@@ -1,0 +1,215 @@
+#include "stride/engine/synthesizer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "stride/engine/exp_map.h"
+#include "stride/engine/gait_metrics.h"
+#include "stride/engine/model_file.h"
+
+namespace stride {
+namespace {
+
+const WalkModel& Model() {
+  static const WalkModel model = [] {
+    WalkModel m;
+    std::string err;
+    EXPECT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m,
+                              &err))
+        << err;
+    return m;
+  }();
+  return model;
+}
+
+Walk Synth(const std::string& preset, double speed, double duration, bool lock = true) {
+  BezierPath p;
+  EXPECT_TRUE(PathPreset(preset, &p));
+  SynthOptions o;
+  o.speed = speed;
+  o.duration = duration;
+  o.foot_lock = lock;
+  Walk w;
+  std::string err;
+  EXPECT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+  return w;
+}
+
+bool Finite(const Pose& p) {
+  if (!p.root.allFinite()) return false;
+  for (const auto& q : p.local)
+    if (!q.coeffs().allFinite() || std::abs(q.norm() - 1.0) > 1e-6) return false;
+  return true;
+}
+
+TEST(Synthesizer, EveryPresetGivesFinitePosesAndAnOpenPathEndsStandingAtItsEnd) {
+  for (const std::string& name : PathPresetNames()) {
+    const Walk w = Synth(name, 1.3, 0.0);
+    ASSERT_GT(w.steps(), 10) << name;
+    Pose p;
+    for (double t = 0; t <= w.duration; t += 1.0 / 30) {
+      w.Sample(t, &p);
+      ASSERT_TRUE(Finite(p)) << name << " at t = " << t;
+    }
+  }
+  const Walk line = Synth("line", 1.3, 0.0);
+  EXPECT_NEAR(line.distance, 10.0, 1e-6);
+  EXPECT_NEAR(line.keys.back().walk_weight, 0.0, 1e-9);
+  EXPECT_NEAR(line.keys.front().walk_weight, 0.0, 1e-9);
+  EXPECT_NEAR(line.keys.back().ground.z(), 10.0, 1e-3);
+  // Standing still at the end: the pelvis stops within the path's end +- sway.
+  EXPECT_NEAR(line.keys.back().pose.root.z(), 10.0, 0.1);
+  // Walking at the chosen speed in the middle.
+  const WalkKey& a = line.keys[line.steps() / 2 - 10];
+  const WalkKey& b = line.keys[line.steps() / 2 + 10];
+  EXPECT_NEAR((b.arc - a.arc) / (b.time - a.time), 1.3, 1e-6);
+}
+
+TEST(Synthesizer, CadenceFollowsTheModelsRelationAndSpeedIsClamped) {
+  for (double v : {1.0, 1.4, 1.8}) {
+    const Walk w = Synth("circle", v, 20.0);
+    EXPECT_NEAR(w.stride_hz, Model().cadence.StrideFrequency(v), 1e-12);
+    EXPECT_NEAR(w.step_seconds, 1.0 / (w.stride_hz * Model().options.samples_per_stride), 1e-12);
+    EXPECT_TRUE(w.messages.empty());
+  }
+  const Walk fast = Synth("circle", 9.0, 10.0);
+  EXPECT_NEAR(fast.speed, Model().cadence.max_speed, 1e-12);
+  ASSERT_EQ(fast.messages.size(), 1u);
+  EXPECT_NE(fast.messages[0].find("outside the training data"), std::string::npos);
+}
+
+TEST(Synthesizer, RejectsBadInputWithAMessage) {
+  BezierPath p;
+  Walk w;
+  std::string err;
+  SynthOptions o;
+  EXPECT_FALSE(SynthesizeWalk(Model(), p, o, &w, &err));
+  EXPECT_NE(err.find("two points"), std::string::npos) << err;
+  ASSERT_TRUE(PathPreset("line", &p));
+  o.speed = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(SynthesizeWalk(Model(), p, o, &w, &err));
+  EXPECT_NE(err.find("finite"), std::string::npos) << err;
+  WalkModel broken = Model();
+  broken.subsystems.pop_back();
+  EXPECT_FALSE(SynthesizeWalk(broken, p, SynthOptions(), &w, &err));
+  EXPECT_NE(err.find("oscillator"), std::string::npos) << err;
+  // Sampling far outside the walk, or at NaN, stays finite.
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, SynthOptions(), &w, &err)) << err;
+  Pose q;
+  w.Sample(-5.0, &q);
+  EXPECT_TRUE(Finite(q));
+  w.Sample(std::numeric_limits<double>::quiet_NaN(), &q);
+  EXPECT_TRUE(Finite(q));
+}
+
+TEST(Synthesizer, DisplayRateSamplesAreSmooth) {
+  const Walk w = Synth("s-curve", 1.3, 0.0);
+  Pose a, b;
+  w.Sample(0.0, &a);
+  double worst = 0.0;
+  std::string where;
+  for (double t = 1.0 / 240; t <= w.duration; t += 1.0 / 240) {
+    w.Sample(t, &b);
+    for (int j = 0; j < kNumJoints; ++j) {
+      const double d = GeodesicAngle(a.local[j], b.local[j]);
+      if (d > worst) {
+        worst = d;
+        where = std::string(kJointNames[j]) + " at t = " + std::to_string(t);
+      }
+    }
+    a = b;
+  }
+  // At 240 fps no joint turns more than 3 degrees from one frame to the next.
+  EXPECT_LT(worst * 57.2958, 3.0) << where;
+}
+
+TEST(Synthesizer, LegIkReachesTheTargetAndKeepsTheFootOrientation) {
+  const Walk w = Synth("line", 1.3, 0.0, false);
+  Pose p;
+  w.Sample(4.0, &p);
+  WorldPose world;
+  ForwardKinematics(w.skeleton, p, &world);
+  const Eigen::Quaterniond foot = world.rotation[3];
+  const Eigen::Vector3d target = world.position[4] + Eigen::Vector3d(0.03, 0.06, 0.02);
+  EXPECT_TRUE(SolveLegIk(w.skeleton, 4, target, &p, &world));
+  EXPECT_LT((world.position[4] - target).norm(), 1e-6);
+  EXPECT_LT(GeodesicAngle(world.rotation[3], foot), 1e-6);
+  // Out of reach: stretched toward it, reported.
+  EXPECT_FALSE(SolveLegIk(w.skeleton, 4, world.position[1] + Eigen::Vector3d(0, -3, 0), &p, &world));
+  EXPECT_TRUE(Finite(p));
+}
+
+TEST(Synthesizer, FootLockingHoldsPlantedToesAndReducesSkating) {
+  const Walk w = Synth("circle", 1.3, 30.0);
+  std::vector<Pose> locked, free;
+  Pose p;
+  for (double t = 2.0; t < 28.0; t += 1.0 / 30) {
+    w.Sample(t, &p);
+    locked.push_back(p);
+    w.SampleUnlocked(t, &p);
+    free.push_back(p);
+  }
+  const double with = MeasureFootSkating(w.skeleton, locked, 30).mean;
+  const double without = MeasureFootSkating(w.skeleton, free, 30).mean;
+  EXPECT_LT(with, 0.6 * without) << "with " << with << " cm/s, without " << without;
+  // Within a contact, the toe does not move: exactly where the leg reaches the plant, a few mm at
+  // most where soft IK eases a nearly straight leg.
+  int contact_keys = 0, exact = 0;
+  WorldPose a, b;
+  for (int k = 100; k + 1 < w.steps() - 100; ++k) {
+    const WalkKey& x = w.keys[k];
+    const WalkKey& y = w.keys[k + 1];
+    if (!(x.lock_weight[0] == 1.0 && y.lock_weight[0] == 1.0 && x.lock_target[0] == y.lock_target[0]))
+      continue;
+    ++contact_keys;
+    w.Sample(x.time, &p);
+    ForwardKinematics(w.skeleton, p, &a);
+    w.Sample(0.5 * (x.time + y.time), &p);
+    ForwardKinematics(w.skeleton, p, &b);
+    const double moved = (a.position[4] - b.position[4]).norm();
+    ASSERT_LT(moved, 5e-3) << "key " << k;
+    exact += moved < 1e-4;
+  }
+  EXPECT_GT(contact_keys, 50);
+  EXPECT_GT(exact, 0.6 * contact_keys) << exact << " of " << contact_keys;
+}
+
+TEST(Synthesizer, AnHourOnAClosedPathStaysBoundedWithFeetOnTheGround) {
+  const Walk w = Synth("figure-eight", 1.4, 3600.0);
+  ASSERT_GT(w.steps(), 90000);
+  double lowest = 1e9;
+  int window_start = 0;
+  double window_min = 1e9, worst_window_min = -1e9;
+  WorldPose world;
+  for (int k = 0; k < w.steps(); ++k) {
+    const WalkKey& key = w.keys[k];
+    ASSERT_TRUE(Finite(key.pose)) << "key " << k;
+    if (k % 7 != 0) continue;  // a subsample keeps the test quick; it still sees every stride
+    Pose p;
+    w.Sample(key.time, &p);
+    ForwardKinematics(w.skeleton, p, &world);
+    const double toe = std::min(world.position[4].y(), world.position[8].y());
+    lowest = std::min(lowest, toe);
+    window_min = std::min(window_min, toe);
+    if (key.time - w.keys[window_start].time > 10.0) {
+      worst_window_min = std::max(worst_window_min, window_min);
+      window_min = 1e9;
+      window_start = k;
+    }
+  }
+  // Never below the planted toe height (locking clamps to the ground), and in every 10 s some
+  // toe comes within 2 cm of it.
+  EXPECT_GE(lowest, w.toe_floor - 1e-6);
+  EXPECT_LT(worst_window_min, w.toe_floor + 0.02);
+  // The walk keeps its amplitude: drift of every joint angle within 10 % of the first minute's.
+  std::vector<Pose> keys;
+  for (const WalkKey& k : w.keys)
+    if (k.walk_weight >= 0.999) keys.push_back(k.pose);
+  std::string worst;
+  EXPECT_LT(AmplitudeDrift(keys, 1.0 / w.step_seconds, 60.0, &worst), 0.10) << worst;
+}
+
+}  // namespace
+}  // namespace stride
