@@ -20,6 +20,7 @@ stride_test(walk_fit_test ident/walk_fit_test.cc)
 stride_test(bezier_path_test engine/bezier_path_test.cc)
 stride_test(synthesizer_test engine/synthesizer_test.cc)
 stride_test(mannequin_test engine/mannequin_test.cc)
+stride_test(batch_synthesizer_test engine/batch_synthesizer_test.cc)
 stride_test(walk_export_test engine/walk_export_test.cc TinyGLTF::TinyGLTF)
 stride_test(gait_report_test ident/gait_report_test.cc)
 if(STRIDE_BUILD_SLICOT_CHECK)
@@ -53,3 +54,10 @@ endif()
 
 # Exports re-imported by the Khronos validator, three.js and Blender (tools from scripts/setup.sh).
 add_test(NAME export_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/export_test.sh $<TARGET_FILE:stride> ${PROJECT_SOURCE_DIR})
+
+# Synthesis and export benchmarks: build/tests/bench_synth
+if(benchmark_FOUND)
+  add_executable(bench_synth bench/bench_synth.cc)
+  target_link_libraries(bench_synth PRIVATE engine benchmark::benchmark)
+  target_compile_definitions(bench_synth PRIVATE STRIDE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

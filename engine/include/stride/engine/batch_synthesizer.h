@@ -1,0 +1,61 @@
+// Many characters walking at once: the same cascade as the synthesizer, for a crowd stepped
+// together, so that each subsystem's matrix-vector products become one matrix-matrix product per
+// step (single precision). Steady walking only (no blends, no foot locking); each step gives every
+// character's pose, its forward kinematics and the 23 skinning matrices.
+#ifndef STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
+#define STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
+
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "stride/engine/bezier_path.h"
+#include "stride/engine/mannequin.h"
+#include "stride/engine/walk_model.h"
+
+namespace stride {
+
+class BatchSynthesizer {
+ public:
+  // `count` characters spread along `path` (a closed path is walked round and round), each at a
+  // different point of its gait cycle. Returns false with `error` on a bad model or path.
+  bool Init(const WalkModel& model, const BezierPath& path, int count, double speed,
+            std::string* error);
+  // One model step for every character: cascade, FK, skinning matrices. Never allocates.
+  void Step();
+  int count() const { return count_; }
+  double step_seconds() const { return dt_; }
+  // Skinning matrices of character i after the last Step (column-major 4x4, 23 per character).
+  const Eigen::Matrix4f* SkinningMatrices(int i) const { return &skin_[i * kNumJoints]; }
+  // World position of joint j of character i.
+  Eigen::Vector3f JointPosition(int i, int j) const { return pos_[i * kNumJoints + j]; }
+
+ private:
+  struct Block {
+    Eigen::MatrixXf A, B, C, D;
+    Eigen::VectorXf u_mean, y_mean;
+    Eigen::MatrixXf X, Xn, U, Y;  // states, inputs, outputs: one column per character
+    std::vector<int> joints;
+  };
+  void InitBlock(const Subsystem& s, Block* b, bool oscillator);
+  static void Run(Block* b);
+
+  int count_ = 0;
+  double dt_ = 0.0, speed_ = 0.0, height_ = 0.0;
+  int neck_row_ = 0;
+  ArcLengthPath path_;
+  Skeleton skeleton_;
+  std::array<Eigen::Matrix4f, kNumJoints> inverse_bind_;
+  Block sp_, legs_[2], spine_, arms_[2], osc_;
+  Eigen::MatrixXf sway_prev_, sway_cur_;  // 3 x count
+  Eigen::MatrixXf path_inputs_;          // 4 x count: velocity and height
+  std::vector<double> arc_;
+  std::vector<Eigen::Quaternionf> local_;  // count x 23
+  std::vector<Eigen::Vector3f> pos_;
+  std::vector<Eigen::Matrix4f> skin_;
+};
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_BATCH_SYNTHESIZER_H_

@@ -1,0 +1,188 @@
+#include "stride/engine/batch_synthesizer.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace stride {
+
+namespace {
+
+// Exp map to quaternion in single precision (series near zero).
+Eigen::Quaternionf QuatFromExpMapF(float x, float y, float z) {
+  const float t2 = x * x + y * y + z * z;
+  float s, c;
+  if (t2 < 1e-8f) {
+    s = 0.5f - t2 / 48.0f;
+    c = 1.0f - t2 / 8.0f;
+  } else {
+    const float t = std::sqrt(t2);
+    s = std::sin(0.5f * t) / t;
+    c = std::cos(0.5f * t);
+  }
+  return Eigen::Quaternionf(c, s * x, s * y, s * z);
+}
+
+}  // namespace
+
+void BatchSynthesizer::InitBlock(const Subsystem& s, Block* b, bool oscillator) {
+  b->A = s.model.A.cast<float>();
+  b->B = s.model.B.cast<float>();
+  b->C = s.model.C.cast<float>();
+  b->D = s.model.D.cast<float>();
+  b->u_mean = s.input_mean.cast<float>();
+  b->y_mean = s.output_mean.cast<float>();
+  b->joints = s.joints;
+  const int n = s.order();
+  b->X.resize(n, count_);
+  b->Xn.resize(n, count_);
+  b->U.setZero(s.model.inputs(), count_);
+  b->Y.setZero(s.model.outputs(), count_);
+  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(n);
+  if (oscillator && s.reference_state.size() == n) {
+    x0 = s.reference_state;
+  } else if (s.state_mean.size() == n) {
+    x0 = s.state_mean;
+  }
+  for (int i = 0; i < count_; ++i) b->X.col(i) = x0.cast<float>();
+}
+
+void BatchSynthesizer::Run(Block* b) {
+  // Inputs are written absolute; the models run on deviations.
+  if (b->U.rows() > 0) b->U.colwise() -= b->u_mean;
+  b->Y.noalias() = b->C * b->X;
+  if (b->U.rows() > 0) b->Y.noalias() += b->D * b->U;
+  b->Y.colwise() += b->y_mean;
+  b->Xn.noalias() = b->A * b->X;
+  if (b->U.rows() > 0) b->Xn.noalias() += b->B * b->U;
+  b->X.swap(b->Xn);
+}
+
+bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int count,
+                            double speed, std::string* error) {
+  if (count < 1 || count > 1000000) {
+    *error = "the number of characters must be between 1 and 1000000";
+    return false;
+  }
+  if (!path_.Build(path, error)) return false;
+  const char* names[] = {"sp", "left_leg", "right_leg", "spine", "left_arm", "right_arm",
+                         "oscillator"};
+  const Subsystem* s[7];
+  for (int i = 0; i < 7; ++i) {
+    s[i] = model.Find(names[i]);
+    if (s[i] == nullptr) {
+      *error = std::string("the model has no subsystem '") + names[i] + "'";
+      return false;
+    }
+  }
+  if (!model.options.velocity_inputs || model.options.phase_harmonics != 0 ||
+      s[0]->input_mean.size() != 4) {
+    *error = "the batch synthesizer needs a model with velocity inputs and no phase inputs";
+    return false;
+  }
+  const auto neck = std::find(s[3]->joints.begin(), s[3]->joints.end(), kNeckJoint);
+  if (neck == s[3]->joints.end()) {
+    *error = "the model's spine does not output the Neck joint";
+    return false;
+  }
+  neck_row_ = 3 * static_cast<int>(neck - s[3]->joints.begin());
+  count_ = count;
+  skeleton_ = model.skeleton;
+  speed_ = std::clamp(speed, model.cadence.min_speed, model.cadence.max_speed);
+  const int spp = std::max(1, model.options.samples_per_stride);
+  dt_ = 1.0 / (model.cadence.StrideFrequency(speed_) * spp);
+  height_ = s[0]->input_mean[3];
+  InitBlock(*s[0], &sp_, false);
+  InitBlock(*s[1], &legs_[0], false);
+  InitBlock(*s[2], &legs_[1], false);
+  InitBlock(*s[3], &spine_, false);
+  InitBlock(*s[4], &arms_[0], false);
+  InitBlock(*s[5], &arms_[1], false);
+  InitBlock(*s[6], &osc_, true);
+  // Spread the characters over the gait cycle (advance each oscillator by its own phase) and
+  // along the path.
+  arc_.resize(count_);
+  for (int i = 0; i < count_; ++i) {
+    const int advance = (i * 7) % spp;
+    Eigen::VectorXf x = osc_.X.col(i);
+    for (int k = 0; k < advance; ++k) x = osc_.A * x;
+    osc_.X.col(i) = x;
+    arc_[i] = path_.length() * i / count_;
+  }
+  Run(&osc_);
+  sway_cur_ = osc_.Y;
+  // The sway one step back, for the first central difference: run the cycle backwards once.
+  const Eigen::MatrixXf back = osc_.A.inverse() * (osc_.A.inverse() * osc_.X);
+  sway_prev_ = osc_.C * back;
+  sway_prev_.colwise() += osc_.y_mean;
+  path_inputs_.resize(4, count_);
+  local_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Quaternionf::Identity());
+  pos_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Vector3f::Zero());
+  skin_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Matrix4f::Identity());
+  const SkinnedMesh ibm_source = BuildMannequin(model.skeleton, 0.2);
+  inverse_bind_ = ibm_source.inverse_bind;
+  return true;
+}
+
+void BatchSynthesizer::Step() {
+  // Oscillator one step ahead: sway at k+1 for the central difference of the velocity.
+  Run(&osc_);
+  const float inv2dt = static_cast<float>(0.5 / dt_);
+  for (int i = 0; i < count_; ++i) {
+    const Eigen::Vector3f v = (osc_.Y.col(i) - sway_prev_.col(i)) * inv2dt;
+    sp_.U(0, i) = v.x();
+    sp_.U(1, i) = v.y();
+    sp_.U(2, i) = static_cast<float>(speed_) + v.z();
+    sp_.U(3, i) = static_cast<float>(height_) + sway_cur_(1, i);
+  }
+  path_inputs_ = sp_.U;  // velocity + height, absolute (before Run subtracts the means)
+  Run(&sp_);
+  for (Block* b : {&legs_[0], &legs_[1], &spine_}) {
+    b->U.topRows(3) = sp_.Y;
+    b->U.bottomRows(4) = path_inputs_;
+    Run(b);
+  }
+  for (Block& b : arms_) {
+    b.U.topRows(3) = spine_.Y.middleRows(neck_row_, 3);
+    b.U.bottomRows(4) = path_inputs_;
+    Run(&b);
+  }
+  // Poses, FK and skinning matrices per character.
+  for (int i = 0; i < count_; ++i) {
+    Eigen::Quaternionf* q = &local_[static_cast<size_t>(i) * kNumJoints];
+    const PathSample ps = path_.Sample(arc_[i]);
+    arc_[i] += speed_ * dt_;
+    const Eigen::Quaternionf heading(
+        Eigen::AngleAxisf(static_cast<float>(ps.heading), Eigen::Vector3f::UnitY()));
+    q[0] = heading * QuatFromExpMapF(sp_.Y(0, i), sp_.Y(1, i), sp_.Y(2, i));
+    for (const Block* b : {&legs_[0], &legs_[1], &spine_, &arms_[0], &arms_[1]}) {
+      for (size_t j = 0; j < b->joints.size(); ++j) {
+        const int r = static_cast<int>(3 * j);
+        q[b->joints[j]] = QuatFromExpMapF(b->Y(r, i), b->Y(r + 1, i), b->Y(r + 2, i));
+      }
+    }
+    Eigen::Vector3f* p = &pos_[static_cast<size_t>(i) * kNumJoints];
+    Eigen::Matrix4f* m = &skin_[static_cast<size_t>(i) * kNumJoints];
+    Eigen::Quaternionf world[kNumJoints];
+    const Eigen::Vector3f sway = sway_cur_.col(i);
+    p[0] = Eigen::Vector3f(static_cast<float>(ps.position.x()), static_cast<float>(height_),
+                           static_cast<float>(ps.position.y())) +
+           heading * sway;
+    world[0] = q[0];
+    for (int j = 1; j < kNumJoints; ++j) {
+      const int parent = kJointParents[j];
+      p[j] = p[parent] + world[parent] * skeleton_.offsets[j].cast<float>();
+      world[j] = world[parent] * q[j];
+    }
+    for (int j = 0; j < kNumJoints; ++j) {
+      Eigen::Matrix4f& s = m[j];
+      s.setIdentity();
+      s.topLeftCorner<3, 3>() = world[j].toRotationMatrix();
+      // inverse bind is a pure translation: world * ibm = [R | p + R t]
+      s.topRightCorner<3, 1>() = p[j] + s.topLeftCorner<3, 3>() * inverse_bind_[j].topRightCorner<3, 1>();
+    }
+  }
+  sway_prev_ = sway_cur_;
+  sway_cur_ = osc_.Y;
+}
+
+}  // namespace stride
