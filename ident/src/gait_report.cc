@@ -133,7 +133,9 @@ std::vector<std::string> RealismReport::Failures() const {
   std::vector<std::string> f;
   char buf[256];
   for (const RealismCase& c : cases) {
-    const std::string where = c.path + " at " + std::to_string(c.speed).substr(0, 4) + " m/s: ";
+    char at[64];
+    std::snprintf(at, sizeof at, " at %.2f m/s: ", c.speed);
+    const std::string where = c.path + at;
     const double cad = std::abs(c.locked.stride_hz / c.expected_stride_hz - 1.0);
     if (!(cad <= 0.10)) {
       std::snprintf(buf, sizeof buf, "cadence %.3f Hz is %.0f%% off the clips' %.3f Hz",
