@@ -9,6 +9,7 @@ add_library(ident STATIC
   src/evaluate.cc
   src/sysid_csv.cc
   src/gait_report.cc
+  src/training_pack.cc
 )
 add_library(stride::ident ALIAS ident)
 set_target_properties(ident PROPERTIES OUTPUT_NAME stride_ident POSITION_INDEPENDENT_CODE ON)

@@ -15,6 +15,7 @@
 #include "stride/ident/clip.h"
 #include "stride/ident/evaluate.h"
 #include "stride/ident/sysid_csv.h"
+#include "stride/ident/training_pack.h"
 #include "stride/ident/walk_fit.h"
 #include "cli_util.h"
 
@@ -62,6 +63,8 @@ constexpr const char* kFitUsage =
     "  --unit-scale S        metres per BVH unit (default 0.056444, CMU)\n"
     "  --joint-map FILE      joint names for non-CMU skeletons ('StrideName SourceName' lines)\n"
     "  --no-held-out         skip the leave-one-subject-out folds\n"
+    "  --pack FILE           also write the training pack: the resampled training signals the\n"
+    "                        viewer re-identifies from (order and alpha changes without mocap)\n"
     "  --quiet               no progress bar\n";
 
 constexpr const char* kEvalUsage =
@@ -116,7 +119,7 @@ json ChainsJson(const std::map<std::string, stride::SubsystemScores>& m) {
 int CmdFit(const std::vector<std::string>& args) {
   stride::FitOptions opts;
   std::vector<std::string> clips;
-  std::string out, joint_map;
+  std::string out, joint_map, pack;
   bool quiet = false;
   int alpha = 0;
   for (size_t i = 0; i < args.size(); ++i) {
@@ -199,6 +202,8 @@ int CmdFit(const std::vector<std::string>& args) {
       if (!value(&joint_map)) return Fail("--joint-map needs a file name");
     } else if (a == "--no-held-out") {
       opts.held_out = false;
+    } else if (a == "--pack") {
+      if (!value(&pack)) return Fail("--pack needs a file name");
     } else if (a == "--quiet") {
       quiet = true;
     } else if (!a.empty() && a[0] == '-') {
@@ -228,6 +233,11 @@ int CmdFit(const std::vector<std::string>& args) {
   }
   if (!stride::SaveWalkModel(out, model, &error)) return Fail(error);
   std::cout << "fitted " << loaded.size() << " clips; model written to " << out << "\n";
+  if (!pack.empty()) {
+    if (!stride::SaveTrainingPack(stride::PrepareClips(loaded, opts.model), pack, &error))
+      return Fail(error);
+    std::cout << "training pack (for live re-identification) written to " << pack << "\n";
+  }
   std::cout << "orders:";
   for (const stride::Subsystem& s : model.subsystems) {
     std::cout << " " << s.name << "=" << s.order() << " (alpha " << s.alpha << ", suggested "
