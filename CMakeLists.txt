@@ -40,7 +40,7 @@ configure_package_config_file(cmake/StrideConfig.cmake.in
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Stride)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/StrideConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
-install(FILES assets/default_model.json DESTINATION ${CMAKE_INSTALL_DATADIR}/stride)
+install(FILES assets/default_model.json assets/default_model.pack DESTINATION ${CMAKE_INSTALL_DATADIR}/stride)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/StrideConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/StrideConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Stride)

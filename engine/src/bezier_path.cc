@@ -173,7 +173,7 @@ bool PathPreset(const std::string& name, BezierPath* path) {
     // A lemniscate of Gerono, 8 m by 4 m.
     *path = FromParametric(
         [](double t) { return Eigen::Vector2d(4 * std::sin(t), 2 * std::sin(2 * t)); },
-        [](double t) { return Eigen::Vector2d(4 * std::cos(t), 4 * std::cos(2 * t)); }, 16, 0.0,
+        [](double t) { return Eigen::Vector2d(4 * std::cos(t), 4 * std::cos(2 * t)); }, 12, 0.0,
         2 * kPi, true);
   } else {
     return false;

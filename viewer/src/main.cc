@@ -1,9 +1,614 @@
-// Placeholder for the OpenGL viewer (issue 4): it reports that the viewer is not built yet.
-#include <cstdio>
+// stride-viewer: draw a path, watch the character walk it, tune model orders live, export.
+#include <glad/gl.h>
+// GLFW after the loader.
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <imgui_impl_glfw.h>
+#include <imgui_impl_opengl3.h>
+#include <stb_image_write.h>
 
-int main() {
-  std::fprintf(stderr,
-               "stride-viewer: the interactive viewer is not implemented yet (issue 4).\n"
-               "Use `stride fit` and `stride eval` (see README).\n");
-  return 1;
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <glm/gtc/matrix_transform.hpp>
+#include <string>
+#include <vector>
+
+#include "app.h"
+#include "gl/renderer.h"
+#include "stride/engine/mannequin.h"
+#include "ui.h"
+
+namespace {
+
+using stride::viewer::App;
+using stride::viewer::ColorVertex;
+
+constexpr const char* kUsage =
+    "usage: stride-viewer [options]\n"
+    "  Draw a pelvis path with Bezier curves, watch the mannequin walk it, tune model orders.\n"
+    "options:\n"
+    "  --model FILE        model (default: the bundled assets/default_model.json)\n"
+    "  --path FILE|preset:NAME  start with this path (default: the autosaved one, else a preset)\n"
+    "  --mocap DIR         training clips, for rate/cutoff refits (default ../shared/mocap/cmu)\n"
+    "  --shaders DIR       GLSL folder (default: the bundled shaders/)\n"
+    "  --size WxH          window size (default 1280x720)\n"
+    "  --screenshot FILE   render --frames frames (1/60 s of walk each), write FILE (PNG), exit\n"
+    "  --frames N          frames before the screenshot (default 60)\n"
+    "  --dump-state FILE   write the state JSON at exit; F2 writes it (and FILE.png) at once\n"
+    "  --autosave FILE     where unsaved path edits are kept (default\n"
+    "                      $XDG_STATE_HOME/stride/autosave_path.json); --no-autosave: off\n"
+    "  --fixed-step S      advance S seconds of walk per frame (deterministic runs)\n"
+    "  --exit-after N      quit after N frames\n"
+    "controls: left click ground = add point, drag point/handle (Alt: corner), right click point =\n"
+    "  delete, right drag = orbit, middle or Shift+right drag = pan, wheel = zoom, Space = play/pause,\n"
+    "  F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo, Delete = delete selected point, Ctrl+S = save\n"
+    "  the path, F2 = dump state, Ctrl+Q = quit\n";
+
+struct Input {
+  double scroll = 0.0;
+};
+Input g_input;
+
+void ScrollCallback(GLFWwindow*, double, double dy) { g_input.scroll += dy; }
+
+glm::vec3 ToGlm(const Eigen::Vector3d& v) {
+  return glm::vec3(static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z()));
+}
+
+// The 3D view's rectangle in framebuffer pixels, top-left origin.
+struct View {
+  int x = 0, y = 0, w = 1, h = 1;
+};
+
+// Screen position (framebuffer pixels, top-left origin) of a world point; false behind the camera.
+bool Project(const glm::mat4& vp, const glm::vec3& p, const View& v, glm::vec2* out) {
+  const glm::vec4 c = vp * glm::vec4(p, 1.0f);
+  if (c.w <= 1e-6f) return false;
+  *out = glm::vec2(v.x + (c.x / c.w * 0.5f + 0.5f) * v.w, v.y + (1.0f - (c.y / c.w * 0.5f + 0.5f)) * v.h);
+  return true;
+}
+
+// The ground point under the cursor; false when the ray misses the ground.
+bool GroundHit(const glm::mat4& vp, double mx, double my, const View& v, Eigen::Vector2d* hit) {
+  const glm::mat4 inv = glm::inverse(vp);
+  const float x = static_cast<float>(2.0 * (mx - v.x) / v.w - 1.0),
+              y = static_cast<float>(1.0 - 2.0 * (my - v.y) / v.h);
+  glm::vec4 a = inv * glm::vec4(x, y, -1.0f, 1.0f), b = inv * glm::vec4(x, y, 1.0f, 1.0f);
+  a /= a.w;
+  b /= b.w;
+  const glm::vec3 d = glm::vec3(b - a);
+  if (std::abs(d.y) < 1e-6f) return false;
+  const float t = -a.y / d.y;
+  if (t < 0) return false;
+  const glm::vec3 p = glm::vec3(a) + t * d;
+  if (std::abs(p.x) > 5000 || std::abs(p.z) > 5000) return false;
+  *hit = Eigen::Vector2d(p.x, p.z);
+  return true;
+}
+
+bool WritePng(stride::viewer::Renderer& r, const std::string& file, int w, int h,
+              std::string* error) {
+  std::vector<unsigned char> rgb;
+  r.ReadPixels(w, h, &rgb);
+  const std::string tmp = file + ".tmp";
+  if (!stbi_write_png(tmp.c_str(), w, h, 3, rgb.data(), w * 3)) {
+    *error = file + ": cannot write the PNG";
+    return false;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) {
+    *error = file + ": " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+std::string DefaultAutosave() {
+  const char* state = std::getenv("XDG_STATE_HOME");
+  const char* home = std::getenv("HOME");
+  if (state && *state) return std::string(state) + "/stride/autosave_path.json";
+  if (home && *home) return std::string(home) + "/.local/state/stride/autosave_path.json";
+  return "";
+}
+
+// Path editing with the mouse.
+struct Drag {
+  enum Kind { kNone, kAnchor, kHandleIn, kHandleOut, kOrbit, kPan } kind = kNone;
+  int point = -1;
+  double x = 0, y = 0, start_x = 0, start_y = 0;
+  bool moved = false;
+};
+
+void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w, int h,
+               const View& view, const stride::Pose* pose, bool have_pose) {
+  using stride::kNumJoints;
+  r.BeginFrame(w, h, view.x, h - view.y - view.h, view.w, view.h);
+  r.DrawSky();
+  glm::vec3 shadow(0, 0, 0.0001f);
+  stride::WorldPose world;
+  if (have_pose) {
+    stride::ForwardKinematics(app.walk.skeleton, *pose, &world);
+    shadow = glm::vec3(world.position[0].x(), world.position[0].z(), 0.35f);
+  }
+  r.DrawGround(vp, app.camera.Eye(), shadow);
+  // Path.
+  std::vector<ColorVertex> lines;
+  const glm::vec4 path_color(0.95f, 0.5f, 0.1f, 1.0f);
+  stride::ArcLengthPath arc;
+  std::string err;
+  if (arc.Build(app.path, &err)) {
+    const auto& poly = arc.polyline();
+    for (size_t i = 1; i < poly.size(); ++i) {
+      lines.push_back({glm::vec3(poly[i - 1].x(), 0.01f, poly[i - 1].y()), path_color});
+      lines.push_back({glm::vec3(poly[i].x(), 0.01f, poly[i].y()), path_color});
+    }
+  }
+  std::vector<ColorVertex> points;
+  if (app.show_handles) {
+    for (size_t i = 0; i < app.path.points.size(); ++i) {
+      const stride::PathPoint& p = app.path.points[i];
+      const glm::vec3 a(p.anchor.x(), 0.01f, p.anchor.y());
+      const glm::vec4 hc(0.3f, 0.3f, 0.35f, 0.9f);
+      for (const Eigen::Vector2d* hnd : {&p.handle_in, &p.handle_out}) {
+        const glm::vec3 hp(hnd->x(), 0.01f, hnd->y());
+        lines.push_back({a, hc});
+        lines.push_back({hp, hc});
+        points.push_back({hp, glm::vec4(0.3f, 0.3f, 0.34f, 0.8f)});
+      }
+      points.push_back({a, static_cast<int>(i) == app.selected ? glm::vec4(1.0f, 0.9f, 0.2f, 1.0f)
+                                                               : glm::vec4(0.9f, 0.3f, 0.05f, 1.0f)});
+    }
+  }
+  if (app.show_trail) {
+    for (size_t i = 1; i < app.trail.size(); ++i) {
+      const glm::vec4 c(0.15f, 0.55f, 0.35f, 0.3f + 0.7f * i / app.trail.size());
+      lines.push_back({ToGlm(app.trail[i - 1]), c});
+      lines.push_back({ToGlm(app.trail[i]), c});
+    }
+  }
+  r.DrawLines(lines, vp, true);
+  // Character.
+  if (have_pose) {
+    std::array<Eigen::Matrix4f, kNumJoints> skin;
+    stride::SkinningMatrices(app.mesh, world, &skin);
+    const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
+    if (mesh) r.DrawSkinned(0, vp, app.camera.Eye(), skin.data(), kNumJoints, glm::vec3(0.42f, 0.58f, 0.88f));
+    if (!mesh || app.show != stride::viewer::ShowMode::kMesh) {
+      std::vector<ColorVertex> bones;
+      for (int j = 1; j < kNumJoints; ++j) {
+        const glm::vec4 c(0.1f, 0.1f, 0.12f, 1.0f);
+        bones.push_back({ToGlm(world.position[stride::kJointParents[j]]), c});
+        bones.push_back({ToGlm(world.position[j]), c});
+      }
+      r.DrawLines(bones, vp, !mesh ? true : false);
+    }
+    if (app.show_contacts && app.walk_ok) {
+      std::vector<ColorVertex> feet;
+      const double f = app.walk.step_seconds > 0 ? app.time / app.walk.step_seconds : 0;
+      const int k = std::clamp(static_cast<int>(std::lround(f)), 0, app.walk.steps() - 1);
+      for (int foot = 0; foot < 2; ++foot) {
+        const int toe = foot == 0 ? 4 : 8;
+        const bool planted = app.walk.keys[k].lock_weight[foot] >= 0.99;
+        feet.push_back({ToGlm(world.position[toe]) + glm::vec3(0, 0.005f, 0),
+                        planted ? glm::vec4(0.1f, 0.8f, 0.3f, 1.0f) : glm::vec4(0.6f, 0.6f, 0.6f, 0.6f)});
+      }
+      r.DrawPoints(feet, vp, 9.0f);
+    }
+  }
+  // Mocap clip beside the walk.
+  stride::Pose clip_pose;
+  if (app.ClipPose(&clip_pose)) {
+    stride::WorldPose cw;
+    stride::ForwardKinematics(app.clip.skeleton, clip_pose, &cw);
+    std::array<Eigen::Matrix4f, kNumJoints> skin;
+    stride::SkinningMatrices(app.clip_mesh, cw, &skin);
+    if (r.mesh_pass() && app.show != stride::viewer::ShowMode::kSkeleton)
+      r.DrawSkinned(1, vp, app.camera.Eye(), skin.data(), kNumJoints, glm::vec3(0.85f, 0.62f, 0.45f));
+    std::vector<ColorVertex> bones;
+    for (int j = 1; j < kNumJoints; ++j) {
+      const glm::vec4 c(0.35f, 0.2f, 0.1f, 1.0f);
+      bones.push_back({ToGlm(cw.position[stride::kJointParents[j]]), c});
+      bones.push_back({ToGlm(cw.position[j]), c});
+    }
+    if (app.show != stride::viewer::ShowMode::kMesh || !r.mesh_pass()) r.DrawLines(bones, vp, true);
+  }
+  r.DrawPoints(points, vp, 8.0f);
+  r.EndScene(w, h);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  App app;
+  const std::string source = STRIDE_SOURCE_DIR;
+  std::string model_file = source + "/assets/default_model.json";
+  if (!std::filesystem::exists(model_file)) model_file = std::string(STRIDE_INSTALL_DATA) + "/default_model.json";
+  app.shader_dir = std::filesystem::exists(source + "/shaders/skinned.vert")
+                       ? source + "/shaders"
+                       : std::string(STRIDE_INSTALL_DATA) + "/shaders";
+  app.mocap_dir = std::getenv("STRIDE_MOCAP") ? std::getenv("STRIDE_MOCAP")
+                                                : source + "/../shared/mocap/cmu";
+  app.autosave_file = DefaultAutosave();
+  std::string path_arg, screenshot;
+  int frames = 60, exit_after = -1, width = 1280, height = 720;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&](std::string* v) {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "stride-viewer: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      *v = argv[++i];
+    };
+    std::string v;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--model") {
+      next(&model_file);
+    } else if (a == "--path") {
+      next(&path_arg);
+    } else if (a == "--mocap") {
+      next(&app.mocap_dir);
+    } else if (a == "--shaders") {
+      next(&app.shader_dir);
+    } else if (a == "--screenshot") {
+      next(&screenshot);
+    } else if (a == "--frames") {
+      next(&v);
+      frames = std::max(1, std::atoi(v.c_str()));
+    } else if (a == "--dump-state") {
+      next(&app.dump_state_file);
+    } else if (a == "--autosave") {
+      next(&app.autosave_file);
+    } else if (a == "--no-autosave") {
+      app.autosave_file.clear();
+    } else if (a == "--fixed-step") {
+      next(&v);
+      app.fixed_step = std::atof(v.c_str());
+    } else if (a == "--exit-after") {
+      next(&v);
+      exit_after = std::atoi(v.c_str());
+    } else if (a == "--size") {
+      next(&v);
+      if (std::sscanf(v.c_str(), "%dx%d", &width, &height) != 2 || width < 64 || height < 64 ||
+          width > 8192 || height > 8192) {
+        std::fprintf(stderr, "stride-viewer: --size expects WxH, e.g. 1280x720\n");
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr, "stride-viewer: unknown option '%s'\n%s", a.c_str(), kUsage);
+      return 2;
+    }
+  }
+  if (!screenshot.empty() && app.fixed_step <= 0) app.fixed_step = 1.0 / 60.0;
+
+  // Model and path before any window, so that errors are plain.
+  std::string error;
+  if (!app.LoadModel(model_file, &error)) {
+    std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
+    return 1;
+  }
+  std::snprintf(app.model_input, sizeof app.model_input, "%s", model_file.c_str());
+  stride::BezierPath start;
+  if (!path_arg.empty()) {
+    if (path_arg.rfind("preset:", 0) == 0) {
+      if (!stride::PathPreset(path_arg.substr(7), &start)) {
+        std::fprintf(stderr, "stride-viewer: unknown preset '%s'\n", path_arg.c_str());
+        return 2;
+      }
+    } else if (!stride::LoadPath(path_arg, &start, &error)) {
+      std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
+      return 1;
+    }
+  } else if (!app.autosave_file.empty() && std::filesystem::exists(app.autosave_file) &&
+             stride::LoadPath(app.autosave_file, &start, &error)) {
+    app.Message("restored the unsaved path from " + app.autosave_file);
+  } else {
+    stride::PathPreset("figure-eight", &start);
+  }
+  app.SetPath(start, false);
+  app.FramePath();
+
+  if (!glfwInit()) {
+    std::fprintf(stderr,
+                 "stride-viewer: no display (%s). Without a desktop, run it under Xvfb, e.g.\n"
+                 "  xvfb-run -a -s '-screen 0 1280x720x24' stride-viewer --screenshot out.png "
+                 "--frames 120\n",
+                 std::getenv("DISPLAY") ? "cannot open it" : "DISPLAY is not set");
+    return 1;
+  }
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+  glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+  glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+  glfwWindowHint(GLFW_SAMPLES, 4);
+  GLFWwindow* window = glfwCreateWindow(width, height, "Stride", nullptr, nullptr);
+  if (window == nullptr) {
+    std::fprintf(stderr, "stride-viewer: could not open an OpenGL 3.3 window\n");
+    glfwTerminate();
+    return 1;
+  }
+  glfwMakeContextCurrent(window);
+  glfwSwapInterval(screenshot.empty() ? 1 : 0);
+  if (!gladLoadGL(glfwGetProcAddress)) {
+    std::fprintf(stderr, "stride-viewer: could not load OpenGL 3.3 functions\n");
+    return 1;
+  }
+  glfwSetScrollCallback(window, ScrollCallback);
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;  // the layout is fixed (and the tests rely on it)
+  ImGui::StyleColorsDark();
+  ImGui::GetStyle().WindowRounding = 0.0f;
+  ImGui_ImplGlfw_InitForOpenGL(window, true);
+  ImGui_ImplOpenGL3_Init("#version 330 core");
+  int status = 0;
+  {
+    stride::viewer::Renderer renderer;  // GL objects die before the window
+    std::vector<std::string> shader_errors;
+    if (!renderer.Init(app.shader_dir, &shader_errors)) {
+      for (const std::string& e : shader_errors) {
+        std::fprintf(stderr, "stride-viewer: %s\n", e.c_str());
+        app.Message("shader problem: " + e);
+      }
+    }
+    Drag drag;
+    bool prev_keys[512] = {false};
+    auto pressed = [&](int key) {
+      const bool down = glfwGetKey(window, key) == GLFW_PRESS;
+      const bool edge = down && !prev_keys[key];
+      prev_keys[key] = down;
+      return edge;
+    };
+    bool prev_left = false, prev_right = false, prev_middle = false;
+    auto last = std::chrono::steady_clock::now();
+    glm::mat4 vp(1.0f);
+    int fb_w = width, fb_h = height;
+    while (!glfwWindowShouldClose(window)) {
+      glfwPollEvents();
+      glfwGetFramebufferSize(window, &fb_w, &fb_h);
+      if (fb_w <= 0 || fb_h <= 0) {  // minimised
+        glfwWaitEventsTimeout(0.1);
+        last = std::chrono::steady_clock::now();
+        continue;
+      }
+      const auto now = std::chrono::steady_clock::now();
+      const double dt = std::min(0.1, std::chrono::duration<double>(now - last).count());
+      app.frame_ms = 1000.0 * std::chrono::duration<double>(now - last).count();
+      last = now;
+      if (app.mesh_dirty) {
+        renderer.SetMesh(0, app.mesh);
+        app.mesh_dirty = false;
+      }
+      if (app.clip_mesh_dirty) {
+        renderer.SetMesh(1, app.clip_mesh);
+        app.clip_mesh_dirty = false;
+      }
+      // Window size in screen coordinates (mouse) may differ from the framebuffer (HiDPI).
+      int win_w = 1, win_h = 1;
+      glfwGetWindowSize(window, &win_w, &win_h);
+      const double sx = static_cast<double>(fb_w) / win_w, sy = static_cast<double>(fb_h) / win_h;
+      View view;
+      view.x = static_cast<int>(std::lround(stride::viewer::PanelWidth(win_w) * sx));
+      view.y = 0;
+      view.w = std::max(1, fb_w - view.x);
+      view.h = std::max(1, fb_h - static_cast<int>(std::lround(stride::viewer::kStatusHeight * sy)));
+      const float aspect = static_cast<float>(view.w) / view.h;
+      vp = app.camera.Projection(aspect) * app.camera.View();
+
+      // Keys.
+      ImGuiIO& io = ImGui::GetIO();
+      const bool ctrl = glfwGetKey(window, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS ||
+                        glfwGetKey(window, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS;
+      const bool shift = glfwGetKey(window, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS ||
+                         glfwGetKey(window, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
+      const bool alt = glfwGetKey(window, GLFW_KEY_LEFT_ALT) == GLFW_PRESS ||
+                       glfwGetKey(window, GLFW_KEY_RIGHT_ALT) == GLFW_PRESS;
+      const bool typing = io.WantTextInput;
+      if (pressed(GLFW_KEY_Q) && ctrl) glfwSetWindowShouldClose(window, GLFW_TRUE);
+      if (pressed(GLFW_KEY_Z) && ctrl && !typing) shift ? app.Redo() : app.Undo();
+      if (pressed(GLFW_KEY_Y) && ctrl && !typing) app.Redo();
+      if (pressed(GLFW_KEY_S) && ctrl && !typing) {
+        std::string err;
+        app.Message(stride::SavePath(app.path, app.path_file, &err)
+                        ? std::string("saved ") + app.path_file
+                        : "save failed: " + err);
+      }
+      if (pressed(GLFW_KEY_SPACE) && !typing) app.playing = !app.playing;
+      if (pressed(GLFW_KEY_F) && !typing && !ctrl) app.camera.follow = !app.camera.follow;
+      if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing && app.selected >= 0) {
+        stride::BezierPath p = app.path;
+        p.points.erase(p.points.begin() + app.selected);
+        app.selected = -1;
+        app.SetPath(p);
+      }
+      const bool dump_now = pressed(GLFW_KEY_F2);
+
+      // Mouse.
+      double mx, my;
+      glfwGetCursorPos(window, &mx, &my);
+      const double px = mx * sx, py = my * sy;  // framebuffer pixels
+      const bool left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+      const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+      const bool middle = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_MIDDLE) == GLFW_PRESS;
+      const bool over_ui = io.WantCaptureMouse;
+      auto pick = [&](int* point, Drag::Kind* kind) {
+        float best = 12.0f * static_cast<float>(sx);
+        *point = -1;
+        for (size_t i = 0; i < app.path.points.size(); ++i) {
+          const stride::PathPoint& p = app.path.points[i];
+          const std::pair<const Eigen::Vector2d*, Drag::Kind> cands[3] = {
+              {&p.anchor, Drag::kAnchor}, {&p.handle_in, Drag::kHandleIn}, {&p.handle_out, Drag::kHandleOut}};
+          for (const auto& [v, k] : cands) {
+            if (k != Drag::kAnchor && !app.show_handles) continue;
+            glm::vec2 s;
+            if (!Project(vp, glm::vec3(v->x(), 0, v->y()), view, &s)) continue;
+            const float d = glm::length(s - glm::vec2(px, py));
+            if (d < best || (k == Drag::kAnchor && d <= best + 1e-3f && *kind != Drag::kAnchor)) {
+              best = d;
+              *point = static_cast<int>(i);
+              *kind = k;
+            }
+          }
+        }
+        return *point >= 0;
+      };
+      if (!over_ui && left && !prev_left) {
+        int point;
+        Drag::Kind kind = Drag::kNone;
+        if (pick(&point, &kind)) {
+          drag = Drag{kind, point, px, py, px, py, false};
+          app.selected = point;
+          app.undo.push_back(app.path);  // one undo step per drag
+          app.redo.clear();
+        } else {
+          Eigen::Vector2d hit;
+          if (GroundHit(vp, px, py, view, &hit)) {
+            stride::BezierPath p = app.path;
+            stride::PathPoint np;
+            np.anchor = np.handle_in = np.handle_out = hit;
+            p.points.push_back(np);
+            const int n = static_cast<int>(p.points.size());
+            stride::AutoHandles(&p, n - 1);
+            if (n >= 2) stride::AutoHandles(&p, n - 2);
+            if (p.closed && n >= 3) stride::AutoHandles(&p, 0);
+            app.selected = n - 1;
+            app.SetPath(p);
+          }
+        }
+      }
+      if (left && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
+                   drag.kind == Drag::kHandleOut)) {
+        Eigen::Vector2d hit;
+        if ((px != drag.x || py != drag.y) && GroundHit(vp, px, py, view, &hit) &&
+            drag.point < static_cast<int>(app.path.points.size())) {
+          stride::BezierPath p = app.path;
+          stride::PathPoint& q = p.points[drag.point];
+          if (drag.kind == Drag::kAnchor) {
+            const Eigen::Vector2d d = hit - q.anchor;
+            q.anchor += d;
+            q.handle_in += d;
+            q.handle_out += d;
+          } else {
+            Eigen::Vector2d& moved = drag.kind == Drag::kHandleIn ? q.handle_in : q.handle_out;
+            Eigen::Vector2d& other = drag.kind == Drag::kHandleIn ? q.handle_out : q.handle_in;
+            moved = hit;
+            if (alt) q.corner = true;
+            if (!q.corner) {
+              const Eigen::Vector2d dir = q.anchor - moved;
+              if (dir.norm() > 1e-9) other = q.anchor + dir.normalized() * (other - q.anchor).norm();
+            }
+          }
+          app.SetPath(p, false);
+          drag.moved = true;
+        }
+        drag.x = px;
+        drag.y = py;
+      }
+      if (!left && prev_left && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
+                                 drag.kind == Drag::kHandleOut)) {
+        if (!drag.moved && !app.undo.empty()) app.undo.pop_back();  // a click, not an edit
+        drag.kind = Drag::kNone;
+      }
+      // Right: click on a point deletes it; drag orbits (Shift: pans). Middle drag pans.
+      if (!over_ui && right && !prev_right) drag = Drag{shift ? Drag::kPan : Drag::kOrbit, -1, px, py, px, py, false};
+      if (!over_ui && middle && !prev_middle) drag = Drag{Drag::kPan, -1, px, py, px, py, false};
+      if ((right || middle) && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan)) {
+        const float dx = static_cast<float>(px - drag.x), dy = static_cast<float>(py - drag.y);
+        if (std::abs(px - drag.start_x) + std::abs(py - drag.start_y) > 3) drag.moved = true;
+        if (drag.kind == Drag::kOrbit) app.camera.Orbit(dx, dy);
+        else app.camera.Pan(dx, dy, static_cast<float>(fb_h));
+        drag.x = px;
+        drag.y = py;
+      }
+      if (!right && prev_right && drag.kind == Drag::kOrbit && !drag.moved) {
+        int point;
+        Drag::Kind kind = Drag::kNone;
+        if (pick(&point, &kind) && kind == Drag::kAnchor) {
+          stride::BezierPath p = app.path;
+          p.points.erase(p.points.begin() + point);
+          app.selected = -1;
+          app.SetPath(p);
+        }
+      }
+      if (!right && !middle && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan)) drag.kind = Drag::kNone;
+      prev_left = left;
+      prev_right = right;
+      prev_middle = middle;
+      if (!over_ui && g_input.scroll != 0.0) app.camera.Zoom(static_cast<float>(g_input.scroll));
+      g_input.scroll = 0.0;
+
+      // Update.
+      app.Update(dt);
+      const auto pose_start = std::chrono::steady_clock::now();
+      stride::Pose pose;
+      const bool have_pose = app.CurrentPose(&pose);
+      app.pose_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - pose_start).count();
+      if (app.camera.follow && have_pose) {
+        const glm::vec3 goal(static_cast<float>(pose.root.x()), 0.9f, static_cast<float>(pose.root.z()));
+        app.camera.target += (goal - app.camera.target) * static_cast<float>(std::min(1.0, 4.0 * dt + 0.02));
+      }
+      vp = app.camera.Projection(aspect) * app.camera.View();
+      app.view_rect = {static_cast<float>(view.x), static_cast<float>(view.y),
+                       static_cast<float>(view.x + view.w), static_cast<float>(view.y + view.h)};
+
+      // UI, scene, UI on top.
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      ImGui::NewFrame();
+      stride::viewer::DrawPanels(app, win_w, win_h);
+      ImGui::Render();
+      DrawScene(app, renderer, vp, fb_w, fb_h, view, &pose, have_pose);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      ++app.frame;
+      if (app.reident_pending) {
+        glFinish();
+        app.reident_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                                  app.reident_start).count();
+        app.reident_pending = false;
+      }
+      if (dump_now && !app.dump_state_file.empty()) {
+        std::string err;
+        if (!app.DumpState(app.dump_state_file, vp, fb_w, fb_h, &err) ||
+            !WritePng(renderer, app.dump_state_file + ".png", fb_w, fb_h, &err))
+          app.Message("dump failed: " + err);
+        else
+          app.Message("state written to " + app.dump_state_file);
+      }
+      if (!screenshot.empty() && app.frame >= frames) {
+        std::string err;
+        if (!WritePng(renderer, screenshot, fb_w, fb_h, &err)) {
+          std::fprintf(stderr, "stride-viewer: %s\n", err.c_str());
+          status = 1;
+        }
+        glfwSetWindowShouldClose(window, GLFW_TRUE);
+      }
+      if (exit_after > 0 && app.frame >= exit_after) glfwSetWindowShouldClose(window, GLFW_TRUE);
+      glfwSwapBuffers(window);
+    }
+    // Let a running job finish before its results' owner goes away.
+    while (app.worker.busy()) {
+      app.worker.Poll();
+      glfwWaitEventsTimeout(0.01);
+    }
+    if (!app.dump_state_file.empty()) {
+      std::string err;
+      if (!app.DumpState(app.dump_state_file, vp, fb_w, fb_h, &err)) {
+        std::fprintf(stderr, "stride-viewer: %s\n", err.c_str());
+        status = 1;
+      }
+    }
+  }
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui_ImplGlfw_Shutdown();
+  ImGui::DestroyContext();
+  glfwDestroyWindow(window);
+  glfwTerminate();
+  return status;
 }

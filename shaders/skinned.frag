@@ -1,0 +1,22 @@
+#version 330 core
+// Soft studio lighting: a key light, a sky/ground hemisphere fill and a rim.
+in vec3 v_normal;
+in vec3 v_world;
+
+uniform vec3 u_color;
+uniform vec3 u_eye;
+
+out vec4 frag_color;
+
+void main() {
+  vec3 n = normalize(v_normal);
+  vec3 l = normalize(vec3(0.4, 0.85, 0.35));
+  vec3 v = normalize(u_eye - v_world);
+  float key = max(dot(n, l), 0.0);
+  float hemi = 0.5 + 0.5 * n.y;
+  float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0);
+  vec3 h = normalize(l + v);
+  float spec = pow(max(dot(n, h), 0.0), 32.0) * 0.15;
+  vec3 c = u_color * (0.25 + 0.45 * hemi + 0.55 * key) + vec3(spec) + 0.12 * rim;
+  frag_color = vec4(c, 1.0);
+}

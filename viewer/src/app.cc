@@ -1,0 +1,469 @@
+#include "app.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "stride/engine/atomic_file.h"
+#include "stride/engine/model_file.h"
+#include "stride/engine/walk_export.h"
+#include "stride/ident/evaluate.h"
+#include "stride/ident/signals.h"
+#include "stride/ident/training_pack.h"
+
+namespace stride::viewer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string PackFor(const std::string& model_file) {
+  std::string base = model_file;
+  if (base.size() > 5 && base.substr(base.size() - 5) == ".json") base.resize(base.size() - 5);
+  return base + ".pack";
+}
+
+double Us(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::micro>(b - a).count();
+}
+
+}  // namespace
+
+void App::Message(const std::string& m) {
+  status = m;
+  log.push_back(m);
+  if (log.size() > 200) log.erase(log.begin());
+}
+
+int MaxOrder(const App& app, int s) {
+  if (app.idents_ready && s < static_cast<int>(app.idents.size()))
+    return std::min(40, app.idents[s].factorisation.MaxOrder());
+  const Subsystem& sub = app.model.subsystems[s];
+  return std::max(sub.order(), std::min(40, sub.alpha * sub.model.outputs()));
+}
+
+bool App::LoadModel(const std::string& file, std::string* error) {
+  WalkModel m;
+  if (!LoadWalkModel(file, &m, error)) return false;
+  if (worker.busy()) {
+    *error = "wait for the running job (" + worker.label() + ") to finish";
+    return false;
+  }
+  model = std::move(m);
+  model_file = file;
+  original_orders.clear();
+  original_held_out.clear();
+  for (const Subsystem& s : model.subsystems) {
+    original_orders[s.name] = s.order();
+    original_held_out[s.name] = s.held_out;
+  }
+  mesh = BuildMannequin(model.skeleton);
+  mesh_dirty = true;
+  idents.clear();
+  idents_ready = false;
+  has_pack = false;
+  pack_file = PackFor(file);
+  std::string pack_error;
+  TrainingData d;
+  if (std::filesystem::exists(pack_file) && LoadTrainingPack(pack_file, &d, &pack_error)) {
+    pack = std::move(d);
+    has_pack = true;
+    PrepareIdents();
+  } else {
+    Message("no training pack beside the model (" + pack_file +
+            "): order sliders are off; `stride fit --pack` writes one");
+  }
+  plot_dirty = true;
+  Resynthesize();
+  return true;
+}
+
+void App::PrepareIdents() {
+  const TrainingData* data = &pack;
+  const ModelOptions options = model.options;
+  std::vector<std::pair<std::string, int>> subs;
+  for (const Subsystem& s : model.subsystems) subs.push_back({s.name, s.alpha});
+  worker.Start("preparing factorisations", [this, data, options, subs](std::atomic<double>* p) {
+    auto out = std::make_shared<std::vector<SubsystemIdent>>();
+    for (size_t i = 0; i < subs.size(); ++i) {
+      out->push_back(PrepareSubsystem(*data, options, subs[i].first, subs[i].second));
+      *p = static_cast<double>(i + 1) / subs.size();
+    }
+    return std::function<void()>([this, out] {
+      idents = std::move(*out);
+      idents_ready = true;
+      Message("order sliders ready (factorisations from " + pack_file + ")");
+    });
+  });
+}
+
+void App::SetPath(const BezierPath& p, bool record) {
+  if (record) {
+    undo.push_back(path);
+    if (undo.size() > 200) undo.erase(undo.begin());
+    redo.clear();
+  }
+  path = p;
+  if (selected >= static_cast<int>(path.points.size())) selected = -1;
+  Resynthesize();
+  Autosave();
+}
+
+void App::Undo() {
+  if (undo.empty()) return;
+  redo.push_back(path);
+  path = undo.back();
+  undo.pop_back();
+  selected = -1;
+  Resynthesize();
+  Autosave();
+}
+
+void App::Redo() {
+  if (redo.empty()) return;
+  undo.push_back(path);
+  path = redo.back();
+  redo.pop_back();
+  selected = -1;
+  Resynthesize();
+  Autosave();
+}
+
+void App::Resynthesize() {
+  const auto t0 = Clock::now();
+  if (walk_ok) {
+    fade_from = walk;
+    fading = true;
+    fade_start = Clock::now();
+  }
+  SynthOptions o = synth;
+  if (path.closed) o.duration = 60.0;  // a minute of laps, then the timeline loops
+  Walk w;
+  std::string err;
+  if (SynthesizeWalk(model, path, o, &w, &err)) {
+    walk = std::move(w);
+    walk_ok = true;
+    walk_error.clear();
+    for (const std::string& m : walk.messages) Message(m);
+  } else {
+    walk_ok = false;
+    fading = false;
+    walk_error = err;
+  }
+  synth_us = Us(t0, Clock::now());
+  if (walk_ok) time = std::min(time, walk.duration);
+}
+
+void App::SetOrder(int s, int n) {
+  if (!idents_ready || s < 0 || s >= static_cast<int>(idents.size())) return;
+  const auto t0 = Clock::now();
+  try {
+    IdentifyOrder(&idents[s], model.options, n);
+  } catch (const std::exception& e) {
+    Message(std::string("order ") + std::to_string(n) + ": " + e.what());
+    return;
+  }
+  Subsystem& sub = model.subsystems[s];
+  sub = idents[s].subsystem;
+  sub.held_out = n == original_orders[sub.name] && sub.alpha == model.subsystems[s].alpha
+                     ? original_held_out[sub.name]
+                     : std::map<std::string, double>{};
+  last_reident_compute_ms = Us(t0, Clock::now()) / 1000.0;
+  reident_start = t0;
+  reident_pending = true;
+  plot_dirty = true;
+  Resynthesize();
+}
+
+void App::SetAlpha(int s, int alpha) {
+  if (!has_pack || s < 0 || s >= static_cast<int>(model.subsystems.size())) return;
+  const TrainingData* data = &pack;
+  const ModelOptions options = model.options;
+  const std::string name = model.subsystems[s].name;
+  const int order = model.subsystems[s].order();
+  const bool started = worker.Start(
+      "alpha " + std::to_string(alpha) + " for " + name,
+      [this, data, options, name, alpha, order, s](std::atomic<double>* p) {
+        auto ident = std::make_shared<SubsystemIdent>(PrepareSubsystem(*data, options, name, alpha));
+        *p = 0.8;
+        const int n = std::clamp(order, 1, ident->factorisation.MaxOrder());
+        IdentifyOrder(ident.get(), options, n);
+        *p = 1.0;
+        return std::function<void()>([this, ident, s, alpha, name] {
+          if (s >= static_cast<int>(idents.size())) return;
+          idents[s] = std::move(*ident);
+          model.subsystems[s] = idents[s].subsystem;
+          Message(name + ": re-identified with alpha " + std::to_string(idents[s].subsystem.alpha) +
+                  (idents[s].subsystem.alpha != alpha ? " (capped by the data)" : ""));
+          plot_dirty = true;
+          Resynthesize();
+        });
+      });
+  if (!started) Message("busy: " + worker.label());
+}
+
+void App::Refit(double rate_hz, double cutoff_hz) {
+  std::vector<std::string> files;
+  for (const std::string& c : model.clips) files.push_back(mocap_dir + "/" + c + ".bvh");
+  for (const std::string& f : files) {
+    if (!std::filesystem::exists(f)) {
+      Message("rate and cutoff changes re-sample the training clips; " + f +
+              " is missing (pass --mocap DIR)");
+      return;
+    }
+  }
+  FitOptions fo;
+  fo.model = model.options;
+  fo.model.rate_hz = rate_hz;
+  fo.model.path_cutoff_hz = cutoff_hz;
+  fo.held_out = false;
+  for (const Subsystem& s : model.subsystems) {
+    fo.orders[s.name] = s.order();
+    fo.alphas[s.name] = s.alpha;
+  }
+  const bool started = worker.Start("refitting from the clips", [this, files, fo](
+                                                                     std::atomic<double>* p) {
+    std::vector<Clip> clips;
+    for (size_t i = 0; i < files.size(); ++i) {
+      Clip c;
+      std::string err;
+      if (!LoadClip(files[i], JointMap::Cmu(), fo.model.unit_scale, &c, &err))
+        throw std::runtime_error(err);
+      clips.push_back(std::move(c));
+      *p = 0.3 * (i + 1) / files.size();
+    }
+    FitOptions o = fo;
+    o.progress = [p](double f, const std::string&) { *p = 0.3 + 0.5 * f; };
+    auto m = std::make_shared<WalkModel>(FitWalkModel(clips, o, nullptr));
+    auto d = std::make_shared<TrainingData>(PrepareClips(clips, fo.model));
+    *p = 1.0;
+    return std::function<void()>([this, m, d] {
+      const std::string keep_file = model_file;
+      model = std::move(*m);
+      pack = std::move(*d);
+      has_pack = true;
+      for (const Subsystem& s : model.subsystems) original_held_out[s.name].clear();
+      Message("refitted at " + std::to_string(model.options.rate_hz).substr(0, 5) +
+              " Hz, cutoff " + std::to_string(model.options.path_cutoff_hz).substr(0, 5) + " Hz");
+      idents_ready = false;
+      plot_dirty = true;
+      Resynthesize();
+      PrepareIdents();
+    });
+  });
+  if (!started) Message("busy: " + worker.label());
+}
+
+bool App::LoadClipFile(const std::string& file, std::string* error) {
+  Clip c;
+  if (!LoadClip(file, JointMap::Cmu(), model.options.unit_scale, &c, error)) return false;
+  if (c.frames.empty()) {
+    *error = file + ": no frames";
+    return false;
+  }
+  clip = std::move(c);
+  has_clip = true;
+  clip_mesh = BuildMannequin(clip.skeleton);
+  clip_mesh_dirty = true;
+  return true;
+}
+
+void App::Export() {
+  if (!walk_ok) {
+    Message("export: no walk (" + walk_error + ")");
+    return;
+  }
+  const std::string file = export_file;
+  const int format = export_format;
+  const double fps = export_fps;
+  const double duration = export_duration;
+  const bool in_place = export_in_place;
+  auto w = std::make_shared<Walk>(walk);
+  auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
+  const WalkModel* m = mc.get();
+  const BezierPath p = path;
+  const SynthOptions so = synth;
+  const bool started = worker.Start("export " + file, [=](std::atomic<double>* progress) {
+    (void)mc;  // keeps the copy alive
+    std::string err;
+    Walk walk_copy;
+    const Walk* src = w.get();
+    if (duration > 0) {  // another length than the one on screen
+      SynthOptions o = so;
+      o.duration = duration;
+      if (!SynthesizeWalk(*m, p, o, &walk_copy, &err))
+        return std::function<void()>([this, err] { Message("export failed: " + err); });
+      src = &walk_copy;
+    }
+    *progress = 0.3;
+    AnimationClip clip_out;
+    clip_out.generator = "Stride " STRIDE_VERSION " viewer";
+    bool ok = SampleWalk(*src, fps, in_place && format != 2, &clip_out, &err);
+    clip_out.generator = "Stride " STRIDE_VERSION " viewer";
+    *progress = 0.6;
+    if (ok) {
+      ok = format == 2 ? ExportBvh(clip_out, file, &err)
+                       : ExportGltf(clip_out, BuildMannequin(clip_out.skeleton), file, &err);
+    }
+    *progress = 1.0;
+    const std::string abs = std::filesystem::absolute(file).string();
+    return std::function<void()>([this, ok, err, abs] {
+      Message(ok ? "exported " + abs : "export failed: " + err);
+    });
+  });
+  if (!started) Message("busy: " + worker.label());
+}
+
+void App::Update(double dt) {
+  worker.Poll();
+  const std::string err = worker.TakeError();
+  if (!err.empty()) Message("failed: " + err);
+  if (!walk_ok) return;
+  const double step = fixed_step > 0 ? fixed_step : dt;
+  if (playing) {
+    time += step * rate;
+    if (time > walk.duration) {
+      if (loop) {
+        time = path.closed ? std::fmod(time, walk.duration) : 0.0;
+        trail.clear();
+        fading = false;
+      } else {
+        time = walk.duration;
+      }
+    }
+    if (time < 0) time = 0;
+  }
+  if (fading && Us(fade_start, Clock::now()) > 1e6 * fade_length) fading = false;
+  Pose p;
+  if (CurrentPose(&p)) {
+    if (trail.empty() || (trail.back() - p.root).norm() > 0.02) trail.push_back(p.root);
+    if (trail.size() > 600) trail.erase(trail.begin());
+  }
+}
+
+bool App::CurrentPose(Pose* pose) const {
+  if (!walk_ok) return false;
+  walk.Sample(time, pose);
+  if (fading && fade_from.steps() > 0) {
+    const double w = std::clamp(Us(fade_start, Clock::now()) / (1e6 * fade_length), 0.0, 1.0);
+    const double s = w * w * (3 - 2 * w);
+    Pose old;
+    fade_from.Sample(time, &old);
+    for (int j = 0; j < kNumJoints; ++j) pose->local[j] = old.local[j].slerp(s, pose->local[j]);
+    pose->root = (1 - s) * old.root + s * pose->root;
+  }
+  return true;
+}
+
+bool App::ClipPose(Pose* pose) const {
+  if (!has_clip) return false;
+  const double period = clip.frames.size() * clip.frame_time;
+  double t = std::fmod(time, period);
+  const int i = std::clamp(static_cast<int>(t / clip.frame_time), 0,
+                           static_cast<int>(clip.frames.size()) - 1);
+  *pose = clip.frames[i];
+  pose->root.x() += clip_offset;
+  return true;
+}
+
+std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
+  using nlohmann::json;
+  json cps = json::array(), handles = json::array();
+  for (const PathPoint& p : path.points) {
+    cps.push_back({p.anchor.x(), p.anchor.y()});
+    handles.push_back({{p.handle_in.x(), p.handle_in.y()}, {p.handle_out.x(), p.handle_out.y()}});
+  }
+  json orders = json::object(), alphas = json::object();
+  for (const Subsystem& s : model.subsystems) {
+    orders[s.name] = s.order();
+    alphas[s.name] = s.alpha;
+  }
+  json m = json::array();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) m.push_back(vp[c][r]);  // column-major
+  json widget_json = json::object();
+  for (const auto& [name, r] : widgets) widget_json[name] = {r.x0, r.y0, r.x1, r.y1};
+  json joints = json::array();
+  Pose p;
+  if (CurrentPose(&p)) {
+    WorldPose w;
+    ForwardKinematics(walk.skeleton, p, &w);
+    for (int j = 0; j < kNumJoints; ++j)
+      joints.push_back({w.position[j].x(), w.position[j].y(), w.position[j].z()});
+  }
+  json j = {{"path", {{"control_points", cps}, {"handles", handles}, {"closed", path.closed}}},
+            {"orders", orders},
+            {"alphas", alphas},
+            {"frame", frame},
+            {"time", time},
+            {"playing", playing},
+            {"speed", synth.speed},
+            {"foot_lock", synth.foot_lock},
+            {"walk_ok", walk_ok},
+            {"walk_error", walk_error},
+            {"model_file", model_file},
+            {"idents_ready", idents_ready},
+            {"window", {{"width", width}, {"height", height}}},
+            {"view", {view_rect.x0, view_rect.y0, view_rect.x1, view_rect.y1}},
+            {"view_proj", m},
+            {"camera", {{"yaw", camera.yaw}, {"pitch", camera.pitch}, {"distance", camera.distance},
+                        {"target", {camera.target.x, camera.target.y, camera.target.z}},
+                        {"follow", camera.follow}}},
+            {"joints", joints},
+            {"widgets", widget_json},
+            {"stats", {{"frame_ms", frame_ms}, {"synth_us", synth_us}, {"pose_us", pose_us},
+                       {"reident_to_frame_ms", reident_ms},
+                       {"reident_compute_ms", last_reident_compute_ms}}},
+            {"status", status},
+            {"log", log}};
+  return j.dump(1) + "\n";
+}
+
+bool App::DumpState(const std::string& file, const glm::mat4& vp, int width, int height,
+                    std::string* error) const {
+  return WriteFileAtomic(file, StateJson(vp, width, height), error);
+}
+
+void App::Autosave() {
+  if (autosave_file.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(std::filesystem::path(autosave_file).parent_path(), ec);
+  std::string err;
+  if (!SavePath(path, autosave_file, &err)) Message("autosave failed: " + err);
+}
+
+void App::FramePath() {
+  if (path.points.empty()) return;
+  Eigen::Vector2d lo = path.points[0].anchor, hi = lo;
+  for (const PathPoint& p : path.points) {
+    lo = lo.cwiseMin(p.anchor);
+    hi = hi.cwiseMax(p.anchor);
+  }
+  const Eigen::Vector2d c = 0.5 * (lo + hi);
+  camera.target = glm::vec3(static_cast<float>(c.x()), 0.5f, static_cast<float>(c.y()));
+  camera.distance = std::clamp(static_cast<float>((hi - lo).norm()) * 1.1f + 3.0f, 4.0f, 80.0f);
+}
+
+void App::UpdatePlot() {
+  plot_dirty = false;
+  plot_true.clear();
+  plot_model.clear();
+  if (!has_pack || pack.clips.empty()) return;
+  plot_subsystem = std::clamp(plot_subsystem, 0, static_cast<int>(model.subsystems.size()) - 1);
+  plot_clip = std::clamp(plot_clip, 0, static_cast<int>(pack.clips.size()) - 1);
+  const Subsystem& s = model.subsystems[plot_subsystem];
+  Eigen::MatrixXd u, y;
+  SubsystemData(pack.clips[plot_clip], model.options, s.kind, s.joints, nullptr, nullptr, &u, &y);
+  if (y.rows() < 4) return;
+  plot_signal = std::clamp(plot_signal, 0, static_cast<int>(y.cols()) - 1);
+  const int warm = WarmUpSamples(pack.clips[plot_clip], pack.fs);
+  const Eigen::MatrixXd yhat = Predict(s, u, y, warm, false);
+  const double scale = s.kind == SubsystemKind::kOscillator ? 100.0 : 57.29577951308232;
+  for (Eigen::Index t = 0; t < y.rows(); ++t) {
+    plot_true.push_back(static_cast<float>(scale * y(t, plot_signal)));
+    plot_model.push_back(static_cast<float>(scale * yhat(t, plot_signal)));
+  }
+}
+
+}  // namespace stride::viewer

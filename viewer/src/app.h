@@ -1,0 +1,156 @@
+// The viewer's state and everything it does that is not drawing: the path and its edits (with
+// undo/redo and autosave), the walk and its playback, live re-identification, the mocap clip
+// played beside the walk, exports, and the state dump the tests read. A plain struct owned by
+// main; the panels (ui.cc) and the renderer work on it.
+#ifndef STRIDE_VIEWER_APP_H_
+#define STRIDE_VIEWER_APP_H_
+
+#include <array>
+#include <chrono>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "camera.h"
+#include "stride/engine/bezier_path.h"
+#include "stride/engine/mannequin.h"
+#include "stride/engine/synthesizer.h"
+#include "stride/engine/walk_model.h"
+#include "stride/ident/clip.h"
+#include "stride/ident/walk_fit.h"
+#include "worker.h"
+
+namespace stride::viewer {
+
+enum class ShowMode { kMesh = 0, kSkeleton = 1, kBoth = 2 };
+
+// A screen rectangle of a widget, for the state dump (tests click on them).
+struct WidgetRect {
+  float x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+
+struct App {
+  // Files.
+  std::string model_file, pack_file, mocap_dir, shader_dir, autosave_file, dump_state_file;
+  std::string screenshot_file;
+
+  // The model and what re-identifies it live.
+  WalkModel model;
+  TrainingData pack;
+  bool has_pack = false;
+  std::vector<SubsystemIdent> idents;  // one per subsystem, in model order, once prepared
+  bool idents_ready = false;
+  std::map<std::string, int> original_orders;
+  std::map<std::string, std::map<std::string, double>> original_held_out;
+  SkinnedMesh mesh;
+  bool mesh_dirty = true;
+
+  // The path and its edit history.
+  BezierPath path;
+  std::vector<BezierPath> undo, redo;
+  int selected = -1;  // selected anchor
+
+  // The walk.
+  SynthOptions synth;
+  Walk walk;
+  bool walk_ok = false;
+  std::string walk_error;
+  Walk fade_from;  // the walk before the last change, cross-faded out
+  bool fading = false;
+  std::chrono::steady_clock::time_point fade_start;  // wall clock: fades also while paused
+  double fade_length = 0.35;                          // seconds
+
+  // Playback (walk time, seconds).
+  double time = 0.0;
+  bool playing = true, loop = true;
+  double rate = 1.0;
+  double fixed_step = 0.0;  // > 0: every frame advances this much (headless runs)
+
+  // Display.
+  Camera camera;
+  ShowMode show = ShowMode::kMesh;
+  bool show_contacts = true, show_trail = true, show_handles = true;
+  std::vector<Eigen::Vector3d> trail;
+
+  // A mocap clip played beside the walk.
+  Clip clip;
+  bool has_clip = false;
+  SkinnedMesh clip_mesh;
+  bool clip_mesh_dirty = false;
+  double clip_offset = 1.5;  // metres to the side
+
+  // Model panel selections (plots).
+  int plot_subsystem = 1, plot_clip = 0, plot_signal = 0;
+  std::vector<float> plot_true, plot_model;
+  bool plot_dirty = true;
+
+  // Export panel.
+  int export_format = 0;  // 0 .glb, 1 .gltf, 2 .bvh
+  char export_file[512] = "walk.glb";
+  float export_fps = 30.0f, export_duration = 0.0f;
+  bool export_in_place = false;
+
+  // Files typed in the UI.
+  char path_file[512] = "path.json", model_input[512] = "", clip_input[512] = "";
+  int preset = 0;
+
+  // Stats.
+  long frame = 0;
+  double frame_ms = 0.0, synth_us = 0.0, pose_us = 0.0;
+  double reident_ms = -1.0;  // last order change: slider move to the first frame with the model
+  std::chrono::steady_clock::time_point reident_start;
+  bool reident_pending = false;
+  double last_reident_compute_ms = 0.0;
+
+  // Messages for the status line and the log.
+  std::vector<std::string> log;
+  std::string status;
+  void Message(const std::string& m);
+
+  Worker worker;
+  std::map<std::string, WidgetRect> widgets;  // filled by the panels each frame
+  WidgetRect view_rect;                        // the 3D view, framebuffer pixels
+
+  // --- operations ---
+  // Loads a model (and the training pack beside it, MODEL minus .json plus .pack). On failure the
+  // previous model stays and the error is returned.
+  bool LoadModel(const std::string& file, std::string* error);
+  // Prepares every subsystem's factorisation from the pack on the worker thread.
+  void PrepareIdents();
+  // Replaces the path (recording the old one for undo unless `record` is false), re-synthesizes,
+  // autosaves.
+  void SetPath(const BezierPath& p, bool record = true);
+  void Undo();
+  void Redo();
+  // Re-synthesizes the walk for the current path, model and options; the old walk is cross-faded
+  // out so that the character never jumps. Playback time is kept.
+  void Resynthesize();
+  // Order slider moved: re-identify that subsystem from the stored factorisation (no new LQ).
+  void SetOrder(int subsystem, int order);
+  // Heavier changes on the worker thread: alpha of one subsystem (from the pack), rate or cutoff
+  // (from the clips).
+  void SetAlpha(int subsystem, int alpha);
+  void Refit(double rate_hz, double cutoff_hz);
+  bool LoadClipFile(const std::string& file, std::string* error);
+  void Export();
+  // Advances playback by dt seconds of wall time.
+  void Update(double dt);
+  // The pose shown now (cross-fade included); false when there is no walk.
+  bool CurrentPose(Pose* pose) const;
+  bool ClipPose(Pose* pose) const;
+  // The state JSON: path, orders, frame and more (see README).
+  std::string StateJson(const glm::mat4& view_proj, int width, int height) const;
+  bool DumpState(const std::string& file, const glm::mat4& view_proj, int width, int height,
+                 std::string* error) const;
+  void Autosave();
+  void UpdatePlot();
+  // Points the camera at the middle of the path, far enough to see all of it.
+  void FramePath();
+};
+
+// The subsystem's largest order the data allows (from its factorisation, or alpha * outputs).
+int MaxOrder(const App& app, int subsystem);
+
+}  // namespace stride::viewer
+
+#endif  // STRIDE_VIEWER_APP_H_

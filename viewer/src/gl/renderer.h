@@ -1,0 +1,59 @@
+// The viewer's only door to OpenGL: sky, lit grid ground, GPU-skinned meshes, colored lines and
+// points, and reading the frame back. GL types stay inside renderer.cc.
+#ifndef STRIDE_VIEWER_GL_RENDERER_H_
+#define STRIDE_VIEWER_GL_RENDERER_H_
+
+#include <Eigen/Core>
+#include <glm/glm.hpp>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "stride/engine/mannequin.h"
+
+namespace stride::viewer {
+
+struct ColorVertex {
+  glm::vec3 position;
+  glm::vec4 color;
+};
+
+class Renderer {
+ public:
+  Renderer();
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // Compiles the shaders found in `shader_dir`. A pass whose shader is missing or does not compile
+  // is switched off and its error (naming the file) is added to `errors`; the rest still draws.
+  // Returns true when every pass is available.
+  bool Init(const std::string& shader_dir, std::vector<std::string>* errors);
+  bool mesh_pass() const;  // false: draw the skeleton instead of the mesh
+
+  // Uploads a skinned mesh into slot 0 (the walker) or 1 (a mocap clip played beside it).
+  void SetMesh(int slot, const SkinnedMesh& mesh);
+
+  // Clears the window and sets the 3D view's rectangle (x, y from the bottom-left, pixels).
+  void BeginFrame(int width, int height, int vx, int vy, int vw, int vh);
+  // Back to the whole window (for the UI).
+  void EndScene(int width, int height);
+  void DrawSky();
+  void DrawGround(const glm::mat4& view_proj, const glm::vec3& eye, const glm::vec3& shadow);
+  void DrawSkinned(int slot, const glm::mat4& view_proj, const glm::vec3& eye,
+                   const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color);
+  void DrawLines(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
+                 bool depth_test);
+  void DrawPoints(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
+                  float size);
+  // The back buffer as RGB rows, top row first.
+  void ReadPixels(int width, int height, std::vector<unsigned char>* rgb);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace stride::viewer
+
+#endif  // STRIDE_VIEWER_GL_RENDERER_H_

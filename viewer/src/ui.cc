@@ -1,0 +1,427 @@
+#include "ui.h"
+
+#include <imgui.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+namespace stride::viewer {
+
+namespace {
+
+void Record(App& app, const std::string& name) {
+  const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+  app.widgets[name] = {a.x, a.y, b.x, b.y};
+}
+
+// Singular values (log10) as bars with the chosen order marked.
+void SingularValuePlot(const Subsystem& s, int suggested) {
+  const Eigen::VectorXd& sv = s.singular_values;
+  const int n = std::min<int>(static_cast<int>(sv.size()), 40);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  const ImVec2 p = ImGui::GetCursorScreenPos();
+  const float w = ImGui::GetContentRegionAvail().x, h = 90.0f;
+  dl->AddRectFilled(p, ImVec2(p.x + w, p.y + h), IM_COL32(30, 32, 36, 255));
+  if (n > 0 && sv[0] > 0) {
+    const double top = std::log10(sv[0]);
+    const double bottom = std::log10(std::max(sv[n - 1], sv[0] * 1e-6));
+    const float bw = w / n;
+    for (int i = 0; i < n; ++i) {
+      const double v = std::log10(std::max(sv[i], 1e-300));
+      const float f = static_cast<float>((v - bottom) / std::max(top - bottom, 1e-9));
+      const ImU32 col = i < s.order() ? IM_COL32(90, 160, 240, 255) : IM_COL32(110, 110, 120, 255);
+      dl->AddRectFilled(ImVec2(p.x + i * bw + 1, p.y + h - 4 - f * (h - 8)),
+                        ImVec2(p.x + (i + 1) * bw - 1, p.y + h - 4), col);
+    }
+    const float x = p.x + s.order() * bw;
+    dl->AddLine(ImVec2(x, p.y), ImVec2(x, p.y + h), IM_COL32(250, 200, 60, 255), 2.0f);
+    const float xs = p.x + suggested * bw;
+    dl->AddLine(ImVec2(xs, p.y), ImVec2(xs, p.y + h), IM_COL32(120, 220, 120, 160), 1.0f);
+  }
+  ImGui::Dummy(ImVec2(w, h));
+  ImGui::TextDisabled("singular values (log), chosen order (yellow), suggested (green)");
+}
+
+// Poles of A against the unit circle.
+void PolePlot(const Subsystem& s, float max_radius) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  const ImVec2 p = ImGui::GetCursorScreenPos();
+  const float size = std::min(ImGui::GetContentRegionAvail().x, 160.0f);
+  const ImVec2 c(p.x + size / 2, p.y + size / 2);
+  const float r = size * 0.42f;
+  dl->AddRectFilled(p, ImVec2(p.x + size, p.y + size), IM_COL32(30, 32, 36, 255));
+  dl->AddLine(ImVec2(p.x, c.y), ImVec2(p.x + size, c.y), IM_COL32(70, 70, 80, 255));
+  dl->AddLine(ImVec2(c.x, p.y), ImVec2(c.x, p.y + size), IM_COL32(70, 70, 80, 255));
+  dl->AddCircle(c, r, IM_COL32(200, 200, 210, 255), 64);
+  if (max_radius < 1.0f) dl->AddCircle(c, r * max_radius, IM_COL32(120, 120, 60, 200), 64);
+  if (s.order() > 0 && s.model.A.allFinite()) {
+    Eigen::EigenSolver<Eigen::MatrixXd> es(s.model.A, false);
+    for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i) {
+      const std::complex<double> l = es.eigenvalues()[i];
+      dl->AddCircleFilled(ImVec2(c.x + r * static_cast<float>(l.real()),
+                                 c.y - r * static_cast<float>(l.imag())),
+                          3.0f, IM_COL32(250, 120, 80, 255));
+    }
+  }
+  ImGui::Dummy(ImVec2(size, size));
+  ImGui::TextDisabled("poles, unit circle (white), radius limit (olive)");
+}
+
+void SignalPlot(const App& app) {
+  const int n = static_cast<int>(app.plot_true.size());
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  const ImVec2 p = ImGui::GetCursorScreenPos();
+  const float w = ImGui::GetContentRegionAvail().x, h = 110.0f;
+  dl->AddRectFilled(p, ImVec2(p.x + w, p.y + h), IM_COL32(30, 32, 36, 255));
+  if (n >= 2) {
+    float lo = 1e30f, hi = -1e30f;
+    for (int i = 0; i < n; ++i) {
+      lo = std::min({lo, app.plot_true[i], app.plot_model[i]});
+      hi = std::max({hi, app.plot_true[i], app.plot_model[i]});
+    }
+    if (hi - lo < 1e-3f) hi = lo + 1e-3f;
+    auto pt = [&](int i, float v) {
+      return ImVec2(p.x + w * i / (n - 1), p.y + h - 4 - (v - lo) / (hi - lo) * (h - 8));
+    };
+    for (int i = 1; i < n; ++i) {
+      dl->AddLine(pt(i - 1, app.plot_true[i - 1]), pt(i, app.plot_true[i]),
+                  IM_COL32(230, 230, 230, 255));
+      dl->AddLine(pt(i - 1, app.plot_model[i - 1]), pt(i, app.plot_model[i]),
+                  IM_COL32(90, 170, 250, 255));
+    }
+    char range[64];
+    std::snprintf(range, sizeof range, "%.1f .. %.1f", lo, hi);
+    dl->AddText(ImVec2(p.x + 4, p.y + 2), IM_COL32(180, 180, 180, 255), range);
+  }
+  ImGui::Dummy(ImVec2(w, h));
+  ImGui::TextDisabled("true (white) vs model (blue), warm-up 0.5 s then free simulation");
+}
+
+void PathPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Path", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  ImGui::TextWrapped(
+      "Click the ground to add a point; drag points and handles (Alt: break the handle into a "
+      "corner); right-click or Delete removes the selected point.");
+  ImGui::Text("%zu points, %s", app.path.points.size(), app.path.closed ? "closed" : "open");
+  bool closed = app.path.closed;
+  if (ImGui::Checkbox("closed", &closed)) {
+    BezierPath p = app.path;
+    p.closed = closed;
+    app.SetPath(p);
+  }
+  Record(app, "closed");
+  ImGui::SameLine();
+  if (ImGui::Button("Clear")) app.SetPath(BezierPath());
+  Record(app, "clear");
+  ImGui::SameLine();
+  ImGui::BeginDisabled(app.undo.empty());
+  if (ImGui::Button("Undo")) app.Undo();
+  ImGui::EndDisabled();
+  Record(app, "undo");
+  ImGui::SameLine();
+  ImGui::BeginDisabled(app.redo.empty());
+  if (ImGui::Button("Redo")) app.Redo();
+  ImGui::EndDisabled();
+  Record(app, "redo");
+  ImGui::SameLine();
+  ImGui::BeginDisabled(app.selected < 0);
+  if (ImGui::Button("Delete point")) {
+    BezierPath p = app.path;
+    p.points.erase(p.points.begin() + app.selected);
+    app.selected = -1;
+    app.SetPath(p);
+  }
+  ImGui::EndDisabled();
+  const auto& names = PathPresetNames();
+  std::vector<const char*> items;
+  for (const std::string& n : names) items.push_back(n.c_str());
+  ImGui::SetNextItemWidth(140);
+  ImGui::Combo("##preset", &app.preset, items.data(), static_cast<int>(items.size()));
+  ImGui::SameLine();
+  if (ImGui::Button("Load preset")) {
+    BezierPath p;
+    if (PathPreset(names[app.preset], &p)) {
+      app.SetPath(p);
+      app.FramePath();
+    }
+  }
+  Record(app, "load_preset");
+  ImGui::SetNextItemWidth(200);
+  ImGui::InputText("##pathfile", app.path_file, sizeof app.path_file);
+  ImGui::SameLine();
+  if (ImGui::Button("Save")) {
+    std::string err;
+    app.Message(SavePath(app.path, app.path_file, &err) ? std::string("saved ") + app.path_file
+                                                          : "save failed: " + err);
+  }
+  ImGui::SameLine();
+  if (ImGui::Button("Open")) {
+    BezierPath p;
+    std::string err;
+    if (LoadPath(app.path_file, &p, &err)) {
+      app.SetPath(p);
+      app.Message(std::string("opened ") + app.path_file);
+    } else {
+      app.Message("open failed: " + err);
+    }
+  }
+  if (!app.walk_ok) ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "%s", app.walk_error.c_str());
+}
+
+void PlaybackPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Playback", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  if (ImGui::Button(app.playing ? "Pause" : "Play")) app.playing = !app.playing;
+  Record(app, "play");
+  ImGui::SameLine();
+  if (ImGui::Button("Restart")) {
+    app.time = 0;
+    app.fading = false;
+    app.trail.clear();
+  }
+  ImGui::SameLine();
+  ImGui::Checkbox("loop", &app.loop);
+  float t = static_cast<float>(app.time);
+  const float d = app.walk_ok ? static_cast<float>(app.walk.duration) : 0.0f;
+  if (ImGui::SliderFloat("time (s)", &t, 0.0f, std::max(d, 0.01f), "%.2f")) {
+    app.time = t;
+    app.fading = false;
+    app.trail.clear();
+  }
+  Record(app, "time");
+  float rate = static_cast<float>(app.rate);
+  if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) app.rate = rate;
+  float speed = static_cast<float>(app.synth.speed);
+  if (ImGui::SliderFloat("walking speed (m/s)", &speed, static_cast<float>(app.model.cadence.min_speed),
+                         static_cast<float>(app.model.cadence.max_speed), "%.2f")) {
+    app.synth.speed = speed;
+    app.Resynthesize();
+  }
+  Record(app, "speed");
+  if (app.walk_ok)
+    ImGui::Text("%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance, app.walk.duration,
+                app.walk.stride_hz);
+}
+
+void ModelPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Model orders", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  ImGui::TextWrapped("%s", app.model_file.c_str());
+  if (!app.has_pack) {
+    ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "no training pack: order sliders off");
+  } else if (!app.idents_ready) {
+    ImGui::TextDisabled("preparing factorisations...");
+  }
+  ImGui::BeginDisabled(!app.idents_ready || app.worker.busy());
+  for (int i = 0; i < static_cast<int>(app.model.subsystems.size()); ++i) {
+    Subsystem& s = app.model.subsystems[i];
+    int n = s.order();
+    ImGui::SetNextItemWidth(160);
+    char label[64];
+    std::snprintf(label, sizeof label, "%s##order", s.name.c_str());
+    ImGui::PushID(i);
+    if (ImGui::SliderInt(label, &n, 1, MaxOrder(app, i), "order %d")) {
+      if (n != s.order()) app.SetOrder(i, n);
+    }
+    Record(app, "order:" + s.name);
+    ImGui::SameLine();
+    if (ImGui::RadioButton("##plot", app.plot_subsystem == i)) {
+      app.plot_subsystem = i;
+      app.plot_signal = 0;
+      app.plot_dirty = true;
+    }
+    ImGui::PopID();
+  }
+  ImGui::EndDisabled();
+  ImGui::TextDisabled("the dot picks the subsystem shown under 'Model details'");
+}
+
+void ModelDetailsPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Model details")) return;
+  if (app.model.subsystems.empty()) return;
+  const int ps = std::clamp(app.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
+  Subsystem& s = app.model.subsystems[ps];
+  ImGui::Separator();
+  ImGui::Text("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
+              s.suggested_order);
+  const auto err = s.held_out.find("angle_err_cascade_deg");
+  const auto fit = s.held_out.find("fit_measured");
+  if (fit != s.held_out.end()) {
+    ImGui::Text("held out: fit %.1f %% (B=0 %.1f %%)%s", fit->second, s.held_out["fit_b0_measured"],
+                err != s.held_out.end() ? "" : "");
+    if (err != s.held_out.end())
+      ImGui::Text("cascade error %.1f deg (mean pose %.1f deg)", err->second,
+                  s.held_out["mean_pose_err_deg"]);
+  } else {
+    ImGui::TextDisabled("held out: not scored at this order (stride fit scores it)");
+  }
+  SingularValuePlot(s, s.suggested_order);
+  PolePlot(s, s.kind == SubsystemKind::kOscillator ? 1.0f
+                                                   : static_cast<float>(app.model.options.max_pole_radius));
+  // alpha, rate and cutoff: heavier, on the worker thread.
+  static int alpha = 0;
+  if (alpha == 0 || ImGui::IsWindowAppearing()) alpha = s.alpha;
+  ImGui::SetNextItemWidth(100);
+  ImGui::InputInt("alpha", &alpha);
+  alpha = std::clamp(alpha, 2, 60);
+  ImGui::SameLine();
+  ImGui::BeginDisabled(!app.has_pack || app.worker.busy());
+  if (ImGui::Button("Re-identify")) app.SetAlpha(ps, alpha);
+  ImGui::EndDisabled();
+  Record(app, "alpha_apply");
+  static float rate = 0, cutoff = 0;
+  if (rate == 0) rate = static_cast<float>(app.model.options.rate_hz);
+  if (cutoff == 0) cutoff = static_cast<float>(app.model.options.path_cutoff_hz);
+  ImGui::SetNextItemWidth(120);
+  ImGui::SliderFloat("rate (Hz)", &rate, 10.0f, 60.0f, "%.0f");
+  ImGui::SetNextItemWidth(120);
+  ImGui::SliderFloat("path cutoff (Hz)", &cutoff, 0.1f, 1.0f, "%.2f");
+  ImGui::BeginDisabled(app.worker.busy());
+  if (ImGui::Button("Refit from the clips")) app.Refit(rate, cutoff);
+  ImGui::EndDisabled();
+  ImGui::TextDisabled("(rate and cutoff re-sample the clips: needs the mocap)");
+  // True vs model on a training clip.
+  if (app.has_pack && !app.pack.clips.empty()) {
+    std::vector<const char*> clips;
+    for (const SampledClip& c : app.pack.clips) clips.push_back(c.name.c_str());
+    ImGui::SetNextItemWidth(100);
+    if (ImGui::Combo("clip", &app.plot_clip, clips.data(), static_cast<int>(clips.size())))
+      app.plot_dirty = true;
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(140);
+    const int signals = s.kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s.joints.size());
+    std::string label;
+    if (s.kind == SubsystemKind::kOscillator) {
+      label = std::string("sway ") + "xyz"[std::clamp(app.plot_signal, 0, 2)] + " (cm)";
+    } else {
+      const int j = s.joints[std::clamp(app.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
+      label = std::string(kJointNames[j]) + " " + "xyz"[app.plot_signal % 3] + " (deg)";
+    }
+    if (ImGui::SliderInt("signal", &app.plot_signal, 0, signals - 1, label.c_str())) app.plot_dirty = true;
+    if (app.plot_dirty) app.UpdatePlot();
+    SignalPlot(app);
+  }
+}
+
+void DisplayPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Display")) return;
+  int mode = static_cast<int>(app.show);
+  ImGui::RadioButton("mesh", &mode, 0);
+  ImGui::SameLine();
+  ImGui::RadioButton("skeleton", &mode, 1);
+  ImGui::SameLine();
+  ImGui::RadioButton("both", &mode, 2);
+  app.show = static_cast<ShowMode>(mode);
+  bool lock = app.synth.foot_lock;
+  if (ImGui::Checkbox("foot locking", &lock)) {
+    app.synth.foot_lock = lock;
+    app.walk.foot_lock = lock;
+    app.fade_from.foot_lock = lock;
+  }
+  ImGui::SameLine();
+  ImGui::Checkbox("contacts", &app.show_contacts);
+  ImGui::Checkbox("pelvis trail", &app.show_trail);
+  ImGui::SameLine();
+  ImGui::Checkbox("path handles", &app.show_handles);
+  ImGui::SameLine();
+  ImGui::Checkbox("follow camera", &app.camera.follow);
+  Record(app, "follow");
+  ImGui::Text("%.1f fps, %.2f ms/frame; pose %.0f us; last synthesis %.1f ms",
+              app.frame_ms > 0 ? 1000.0 / app.frame_ms : 0.0, app.frame_ms, app.pose_us,
+              app.synth_us / 1000.0);
+  if (ImGui::Button("Frame the path")) app.FramePath();
+  if (app.reident_ms >= 0)
+    ImGui::Text("order change: %.2f ms to re-identify, %.1f ms to the first new frame",
+                app.last_reident_compute_ms, app.reident_ms);
+}
+
+void FilesPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Files")) return;
+  ImGui::SetNextItemWidth(220);
+  ImGui::InputText("##model", app.model_input, sizeof app.model_input);
+  ImGui::SameLine();
+  if (ImGui::Button("Load model")) {
+    std::string err;
+    if (app.LoadModel(app.model_input, &err))
+      app.Message(std::string("loaded ") + app.model_input);
+    else
+      app.Message("model not loaded (the previous one stays): " + err);
+  }
+  ImGui::SetNextItemWidth(220);
+  ImGui::InputText("##clip", app.clip_input, sizeof app.clip_input);
+  ImGui::SameLine();
+  if (ImGui::Button("Load BVH")) {
+    std::string err;
+    if (app.LoadClipFile(app.clip_input, &err))
+      app.Message(std::string("playing ") + app.clip_input + " beside the walk");
+    else
+      app.Message("clip not loaded: " + err);
+  }
+  if (app.has_clip) {
+    ImGui::SameLine();
+    if (ImGui::Button("Hide clip")) app.has_clip = false;
+  }
+}
+
+void ExportPanel(App& app) {
+  if (!ImGui::CollapsingHeader("Export", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const char* formats[] = {".glb", ".gltf + .bin", ".bvh"};
+  ImGui::SetNextItemWidth(120);
+  if (ImGui::Combo("format", &app.export_format, formats, 3)) {
+    std::string f = app.export_file;
+    const size_t dot = f.find_last_of('.');
+    if (dot != std::string::npos) f.resize(dot);
+    f += app.export_format == 0 ? ".glb" : app.export_format == 1 ? ".gltf" : ".bvh";
+    std::snprintf(app.export_file, sizeof app.export_file, "%s", f.c_str());
+  }
+  ImGui::SetNextItemWidth(240);
+  ImGui::InputText("file", app.export_file, sizeof app.export_file);
+  ImGui::SetNextItemWidth(120);
+  ImGui::SliderFloat("fps", &app.export_fps, 10.0f, 120.0f, "%.0f");
+  ImGui::SetNextItemWidth(120);
+  ImGui::InputFloat("duration (s, 0: the walk)", &app.export_duration, 1.0f, 10.0f, "%.1f");
+  app.export_duration = std::clamp(app.export_duration, 0.0f, 3600.0f);
+  ImGui::Checkbox("in place (root motion on a Root joint)", &app.export_in_place);
+  ImGui::BeginDisabled(app.worker.busy() || !app.walk_ok);
+  if (ImGui::Button("Export")) app.Export();
+  ImGui::EndDisabled();
+  Record(app, "export");
+}
+
+}  // namespace
+
+float PanelWidth(int width) { return std::min(420.0f, std::max(160.0f, width * 0.34f)); }
+
+void DrawPanels(App& app, int width, int height) {
+  app.widgets.clear();
+  const float panel_w = PanelWidth(width);
+  app.widgets["panel"] = {0, 0, panel_w, static_cast<float>(height)};
+  ImGui::SetNextWindowPos(ImVec2(0, 0), ImGuiCond_Always);
+  ImGui::SetNextWindowSize(ImVec2(panel_w, std::max(40.0f, height - kStatusHeight)), ImGuiCond_Always);
+  ImGui::Begin("Stride", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
+                                      ImGuiWindowFlags_NoCollapse);
+  PathPanel(app);
+  PlaybackPanel(app);
+  ModelPanel(app);
+  ExportPanel(app);
+  DisplayPanel(app);
+  ModelDetailsPanel(app);
+  FilesPanel(app);
+  ImGui::End();
+  // Status line.
+  ImGui::SetNextWindowPos(ImVec2(0, std::max(0.0f, height - kStatusHeight)), ImGuiCond_Always);
+  ImGui::SetNextWindowSize(ImVec2(static_cast<float>(width), kStatusHeight), ImGuiCond_Always);
+  ImGui::Begin("status", nullptr, ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove |
+                                       ImGuiWindowFlags_NoSavedSettings);
+  if (app.worker.busy()) {
+    ImGui::ProgressBar(static_cast<float>(app.worker.progress()), ImVec2(160, 0));
+    ImGui::SameLine();
+    ImGui::Text("%s", app.worker.label().c_str());
+    ImGui::SameLine();
+  }
+  ImGui::TextUnformatted(app.status.c_str());
+  ImGui::End();
+}
+
+}  // namespace stride::viewer
