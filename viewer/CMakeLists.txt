@@ -34,10 +34,16 @@ target_compile_options(stride_imgui_backends PRIVATE -include glad/gl.h)
 target_include_directories(stride_imgui_backends SYSTEM PUBLIC /usr/include/imgui/backends)
 target_link_libraries(stride_imgui_backends PUBLIC PkgConfig::IMGUI stride_glad glfw)
 
-add_executable(stride-viewer src/main.cc src/app.cc src/ui.cc src/gl/renderer.cc)
-target_include_directories(stride-viewer PRIVATE src)
-target_link_libraries(stride-viewer PRIVATE ident stride_imgui_backends stride_glad glfw OpenGL::OpenGL
-                                            glm::glm nlohmann_json::nlohmann_json stb)
+# The viewer's state and logic without GL (also linked by tests/viewer/app_test).
+add_library(stride_viewer_app STATIC src/app.cc)
+target_include_directories(stride_viewer_app PUBLIC src)
+target_link_libraries(stride_viewer_app PUBLIC ident glm::glm PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(stride_viewer_app PRIVATE ${STRIDE_WARNINGS})
+target_compile_definitions(stride_viewer_app PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
+
+add_executable(stride-viewer src/main.cc src/ui.cc src/gl/renderer.cc)
+target_link_libraries(stride-viewer PRIVATE stride_viewer_app stride_imgui_backends stride_glad glfw
+                                            OpenGL::OpenGL nlohmann_json::nlohmann_json stb)
 target_compile_options(stride-viewer PRIVATE ${STRIDE_WARNINGS})
 target_compile_definitions(stride-viewer PRIVATE STRIDE_VERSION="${PROJECT_VERSION}"
   STRIDE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -185,16 +185,26 @@ void BdLeastSquares(const std::vector<Experiment>& experiments,
                                   Dims(e.y.rows(), e.y.cols()));
     }
     const int t_count = static_cast<int>(e.y.rows());
-    // Regressor of this experiment: [d y / d vec(B), d y / d vec(D), C A^t], p rows per sample.
-    Eigen::MatrixXd phi = Eigen::MatrixXd::Zero(t_count * p, shared + n);
+    // Regressor of this experiment, per sample: [d y / d vec(B), d y / d vec(D), C A^t]. The D
+    // columns are u_t^T (x) I_p: their products are formed in closed form, and only the dense
+    // B and x0 columns go through the rank update (several times faster for wide chains).
+    const int nbx = nb + n;
+    Eigen::MatrixXd phi = Eigen::MatrixXd::Zero(t_count * p, nbx);
     Eigen::MatrixXd xb = Eigen::MatrixXd::Zero(n, nb), xb_next(n, nb);
     Eigen::MatrixXd obs = C;  // C A^t
+    Eigen::MatrixXd g_bx_d = Eigen::MatrixXd::Zero(nbx, nd);  // [B x0]^T (u^T (x) I_p)
+    Eigen::MatrixXd uu = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd r_d = Eigen::VectorXd::Zero(nd);
     for (int t = 0; t < t_count; ++t) {
       phi.block(t * p, 0, p, nb).noalias() = C * xb;
+      phi.block(t * p, nb, p, n) = obs;
+      const auto rows = phi.middleRows(t * p, p);
       for (int a = 0; a < m; ++a) {
-        phi.block(t * p, nb + a * p, p, p).diagonal().setConstant(e.u(t, a));
+        const double ua = e.u(t, a);
+        g_bx_d.middleCols(a * p, p).noalias() += ua * rows.transpose();
+        r_d.segment(a * p, p) += ua * e.y.row(t).transpose();
       }
-      phi.block(t * p, shared, p, n) = obs;
+      uu.noalias() += e.u.row(t).transpose() * e.u.row(t);
       // Advance the state sensitivities: X_B(t+1) = A X_B(t) + u_t^T (x) I_n.
       xb_next.noalias() = A * xb;
       for (int a = 0; a < m; ++a) xb_next.block(0, a * n, n, n).diagonal().array() += e.u(t, a);
@@ -202,11 +212,29 @@ void BdLeastSquares(const std::vector<Experiment>& experiments,
       obs = obs * A;
     }
     const Eigen::VectorXd y_vec = Eigen::MatrixXd(e.y.transpose()).reshaped();
+    Eigen::MatrixXd g_bx(nbx, nbx);
+    g_bx.setZero();
+    g_bx.selfadjointView<Eigen::Lower>().rankUpdate(phi.transpose());
+    g_bx = g_bx.selfadjointView<Eigen::Lower>();
+    const Eigen::VectorXd r_bx = phi.transpose() * y_vec;
+    // Assemble in the order [B, D, x0].
     Eigen::MatrixXd g(shared + n, shared + n);
-    g.setZero();
-    g.selfadjointView<Eigen::Lower>().rankUpdate(phi.transpose());
-    g = g.selfadjointView<Eigen::Lower>();
-    const Eigen::VectorXd r = phi.transpose() * y_vec;
+    g.topLeftCorner(nb, nb) = g_bx.topLeftCorner(nb, nb);
+    g.block(0, shared, nb, n) = g_bx.topRightCorner(nb, n);
+    g.block(shared, 0, n, nb) = g_bx.bottomLeftCorner(n, nb);
+    g.bottomRightCorner(n, n) = g_bx.bottomRightCorner(n, n);
+    g.block(0, nb, nb, nd) = g_bx_d.topRows(nb);
+    g.block(shared, nb, n, nd) = g_bx_d.bottomRows(n);
+    g.block(nb, 0, nd, nb) = g_bx_d.topRows(nb).transpose();
+    g.block(nb, shared, nd, n) = g_bx_d.bottomRows(n).transpose();
+    g.block(nb, nb, nd, nd).setZero();
+    for (int a = 0; a < m; ++a)
+      for (int b = 0; b < m; ++b)
+        g.block(nb + a * p, nb + b * p, p, p).diagonal().setConstant(uu(a, b));
+    Eigen::VectorXd r(shared + n);
+    r.head(nb) = r_bx.head(nb);
+    r.segment(nb, nd) = r_d;
+    r.tail(n) = r_bx.tail(n);
     // Scatter into the shared block and this experiment's x0 block.
     const int xo = shared + k * n;
     normal.topLeftCorner(shared, shared) += g.topLeftCorner(shared, shared);

@@ -38,9 +38,9 @@ void App::Message(const std::string& m) {
 
 int MaxOrder(const App& app, int s) {
   if (app.idents_ready && s < static_cast<int>(app.idents.size()))
-    return std::min(40, app.idents[s].factorisation.MaxOrder());
+    return app.idents[s].factorisation.MaxOrder();
   const Subsystem& sub = app.model.subsystems[s];
-  return std::max(sub.order(), std::min(40, sub.alpha * sub.model.outputs()));
+  return std::max(sub.order(), sub.alpha * sub.model.outputs());
 }
 
 bool App::LoadModel(const std::string& file, std::string* error) {
@@ -138,7 +138,8 @@ void App::Resynthesize() {
     fade_start = Clock::now();
   }
   SynthOptions o = synth;
-  if (path.closed) o.duration = 60.0;  // a minute of laps, then the timeline loops
+  if (path.closed) o.duration = 60.0;  // a minute of laps, then the timeline loops (the state
+                                       // dump's synth_duration says so too)
   Walk w;
   std::string err;
   if (SynthesizeWalk(model, path, o, &w, &err)) {
@@ -157,23 +158,43 @@ void App::Resynthesize() {
 
 void App::SetOrder(int s, int n) {
   if (!idents_ready || s < 0 || s >= static_cast<int>(idents.size())) return;
-  const auto t0 = Clock::now();
-  try {
-    IdentifyOrder(&idents[s], model.options, n);
-  } catch (const std::exception& e) {
-    Message(std::string("order ") + std::to_string(n) + ": " + e.what());
+  if (n < 1 || n > idents[s].factorisation.MaxOrder()) {
+    Message("order " + std::to_string(n) + " is outside 1.." +
+            std::to_string(idents[s].factorisation.MaxOrder()) + " for " + idents[s].subsystem.name);
     return;
   }
-  Subsystem& sub = model.subsystems[s];
-  sub = idents[s].subsystem;
-  sub.held_out = n == original_orders[sub.name] && sub.alpha == model.subsystems[s].alpha
-                     ? original_held_out[sub.name]
-                     : std::map<std::string, double>{};
-  last_reident_compute_ms = Us(t0, Clock::now()) / 1000.0;
-  reident_start = t0;
-  reident_pending = true;
-  plot_dirty = true;
-  Resynthesize();
+  const auto t0 = Clock::now();
+  auto apply = [this, s, n, t0](SubsystemIdent&& ident, double compute_ms) {
+    idents[s] = std::move(ident);
+    Subsystem& sub = model.subsystems[s];
+    sub = idents[s].subsystem;
+    sub.held_out = n == original_orders[sub.name] ? original_held_out[sub.name]
+                                                  : std::map<std::string, double>{};
+    last_reident_compute_ms = compute_ms;
+    reident_start = t0;
+    reident_pending = true;
+    plot_dirty = true;
+    Resynthesize();
+  };
+  if (n <= kSyncOrderLimit) {
+    // Small orders re-identify at once (tens of milliseconds): drawn in this very frame.
+    SubsystemIdent copy = idents[s];
+    IdentifyOrder(&copy, model.options, n);
+    apply(std::move(copy), Us(t0, Clock::now()) / 1000.0);
+    return;
+  }
+  // Large orders take up to seconds: on the worker thread, while the UI keeps drawing.
+  auto ident = std::make_shared<SubsystemIdent>(idents[s]);
+  const ModelOptions options = model.options;
+  const bool started = worker.Start(
+      "order " + std::to_string(n) + " for " + ident->subsystem.name,
+      [ident, options, n, t0, apply](std::atomic<double>* p) {
+        IdentifyOrder(ident.get(), options, n);
+        *p = 1.0;
+        const double ms = Us(t0, Clock::now()) / 1000.0;
+        return std::function<void()>([ident, ms, apply]() mutable { apply(std::move(*ident), ms); });
+      });
+  if (!started) Message("busy: " + worker.label() + " (order change not applied)");
 }
 
 void App::SetAlpha(int s, int alpha) {
@@ -399,7 +420,10 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"time", time},
             {"playing", playing},
             {"speed", synth.speed},
+            {"synth_duration", path.closed ? 60.0 : synth.duration},
             {"foot_lock", synth.foot_lock},
+            {"export", {{"file", std::string(export_file)}, {"format", export_format},
+                        {"fps", export_fps}, {"in_place", export_in_place}}},
             {"walk_ok", walk_ok},
             {"walk_error", walk_error},
             {"model_file", model_file},
@@ -412,7 +436,9 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
                         {"follow", camera.follow}}},
             {"joints", joints},
             {"widgets", widget_json},
-            {"stats", {{"frame_ms", frame_ms}, {"synth_us", synth_us}, {"pose_us", pose_us},
+            {"stats", {{"frame_ms", frame_ms},
+                       {"mean_frame_ms", frame_ms_count > 0 ? frame_ms_sum / frame_ms_count : -1.0},
+                       {"frames_timed", frame_ms_count}, {"synth_us", synth_us}, {"pose_us", pose_us},
                        {"reident_to_frame_ms", reident_ms},
                        {"reident_compute_ms", last_reident_compute_ms}}},
             {"status", status},

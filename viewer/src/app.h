@@ -22,6 +22,10 @@
 
 namespace stride::viewer {
 
+// Order changes up to this order re-identify on the UI thread (drawn in the same frame); larger
+// ones run on the worker thread.
+inline constexpr int kSyncOrderLimit = 30;
+
 enum class ShowMode { kMesh = 0, kSkeleton = 1, kBoth = 2 };
 
 // A screen rectangle of a widget, for the state dump (tests click on them).
@@ -97,6 +101,8 @@ struct App {
   // Stats.
   long frame = 0;
   double frame_ms = 0.0, synth_us = 0.0, pose_us = 0.0;
+  double frame_ms_sum = 0.0;  // over the frames after the first 30
+  long frame_ms_count = 0;
   double reident_ms = -1.0;  // last order change: slider move to the first frame with the model
   std::chrono::steady_clock::time_point reident_start;
   bool reident_pending = false;

@@ -341,6 +341,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   glfwSetScrollCallback(window, ScrollCallback);
+  // A press and release between two frames (fast typists, xdotool) must still count once.
+  glfwSetInputMode(window, GLFW_STICKY_KEYS, GLFW_TRUE);
+  glfwSetInputMode(window, GLFW_STICKY_MOUSE_BUTTONS, GLFW_TRUE);
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
   ImGui::GetIO().IniFilename = nullptr;  // the layout is fixed (and the tests rely on it)
@@ -381,6 +384,10 @@ int main(int argc, char** argv) {
       const auto now = std::chrono::steady_clock::now();
       const double dt = std::min(0.1, std::chrono::duration<double>(now - last).count());
       app.frame_ms = 1000.0 * std::chrono::duration<double>(now - last).count();
+      if (app.frame > 30) {  // the first frames compile shaders and fill caches
+        app.frame_ms_sum += app.frame_ms;
+        ++app.frame_ms_count;
+      }
       last = now;
       if (app.mesh_dirty) {
         renderer.SetMesh(0, app.mesh);
@@ -437,7 +444,9 @@ int main(int argc, char** argv) {
       const bool left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
       const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
       const bool middle = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_MIDDLE) == GLFW_PRESS;
-      const bool over_ui = io.WantCaptureMouse;
+      // Over the panels: ImGui's flag is a frame old, so also test where the panels are (a move
+      // and a click within one frame must not reach the ground).
+      const bool over_ui = io.WantCaptureMouse || px < view.x || py >= view.y + view.h;
       auto pick = [&](int* point, Drag::Kind* kind) {
         float best = 12.0f * static_cast<float>(sx);
         *point = -1;
@@ -544,8 +553,14 @@ int main(int argc, char** argv) {
       if (!over_ui && g_input.scroll != 0.0) app.camera.Zoom(static_cast<float>(g_input.scroll));
       g_input.scroll = 0.0;
 
-      // Update.
+      // Update, then the panels (which may change the model or the path), then the pose of this
+      // frame: a change made in the panels is drawn in this very frame.
       app.Update(dt);
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      ImGui::NewFrame();
+      stride::viewer::DrawPanels(app, win_w, win_h);
+      ImGui::Render();
       const auto pose_start = std::chrono::steady_clock::now();
       stride::Pose pose;
       const bool have_pose = app.CurrentPose(&pose);
@@ -557,13 +572,6 @@ int main(int argc, char** argv) {
       vp = app.camera.Projection(aspect) * app.camera.View();
       app.view_rect = {static_cast<float>(view.x), static_cast<float>(view.y),
                        static_cast<float>(view.x + view.w), static_cast<float>(view.y + view.h)};
-
-      // UI, scene, UI on top.
-      ImGui_ImplOpenGL3_NewFrame();
-      ImGui_ImplGlfw_NewFrame();
-      ImGui::NewFrame();
-      stride::viewer::DrawPanels(app, win_w, win_h);
-      ImGui::Render();
       DrawScene(app, renderer, vp, fb_w, fb_h, view, &pose, have_pose);
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       ++app.frame;

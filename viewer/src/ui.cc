@@ -384,7 +384,7 @@ void ExportPanel(App& app) {
   app.export_duration = std::clamp(app.export_duration, 0.0f, 3600.0f);
   ImGui::Checkbox("in place (root motion on a Root joint)", &app.export_in_place);
   ImGui::BeginDisabled(app.worker.busy() || !app.walk_ok);
-  if (ImGui::Button("Export")) app.Export();
+  if (ImGui::Button("Export the walk")) app.Export();  // (not "Export": the header's ID)
   ImGui::EndDisabled();
   Record(app, "export");
 }

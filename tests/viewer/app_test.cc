@@ -1,0 +1,147 @@
+// The viewer's logic without a window: nothing a person does breaks it. Slider extremes on every
+// subsystem, empty and one-point paths, undo/redo, a model file that fails to load (the previous
+// model stays), autosave, export from the app, and the state JSON.
+#include "app.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+namespace stride::viewer {
+namespace {
+
+const std::string kModel = std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json";
+
+void WaitForWorker(App* app) {
+  for (int i = 0; i < 2000 && app->worker.busy(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    app->worker.Poll();
+  }
+  app->worker.Poll();
+}
+
+bool FinitePose(const App& app) {
+  Pose p;
+  if (!app.CurrentPose(&p)) return false;
+  if (!p.root.allFinite()) return false;
+  for (const auto& q : p.local)
+    if (!q.coeffs().allFinite()) return false;
+  return true;
+}
+
+TEST(ViewerApp, OrderSlidersAtTheirExtremesKeepAFiniteWalk) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  ASSERT_TRUE(app.idents_ready);
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("circle", &p));
+  app.SetPath(p);
+  for (int s = 0; s < static_cast<int>(app.model.subsystems.size()); ++s) {
+    const int original = app.model.subsystems[s].order();
+    // The top of the slider for the narrow subsystems (seconds for the wide chains: the viewer
+    // runs those on its worker thread, as here).
+    const bool narrow = app.model.subsystems[s].model.outputs() <= 3;
+    for (int n : {1, narrow ? MaxOrder(app, s) : kSyncOrderLimit + 5, original}) {
+      app.SetOrder(s, n);
+      WaitForWorker(&app);
+      EXPECT_EQ(app.model.subsystems[s].order(), n) << app.model.subsystems[s].name;
+      ASSERT_TRUE(app.walk_ok) << app.walk_error;
+      for (double t : {0.5, 5.0, 30.0}) {
+        app.time = t;
+        ASSERT_TRUE(FinitePose(app)) << app.model.subsystems[s].name << " order " << n;
+      }
+    }
+    // Out of range: refused with a message, the model unchanged.
+    app.SetOrder(s, MaxOrder(app, s) + 1);
+    EXPECT_EQ(app.model.subsystems[s].order(), original);
+  }
+  // Back at the model's orders, the held-out figures of the model file are shown again.
+  EXPECT_FALSE(app.model.subsystems[1].held_out.empty());
+}
+
+TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  app.SetPath(BezierPath());
+  EXPECT_FALSE(app.walk_ok);
+  EXPECT_NE(app.walk_error.find("two points"), std::string::npos) << app.walk_error;
+  Pose pose;
+  EXPECT_FALSE(app.CurrentPose(&pose));
+  app.Update(0.016);  // no walk: nothing to advance
+  BezierPath one = SmoothPathThrough({{1, 1}}, false);
+  app.SetPath(one);
+  EXPECT_FALSE(app.walk_ok);
+  app.SetPath(SmoothPathThrough({{0, 0}, {0, 4}}, false));
+  EXPECT_TRUE(app.walk_ok);
+  app.Undo();
+  EXPECT_EQ(app.path.points.size(), 1u);
+  app.Undo();
+  EXPECT_EQ(app.path.points.size(), 0u);
+  app.Redo();
+  app.Redo();
+  EXPECT_EQ(app.path.points.size(), 2u);
+  EXPECT_TRUE(app.walk_ok);
+  // Speed at the extremes of the slider and beyond.
+  for (double v : {0.0, 0.88, 1.9, 50.0}) {
+    app.synth.speed = v;
+    app.Resynthesize();
+    EXPECT_TRUE(app.walk_ok) << v;
+    EXPECT_TRUE(FinitePose(app));
+  }
+}
+
+TEST(ViewerApp, AModelThatFailsToLoadLeavesThePreviousOne) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  const std::string broken = ::testing::TempDir() + "/broken_model.json";
+  std::ofstream(broken) << "{\"format\": \"stride-walk-model\", \"version\": 1, \"subsystems\": [";
+  EXPECT_FALSE(app.LoadModel(broken, &err));
+  EXPECT_NE(err.find("broken_model.json"), std::string::npos) << err;
+  EXPECT_EQ(app.model_file, kModel);
+  EXPECT_EQ(app.model.subsystems.size(), 7u);
+  EXPECT_TRUE(app.idents_ready);
+  EXPECT_FALSE(app.LoadModel("/nonexistent/model.json", &err));
+  EXPECT_EQ(app.model_file, kModel);
+}
+
+TEST(ViewerApp, AutosaveExportAndState) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  const std::string dir = ::testing::TempDir() + "/stride_app_test";
+  std::filesystem::remove_all(dir);
+  app.autosave_file = dir + "/state/autosave.json";
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("s-curve", &p));
+  app.SetPath(p);
+  BezierPath saved;
+  ASSERT_TRUE(LoadPath(app.autosave_file, &saved, &err)) << err;
+  EXPECT_EQ(saved.points.size(), p.points.size());
+  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.glb", dir.c_str());
+  app.Export();
+  WaitForWorker(&app);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/walk.glb")) << app.status;
+  EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
+  // An export that cannot be written says why and leaves nothing.
+  std::snprintf(app.export_file, sizeof app.export_file, "/nonexistent-dir/walk.glb");
+  app.Export();
+  WaitForWorker(&app);
+  EXPECT_NE(app.status.find("export failed"), std::string::npos) << app.status;
+  EXPECT_FALSE(std::filesystem::exists("/nonexistent-dir/walk.glb"));
+  const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_EQ(s["path"]["control_points"].size(), p.points.size());
+  EXPECT_EQ(s["orders"]["left_leg"], app.model.Find("left_leg")->order());
+  EXPECT_TRUE(s.contains("frame"));
+}
+
+}  // namespace
+}  // namespace stride::viewer

@@ -1,0 +1,258 @@
+// Checks of viewer screenshots against engine: the mesh's pixels lie around the screen projections
+// of the joints that engine's forward kinematics gives for the frame, the grid shows, and two
+// screenshots some frames apart differ where the character moved.
+// usage: viewer_check pose STATE.json SHOT.png
+//        viewer_check moved STATE_A.json SHOT_A.png STATE_B.json SHOT_B.png
+//        viewer_check path STATE.json SHOT.png     (the path's anchors are drawn where they are)
+#include <stb_image.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "stride/engine/model_file.h"
+#include "stride/engine/synthesizer.h"
+
+namespace {
+
+using nlohmann::json;
+
+struct Image {
+  int w = 0, h = 0;
+  std::vector<unsigned char> rgb;
+  const unsigned char* at(int x, int y) const { return &rgb[(static_cast<size_t>(y) * w + x) * 3]; }
+};
+
+bool LoadPng(const std::string& f, Image* img) {
+  int n = 0;
+  unsigned char* d = stbi_load(f.c_str(), &img->w, &img->h, &n, 3);
+  if (!d) {
+    std::fprintf(stderr, "%s: cannot read the PNG\n", f.c_str());
+    return false;
+  }
+  img->rgb.assign(d, d + static_cast<size_t>(img->w) * img->h * 3);
+  stbi_image_free(d);
+  return true;
+}
+
+bool LoadJson(const std::string& f, json* j) {
+  std::ifstream in(f);
+  if (!in) {
+    std::fprintf(stderr, "%s: cannot read\n", f.c_str());
+    return false;
+  }
+  *j = json::parse(in, nullptr, false);
+  return !j->is_discarded();
+}
+
+// The mannequin's blue: clearly bluer than the grey ground, sky and path.
+bool MeshPixel(const unsigned char* p) { return p[2] > p[0] + 25 && p[2] > p[1] + 5; }
+
+struct Frame {
+  json state;
+  Image img;
+  std::vector<Eigen::Vector2d> joints;  // engine FK projected, pixels
+  double view[4];
+};
+
+bool Project(const json& vpj, const double view[4], const Eigen::Vector3d& p, Eigen::Vector2d* out) {
+  Eigen::Matrix4d vp;
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) vp(r, c) = vpj[c * 4 + r].get<double>();
+  const Eigen::Vector4d q = vp * Eigen::Vector4d(p.x(), p.y(), p.z(), 1.0);
+  if (q.w() <= 1e-9) return false;
+  const double w = view[2] - view[0], h = view[3] - view[1];
+  *out = Eigen::Vector2d(view[0] + (q.x() / q.w() * 0.5 + 0.5) * w,
+                         view[1] + (1.0 - (q.y() / q.w() * 0.5 + 0.5)) * h);
+  return true;
+}
+
+// Loads a frame and computes the joints with engine: the walk the viewer shows, re-synthesized here.
+bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) {
+  if (!LoadJson(state_file, &f->state) || !LoadPng(png, &f->img)) return false;
+  const json& s = f->state;
+  for (int k = 0; k < 4; ++k) f->view[k] = s["view"][k].get<double>();
+  stride::WalkModel model;
+  std::string err;
+  if (!stride::LoadWalkModel(s["model_file"].get<std::string>(), &model, &err)) {
+    std::fprintf(stderr, "%s\n", err.c_str());
+    return false;
+  }
+  stride::BezierPath path;
+  path.closed = s["path"]["closed"].get<bool>();
+  for (size_t i = 0; i < s["path"]["control_points"].size(); ++i) {
+    stride::PathPoint p;
+    p.anchor = {s["path"]["control_points"][i][0].get<double>(), s["path"]["control_points"][i][1].get<double>()};
+    p.handle_in = {s["path"]["handles"][i][0][0].get<double>(), s["path"]["handles"][i][0][1].get<double>()};
+    p.handle_out = {s["path"]["handles"][i][1][0].get<double>(), s["path"]["handles"][i][1][1].get<double>()};
+    path.points.push_back(p);
+  }
+  stride::SynthOptions o;
+  o.speed = s["speed"].get<double>();
+  o.foot_lock = s["foot_lock"].get<bool>();
+  o.duration = s["synth_duration"].get<double>();
+  stride::Walk walk;
+  if (!stride::SynthesizeWalk(model, path, o, &walk, &err)) {
+    std::fprintf(stderr, "synthesis: %s\n", err.c_str());
+    return false;
+  }
+  stride::Pose pose;
+  walk.Sample(s["time"].get<double>(), &pose);
+  stride::WorldPose world;
+  stride::ForwardKinematics(walk.skeleton, pose, &world);
+  double worst = 0;
+  for (int j = 0; j < stride::kNumJoints; ++j) {
+    const json& dj = s["joints"][j];
+    worst = std::max(worst, (world.position[j] - Eigen::Vector3d(dj[0], dj[1], dj[2])).norm());
+    Eigen::Vector2d px;
+    if (!Project(s["view_proj"], f->view, world.position[j], &px)) return false;
+    f->joints.push_back(px);
+  }
+  std::printf("%s: t = %.3f s, frame %d; engine FK vs the viewer's own joints: %.2e m\n",
+              state_file.c_str(), s["time"].get<double>(), s["frame"].get<int>(), worst);
+  if (worst > 1e-6) {
+    std::fprintf(stderr, "FAIL: the viewer shows another pose than engine's FK (%.3g m)\n", worst);
+    return false;
+  }
+  return true;
+}
+
+bool InView(const Frame& f, double x, double y) {
+  return x >= f.view[0] + 2 && x < f.view[2] - 2 && y >= f.view[1] + 2 && y < f.view[3] - 2;
+}
+
+double NearestJoint(const Frame& f, double x, double y) {
+  double best = 1e9;
+  for (const Eigen::Vector2d& j : f.joints) best = std::min(best, (j - Eigen::Vector2d(x, y)).norm());
+  return best;
+}
+
+int CheckPose(const Frame& f) {
+  int fails = 0, visible = 0, covered = 0;
+  for (const Eigen::Vector2d& j : f.joints) {
+    if (!InView(f, j.x(), j.y())) continue;
+    ++visible;
+    bool hit = false;
+    for (int dy = -6; dy <= 6 && !hit; ++dy)
+      for (int dx = -6; dx <= 6 && !hit; ++dx) {
+        const int x = static_cast<int>(j.x()) + dx, y = static_cast<int>(j.y()) + dy;
+        if (x >= 0 && y >= 0 && x < f.img.w && y < f.img.h && MeshPixel(f.img.at(x, y))) hit = true;
+      }
+    covered += hit;
+  }
+  // Mesh pixels far from every joint would be a mesh drawn where FK does not put it.
+  int mesh = 0, far = 0;
+  double span = 0;
+  for (const Eigen::Vector2d& a : f.joints)
+    for (const Eigen::Vector2d& b : f.joints) span = std::max(span, (a - b).norm());
+  for (int y = 0; y < f.img.h; ++y)
+    for (int x = 0; x < f.img.w; ++x) {
+      if (!InView(f, x, y) || !MeshPixel(f.img.at(x, y))) continue;
+      ++mesh;
+      if (NearestJoint(f, x, y) > 0.25 * span + 8) ++far;
+    }
+  std::printf("  joints in view %d, with mesh pixels within 6 px %d; mesh pixels %d, far from every "
+              "joint %d (figure %.0f px tall)\n", visible, covered, mesh, far, span);
+  if (visible < 15 || covered < visible) {
+    std::fprintf(stderr, "FAIL: mesh missing around %d joint(s)\n", visible - covered);
+    ++fails;
+  }
+  if (mesh < 200 || far > mesh / 50) {
+    std::fprintf(stderr, "FAIL: mesh pixels not where FK puts the joints\n");
+    ++fails;
+  }
+  // The grid: along rows of the ground, darker lines alternate with the lighter ground.
+  int rows_with_grid = 0;
+  for (double fy : {0.75, 0.85, 0.95}) {
+    const int y = static_cast<int>(f.view[1] + fy * (f.view[3] - f.view[1]));
+    std::vector<double> lum;
+    for (int x = static_cast<int>(f.view[0]) + 4; x < static_cast<int>(f.view[2]) - 4; ++x) {
+      const unsigned char* p = f.img.at(x, y);
+      lum.push_back(0.3 * p[0] + 0.59 * p[1] + 0.11 * p[2]);
+    }
+    int lines = 0;
+    for (size_t i = 3; i + 3 < lum.size(); ++i) {
+      const double around = 0.5 * (lum[i - 3] + lum[i + 3]);
+      if (lum[i] < around - 12 && lum[i] <= lum[i - 1] && lum[i] <= lum[i + 1]) ++lines;
+    }
+    if (lines >= 4) ++rows_with_grid;
+  }
+  std::printf("  ground rows showing grid lines: %d of 3\n", rows_with_grid);
+  if (rows_with_grid < 2) {
+    std::fprintf(stderr, "FAIL: no grid on the ground\n");
+    ++fails;
+  }
+  return fails;
+}
+
+int CheckMoved(const Frame& a, const Frame& b) {
+  int diff = 0, near = 0;
+  for (int y = 0; y < a.img.h; ++y)
+    for (int x = 0; x < a.img.w; ++x) {
+      if (!InView(a, x, y)) continue;
+      const unsigned char* p = a.img.at(x, y);
+      const unsigned char* q = b.img.at(x, y);
+      if (std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]) < 60) continue;
+      ++diff;
+      if (std::min(NearestJoint(a, x, y), NearestJoint(b, x, y)) < 60) ++near;
+    }
+  const double moved = (a.joints[0] - b.joints[0]).norm();
+  std::printf("  pelvis moved %.1f px on screen; %d pixels differ, %d of them within 60 px of the "
+              "character\n", moved, diff, near);
+  if (diff < 100 || near < 0.95 * diff) {
+    std::fprintf(stderr, "FAIL: the screenshots do not differ where the character moved\n");
+    return 1;
+  }
+  return 0;
+}
+
+int CheckPath(const Frame& f) {
+  // Each anchor is drawn (orange marker or the selected yellow one) at its projection.
+  int fails = 0;
+  const json& cps = f.state["path"]["control_points"];
+  for (size_t i = 0; i < cps.size(); ++i) {
+    Eigen::Vector2d px;
+    if (!Project(f.state["view_proj"], f.view, Eigen::Vector3d(cps[i][0], 0.0, cps[i][1]), &px)) continue;
+    bool found = false;
+    for (int dy = -4; dy <= 4 && !found; ++dy)
+      for (int dx = -4; dx <= 4 && !found; ++dx) {
+        const int x = static_cast<int>(px.x()) + dx, y = static_cast<int>(px.y()) + dy;
+        if (x < 0 || y < 0 || x >= f.img.w || y >= f.img.h) continue;
+        const unsigned char* p = f.img.at(x, y);
+        if (p[0] > 180 && p[2] < 90) found = true;  // orange or yellow
+      }
+    std::printf("  anchor %zu at (%.0f, %.0f) px: %s\n", i, px.x(), px.y(), found ? "drawn" : "MISSING");
+    if (!found) ++fails;
+  }
+  return fails;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 4) {
+    std::fprintf(stderr, "usage: viewer_check pose|path STATE PNG | moved STATE_A PNG_A STATE_B PNG_B\n");
+    return 2;
+  }
+  const std::string mode = argv[1];
+  Frame a;
+  if (!LoadFrame(argv[2], argv[3], &a)) return 1;
+  int fails = 0;
+  if (mode == "pose") {
+    fails = CheckPose(a);
+  } else if (mode == "path") {
+    fails = CheckPath(a);
+  } else if (mode == "moved" && argc >= 6) {
+    Frame b;
+    if (!LoadFrame(argv[4], argv[5], &b)) return 1;
+    fails = CheckMoved(a, b);
+  } else {
+    std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
+    return 2;
+  }
+  std::printf(fails == 0 ? "  ok\n" : "  %d check(s) failed\n", fails);
+  return fails == 0 ? 0 : 1;
+}

@@ -1,0 +1,191 @@
+#!/usr/bin/env bash
+# The viewer headless under Xvfb (Mesa llvmpipe), driven like a person with xdotool: screenshots
+# checked against engine's FK; clicks that add control points, a drag, an order slider, undo, the
+# Export button (its .glb through the Khronos validator), Ctrl+Q and closing the window; and the
+# failure paths (no display, missing shaders, broken model).
+# usage: viewer_test.sh VIEWER VIEWER_CHECK WM_CLOSE SOURCE_DIR
+set -u
+viewer=$1 check=$2 wmclose=$3 src=$4
+here=$src/tests/viewer
+tmp=$(mktemp -d)
+pass=0
+fail=0
+xpid=""
+vpid=""
+cleanup() {
+  [ -n "$vpid" ] && kill "$vpid" 2>/dev/null
+  [ -n "$xpid" ] && kill "$xpid" 2>/dev/null
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+ok() { pass=$((pass + 1)); echo "ok: $1"; }
+bad() { fail=$((fail + 1)); echo "FAIL: $1"; }
+for tool in Xvfb xdotool python3 node; do
+  command -v $tool >/dev/null || { echo "FAIL: $tool is not installed (scripts/setup.sh installs it)"; exit 1; }
+done
+cd "$tmp"
+
+# --- No display: a clear message, exit 1.
+if env -u DISPLAY "$viewer" --no-autosave --screenshot none.png >out 2>err; then bad "ran without a display"
+elif grep -q "xvfb-run" err; then ok "no display: says how to run headless"; else bad "no display message"; cat err; fi
+
+# --- Our own X server.
+for n in $(seq 91 160); do [ -e /tmp/.X$n-lock ] || { disp=:$n; break; }; done
+Xvfb "$disp" -screen 0 1280x720x24 -nolisten tcp >/dev/null 2>&1 &
+xpid=$!
+export DISPLAY=$disp
+for _ in $(seq 50); do xdotool getmouselocation >/dev/null 2>&1 && break; sleep 0.1; done
+
+# --- Screenshots against engine's FK.
+"$viewer" --no-autosave --screenshot a.png --frames 60 --dump-state a.json >log_a 2>&1 || { bad "screenshot run"; cat log_a; }
+"$viewer" --no-autosave --screenshot b.png --frames 96 --dump-state b.json >log_b 2>&1 || { bad "screenshot run 2"; cat log_b; }
+"$check" pose a.json a.png && ok "mesh around the FK joints, grid (frame 60)" || bad "pose check frame 60"
+"$check" pose b.json b.png && ok "mesh around the FK joints, grid (frame 96)" || bad "pose check frame 96"
+"$check" moved a.json a.png b.json b.png && ok "screenshots differ where the character moved" || bad "moved check"
+cp a.png "$tmp/screenshot.png"
+
+# --- Missing shaders: a message naming the file; it still draws (skeleton) and exits 0.
+if "$viewer" --no-autosave --shaders /nonexistent-shaders --screenshot noshader.png --frames 5 >out 2>err &&
+   grep -q "/nonexistent-shaders/skinned.vert" err && [ -s noshader.png ]; then ok "missing shader named, viewer goes on"
+else bad "missing shader handling"; cat err; fi
+# --- A broken model: a clear message, exit 1.
+echo '{"format": "stride-walk-model", "version": 1' > broken.json
+if "$viewer" --no-autosave --model broken.json --screenshot x.png >out 2>err; then bad "broken model accepted"
+elif grep -q "broken.json" err; then ok "broken model: message names the file"; else bad "broken model message"; cat err; fi
+
+# --- A person at the window.
+printf '{"format": "stride-path", "version": 1, "points": []}\n' > empty.json
+"$viewer" --path empty.json --autosave "$tmp/autosave.json" --dump-state s.json >log_v 2>&1 &
+vpid=$!
+wid=$(timeout 20 xdotool search --sync --name '^Stride$' | head -1)
+[ -n "$wid" ] || { bad "no viewer window"; cat log_v; echo "$pass passed, $fail failed"; exit 1; }
+xdotool windowfocus --sync "$wid" 2>/dev/null
+sleep 2
+dump() {  # F2: the viewer writes s.json and s.json.png at once
+  local before=$(stat -c %Y.%s s.json 2>/dev/null || echo none) i
+  rm -f s.json
+  xdotool key F2
+  for i in $(seq 100); do [ -s s.json ] && [ -s s.json.png ] && break; sleep 0.05; done
+  sleep 0.2
+}
+q() { python3 -c "import json,sys; s=json.load(open('s.json')); print($1)"; }
+dump
+[ "$(q 'len(s["path"]["control_points"])')" = 0 ] && ok "starts with the empty path" || bad "empty path at start"
+xdotool key space   # pause, so that only our actions change the picture
+sleep 0.3
+for p in "0 0" "0 3" "2 5"; do
+  read -r x y < <(python3 "$here/project.py" s.json ground $p)
+  xdotool mousemove --window "$wid" "$x" "$y" click 1
+  sleep 0.4
+done
+dump
+got=$(q '" ".join("%.2f,%.2f" % tuple(p) for p in s["path"]["control_points"])')
+python3 - "$got" <<'PY' && ok "three clicks added three control points where clicked ($got)" || bad "clicks: $got"
+import sys
+pts = [tuple(map(float, p.split(","))) for p in sys.argv[1].split()]
+want = [(0, 0), (0, 3), (2, 5)]
+sys.exit(0 if len(pts) == 3 and all(abs(a - c) < 0.06 and abs(b - d) < 0.06 for (a, b), (c, d) in zip(pts, want)) else 1)
+PY
+"$check" path s.json s.json.png >/dev/null && ok "the anchors are drawn where they are" || bad "anchor pixels"
+[ "$(q 's["walk_ok"]')" = True ] && ok "the walk follows the new path" || bad "no walk on the new path"
+# Walk for two seconds, then pause again (mid-stride: what the order change will alter).
+xdotool key space
+sleep 2
+xdotool key space
+sleep 0.3
+# Drag the middle point.
+read -r x y < <(python3 "$here/project.py" s.json ground 0 3)
+read -r x2 y2 < <(python3 "$here/project.py" s.json ground -1.5 3.5)
+xdotool mousemove --window "$wid" "$x" "$y" mousedown 1
+for f in 0.25 0.5 0.75 1.0; do
+  xdotool mousemove --window "$wid" "$(python3 -c "print(int($x + $f * ($x2 - $x)))")" "$(python3 -c "print(int($y + $f * ($y2 - $y)))")"
+  sleep 0.1
+done
+xdotool mouseup 1
+sleep 0.4
+dump
+got=$(q '"%.2f,%.2f" % tuple(s["path"]["control_points"][1])')
+python3 -c "import sys; a,b=map(float,'$got'.split(',')); sys.exit(0 if abs(a+1.5)<0.08 and abs(b-3.5)<0.08 else 1)" &&
+  ok "dragged point 1 to $got" || bad "drag: point 1 at $got"
+"$check" path s.json s.json.png >/dev/null && ok "the dragged anchor is drawn at its new place" || bad "anchor pixels after drag"
+cp s.json.png before_slider.png
+# An order slider.
+before=$(q 's["orders"]["left_leg"]')
+read -r x y < <(python3 "$here/project.py" s.json widget order:left_leg 0.15)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.8
+dump
+after=$(q 's["orders"]["left_leg"]')
+[ "$after" != "$before" ] && ok "order slider: left_leg $before -> $after" || bad "order slider did not change the order ($before)"
+ms=$(q 's["stats"]["reident_to_frame_ms"]')
+python3 -c "import sys; sys.exit(0 if $ms >= 0 else 1)" && ok "slider move to the first new frame: $ms ms" || bad "no re-identification timing"
+python3 - <<'PY' && ok "the character changed in the pixels after the order change" || bad "no pixel change after the order change"
+import sys, json
+import struct, zlib
+def png(f):  # minimal PNG reader for 8-bit RGB without interlace
+    d = open(f, "rb").read(); i = 8; w = h = 0; idat = b""
+    while i < len(d):
+        n, t = struct.unpack(">I4s", d[i:i + 8]); c = d[i + 8:i + 8 + n]; i += 12 + n
+        if t == b"IHDR": w, h = struct.unpack(">II", c[:8])
+        elif t == b"IDAT": idat += c
+    raw = zlib.decompress(idat); rows = []; prev = bytearray(w * 3); k = 0
+    for y in range(h):
+        ft = raw[k]; k += 1; line = bytearray(raw[k:k + w * 3]); k += w * 3
+        for x in range(w * 3):
+            a = line[x - 3] if x >= 3 else 0; b = prev[x]; c = prev[x - 3] if x >= 3 else 0
+            if ft == 1: line[x] = (line[x] + a) & 255
+            elif ft == 2: line[x] = (line[x] + b) & 255
+            elif ft == 3: line[x] = (line[x] + (a + b) // 2) & 255
+            elif ft == 4:
+                p = a + b - c; pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[x] = (line[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(line); prev = line
+    return w, h, rows
+w, h, A = png("before_slider.png"); _, _, B = png("s.json.png")
+v = json.load(open("s.json"))["view"]
+diff = sum(1 for y in range(int(v[1]), int(v[3]) - 2) for x in range(int(v[0]) + 2, int(v[2]) - 2)
+           if sum(abs(A[y][3 * x + c] - B[y][3 * x + c]) for c in range(3)) > 60)
+print("  pixels changed in the 3D view:", diff)
+sys.exit(0 if diff > 30 else 1)
+PY
+# Undo the order? Undo the drag: Ctrl+Z.
+xdotool key ctrl+z
+sleep 0.4
+dump
+got=$(q '"%.2f,%.2f" % tuple(s["path"]["control_points"][1])')
+python3 -c "import sys; a,b=map(float,'$got'.split(',')); sys.exit(0 if abs(a)<0.08 and abs(b-3)<0.08 else 1)" &&
+  ok "Ctrl+Z undid the drag ($got)" || bad "undo: point 1 at $got"
+# Export from the UI.
+read -r x y < <(python3 "$here/project.py" s.json widget export)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+for _ in $(seq 100); do [ -s walk.glb ] && break; sleep 0.1; done
+sleep 0.5
+dump
+if [ -s walk.glb ] && q 's["status"]' | grep -q "exported" && node "$src/tests/export/validate.mjs" walk.glb >val 2>&1; then
+  ok "Export button wrote walk.glb: $(cat val)"
+else bad "export from the UI"; q 's["status"]'; cat val 2>/dev/null; fi
+python3 -c "import json,sys; p=json.load(open('$tmp/autosave.json')); sys.exit(0 if len(p['points'])==3 else 1)" &&
+  ok "autosave holds the edited path" || bad "autosave"
+# Ctrl+Q quits cleanly and writes the state at exit.
+rm -f s.json
+xdotool key ctrl+q
+for _ in $(seq 100); do kill -0 "$vpid" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$vpid" 2>/dev/null; then bad "Ctrl+Q did not quit"; else
+  wait "$vpid"; rc=$?; vpid=""
+  [ "$rc" = 0 ] && [ -s s.json ] && ok "Ctrl+Q quit cleanly (exit 0, state written at exit)" || bad "Ctrl+Q exit $rc"
+fi
+# Closing the window (WM_DELETE_WINDOW, as a window manager sends it) quits cleanly too.
+"$viewer" --no-autosave --path preset:line --dump-state c.json >log_c 2>&1 &
+vpid=$!
+timeout 20 xdotool search --sync --name '^Stride$' >/dev/null
+sleep 1
+"$wmclose" Stride
+for _ in $(seq 100); do kill -0 "$vpid" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$vpid" 2>/dev/null; then bad "closing the window did not quit"; else
+  wait "$vpid"; rc=$?; vpid=""
+  [ "$rc" = 0 ] && [ -s c.json ] && ok "closing the window quit cleanly" || bad "window close exit $rc"
+fi
+# The screenshot for the README.
+[ -n "${STRIDE_SCREENSHOT_OUT:-}" ] && cp "$tmp/screenshot.png" "$STRIDE_SCREENSHOT_OUT"
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
