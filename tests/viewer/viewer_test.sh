@@ -111,14 +111,18 @@ python3 -c "import sys; a,b=map(float,'$got'.split(',')); sys.exit(0 if abs(a+1.
 cp s.json.png before_slider.png
 # An order slider.
 before=$(q 's["orders"]["left_leg"]')
-read -r x y < <(python3 "$here/project.py" s.json widget order:left_leg 0.15)
+# (slider frames are 160 px wide; the left leg's slider runs from 1 to its largest order)
+read -r x y < <(python3 "$here/project.py" s.json slider order:left_leg 8 1 "$(q 's["max_orders"]["left_leg"]')" 160)
 xdotool mousemove --window "$wid" "$x" "$y" click 1
 sleep 0.8
 dump
 after=$(q 's["orders"]["left_leg"]')
-[ "$after" != "$before" ] && ok "order slider: left_leg $before -> $after" || bad "order slider did not change the order ($before)"
-ms=$(q 's["stats"]["reident_to_frame_ms"]')
-python3 -c "import sys; sys.exit(0 if $ms >= 0 else 1)" && ok "slider move to the first new frame: $ms ms" || bad "no re-identification timing"
+[ "$after" = 8 ] && [ "$before" = 10 ] && ok "order slider: left_leg $before -> $after" || bad "order slider: left_leg $before -> $after (wanted 8)"
+ms=$(q '"%.1f" % s["stats"]["reident_to_frame_ms"]')
+cms=$(q '"%.1f" % s["stats"]["reident_compute_ms"]')
+fms=$(q '"%.1f" % s["stats"]["frame_ms"]')
+python3 -c "import sys; sys.exit(0 if $ms >= 0 else 1)" &&
+  ok "order slider move to the end of the first frame drawn with the new model: $ms ms (re-identification $cms ms; a frame takes $fms ms)" || bad "no re-identification timing"
 python3 - <<'PY' && ok "the character changed in the pixels after the order change" || bad "no pixel change after the order change"
 import sys, json
 import struct, zlib
@@ -166,6 +170,27 @@ if [ -s walk.glb ] && q 's["status"]' | grep -q "exported" && node "$src/tests/e
 else bad "export from the UI"; q 's["status"]'; cat val 2>/dev/null; fi
 python3 -c "import json,sys; p=json.load(open('$tmp/autosave.json')); sys.exit(0 if len(p['points'])==3 else 1)" &&
   ok "autosave holds the edited path" || bad "autosave"
+# Slider pushed to its extremes (the oscillator's top order, then 1), a tiny window and back.
+read -r x y < <(python3 "$here/project.py" s.json widget order:oscillator 0.999)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 1
+read -r x y < <(python3 "$here/project.py" s.json widget order:oscillator 0.0)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 1
+xdotool windowsize "$wid" 90 60
+sleep 1
+xdotool windowsize "$wid" 1280 720
+sleep 1.5
+f0=$(q 's["frame"]')
+dump
+if kill -0 "$vpid" 2>/dev/null && [ "$(q 's["walk_ok"]')" = True ] && [ "$(q 's["frame"]')" -gt "$f0" ] &&
+   [ "$(q 's["orders"]["oscillator"]')" = 1 ]; then
+  ok "slider extremes and a 90x60 window: still drawing, walk fine"
+else bad "slider extremes / tiny window"; fi
+xdotool key space  # play: the frame time of a walking character
+sleep 4
+dump
+echo "  frame time at $(q '"%dx%d" % (s["window"]["width"], s["window"]["height"])') under llvmpipe (one character): mean $(q '"%.1f" % s["stats"]["mean_frame_ms"]') ms over $(q 's["stats"]["frames_timed"]') frames"
 # Ctrl+Q quits cleanly and writes the state at exit.
 rm -f s.json
 xdotool key ctrl+q

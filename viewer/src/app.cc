@@ -395,10 +395,12 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
     cps.push_back({p.anchor.x(), p.anchor.y()});
     handles.push_back({{p.handle_in.x(), p.handle_in.y()}, {p.handle_out.x(), p.handle_out.y()}});
   }
-  json orders = json::object(), alphas = json::object();
-  for (const Subsystem& s : model.subsystems) {
+  json orders = json::object(), alphas = json::object(), max_orders = json::object();
+  for (size_t i = 0; i < model.subsystems.size(); ++i) {
+    const Subsystem& s = model.subsystems[i];
     orders[s.name] = s.order();
     alphas[s.name] = s.alpha;
+    max_orders[s.name] = MaxOrder(*this, static_cast<int>(i));
   }
   json m = json::array();
   for (int c = 0; c < 4; ++c)
@@ -416,6 +418,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   json j = {{"path", {{"control_points", cps}, {"handles", handles}, {"closed", path.closed}}},
             {"orders", orders},
             {"alphas", alphas},
+            {"max_orders", max_orders},
             {"frame", frame},
             {"time", time},
             {"playing", playing},

@@ -43,6 +43,7 @@ constexpr const char* kUsage =
     "                      $XDG_STATE_HOME/stride/autosave_path.json); --no-autosave: off\n"
     "  --fixed-step S      advance S seconds of walk per frame (deterministic runs)\n"
     "  --exit-after N      quit after N frames\n"
+    "  --msaa N            multisampling (default 4; 0 = off)\n"
     "controls: left click ground = add point, drag point/handle (Alt: corner), right click point =\n"
     "  delete, right drag = orbit, middle or Shift+right drag = pan, wheel = zoom, Space = play/pause,\n"
     "  F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo, Delete = delete selected point, Ctrl+S = save\n"
@@ -235,7 +236,7 @@ int main(int argc, char** argv) {
                                                 : source + "/../shared/mocap/cmu";
   app.autosave_file = DefaultAutosave();
   std::string path_arg, screenshot;
-  int frames = 60, exit_after = -1, width = 1280, height = 720;
+  int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&](std::string* v) {
@@ -271,6 +272,9 @@ int main(int argc, char** argv) {
     } else if (a == "--fixed-step") {
       next(&v);
       app.fixed_step = std::atof(v.c_str());
+    } else if (a == "--msaa") {
+      next(&v);
+      msaa = std::clamp(std::atoi(v.c_str()), 0, 16);
     } else if (a == "--exit-after") {
       next(&v);
       exit_after = std::atoi(v.c_str());
@@ -327,7 +331,7 @@ int main(int argc, char** argv) {
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
   glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
-  glfwWindowHint(GLFW_SAMPLES, 4);
+  glfwWindowHint(GLFW_SAMPLES, msaa);
   GLFWwindow* window = glfwCreateWindow(width, height, "Stride", nullptr, nullptr);
   if (window == nullptr) {
     std::fprintf(stderr, "stride-viewer: could not open an OpenGL 3.3 window\n");
