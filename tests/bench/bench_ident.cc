@@ -6,6 +6,8 @@
 #include <fstream>
 
 #include "../ident/slicot_moesp.h"
+#include "stride/engine/model_file.h"
+#include "stride/ident/training_pack.h"
 #include "stride/ident/walk_fit.h"
 
 namespace {
@@ -64,6 +66,33 @@ void BM_OrderChangeEq9(benchmark::State& state) {
 BENCHMARK(BM_OrderChangeEq9)->Arg(10)->Arg(24)->Unit(benchmark::kMillisecond);
 
 // The same chain data through our PO-MOESP and through SLICOT IB01AD/IB01BD (A, C at order n).
+// What a viewer order slider does with the shipped training pack: IdentifyOrder (A, C from the
+// stored SVD, B and D by least squares, stabilising, warm-up priors) at the model's alpha.
+// Arg 0: left_leg, 1: spine; second arg: the order.
+void BM_OrderChangeLsFromPack(benchmark::State& state) {
+  static const auto data = [] {
+    stride::TrainingData d;
+    std::string err;
+    if (!stride::LoadTrainingPack(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.pack", &d,
+                                  &err)) {
+      std::fprintf(stderr, "%s\n", err.c_str());
+      std::exit(1);
+    }
+    return d;
+  }();
+  stride::WalkModel model;
+  std::string err;
+  stride::LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &model, &err);
+  const std::string name = state.range(0) == 0 ? "left_leg" : "spine";
+  stride::SubsystemIdent ident =
+      stride::PrepareSubsystem(data, model.options, name, model.Find(name)->alpha);
+  for (auto _ : state) stride::IdentifyOrder(&ident, model.options, static_cast<int>(state.range(1)));
+  state.SetLabel(name);
+}
+BENCHMARK(BM_OrderChangeLsFromPack)
+    ->Args({0, 8})->Args({0, 10})->Args({1, 8})->Args({0, 30})
+    ->Unit(benchmark::kMillisecond);
+
 void BM_OursVsSlicot(benchmark::State& state) {
   const stride::ModelOptions options = stride::SeedFaithfulOptions();
   const stride::TrainingData data = stride::PrepareClips(DevClips(), options);
