@@ -64,6 +64,25 @@ TEST(ViewerApp, OrderSlidersAtTheirExtremesKeepAFiniteWalk) {
   EXPECT_FALSE(app.model.subsystems[1].held_out.empty());
 }
 
+TEST(ViewerApp, HeldOutScoringFromThePackReproducesTheModelFile) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  const int s = 1;  // left_leg
+  const std::map<std::string, double> stored = app.model.subsystems[s].held_out;
+  ASSERT_TRUE(stored.count("fit_measured"));
+  app.model.subsystems[s].held_out.clear();
+  app.ScoreHeldOut(s);
+  WaitForWorker(&app);
+  const auto& got = app.model.subsystems[s].held_out;
+  ASSERT_TRUE(got.count("fit_measured")) << app.status;
+  // Same folds and pipeline as `stride fit`; the pack is single precision.
+  EXPECT_NEAR(got.at("fit_measured"), stored.at("fit_measured"), 0.5);
+  EXPECT_NEAR(got.at("angle_err_measured_deg"), stored.at("angle_err_measured_deg"), 0.1);
+  EXPECT_NEAR(got.at("fit_b0_measured"), stored.at("fit_b0_measured"), 0.5);
+}
+
 TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
   App app;
   std::string err;

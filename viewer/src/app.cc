@@ -224,6 +224,57 @@ void App::SetAlpha(int s, int alpha) {
   if (!started) Message("busy: " + worker.label());
 }
 
+void App::ScoreHeldOut(int s) {
+  if (!has_pack || s < 0 || s >= static_cast<int>(model.subsystems.size())) return;
+  const TrainingData* data = &pack;
+  auto base = std::make_shared<WalkModel>(model);
+  const std::string name = model.subsystems[s].name;
+  const int alpha = model.subsystems[s].alpha, order = model.subsystems[s].order();
+  const bool started = worker.Start(
+      "held-out scoring of " + name, [this, data, base, name, alpha, order, s](std::atomic<double>* p) {
+        std::vector<std::string> subjects;
+        for (const SampledClip& c : data->clips)
+          if (std::find(subjects.begin(), subjects.end(), c.subject) == subjects.end())
+            subjects.push_back(c.subject);
+        Evaluation eval;
+        for (size_t f = 0; f < subjects.size(); ++f) {
+          TrainingData train, test;
+          train.fs = test.fs = data->fs;
+          for (size_t i = 0; i < data->clips.size(); ++i) {
+            TrainingData& d = data->clips[i].subject == subjects[f] ? test : train;
+            d.clips.push_back(data->clips[i]);
+            d.stride_hz.push_back(data->stride_hz[i]);
+            d.speed.push_back(data->speed[i]);
+            d.seconds.push_back(data->seconds[i]);
+          }
+          SubsystemIdent ident = PrepareSubsystem(train, base->options, name, alpha);
+          IdentifyOrder(&ident, base->options, std::min(order, ident.factorisation.MaxOrder()));
+          WalkModel fold = *base;
+          *fold.Find(name) = ident.subsystem;
+          eval.Add(Evaluate(fold, test.clips, test.fs).clips);
+          *p = static_cast<double>(f + 1) / subjects.size();
+        }
+        const Scores sc = eval.subsystems[name].measured;
+        const double mean_pose = eval.subsystems[name].cascade.mean_pose_err_deg;
+        return std::function<void()>([this, s, name, order, sc, mean_pose, n = subjects.size()] {
+          Subsystem& sub = model.subsystems[s];
+          if (sub.name != name || sub.order() != order) return;  // changed meanwhile
+          sub.held_out = {{"fit_measured", sc.fit},
+                          {"fit_b0_measured", sc.fit_b0},
+                          {"frames", sc.frames}};
+          if (std::isfinite(sc.angle_err_deg)) {
+            sub.held_out["angle_err_measured_deg"] = sc.angle_err_deg;
+            sub.held_out["mean_pose_err_deg"] = mean_pose;
+          }
+          char buf[200];
+          std::snprintf(buf, sizeof buf, "%s at order %d, %zu folds: held-out fit %.1f %% (B=0 %.1f %%)",
+                        name.c_str(), order, n, sc.fit, sc.fit_b0);
+          Message(buf);
+        });
+      });
+  if (!started) Message("busy: " + worker.label());
+}
+
 void App::Refit(double rate_hz, double cutoff_hz) {
   std::vector<std::string> files;
   for (const std::string& c : model.clips) files.push_back(mocap_dir + "/" + c + ".bvh");

@@ -136,6 +136,9 @@ struct App {
   // Heavier changes on the worker thread: alpha of one subsystem (from the pack), rate or cutoff
   // (from the clips).
   void SetAlpha(int subsystem, int alpha);
+  // Leave-one-subject-out figures of one subsystem at its current order and alpha (measured
+  // inputs), from the training pack, on the worker thread; they replace its held-out figures.
+  void ScoreHeldOut(int subsystem);
   void Refit(double rate_hz, double cutoff_hz);
   bool LoadClipFile(const std::string& file, std::string* error);
   void Export();

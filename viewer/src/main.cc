@@ -1,6 +1,6 @@
 // stride-viewer: draw a path, watch the character walk it, tune model orders live, export.
-#include <glad/gl.h>
-// GLFW after the loader.
+// No GL header here: only src/gl/ includes them (the renderer loads the functions).
+#define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
 #include <imgui.h>
 #include <imgui_impl_glfw.h>
@@ -340,7 +340,7 @@ int main(int argc, char** argv) {
   }
   glfwMakeContextCurrent(window);
   glfwSwapInterval(screenshot.empty() ? 1 : 0);
-  if (!gladLoadGL(glfwGetProcAddress)) {
+  if (!stride::viewer::LoadGlFunctions(glfwGetProcAddress)) {
     std::fprintf(stderr, "stride-viewer: could not load OpenGL 3.3 functions\n");
     return 1;
   }
@@ -580,7 +580,7 @@ int main(int argc, char** argv) {
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       ++app.frame;
       if (app.reident_pending) {
-        glFinish();
+        renderer.Finish();
         app.reident_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
                                                                   app.reident_start).count();
         app.reident_pending = false;

@@ -245,17 +245,23 @@ void ModelDetailsPanel(App& app) {
   ImGui::Separator();
   ImGui::Text("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
               s.suggested_order);
-  const auto err = s.held_out.find("angle_err_cascade_deg");
   const auto fit = s.held_out.find("fit_measured");
   if (fit != s.held_out.end()) {
-    ImGui::Text("held out: fit %.1f %% (B=0 %.1f %%)%s", fit->second, s.held_out["fit_b0_measured"],
-                err != s.held_out.end() ? "" : "");
+    ImGui::Text("held out (measured inputs): fit %.1f %% (B=0 %.1f %%)", fit->second,
+                s.held_out["fit_b0_measured"]);
+    const auto err = s.held_out.find("angle_err_measured_deg");
     if (err != s.held_out.end())
-      ImGui::Text("cascade error %.1f deg (mean pose %.1f deg)", err->second,
+      ImGui::Text("joint error %.1f deg (mean pose %.1f deg)", err->second,
                   s.held_out["mean_pose_err_deg"]);
+    const auto cerr = s.held_out.find("angle_err_cascade_deg");
+    if (cerr != s.held_out.end()) ImGui::Text("in the cascade: %.1f deg", cerr->second);
   } else {
-    ImGui::TextDisabled("held out: not scored at this order (stride fit scores it)");
+    ImGui::TextDisabled("held out: not scored at this order yet");
   }
+  ImGui::BeginDisabled(!app.has_pack || app.worker.busy());
+  if (ImGui::Button("Score held out (leave one subject out)")) app.ScoreHeldOut(ps);
+  ImGui::EndDisabled();
+  Record(app, "score_held_out");
   SingularValuePlot(s, s.suggested_order);
   PolePlot(s, s.kind == SubsystemKind::kOscillator ? 1.0f
                                                    : static_cast<float>(app.model.options.max_pole_radius));

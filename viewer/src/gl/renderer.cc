@@ -139,6 +139,12 @@ struct Renderer::Impl {
   Buffer ground_vbo, color_vbo;
 };
 
+bool LoadGlFunctions(GlProcLoader loader) {
+  return gladLoadGL(reinterpret_cast<GLADloadfunc>(loader)) != 0;
+}
+
+void Renderer::Finish() { glFinish(); }
+
 Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
 Renderer::~Renderer() = default;
 

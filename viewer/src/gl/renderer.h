@@ -18,6 +18,10 @@ struct ColorVertex {
   glm::vec4 color;
 };
 
+// Loads the OpenGL 3.3 core functions through the window system's loader (glfwGetProcAddress).
+using GlProcLoader = void (*(*)(const char*))();
+bool LoadGlFunctions(GlProcLoader loader);
+
 class Renderer {
  public:
   Renderer();
@@ -46,6 +50,8 @@ class Renderer {
                  bool depth_test);
   void DrawPoints(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
                   float size);
+  // Waits until the GPU has drawn everything submitted (for timings).
+  void Finish();
   // The back buffer as RGB rows, top row first.
   void ReadPixels(int width, int height, std::vector<unsigned char>* rgb);
 
