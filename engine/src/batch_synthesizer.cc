@@ -57,15 +57,15 @@ void BatchSynthesizer::Run(Block* b) {
   b->X.swap(b->Xn);
 }
 
-bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int count,
-                            double speed, std::string* error) {
+bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int count, double speed,
+                            std::string* error) {
   if (count < 1 || count > 1000000) {
     *error = "the number of characters must be between 1 and 1000000";
     return false;
   }
   if (!path_.Build(path, error)) return false;
-  const char* names[] = {"sp", "left_leg", "right_leg", "spine", "left_arm", "right_arm",
-                         "oscillator"};
+  const char* names[] = {"sp",       "left_leg",  "right_leg", "spine",
+                         "left_arm", "right_arm", "oscillator"};
   const Subsystem* s[7];
   for (int i = 0; i < 7; ++i) {
     s[i] = model.Find(names[i]);
@@ -178,7 +178,8 @@ void BatchSynthesizer::Step() {
       s.setIdentity();
       s.topLeftCorner<3, 3>() = world[j].toRotationMatrix();
       // inverse bind is a pure translation: world * ibm = [R | p + R t]
-      s.topRightCorner<3, 1>() = p[j] + s.topLeftCorner<3, 3>() * inverse_bind_[j].topRightCorner<3, 1>();
+      s.topRightCorner<3, 1>() =
+          p[j] + s.topLeftCorner<3, 3>() * inverse_bind_[j].topRightCorner<3, 1>();
     }
   }
   sway_prev_ = sway_cur_;

@@ -159,8 +159,8 @@ bool PathPreset(const std::string& name, BezierPath* path) {
     const double k = 4.0 / 3.0 * std::tan(2 * kPi / 8 / 4) / (2 * kPi / 8);
     *path = FromParametric(
         [](double t) { return Eigen::Vector2d(3 * std::cos(t), 3 * std::sin(t)); },
-        [k](double t) { return Eigen::Vector2d(-9 * k * std::sin(t), 9 * k * std::cos(t)); }, 8, 0.0,
-        2 * kPi, true);
+        [k](double t) { return Eigen::Vector2d(-9 * k * std::sin(t), 9 * k * std::cos(t)); }, 8,
+        0.0, 2 * kPi, true);
   } else if (name == "s-curve") {
     // About 10 m: two bends of 1.2 m to either side over 9 m.
     *path = FromParametric(

@@ -51,8 +51,8 @@ double BestLag(const std::vector<double>& a, const std::vector<double>& b, int l
   const double top = *std::max_element(corr.begin(), corr.end());
   // The first local maximum within 90 % of the highest (not a multiple of the period).
   for (size_t i = 0; i < corr.size(); ++i) {
-    const bool peak = (i == 0 || corr[i] >= corr[i - 1]) &&
-                      (i + 1 == corr.size() || corr[i] >= corr[i + 1]);
+    const bool peak =
+        (i == 0 || corr[i] >= corr[i - 1]) && (i + 1 == corr.size() || corr[i] >= corr[i + 1]);
     if (peak && corr[i] >= 0.9 * top) {
       // Parabolic refinement around the peak.
       if (i > 0 && i + 1 < corr.size()) {
@@ -145,8 +145,7 @@ GaitMeasures MeasureGait(const Skeleton& skeleton, const std::vector<Pose>& fram
   };
   const std::array<std::vector<double>, 2>* sets[5] = {&hip_s, &knee_a, &ankle_a, &shoulder_s,
                                                        &elbow_a};
-  for (int r = 0; r < 5; ++r)
-    g.range_deg[r] = 0.5 * (range((*sets[r])[0]) + range((*sets[r])[1]));
+  for (int r = 0; r < 5; ++r) g.range_deg[r] = 0.5 * (range((*sets[r])[0]) + range((*sets[r])[1]));
   // Cadence: the autocorrelation peak of the left hip swing between 0.6 and 2.2 s.
   const std::vector<double> left = Centered(hip_s[0]), right = Centered(hip_s[1]);
   const int lo = std::max(2, static_cast<int>(0.6 * fs));

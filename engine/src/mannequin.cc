@@ -146,8 +146,8 @@ SkinnedMesh BuildMannequin(const Skeleton& skeleton, double detail) {
   // Neck and head.
   bodies.push_back({P[12], P[13], 0.048 * s, 0.045 * s, 1.0, 12, 11, 13});
   bodies.push_back({P[13], P[14], 0.045 * s, 0.05 * s, 1.0, 13, 12, 14});
-  bodies.push_back({P[14] + (end(14) - P[14]) * 0.2, end(14), 0.085 * s, 0.085 * s, 1.05, 14, -1,
-                    -1});
+  bodies.push_back(
+      {P[14] + (end(14) - P[14]) * 0.2, end(14), 0.085 * s, 0.085 * s, 1.05, 14, -1, -1});
   // Arms.
   for (int side = 0; side < 2; ++side) {
     const int sh = side == 0 ? 15 : 19;
@@ -156,8 +156,8 @@ SkinnedMesh BuildMannequin(const Skeleton& skeleton, double detail) {
     bodies.push_back({P[sh + 2], P[sh + 3], 0.037 * s, 0.03 * s, 1.0, sh + 2, sh + 1, sh + 3});
     Eigen::Vector3d dir = P[sh + 3] - P[sh + 2];
     dir = dir.norm() > 1e-6 ? Eigen::Vector3d(dir.normalized()) : Eigen::Vector3d::UnitX();
-    bodies.push_back({P[sh + 3], P[sh + 3] + dir * 0.11 * s, 0.03 * s, 0.022 * s, 0.45, sh + 3,
-                      sh + 2, -1});
+    bodies.push_back(
+        {P[sh + 3], P[sh + 3] + dir * 0.11 * s, 0.03 * s, 0.022 * s, 0.45, sh + 3, sh + 2, -1});
   }
   for (const Body& b : bodies) AddBody(b, detail, &mesh);
   // Smooth normals from the triangles (each body is closed and smooth).

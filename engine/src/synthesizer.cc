@@ -295,8 +295,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
                     Walk* walk, std::string* error, const std::function<void(double)>& progress) {
   std::string dummy;
   if (error == nullptr) error = &dummy;
-  const char* names[] = {"sp", "left_leg", "right_leg", "spine", "left_arm", "right_arm",
-                         "oscillator"};
+  const char* names[] = {"sp",       "left_leg",  "right_leg", "spine",
+                         "left_arm", "right_arm", "oscillator"};
   const Subsystem* subs[7];
   for (int i = 0; i < 7; ++i) {
     subs[i] = model.Find(names[i]);
@@ -349,8 +349,9 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   const double t_end = arc.closed() ? duration : std::min(duration, walk_end);
   w.duration = duration;
   if (!arc.closed() && options.duration > 0 && options.duration < walk_end) {
-    w.messages.push_back("the walk stops before the end of the path (--duration is shorter than the " +
-                         std::to_string(walk_end) + " s the path takes)");
+    w.messages.push_back(
+        "the walk stops before the end of the path (--duration is shorter than the " +
+        std::to_string(walk_end) + " s the path takes)");
   }
   auto speed_fraction = [&](double t) {
     if (!options.stand_at_ends) return 1.0;
@@ -425,7 +426,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
       const Eigen::Quaterniond stand = j == 0 ? heading * standing.local[0] : standing.local[j];
       key.pose.local[j] = stand.slerp(ww, walking.local[j]).normalized();
     }
-    key.pose.root = Eigen::Vector3d(ps.position.x(), h0, ps.position.y()) + ww * (heading * sway_cur);
+    key.pose.root =
+        Eigen::Vector3d(ps.position.x(), h0, ps.position.y()) + ww * (heading * sway_cur);
     // Advance the oscillator.
     sway_prev = sway_cur;
     sway_cur = sway_next;
@@ -448,8 +450,9 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   const double stand_offset =
       w.toe_floor - std::min(world.position[kToes[0]].y(), world.position[kToes[1]].y());
   const double walk_offset =
-      toe_h[0].empty() ? stand_offset
-                       : w.toe_floor - 0.5 * (Percentile(toe_h[0], 0.05) + Percentile(toe_h[1], 0.05));
+      toe_h[0].empty()
+          ? stand_offset
+          : w.toe_floor - 0.5 * (Percentile(toe_h[0], 0.05) + Percentile(toe_h[1], 0.05));
   for (WalkKey& key : w.keys) {
     key.pose.root.y() += (1 - key.walk_weight) * stand_offset + key.walk_weight * walk_offset;
   }

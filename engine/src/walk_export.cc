@@ -144,19 +144,20 @@ bool BuildGltf(const AnimationClip& clip, const SkinnedMesh& mesh, tinygltf::Mod
     // Skin joint indices: the Root joint (in place) comes first.
     for (int k = 0; k < 4; ++k) {
       const bool used = mesh.weights[v][k] != 0.0f;
-      jts.push_back(static_cast<uint16_t>(used ? mesh.joints[v][k] + (clip.in_place() ? 1 : 0) : 0));
+      jts.push_back(
+          static_cast<uint16_t>(used ? mesh.joints[v][k] + (clip.in_place() ? 1 : 0) : 0));
     }
   }
   const int a_pos = b.Floats(pos, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
   const int a_nrm = b.Floats(nrm, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
   const int a_wts = b.Floats(wts, TINYGLTF_TYPE_VEC4, 4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  const int a_jts = b.Accessor(
-      b.View(jts.data(), jts.size() * sizeof(uint16_t), TINYGLTF_TARGET_ARRAY_BUFFER),
-      TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, mesh.vertices());
-  const int a_idx = b.Accessor(b.View(mesh.indices.data(), mesh.indices.size() * sizeof(uint32_t),
-                                      TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
-                               mesh.indices.size());
+  const int a_jts =
+      b.Accessor(b.View(jts.data(), jts.size() * sizeof(uint16_t), TINYGLTF_TARGET_ARRAY_BUFFER),
+                 TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, mesh.vertices());
+  const int a_idx =
+      b.Accessor(b.View(mesh.indices.data(), mesh.indices.size() * sizeof(uint32_t),
+                        TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+                 TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, mesh.indices.size());
   // Materials: the body, and the path line.
   tinygltf::Material body;
   body.name = "mannequin";
@@ -173,8 +174,8 @@ bool BuildGltf(const AnimationClip& clip, const SkinnedMesh& mesh, tinygltf::Mod
   tinygltf::Mesh gm;
   gm.name = "mannequin";
   tinygltf::Primitive prim;
-  prim.attributes = {{"POSITION", a_pos}, {"NORMAL", a_nrm}, {"JOINTS_0", a_jts},
-                     {"WEIGHTS_0", a_wts}};
+  prim.attributes = {
+      {"POSITION", a_pos}, {"NORMAL", a_nrm}, {"JOINTS_0", a_jts}, {"WEIGHTS_0", a_wts}};
   prim.indices = a_idx;
   prim.material = 0;
   prim.mode = TINYGLTF_MODE_TRIANGLES;
@@ -224,9 +225,9 @@ bool BuildGltf(const AnimationClip& clip, const SkinnedMesh& mesh, tinygltf::Mod
   skin.name = "skeleton";
   skin.joints = skin_joints;
   skin.skeleton = first_joint;
-  skin.inverseBindMatrices = b.Accessor(b.View(ibm.data(), ibm.size() * sizeof(float), 0),
-                                        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4,
-                                        joint_count);
+  skin.inverseBindMatrices =
+      b.Accessor(b.View(ibm.data(), ibm.size() * sizeof(float), 0), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                 TINYGLTF_TYPE_MAT4, joint_count);
   m->skins.push_back(skin);
 
   // Animation: one time input; Hips (and Root) translation; every joint's rotation.
@@ -292,8 +293,8 @@ bool BuildGltf(const AnimationClip& clip, const SkinnedMesh& mesh, tinygltf::Mod
     tinygltf::Mesh pm;
     pm.name = "path";
     tinygltf::Primitive lp;
-    lp.attributes = {{"POSITION", b.Floats(pp, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER,
-                                           true)}};
+    lp.attributes = {
+        {"POSITION", b.Floats(pp, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true)}};
     lp.mode = TINYGLTF_MODE_LINE_STRIP;
     lp.material = 1;
     pm.primitives.push_back(lp);

@@ -152,7 +152,8 @@ std::vector<std::string> RealismReport::Failures() const {
       }
     }
     if (!(std::abs(c.locked.left_right_phase - 0.5) <= 0.05)) {
-      std::snprintf(buf, sizeof buf, "left/right phase %.3f (0.5 +- 0.05)", c.locked.left_right_phase);
+      std::snprintf(buf, sizeof buf, "left/right phase %.3f (0.5 +- 0.05)",
+                    c.locked.left_right_phase);
       f.push_back(where + buf);
     }
     if (!(c.locked.skating.mean <= mocap_skating.mean)) {
@@ -161,7 +162,8 @@ std::vector<std::string> RealismReport::Failures() const {
       f.push_back(where + buf);
     }
     if (!(c.locked.penetration_cm <= 1.0)) {
-      std::snprintf(buf, sizeof buf, "a foot goes %.1f cm below the ground", c.locked.penetration_cm);
+      std::snprintf(buf, sizeof buf, "a foot goes %.1f cm below the ground",
+                    c.locked.penetration_cm);
       f.push_back(where + buf);
     }
   }
@@ -177,8 +179,9 @@ void RealismReport::Print(std::ostream& out) const {
   char line[512];
   out << "Gait realism: synthesized walk (foot locking on / off) beside the mocap at a similar "
          "speed\n";
-  std::snprintf(line, sizeof line, "%-7s %5s | %-17s | %-23s %-23s %-23s %-23s %-23s | %-11s | %-16s | %s\n",
-                "path", "m/s", "stride Hz (clips)", "hip flex deg", "knee flex", "ankle flex",
+  std::snprintf(line, sizeof line,
+                "%-7s %5s | %-17s | %-23s %-23s %-23s %-23s %-23s | %-11s | %-16s | %s\n", "path",
+                "m/s", "stride Hz (clips)", "hip flex deg", "knee flex", "ankle flex",
                 "shoulder swing", "elbow flex", "L/R phase", "skating cm/s", "below ground cm");
   out << line;
   for (const RealismCase& c : cases) {
@@ -189,13 +192,14 @@ void RealismReport::Print(std::ostream& out) const {
                     c.unlocked.range_deg[i], c.mocap.range_deg[i]);
       ranges += r;
     }
-    std::snprintf(line, sizeof line,
-                  "%-7s %5.2f | %5.3f (%5.3f)     | %s| %4.2f (mo %4.2f) | %4.1f/%4.1f (mo %4.1f) | "
-                  "%3.1f/%3.1f (mo %3.1f)\n",
-                  c.path.c_str(), c.speed, c.locked.stride_hz, c.expected_stride_hz,
-                  ranges.c_str(), c.locked.left_right_phase, c.mocap.left_right_phase,
-                  c.locked.skating.mean, c.unlocked.skating.mean, c.mocap.skating.mean,
-                  c.locked.penetration_cm, c.unlocked.penetration_cm, c.mocap.penetration_cm);
+    std::snprintf(
+        line, sizeof line,
+        "%-7s %5.2f | %5.3f (%5.3f)     | %s| %4.2f (mo %4.2f) | %4.1f/%4.1f (mo %4.1f) | "
+        "%3.1f/%3.1f (mo %3.1f)\n",
+        c.path.c_str(), c.speed, c.locked.stride_hz, c.expected_stride_hz, ranges.c_str(),
+        c.locked.left_right_phase, c.mocap.left_right_phase, c.locked.skating.mean,
+        c.unlocked.skating.mean, c.mocap.skating.mean, c.locked.penetration_cm,
+        c.unlocked.penetration_cm, c.mocap.penetration_cm);
     out << line;
   }
   std::snprintf(line, sizeof line,

@@ -191,7 +191,7 @@ void BdLeastSquares(const std::vector<Experiment>& experiments,
     const int nbx = nb + n;
     Eigen::MatrixXd phi = Eigen::MatrixXd::Zero(t_count * p, nbx);
     Eigen::MatrixXd xb = Eigen::MatrixXd::Zero(n, nb), xb_next(n, nb);
-    Eigen::MatrixXd obs = C;  // C A^t
+    Eigen::MatrixXd obs = C;                                  // C A^t
     Eigen::MatrixXd g_bx_d = Eigen::MatrixXd::Zero(nbx, nd);  // [B x0]^T (u^T (x) I_p)
     Eigen::MatrixXd uu = Eigen::MatrixXd::Zero(m, m);
     Eigen::VectorXd r_d = Eigen::VectorXd::Zero(nd);

@@ -105,7 +105,6 @@ class Reader {
 
 Eigen::MatrixXd Col(const Eigen::VectorXd& v) { return v; }
 
-
 }  // namespace
 
 bool SaveTrainingPack(const TrainingData& data, const std::string& filename, std::string* error) {

@@ -55,8 +55,8 @@ inline std::vector<std::string> ExpandClips(const std::vector<std::string>& args
   return out;
 }
 
-inline bool LoadClips(const std::vector<std::string>& paths, const stride::JointMap& map, double scale,
-               std::vector<stride::Clip>* clips, std::string* error) {
+inline bool LoadClips(const std::vector<std::string>& paths, const stride::JointMap& map,
+                      double scale, std::vector<stride::Clip>* clips, std::string* error) {
   for (const std::string& p : paths) {
     stride::Clip c;
     if (!stride::LoadClip(p, map, scale, &c, error)) return false;

@@ -11,13 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "cli_util.h"
 #include "stride/engine/model_file.h"
 #include "stride/ident/clip.h"
 #include "stride/ident/evaluate.h"
 #include "stride/ident/sysid_csv.h"
 #include "stride/ident/training_pack.h"
 #include "stride/ident/walk_fit.h"
-#include "cli_util.h"
 
 int CmdSynth(const std::vector<std::string>& args);
 

@@ -4,12 +4,11 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "cli_util.h"
-#include <sstream>
-
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/gait_metrics.h"
@@ -31,7 +30,8 @@ constexpr const char* kSynthUsage =
     "  standing over its first second and out to standing at an open path's end.\n"
     "options:\n"
     "  --model MODEL     model file (default: the bundled assets/default_model.json)\n"
-    "  --path P          a path file (JSON, see README) or preset:line|circle|s-curve|figure-eight\n"
+    "  --path P          a path file (JSON, see README) or "
+    "preset:line|circle|s-curve|figure-eight\n"
     "  --out FILE        .glb, .gltf (+ .bin beside it) or .bvh; written atomically\n"
     "  --fps N           export rate (default 30)\n"
     "  --speed V         walking speed in m/s (default 1.3; clamped to the training range)\n"
@@ -68,7 +68,8 @@ std::string DefaultMocap() {
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // Joint world positions of 7 exported frames, by engine's forward kinematics.
@@ -183,7 +184,8 @@ int CmdSynth(const std::vector<std::string>& args) {
   stride::Walk walk;
   double seam = 0.0;
   if (cycle > 0) {
-    if (!path_arg.empty()) std::cerr << "stride: --cycle walks a straight line; --path is not used\n";
+    if (!path_arg.empty())
+      std::cerr << "stride: --cycle walks a straight line; --path is not used\n";
     std::string note;
     if (!stride::CycleClip(model, opts.speed, cycle, fps, opts.foot_lock, in_place, &clip, &note,
                            &seam))
@@ -228,7 +230,8 @@ int CmdSynth(const std::vector<std::string>& args) {
   const stride::FootSkating skating =
       stride::MeasureFootSkating(clip.skeleton, clip.frames, clip.fps);
   double distance = 0.0;
-  for (size_t i = 1; i < clip.path.size(); ++i) distance += (clip.path[i] - clip.path[i - 1]).norm();
+  for (size_t i = 1; i < clip.path.size(); ++i)
+    distance += (clip.path[i] - clip.path[i - 1]).norm();
   std::printf("wrote %s\n", out.c_str());
   std::printf("  distance   %.2f m\n", cycle > 0 ? distance : walk.distance);
   std::printf("  duration   %.2f s (%zu frames at %.3f fps)\n", clip.duration(), clip.frames.size(),

@@ -82,15 +82,20 @@ void BM_OrderChangeLsFromPack(benchmark::State& state) {
   }();
   stride::WalkModel model;
   std::string err;
-  stride::LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &model, &err);
+  stride::LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &model,
+                        &err);
   const std::string name = state.range(0) == 0 ? "left_leg" : "spine";
   stride::SubsystemIdent ident =
       stride::PrepareSubsystem(data, model.options, name, model.Find(name)->alpha);
-  for (auto _ : state) stride::IdentifyOrder(&ident, model.options, static_cast<int>(state.range(1)));
+  for (auto _ : state)
+    stride::IdentifyOrder(&ident, model.options, static_cast<int>(state.range(1)));
   state.SetLabel(name);
 }
 BENCHMARK(BM_OrderChangeLsFromPack)
-    ->Args({0, 8})->Args({0, 10})->Args({1, 8})->Args({0, 30})
+    ->Args({0, 8})
+    ->Args({0, 10})
+    ->Args({1, 8})
+    ->Args({0, 30})
     ->Unit(benchmark::kMillisecond);
 
 void BM_OursVsSlicot(benchmark::State& state) {

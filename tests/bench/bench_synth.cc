@@ -45,9 +45,8 @@ void BM_BatchStep(benchmark::State& state) {
     batch.Step();
     benchmark::DoNotOptimize(batch.SkinningMatrices(0));
   }
-  state.counters["character_frames_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * state.range(0),
-                         benchmark::Counter::kIsRate);
+  state.counters["character_frames_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * state.range(0), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_BatchStep)->Arg(1)->Arg(16)->Arg(256)->Arg(4096)->Unit(benchmark::kMicrosecond);
 
@@ -98,8 +97,7 @@ void BM_Export60sBvh(benchmark::State& state) {
     stride::Walk walk;
     stride::AnimationClip clip;
     if (!stride::SynthesizeWalk(Model(), path, o, &walk, &err) ||
-        !stride::SampleWalk(walk, 30.0, false, &clip, &err) ||
-        !stride::ExportBvh(clip, out, &err))
+        !stride::SampleWalk(walk, 30.0, false, &clip, &err) || !stride::ExportBvh(clip, out, &err))
       state.SkipWithError(err.c_str());
   }
   std::remove(out.c_str());

@@ -11,8 +11,8 @@ namespace {
 TEST(BatchSynthesizer, MatchesTheSynthesizerCharacterForCharacter) {
   WalkModel model;
   std::string err;
-  ASSERT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &model,
-                            &err))
+  ASSERT_TRUE(
+      LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &model, &err))
       << err;
   BezierPath circle;
   ASSERT_TRUE(PathPreset("circle", &circle));

@@ -52,11 +52,12 @@ TEST(BezierPath, ArcLengthIsUniformAndTangentsAreUnit) {
     const PathSample x = a.Sample(s), y = a.Sample(s + ds);
     EXPECT_NEAR((y.position - x.position).norm(), ds, 1e-4) << "at s = " << s;
     EXPECT_NEAR(x.tangent.norm(), 1.0, 1e-9);
-    EXPECT_NEAR(x.heading, std::atan2(x.tangent.x(), x.tangent.y()) +
-                               2 * kPi * std::round((x.heading - std::atan2(x.tangent.x(),
-                                                                            x.tangent.y())) /
-                                                    (2 * kPi)),
-                1e-6);
+    EXPECT_NEAR(
+        x.heading,
+        std::atan2(x.tangent.x(), x.tangent.y()) +
+            2 * kPi *
+                std::round((x.heading - std::atan2(x.tangent.x(), x.tangent.y())) / (2 * kPi)),
+        1e-6);
   }
 }
 
@@ -136,9 +137,10 @@ TEST(BezierPath, FileRoundTripAndErrors) {
       "f.json", &q, &err));
   EXPECT_NE(err.find("points[0].anchor"), std::string::npos) << err;
   // Anchors alone get smooth handles.
-  ASSERT_TRUE(ParsePath("{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": "
-                        "[0, 0]}, {\"anchor\": [0, 3]}, {\"anchor\": [2, 5]}]}",
-                        "f.json", &q, &err))
+  ASSERT_TRUE(
+      ParsePath("{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": "
+                "[0, 0]}, {\"anchor\": [0, 3]}, {\"anchor\": [2, 5]}]}",
+                "f.json", &q, &err))
       << err;
   EXPECT_GT((q.points[1].handle_out - q.points[1].anchor).norm(), 0.1);
   // Saving into a missing folder fails and leaves nothing.

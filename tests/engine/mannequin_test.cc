@@ -12,7 +12,8 @@ namespace {
 Skeleton ModelSkeleton() {
   WalkModel m;
   std::string err;
-  EXPECT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
+  EXPECT_TRUE(
+      LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
       << err;
   return m.skeleton;
 }

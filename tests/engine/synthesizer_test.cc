@@ -16,8 +16,8 @@ const WalkModel& Model() {
   static const WalkModel model = [] {
     WalkModel m;
     std::string err;
-    EXPECT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m,
-                              &err))
+    EXPECT_TRUE(
+        LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
         << err;
     return m;
   }();
@@ -137,7 +137,8 @@ TEST(Synthesizer, LegIkReachesTheTargetAndKeepsTheFootOrientation) {
   EXPECT_LT((world.position[4] - target).norm(), 1e-6);
   EXPECT_LT(GeodesicAngle(world.rotation[3], foot), 1e-6);
   // Out of reach: stretched toward it, reported.
-  EXPECT_FALSE(SolveLegIk(w.skeleton, 4, world.position[1] + Eigen::Vector3d(0, -3, 0), &p, &world));
+  EXPECT_FALSE(
+      SolveLegIk(w.skeleton, 4, world.position[1] + Eigen::Vector3d(0, -3, 0), &p, &world));
   EXPECT_TRUE(Finite(p));
 }
 
@@ -161,7 +162,8 @@ TEST(Synthesizer, FootLockingHoldsPlantedToesAndReducesSkating) {
   for (int k = 100; k + 1 < w.steps() - 100; ++k) {
     const WalkKey& x = w.keys[k];
     const WalkKey& y = w.keys[k + 1];
-    if (!(x.lock_weight[0] == 1.0 && y.lock_weight[0] == 1.0 && x.lock_target[0] == y.lock_target[0]))
+    if (!(x.lock_weight[0] == 1.0 && y.lock_weight[0] == 1.0 &&
+          x.lock_target[0] == y.lock_target[0]))
       continue;
     ++contact_keys;
     w.Sample(x.time, &p);

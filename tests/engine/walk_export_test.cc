@@ -18,8 +18,8 @@ const WalkModel& Model() {
   static const WalkModel model = [] {
     WalkModel m;
     std::string err;
-    EXPECT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m,
-                              &err))
+    EXPECT_TRUE(
+        LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
         << err;
     return m;
   }();
@@ -75,12 +75,12 @@ TEST(WalkExport, GlbHasSkinAnimationAndPath) {
     if (c.target_path != "rotation") continue;
     const std::vector<float> q = Floats(m, m.animations[0].samplers[c.sampler].output);
     for (size_t i = 0; i + 3 < q.size(); i += 4) {
-      const float n = std::sqrt(q[i] * q[i] + q[i + 1] * q[i + 1] + q[i + 2] * q[i + 2] +
-                                q[i + 3] * q[i + 3]);
+      const float n =
+          std::sqrt(q[i] * q[i] + q[i + 1] * q[i + 1] + q[i + 2] * q[i + 2] + q[i + 3] * q[i + 3]);
       ASSERT_NEAR(n, 1.0f, 1e-6f);
       if (i >= 4) {
-        const float d = q[i] * q[i - 4] + q[i + 1] * q[i - 3] + q[i + 2] * q[i - 2] +
-                        q[i + 3] * q[i - 1];
+        const float d =
+            q[i] * q[i - 4] + q[i + 1] * q[i - 3] + q[i + 2] * q[i - 2] + q[i + 3] * q[i - 1];
         ASSERT_GE(d, 0.0f) << m.nodes[c.target_node].name << " key " << i / 4;
       }
     }
@@ -140,11 +140,13 @@ TEST(WalkExport, BvhReadsBackToTheSamePoses) {
   double worst_angle = 0, worst_root = 0, worst_offset = 0;
   for (size_t i = 0; i < clip.frames.size(); ++i) {
     for (int j = 0; j < kNumJoints; ++j)
-      worst_angle = std::max(worst_angle, GeodesicAngle(back.frames[i].local[j], clip.frames[i].local[j]));
+      worst_angle =
+          std::max(worst_angle, GeodesicAngle(back.frames[i].local[j], clip.frames[i].local[j]));
     worst_root = std::max(worst_root, (back.frames[i].root - clip.frames[i].root).norm());
   }
   for (int j = 1; j < kNumJoints; ++j)
-    worst_offset = std::max(worst_offset, (back.skeleton.offsets[j] - clip.skeleton.offsets[j]).norm());
+    worst_offset =
+        std::max(worst_offset, (back.skeleton.offsets[j] - clip.skeleton.offsets[j]).norm());
   EXPECT_LT(worst_angle, 1e-6);
   EXPECT_LT(worst_root, 1e-7);
   EXPECT_LT(worst_offset, 1e-7);

@@ -15,7 +15,8 @@ namespace {
 WalkModel Model() {
   WalkModel m;
   std::string err;
-  EXPECT_TRUE(LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
+  EXPECT_TRUE(
+      LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
       << err;
   return m;
 }
@@ -54,7 +55,8 @@ TEST(GaitReport, EveryRealismBoundHolds) {
     EXPECT_LT(ratio, 1.40) << c.path << " at " << c.speed << " m/s";
   }
   // Locking helps, and the mocap baseline is what DESIGN.md says (~25 cm/s).
-  for (const RealismCase& c : report.cases) EXPECT_LT(c.locked.skating.mean, c.unlocked.skating.mean);
+  for (const RealismCase& c : report.cases)
+    EXPECT_LT(c.locked.skating.mean, c.unlocked.skating.mean);
   EXPECT_GT(report.mocap_skating.mean, 15.0);
   EXPECT_LT(report.mocap_skating.mean, 35.0);
 }
@@ -98,8 +100,8 @@ TEST(GaitReport, AnHourOfWalkingStaysWithinTheTrainingRangeOfEveryJoint) {
         const double out = std::max(lo[3 * j + c] - v[c], v[c] - hi[3 * j + c]);
         if (out > worst) {
           worst = out;
-          where = std::string(kJointNames[j]) + " axis " + "xyz"[c] + " at t = " +
-                  std::to_string(w.keys[k].time);
+          where = std::string(kJointNames[j]) + " axis " + "xyz"[c] +
+                  " at t = " + std::to_string(w.keys[k].time);
         }
       }
     }

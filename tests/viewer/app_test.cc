@@ -83,6 +83,32 @@ TEST(ViewerApp, HeldOutScoringFromThePackReproducesTheModelFile) {
   EXPECT_NEAR(got.at("fit_b0_measured"), stored.at("fit_b0_measured"), 0.5);
 }
 
+TEST(ViewerApp, AlphaChangesReidentifyOnTheWorker) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.SetPath(p);
+  const int s = 3;  // spine
+  const int order = app.model.subsystems[s].order();
+  const int max_before = MaxOrder(app, s);
+  app.SetAlpha(s, 9);
+  EXPECT_TRUE(app.worker.busy() || app.model.subsystems[s].alpha == 9);
+  WaitForWorker(&app);
+  EXPECT_EQ(app.model.subsystems[s].alpha, 9);
+  EXPECT_EQ(app.model.subsystems[s].order(), order);
+  EXPECT_LT(MaxOrder(app, s), max_before);  // fewer block rows: a smaller largest order
+  EXPECT_TRUE(app.walk_ok);
+  EXPECT_TRUE(FinitePose(app));
+  // A rate/cutoff refit without the clips says what it needs.
+  app.mocap_dir = "/nonexistent-mocap";
+  app.Refit(25.0, 0.3);
+  EXPECT_NE(app.status.find("/nonexistent-mocap"), std::string::npos) << app.status;
+  EXPECT_FALSE(app.worker.busy());
+}
+
 TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
   App app;
   std::string err;

@@ -58,7 +58,8 @@ struct Frame {
   double view[4];
 };
 
-bool Project(const json& vpj, const double view[4], const Eigen::Vector3d& p, Eigen::Vector2d* out) {
+bool Project(const json& vpj, const double view[4], const Eigen::Vector3d& p,
+             Eigen::Vector2d* out) {
   Eigen::Matrix4d vp;
   for (int c = 0; c < 4; ++c)
     for (int r = 0; r < 4; ++r) vp(r, c) = vpj[c * 4 + r].get<double>();
@@ -70,7 +71,8 @@ bool Project(const json& vpj, const double view[4], const Eigen::Vector3d& p, Ei
   return true;
 }
 
-// Loads a frame and computes the joints with engine: the walk the viewer shows, re-synthesized here.
+// Loads a frame and computes the joints with engine: the walk the viewer shows, re-synthesized
+// here.
 bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) {
   if (!LoadJson(state_file, &f->state) || !LoadPng(png, &f->img)) return false;
   const json& s = f->state;
@@ -85,9 +87,12 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
   path.closed = s["path"]["closed"].get<bool>();
   for (size_t i = 0; i < s["path"]["control_points"].size(); ++i) {
     stride::PathPoint p;
-    p.anchor = {s["path"]["control_points"][i][0].get<double>(), s["path"]["control_points"][i][1].get<double>()};
-    p.handle_in = {s["path"]["handles"][i][0][0].get<double>(), s["path"]["handles"][i][0][1].get<double>()};
-    p.handle_out = {s["path"]["handles"][i][1][0].get<double>(), s["path"]["handles"][i][1][1].get<double>()};
+    p.anchor = {s["path"]["control_points"][i][0].get<double>(),
+                s["path"]["control_points"][i][1].get<double>()};
+    p.handle_in = {s["path"]["handles"][i][0][0].get<double>(),
+                   s["path"]["handles"][i][0][1].get<double>()};
+    p.handle_out = {s["path"]["handles"][i][1][0].get<double>(),
+                    s["path"]["handles"][i][1][1].get<double>()};
     path.points.push_back(p);
   }
   stride::SynthOptions o;
@@ -126,7 +131,8 @@ bool InView(const Frame& f, double x, double y) {
 
 double NearestJoint(const Frame& f, double x, double y) {
   double best = 1e9;
-  for (const Eigen::Vector2d& j : f.joints) best = std::min(best, (j - Eigen::Vector2d(x, y)).norm());
+  for (const Eigen::Vector2d& j : f.joints)
+    best = std::min(best, (j - Eigen::Vector2d(x, y)).norm());
   return best;
 }
 
@@ -154,8 +160,10 @@ int CheckPose(const Frame& f) {
       ++mesh;
       if (NearestJoint(f, x, y) > 0.25 * span + 8) ++far;
     }
-  std::printf("  joints in view %d, with mesh pixels within 6 px %d; mesh pixels %d, far from every "
-              "joint %d (figure %.0f px tall)\n", visible, covered, mesh, far, span);
+  std::printf(
+      "  joints in view %d, with mesh pixels within 6 px %d; mesh pixels %d, far from every "
+      "joint %d (figure %.0f px tall)\n",
+      visible, covered, mesh, far, span);
   if (visible < 15 || covered < visible) {
     std::fprintf(stderr, "FAIL: mesh missing around %d joint(s)\n", visible - covered);
     ++fails;
@@ -200,8 +208,10 @@ int CheckMoved(const Frame& a, const Frame& b) {
       if (std::min(NearestJoint(a, x, y), NearestJoint(b, x, y)) < 60) ++near;
     }
   const double moved = (a.joints[0] - b.joints[0]).norm();
-  std::printf("  pelvis moved %.1f px on screen; %d pixels differ, %d of them within 60 px of the "
-              "character\n", moved, diff, near);
+  std::printf(
+      "  pelvis moved %.1f px on screen; %d pixels differ, %d of them within 60 px of the "
+      "character\n",
+      moved, diff, near);
   if (diff < 100 || near < 0.95 * diff) {
     std::fprintf(stderr, "FAIL: the screenshots do not differ where the character moved\n");
     return 1;
@@ -215,7 +225,8 @@ int CheckPath(const Frame& f) {
   const json& cps = f.state["path"]["control_points"];
   for (size_t i = 0; i < cps.size(); ++i) {
     Eigen::Vector2d px;
-    if (!Project(f.state["view_proj"], f.view, Eigen::Vector3d(cps[i][0], 0.0, cps[i][1]), &px)) continue;
+    if (!Project(f.state["view_proj"], f.view, Eigen::Vector3d(cps[i][0], 0.0, cps[i][1]), &px))
+      continue;
     bool found = false;
     for (int dy = -4; dy <= 4 && !found; ++dy)
       for (int dx = -4; dx <= 4 && !found; ++dx) {
@@ -224,7 +235,8 @@ int CheckPath(const Frame& f) {
         const unsigned char* p = f.img.at(x, y);
         if (p[0] > 180 && p[2] < 90) found = true;  // orange or yellow
       }
-    std::printf("  anchor %zu at (%.0f, %.0f) px: %s\n", i, px.x(), px.y(), found ? "drawn" : "MISSING");
+    std::printf("  anchor %zu at (%.0f, %.0f) px: %s\n", i, px.x(), px.y(),
+                found ? "drawn" : "MISSING");
     if (!found) ++fails;
   }
   return fails;
@@ -234,7 +246,8 @@ int CheckPath(const Frame& f) {
 
 int main(int argc, char** argv) {
   if (argc < 4) {
-    std::fprintf(stderr, "usage: viewer_check pose|path STATE PNG | moved STATE_A PNG_A STATE_B PNG_B\n");
+    std::fprintf(stderr,
+                 "usage: viewer_check pose|path STATE PNG | moved STATE_A PNG_A STATE_B PNG_B\n");
     return 2;
   }
   const std::string mode = argv[1];

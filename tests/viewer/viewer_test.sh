@@ -48,6 +48,11 @@ cp a.png "$tmp/screenshot.png"
 if "$viewer" --no-autosave --shaders /nonexistent-shaders --screenshot noshader.png --frames 5 >out 2>err &&
    grep -q "/nonexistent-shaders/skinned.vert" err && [ -s noshader.png ]; then ok "missing shader named, viewer goes on"
 else bad "missing shader handling"; cat err; fi
+# --- A broken shader: the compiler's complaint, naming the file.
+mkdir -p broken_shaders && cp "$src"/shaders/* broken_shaders/ && echo "this is not GLSL" >> broken_shaders/ground.frag
+if "$viewer" --no-autosave --shaders broken_shaders --screenshot broken.png --frames 5 >out 2>err &&
+   grep -q "broken_shaders/ground.frag: does not compile" err && [ -s broken.png ]; then ok "broken shader named, viewer goes on"
+else bad "broken shader handling"; cat err; fi
 # --- A broken model: a clear message, exit 1.
 echo '{"format": "stride-walk-model", "version": 1' > broken.json
 if "$viewer" --no-autosave --model broken.json --screenshot x.png >out 2>err; then bad "broken model accepted"

@@ -138,8 +138,9 @@ void App::Resynthesize() {
     fade_start = Clock::now();
   }
   SynthOptions o = synth;
-  if (path.closed) o.duration = 60.0;  // a minute of laps, then the timeline loops (the state
-                                       // dump's synth_duration says so too)
+  if (path.closed)
+    o.duration = 60.0;  // a minute of laps, then the timeline loops (the state
+                        // dump's synth_duration says so too)
   Walk w;
   std::string err;
   if (SynthesizeWalk(model, path, o, &w, &err)) {
@@ -160,7 +161,8 @@ void App::SetOrder(int s, int n) {
   if (!idents_ready || s < 0 || s >= static_cast<int>(idents.size())) return;
   if (n < 1 || n > idents[s].factorisation.MaxOrder()) {
     Message("order " + std::to_string(n) + " is outside 1.." +
-            std::to_string(idents[s].factorisation.MaxOrder()) + " for " + idents[s].subsystem.name);
+            std::to_string(idents[s].factorisation.MaxOrder()) + " for " +
+            idents[s].subsystem.name);
     return;
   }
   const auto t0 = Clock::now();
@@ -186,14 +188,15 @@ void App::SetOrder(int s, int n) {
   // Large orders take up to seconds: on the worker thread, while the UI keeps drawing.
   auto ident = std::make_shared<SubsystemIdent>(idents[s]);
   const ModelOptions options = model.options;
-  const bool started = worker.Start(
-      "order " + std::to_string(n) + " for " + ident->subsystem.name,
-      [ident, options, n, t0, apply](std::atomic<double>* p) {
-        IdentifyOrder(ident.get(), options, n);
-        *p = 1.0;
-        const double ms = Us(t0, Clock::now()) / 1000.0;
-        return std::function<void()>([ident, ms, apply]() mutable { apply(std::move(*ident), ms); });
-      });
+  const bool started = worker.Start("order " + std::to_string(n) + " for " + ident->subsystem.name,
+                                    [ident, options, n, t0, apply](std::atomic<double>* p) {
+                                      IdentifyOrder(ident.get(), options, n);
+                                      *p = 1.0;
+                                      const double ms = Us(t0, Clock::now()) / 1000.0;
+                                      return std::function<void()>([ident, ms, apply]() mutable {
+                                        apply(std::move(*ident), ms);
+                                      });
+                                    });
   if (!started) Message("busy: " + worker.label() + " (order change not applied)");
 }
 
@@ -206,7 +209,8 @@ void App::SetAlpha(int s, int alpha) {
   const bool started = worker.Start(
       "alpha " + std::to_string(alpha) + " for " + name,
       [this, data, options, name, alpha, order, s](std::atomic<double>* p) {
-        auto ident = std::make_shared<SubsystemIdent>(PrepareSubsystem(*data, options, name, alpha));
+        auto ident =
+            std::make_shared<SubsystemIdent>(PrepareSubsystem(*data, options, name, alpha));
         *p = 0.8;
         const int n = std::clamp(order, 1, ident->factorisation.MaxOrder());
         IdentifyOrder(ident.get(), options, n);
@@ -231,7 +235,8 @@ void App::ScoreHeldOut(int s) {
   const std::string name = model.subsystems[s].name;
   const int alpha = model.subsystems[s].alpha, order = model.subsystems[s].order();
   const bool started = worker.Start(
-      "held-out scoring of " + name, [this, data, base, name, alpha, order, s](std::atomic<double>* p) {
+      "held-out scoring of " + name,
+      [this, data, base, name, alpha, order, s](std::atomic<double>* p) {
         std::vector<std::string> subjects;
         for (const SampledClip& c : data->clips)
           if (std::find(subjects.begin(), subjects.end(), c.subject) == subjects.end())
@@ -259,15 +264,15 @@ void App::ScoreHeldOut(int s) {
         return std::function<void()>([this, s, name, order, sc, mean_pose, n = subjects.size()] {
           Subsystem& sub = model.subsystems[s];
           if (sub.name != name || sub.order() != order) return;  // changed meanwhile
-          sub.held_out = {{"fit_measured", sc.fit},
-                          {"fit_b0_measured", sc.fit_b0},
-                          {"frames", sc.frames}};
+          sub.held_out = {
+              {"fit_measured", sc.fit}, {"fit_b0_measured", sc.fit_b0}, {"frames", sc.frames}};
           if (std::isfinite(sc.angle_err_deg)) {
             sub.held_out["angle_err_measured_deg"] = sc.angle_err_deg;
             sub.held_out["mean_pose_err_deg"] = mean_pose;
           }
           char buf[200];
-          std::snprintf(buf, sizeof buf, "%s at order %d, %zu folds: held-out fit %.1f %% (B=0 %.1f %%)",
+          std::snprintf(buf, sizeof buf,
+                        "%s at order %d, %zu folds: held-out fit %.1f %% (B=0 %.1f %%)",
                         name.c_str(), order, n, sc.fit, sc.fit_b0);
           Message(buf);
         });
@@ -294,8 +299,8 @@ void App::Refit(double rate_hz, double cutoff_hz) {
     fo.orders[s.name] = s.order();
     fo.alphas[s.name] = s.alpha;
   }
-  const bool started = worker.Start("refitting from the clips", [this, files, fo](
-                                                                     std::atomic<double>* p) {
+  const bool started = worker.Start("refitting from the clips", [this, files,
+                                                                 fo](std::atomic<double>* p) {
     std::vector<Clip> clips;
     for (size_t i = 0; i < files.size(); ++i) {
       Clip c;
@@ -316,8 +321,8 @@ void App::Refit(double rate_hz, double cutoff_hz) {
       pack = std::move(*d);
       has_pack = true;
       for (const Subsystem& s : model.subsystems) original_held_out[s.name].clear();
-      Message("refitted at " + std::to_string(model.options.rate_hz).substr(0, 5) +
-              " Hz, cutoff " + std::to_string(model.options.path_cutoff_hz).substr(0, 5) + " Hz");
+      Message("refitted at " + std::to_string(model.options.rate_hz).substr(0, 5) + " Hz, cutoff " +
+              std::to_string(model.options.path_cutoff_hz).substr(0, 5) + " Hz");
       idents_ready = false;
       plot_dirty = true;
       Resynthesize();
@@ -380,9 +385,8 @@ void App::Export() {
     }
     *progress = 1.0;
     const std::string abs = std::filesystem::absolute(file).string();
-    return std::function<void()>([this, ok, err, abs] {
-      Message(ok ? "exported " + abs : "export failed: " + err);
-    });
+    return std::function<void()>(
+        [this, ok, err, abs] { Message(ok ? "exported " + abs : "export failed: " + err); });
   });
   if (!started) Message("busy: " + worker.label());
 }
@@ -476,8 +480,11 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"speed", synth.speed},
             {"synth_duration", path.closed ? 60.0 : synth.duration},
             {"foot_lock", synth.foot_lock},
-            {"export", {{"file", std::string(export_file)}, {"format", export_format},
-                        {"fps", export_fps}, {"in_place", export_in_place}}},
+            {"export",
+             {{"file", std::string(export_file)},
+              {"format", export_format},
+              {"fps", export_fps},
+              {"in_place", export_in_place}}},
             {"walk_ok", walk_ok},
             {"walk_error", walk_error},
             {"model_file", model_file},
@@ -485,16 +492,22 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"window", {{"width", width}, {"height", height}}},
             {"view", {view_rect.x0, view_rect.y0, view_rect.x1, view_rect.y1}},
             {"view_proj", m},
-            {"camera", {{"yaw", camera.yaw}, {"pitch", camera.pitch}, {"distance", camera.distance},
-                        {"target", {camera.target.x, camera.target.y, camera.target.z}},
-                        {"follow", camera.follow}}},
+            {"camera",
+             {{"yaw", camera.yaw},
+              {"pitch", camera.pitch},
+              {"distance", camera.distance},
+              {"target", {camera.target.x, camera.target.y, camera.target.z}},
+              {"follow", camera.follow}}},
             {"joints", joints},
             {"widgets", widget_json},
-            {"stats", {{"frame_ms", frame_ms},
-                       {"mean_frame_ms", frame_ms_count > 0 ? frame_ms_sum / frame_ms_count : -1.0},
-                       {"frames_timed", frame_ms_count}, {"synth_us", synth_us}, {"pose_us", pose_us},
-                       {"reident_to_frame_ms", reident_ms},
-                       {"reident_compute_ms", last_reident_compute_ms}}},
+            {"stats",
+             {{"frame_ms", frame_ms},
+              {"mean_frame_ms", frame_ms_count > 0 ? frame_ms_sum / frame_ms_count : -1.0},
+              {"frames_timed", frame_ms_count},
+              {"synth_us", synth_us},
+              {"pose_us", pose_us},
+              {"reident_to_frame_ms", reident_ms},
+              {"reident_compute_ms", last_reident_compute_ms}}},
             {"status", status},
             {"log", log}};
   return j.dump(1) + "\n";

@@ -62,7 +62,7 @@ struct App {
   Walk fade_from;  // the walk before the last change, cross-faded out
   bool fading = false;
   std::chrono::steady_clock::time_point fade_start;  // wall clock: fades also while paused
-  double fade_length = 0.35;                          // seconds
+  double fade_length = 0.35;                         // seconds
 
   // Playback (walk time, seconds).
   double time = 0.0;
@@ -115,7 +115,7 @@ struct App {
 
   Worker worker;
   std::map<std::string, WidgetRect> widgets;  // filled by the panels each frame
-  WidgetRect view_rect;                        // the 3D view, framebuffer pixels
+  WidgetRect view_rect;                       // the 3D view, framebuffer pixels
 
   // --- operations ---
   // Loads a model (and the training pack beside it, MODEL minus .json plus .pack). On failure the

@@ -14,7 +14,7 @@ struct Camera {
   float yaw = 0.9f;     // radians about +y (0: looking along -z... see Eye)
   float pitch = 0.45f;  // radians above the horizon
   float distance = 9.0f;
-  float fov_y = 0.8f;   // radians
+  float fov_y = 0.8f;  // radians
   bool follow = false;
 
   glm::vec3 Eye() const {

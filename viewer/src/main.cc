@@ -44,9 +44,12 @@ constexpr const char* kUsage =
     "  --fixed-step S      advance S seconds of walk per frame (deterministic runs)\n"
     "  --exit-after N      quit after N frames\n"
     "  --msaa N            multisampling (default 4; 0 = off)\n"
-    "controls: left click ground = add point, drag point/handle (Alt: corner), right click point =\n"
-    "  delete, right drag = orbit, middle or Shift+right drag = pan, wheel = zoom, Space = play/pause,\n"
-    "  F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo, Delete = delete selected point, Ctrl+S = save\n"
+    "controls: left click ground = add point, drag point/handle (Alt: corner), right click point "
+    "=\n"
+    "  delete, right drag = orbit, middle or Shift+right drag = pan, wheel = zoom, Space = "
+    "play/pause,\n"
+    "  F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo, Delete = delete selected point, Ctrl+S = "
+    "save\n"
     "  the path, F2 = dump state, Ctrl+Q = quit\n";
 
 struct Input {
@@ -69,7 +72,8 @@ struct View {
 bool Project(const glm::mat4& vp, const glm::vec3& p, const View& v, glm::vec2* out) {
   const glm::vec4 c = vp * glm::vec4(p, 1.0f);
   if (c.w <= 1e-6f) return false;
-  *out = glm::vec2(v.x + (c.x / c.w * 0.5f + 0.5f) * v.w, v.y + (1.0f - (c.y / c.w * 0.5f + 0.5f)) * v.h);
+  *out = glm::vec2(v.x + (c.x / c.w * 0.5f + 0.5f) * v.w,
+                   v.y + (1.0f - (c.y / c.w * 0.5f + 0.5f)) * v.h);
   return true;
 }
 
@@ -161,8 +165,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
         lines.push_back({hp, hc});
         points.push_back({hp, glm::vec4(0.3f, 0.3f, 0.34f, 0.8f)});
       }
-      points.push_back({a, static_cast<int>(i) == app.selected ? glm::vec4(1.0f, 0.9f, 0.2f, 1.0f)
-                                                               : glm::vec4(0.9f, 0.3f, 0.05f, 1.0f)});
+      points.push_back({a, static_cast<int>(i) == app.selected
+                               ? glm::vec4(1.0f, 0.9f, 0.2f, 1.0f)
+                               : glm::vec4(0.9f, 0.3f, 0.05f, 1.0f)});
     }
   }
   if (app.show_trail) {
@@ -178,7 +183,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     std::array<Eigen::Matrix4f, kNumJoints> skin;
     stride::SkinningMatrices(app.mesh, world, &skin);
     const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
-    if (mesh) r.DrawSkinned(0, vp, app.camera.Eye(), skin.data(), kNumJoints, glm::vec3(0.42f, 0.58f, 0.88f));
+    if (mesh)
+      r.DrawSkinned(0, vp, app.camera.Eye(), skin.data(), kNumJoints,
+                    glm::vec3(0.42f, 0.58f, 0.88f));
     if (!mesh || app.show != stride::viewer::ShowMode::kMesh) {
       std::vector<ColorVertex> bones;
       for (int j = 1; j < kNumJoints; ++j) {
@@ -195,8 +202,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       for (int foot = 0; foot < 2; ++foot) {
         const int toe = foot == 0 ? 4 : 8;
         const bool planted = app.walk.keys[k].lock_weight[foot] >= 0.99;
-        feet.push_back({ToGlm(world.position[toe]) + glm::vec3(0, 0.005f, 0),
-                        planted ? glm::vec4(0.1f, 0.8f, 0.3f, 1.0f) : glm::vec4(0.6f, 0.6f, 0.6f, 0.6f)});
+        feet.push_back(
+            {ToGlm(world.position[toe]) + glm::vec3(0, 0.005f, 0),
+             planted ? glm::vec4(0.1f, 0.8f, 0.3f, 1.0f) : glm::vec4(0.6f, 0.6f, 0.6f, 0.6f)});
       }
       r.DrawPoints(feet, vp, 9.0f);
     }
@@ -209,7 +217,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     std::array<Eigen::Matrix4f, kNumJoints> skin;
     stride::SkinningMatrices(app.clip_mesh, cw, &skin);
     if (r.mesh_pass() && app.show != stride::viewer::ShowMode::kSkeleton)
-      r.DrawSkinned(1, vp, app.camera.Eye(), skin.data(), kNumJoints, glm::vec3(0.85f, 0.62f, 0.45f));
+      r.DrawSkinned(1, vp, app.camera.Eye(), skin.data(), kNumJoints,
+                    glm::vec3(0.85f, 0.62f, 0.45f));
     std::vector<ColorVertex> bones;
     for (int j = 1; j < kNumJoints; ++j) {
       const glm::vec4 c(0.35f, 0.2f, 0.1f, 1.0f);
@@ -228,12 +237,13 @@ int main(int argc, char** argv) {
   App app;
   const std::string source = STRIDE_SOURCE_DIR;
   std::string model_file = source + "/assets/default_model.json";
-  if (!std::filesystem::exists(model_file)) model_file = std::string(STRIDE_INSTALL_DATA) + "/default_model.json";
+  if (!std::filesystem::exists(model_file))
+    model_file = std::string(STRIDE_INSTALL_DATA) + "/default_model.json";
   app.shader_dir = std::filesystem::exists(source + "/shaders/skinned.vert")
                        ? source + "/shaders"
                        : std::string(STRIDE_INSTALL_DATA) + "/shaders";
-  app.mocap_dir = std::getenv("STRIDE_MOCAP") ? std::getenv("STRIDE_MOCAP")
-                                                : source + "/../shared/mocap/cmu";
+  app.mocap_dir =
+      std::getenv("STRIDE_MOCAP") ? std::getenv("STRIDE_MOCAP") : source + "/../shared/mocap/cmu";
   app.autosave_file = DefaultAutosave();
   std::string path_arg, screenshot;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
@@ -409,7 +419,8 @@ int main(int argc, char** argv) {
       view.x = static_cast<int>(std::lround(stride::viewer::PanelWidth(win_w) * sx));
       view.y = 0;
       view.w = std::max(1, fb_w - view.x);
-      view.h = std::max(1, fb_h - static_cast<int>(std::lround(stride::viewer::kStatusHeight * sy)));
+      view.h =
+          std::max(1, fb_h - static_cast<int>(std::lround(stride::viewer::kStatusHeight * sy)));
       const float aspect = static_cast<float>(view.w) / view.h;
       vp = app.camera.Projection(aspect) * app.camera.View();
 
@@ -433,7 +444,8 @@ int main(int argc, char** argv) {
       }
       if (pressed(GLFW_KEY_SPACE) && !typing) app.playing = !app.playing;
       if (pressed(GLFW_KEY_F) && !typing && !ctrl) app.camera.follow = !app.camera.follow;
-      if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing && app.selected >= 0) {
+      if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing &&
+          app.selected >= 0) {
         stride::BezierPath p = app.path;
         p.points.erase(p.points.begin() + app.selected);
         app.selected = -1;
@@ -457,7 +469,9 @@ int main(int argc, char** argv) {
         for (size_t i = 0; i < app.path.points.size(); ++i) {
           const stride::PathPoint& p = app.path.points[i];
           const std::pair<const Eigen::Vector2d*, Drag::Kind> cands[3] = {
-              {&p.anchor, Drag::kAnchor}, {&p.handle_in, Drag::kHandleIn}, {&p.handle_out, Drag::kHandleOut}};
+              {&p.anchor, Drag::kAnchor},
+              {&p.handle_in, Drag::kHandleIn},
+              {&p.handle_out, Drag::kHandleOut}};
           for (const auto& [v, k] : cands) {
             if (k != Drag::kAnchor && !app.show_handles) continue;
             glm::vec2 s;
@@ -515,7 +529,8 @@ int main(int argc, char** argv) {
             if (alt) q.corner = true;
             if (!q.corner) {
               const Eigen::Vector2d dir = q.anchor - moved;
-              if (dir.norm() > 1e-9) other = q.anchor + dir.normalized() * (other - q.anchor).norm();
+              if (dir.norm() > 1e-9)
+                other = q.anchor + dir.normalized() * (other - q.anchor).norm();
             }
           }
           app.SetPath(p, false);
@@ -524,19 +539,23 @@ int main(int argc, char** argv) {
         drag.x = px;
         drag.y = py;
       }
-      if (!left && prev_left && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
-                                 drag.kind == Drag::kHandleOut)) {
+      if (!left && prev_left &&
+          (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
+           drag.kind == Drag::kHandleOut)) {
         if (!drag.moved && !app.undo.empty()) app.undo.pop_back();  // a click, not an edit
         drag.kind = Drag::kNone;
       }
       // Right: click on a point deletes it; drag orbits (Shift: pans). Middle drag pans.
-      if (!over_ui && right && !prev_right) drag = Drag{shift ? Drag::kPan : Drag::kOrbit, -1, px, py, px, py, false};
+      if (!over_ui && right && !prev_right)
+        drag = Drag{shift ? Drag::kPan : Drag::kOrbit, -1, px, py, px, py, false};
       if (!over_ui && middle && !prev_middle) drag = Drag{Drag::kPan, -1, px, py, px, py, false};
       if ((right || middle) && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan)) {
         const float dx = static_cast<float>(px - drag.x), dy = static_cast<float>(py - drag.y);
         if (std::abs(px - drag.start_x) + std::abs(py - drag.start_y) > 3) drag.moved = true;
-        if (drag.kind == Drag::kOrbit) app.camera.Orbit(dx, dy);
-        else app.camera.Pan(dx, dy, static_cast<float>(fb_h));
+        if (drag.kind == Drag::kOrbit)
+          app.camera.Orbit(dx, dy);
+        else
+          app.camera.Pan(dx, dy, static_cast<float>(fb_h));
         drag.x = px;
         drag.y = py;
       }
@@ -550,7 +569,8 @@ int main(int argc, char** argv) {
           app.SetPath(p);
         }
       }
-      if (!right && !middle && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan)) drag.kind = Drag::kNone;
+      if (!right && !middle && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan))
+        drag.kind = Drag::kNone;
       prev_left = left;
       prev_right = right;
       prev_middle = middle;
@@ -568,10 +588,14 @@ int main(int argc, char** argv) {
       const auto pose_start = std::chrono::steady_clock::now();
       stride::Pose pose;
       const bool have_pose = app.CurrentPose(&pose);
-      app.pose_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - pose_start).count();
+      app.pose_us =
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - pose_start)
+              .count();
       if (app.camera.follow && have_pose) {
-        const glm::vec3 goal(static_cast<float>(pose.root.x()), 0.9f, static_cast<float>(pose.root.z()));
-        app.camera.target += (goal - app.camera.target) * static_cast<float>(std::min(1.0, 4.0 * dt + 0.02));
+        const glm::vec3 goal(static_cast<float>(pose.root.x()), 0.9f,
+                             static_cast<float>(pose.root.z()));
+        app.camera.target +=
+            (goal - app.camera.target) * static_cast<float>(std::min(1.0, 4.0 * dt + 0.02));
       }
       vp = app.camera.Projection(aspect) * app.camera.View();
       app.view_rect = {static_cast<float>(view.x), static_cast<float>(view.y),
@@ -581,8 +605,9 @@ int main(int argc, char** argv) {
       ++app.frame;
       if (app.reident_pending) {
         renderer.Finish();
-        app.reident_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                                  app.reident_start).count();
+        app.reident_ms = std::chrono::duration<double, std::milli>(
+                             std::chrono::steady_clock::now() - app.reident_start)
+                             .count();
         app.reident_pending = false;
       }
       if (dump_now && !app.dump_state_file.empty()) {

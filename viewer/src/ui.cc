@@ -61,9 +61,9 @@ void PolePlot(const Subsystem& s, float max_radius) {
     Eigen::EigenSolver<Eigen::MatrixXd> es(s.model.A, false);
     for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i) {
       const std::complex<double> l = es.eigenvalues()[i];
-      dl->AddCircleFilled(ImVec2(c.x + r * static_cast<float>(l.real()),
-                                 c.y - r * static_cast<float>(l.imag())),
-                          3.0f, IM_COL32(250, 120, 80, 255));
+      dl->AddCircleFilled(
+          ImVec2(c.x + r * static_cast<float>(l.real()), c.y - r * static_cast<float>(l.imag())),
+          3.0f, IM_COL32(250, 120, 80, 255));
     }
   }
   ImGui::Dummy(ImVec2(size, size));
@@ -155,7 +155,7 @@ void PathPanel(App& app) {
   if (ImGui::Button("Save")) {
     std::string err;
     app.Message(SavePath(app.path, app.path_file, &err) ? std::string("saved ") + app.path_file
-                                                          : "save failed: " + err);
+                                                        : "save failed: " + err);
   }
   ImGui::SameLine();
   if (ImGui::Button("Open")) {
@@ -194,7 +194,8 @@ void PlaybackPanel(App& app) {
   float rate = static_cast<float>(app.rate);
   if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) app.rate = rate;
   float speed = static_cast<float>(app.synth.speed);
-  if (ImGui::SliderFloat("walking speed (m/s)", &speed, static_cast<float>(app.model.cadence.min_speed),
+  if (ImGui::SliderFloat("walking speed (m/s)", &speed,
+                         static_cast<float>(app.model.cadence.min_speed),
                          static_cast<float>(app.model.cadence.max_speed), "%.2f")) {
     app.synth.speed = speed;
     app.Resynthesize();
@@ -240,7 +241,8 @@ void ModelPanel(App& app) {
 void ModelDetailsPanel(App& app) {
   if (!ImGui::CollapsingHeader("Model details")) return;
   if (app.model.subsystems.empty()) return;
-  const int ps = std::clamp(app.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
+  const int ps =
+      std::clamp(app.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
   Subsystem& s = app.model.subsystems[ps];
   ImGui::Separator();
   ImGui::Text("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
@@ -263,8 +265,9 @@ void ModelDetailsPanel(App& app) {
   ImGui::EndDisabled();
   Record(app, "score_held_out");
   SingularValuePlot(s, s.suggested_order);
-  PolePlot(s, s.kind == SubsystemKind::kOscillator ? 1.0f
-                                                   : static_cast<float>(app.model.options.max_pole_radius));
+  PolePlot(s, s.kind == SubsystemKind::kOscillator
+                  ? 1.0f
+                  : static_cast<float>(app.model.options.max_pole_radius));
   // alpha, rate and cutoff: heavier, on the worker thread.
   static int alpha = 0;
   if (alpha == 0 || ImGui::IsWindowAppearing()) alpha = s.alpha;
@@ -296,15 +299,18 @@ void ModelDetailsPanel(App& app) {
       app.plot_dirty = true;
     ImGui::SameLine();
     ImGui::SetNextItemWidth(140);
-    const int signals = s.kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s.joints.size());
+    const int signals =
+        s.kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s.joints.size());
     std::string label;
     if (s.kind == SubsystemKind::kOscillator) {
       label = std::string("sway ") + "xyz"[std::clamp(app.plot_signal, 0, 2)] + " (cm)";
     } else {
-      const int j = s.joints[std::clamp(app.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
+      const int j =
+          s.joints[std::clamp(app.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
       label = std::string(kJointNames[j]) + " " + "xyz"[app.plot_signal % 3] + " (deg)";
     }
-    if (ImGui::SliderInt("signal", &app.plot_signal, 0, signals - 1, label.c_str())) app.plot_dirty = true;
+    if (ImGui::SliderInt("signal", &app.plot_signal, 0, signals - 1, label.c_str()))
+      app.plot_dirty = true;
     if (app.plot_dirty) app.UpdatePlot();
     SignalPlot(app);
   }
@@ -404,9 +410,10 @@ void DrawPanels(App& app, int width, int height) {
   const float panel_w = PanelWidth(width);
   app.widgets["panel"] = {0, 0, panel_w, static_cast<float>(height)};
   ImGui::SetNextWindowPos(ImVec2(0, 0), ImGuiCond_Always);
-  ImGui::SetNextWindowSize(ImVec2(panel_w, std::max(40.0f, height - kStatusHeight)), ImGuiCond_Always);
-  ImGui::Begin("Stride", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
-                                      ImGuiWindowFlags_NoCollapse);
+  ImGui::SetNextWindowSize(ImVec2(panel_w, std::max(40.0f, height - kStatusHeight)),
+                           ImGuiCond_Always);
+  ImGui::Begin("Stride", nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
   PathPanel(app);
   PlaybackPanel(app);
   ModelPanel(app);
@@ -418,8 +425,9 @@ void DrawPanels(App& app, int width, int height) {
   // Status line.
   ImGui::SetNextWindowPos(ImVec2(0, std::max(0.0f, height - kStatusHeight)), ImGuiCond_Always);
   ImGui::SetNextWindowSize(ImVec2(static_cast<float>(width), kStatusHeight), ImGuiCond_Always);
-  ImGui::Begin("status", nullptr, ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove |
-                                       ImGuiWindowFlags_NoSavedSettings);
+  ImGui::Begin(
+      "status", nullptr,
+      ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoSavedSettings);
   if (app.worker.busy()) {
     ImGui::ProgressBar(static_cast<float>(app.worker.progress()), ImVec2(160, 0));
     ImGui::SameLine();

@@ -15,9 +15,9 @@ namespace stride::viewer {
 namespace {
 
 #ifndef NDEBUG
-#define GL_CHECK(what)                                                      \
-  do {                                                                      \
-    for (GLenum e = glGetError(); e != GL_NO_ERROR; e = glGetError())       \
+#define GL_CHECK(what)                                                          \
+  do {                                                                          \
+    for (GLenum e = glGetError(); e != GL_NO_ERROR; e = glGetError())           \
       std::fprintf(stderr, "stride-viewer: GL error 0x%x after %s\n", e, what); \
   } while (0)
 #else
@@ -205,8 +205,8 @@ void Renderer::SetMesh(int slot, const SkinnedMesh& mesh) {
   glBindBuffer(GL_ARRAY_BUFFER, g.vbo.id());
   glBufferData(GL_ARRAY_BUFFER, v.size() * sizeof(Vertex), v.data(), GL_STATIC_DRAW);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ibo.id());
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, mesh.indices.size() * sizeof(uint32_t),
-               mesh.indices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, mesh.indices.size() * sizeof(uint32_t), mesh.indices.data(),
+               GL_STATIC_DRAW);
   glEnableVertexAttribArray(0);
   glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                         reinterpret_cast<void*>(offsetof(Vertex, p)));
@@ -214,7 +214,8 @@ void Renderer::SetMesh(int slot, const SkinnedMesh& mesh) {
   glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                         reinterpret_cast<void*>(offsetof(Vertex, n)));
   glEnableVertexAttribArray(2);
-  glVertexAttribIPointer(2, 4, GL_INT, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, j)));
+  glVertexAttribIPointer(2, 4, GL_INT, sizeof(Vertex),
+                         reinterpret_cast<void*>(offsetof(Vertex, j)));
   glEnableVertexAttribArray(3);
   glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                         reinterpret_cast<void*>(offsetof(Vertex, w)));
@@ -258,8 +259,7 @@ void Renderer::DrawGround(const glm::mat4& vp, const glm::vec3& eye, const glm::
 }
 
 void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
-                           const Eigen::Matrix4f* joints, int joint_count,
-                           const glm::vec3& color) {
+                           const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color) {
   const GpuMesh& g = impl_->meshes[slot & 1];
   if (!impl_->skinned.ok() || g.count == 0) return;
   glEnable(GL_DEPTH_TEST);

@@ -48,8 +48,7 @@ class Renderer {
                    const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color);
   void DrawLines(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
                  bool depth_test);
-  void DrawPoints(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
-                  float size);
+  void DrawPoints(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj, float size);
   // Waits until the GPU has drawn everything submitted (for timings).
   void Finish();
   // The back buffer as RGB rows, top row first.

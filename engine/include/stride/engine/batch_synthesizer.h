@@ -49,7 +49,7 @@ class BatchSynthesizer {
   std::array<Eigen::Matrix4f, kNumJoints> inverse_bind_;
   Block sp_, legs_[2], spine_, arms_[2], osc_;
   Eigen::MatrixXf sway_prev_, sway_cur_;  // 3 x count
-  Eigen::MatrixXf path_inputs_;          // 4 x count: velocity and height
+  Eigen::MatrixXf path_inputs_;           // 4 x count: velocity and height
   std::vector<double> arc_;
   std::vector<Eigen::Quaternionf> local_;  // count x 23
   std::vector<Eigen::Vector3f> pos_;

@@ -23,15 +23,15 @@ inline constexpr double kContactHeight = 0.025;
 struct FootSkating {
   double left = 0.0, right = 0.0, mean = 0.0;
 };
-FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames, double fs);
+FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames,
+                               double fs);
 
 // Names of the ranges of motion measured (left and right averaged).
-inline constexpr std::array<const char*, 5> kRangeNames = {"hip_flexion", "knee_flexion",
-                                                           "ankle_flexion", "shoulder_swing",
-                                                           "elbow_flexion"};
+inline constexpr std::array<const char*, 5> kRangeNames = {
+    "hip_flexion", "knee_flexion", "ankle_flexion", "shoulder_swing", "elbow_flexion"};
 
 struct GaitMeasures {
-  double stride_hz = 0.0;    // from the hip flexion signals (autocorrelation), Hz
+  double stride_hz = 0.0;             // from the hip flexion signals (autocorrelation), Hz
   std::array<double, 5> range_deg{};  // 5th-to-95th percentile range of each angle, degrees
   double left_right_phase = 0.0;      // right leg's lag behind the left, in cycles (0.5 ideal)
   FootSkating skating;

@@ -30,12 +30,12 @@ struct SynthOptions {
 
 // One model step of a synthesized walk.
 struct WalkKey {
-  double time = 0.0;  // seconds from the start
-  double arc = 0.0;   // arc length of the main path, metres
+  double time = 0.0;         // seconds from the start
+  double arc = 0.0;          // arc length of the main path, metres
   double walk_weight = 1.0;  // 1 walking, 0 standing (the blend at the ends)
   Eigen::Vector3d ground = Eigen::Vector3d::Zero();  // main path point under the pelvis (y = 0)
   double heading = 0.0;                              // main path's yaw there, radians
-  Pose pose;                 // as the models give it (before foot locking)
+  Pose pose;                                         // as the models give it (before foot locking)
   // Foot locking (left, right): planted toe position and the weight of the lock.
   std::array<Eigen::Vector3d, 2> lock_target{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   std::array<double, 2> lock_weight{0.0, 0.0};
@@ -46,12 +46,12 @@ struct WalkKey {
 struct Walk {
   Skeleton skeleton;
   std::vector<WalkKey> keys;
-  double duration = 0.0;       // seconds
-  double step_seconds = 0.0;   // real time of one model step while walking
-  double speed = 0.0;          // after clamping, m/s
-  double stride_hz = 0.0;      // from the model's cadence relation at that speed
-  double distance = 0.0;       // walked along the path, metres
-  double toe_floor = 0.03;     // toe joint height when planted, metres (ground at y = 0)
+  double duration = 0.0;      // seconds
+  double step_seconds = 0.0;  // real time of one model step while walking
+  double speed = 0.0;         // after clamping, m/s
+  double stride_hz = 0.0;     // from the model's cadence relation at that speed
+  double distance = 0.0;      // walked along the path, metres
+  double toe_floor = 0.03;    // toe joint height when planted, metres (ground at y = 0)
   bool foot_lock = true;
   std::vector<std::string> messages;  // e.g. "speed clamped to ..."
   int steps() const { return static_cast<int>(keys.size()); }

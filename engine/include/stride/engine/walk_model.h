@@ -43,10 +43,10 @@ struct Subsystem {
   Eigen::VectorXd input_mean, output_mean;
   Eigen::VectorXd state_mean;  // prior of the state at warm-up (training statistics)
   Eigen::MatrixXd state_cov;
-  Eigen::VectorXd bias_var;                // prior variance of a walker's output offset
-  Eigen::VectorXd noise_var;               // output residual variance on training data
-  Eigen::VectorXd singular_values;         // whole spectrum (for plots)
-  double radius_before = 0.0;              // spectral radius of A as identified, before stabilising
+  Eigen::VectorXd bias_var;         // prior variance of a walker's output offset
+  Eigen::VectorXd noise_var;        // output residual variance on training data
+  Eigen::VectorXd singular_values;  // whole spectrum (for plots)
+  double radius_before = 0.0;       // spectral radius of A as identified, before stabilising
   // A typical state on the oscillator's limit cycle (training trials aligned in phase and
   // averaged): where synthesis starts the autonomous model. Empty for driven subsystems.
   Eigen::VectorXd reference_state;
