@@ -31,8 +31,8 @@ apt_install() {
 if [ ${#need[@]} -gt 0 ] || [ ${#need_lean[@]} -gt 0 ]; then
   echo "setup: installing ${need[*]} ${need_lean[*]}"
   $sudo_cmd apt-get update -qq
-  [ ${#need[@]} -gt 0 ] && apt_install "${need[@]}"
-  [ ${#need_lean[@]} -gt 0 ] && apt_install --no-install-recommends "${need_lean[@]}"
+  if [ ${#need[@]} -gt 0 ]; then apt_install "${need[@]}"; fi
+  if [ ${#need_lean[@]} -gt 0 ]; then apt_install --no-install-recommends "${need_lean[@]}"; fi
 fi
 # The glTF validator and three.js for the export tests (versions pinned by package-lock.json).
 if [ ! -d "$here/tests/js/node_modules/gltf-validator" ] || [ ! -d "$here/tests/js/node_modules/three" ]; then

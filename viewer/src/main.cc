@@ -510,7 +510,8 @@ int main(int argc, char** argv) {
           }
         }
       }
-      if (left && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
+      // (Also on the frame of the release: a last move and the release may arrive together.)
+      if ((left || prev_left) && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
                    drag.kind == Drag::kHandleOut)) {
         Eigen::Vector2d hit;
         if ((px != drag.x || py != drag.y) && GroundHit(vp, px, py, view, &hit) &&
