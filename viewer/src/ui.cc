@@ -101,7 +101,9 @@ void SignalPlot(const App& app) {
 }
 
 void PathPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Path", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const bool open = ImGui::CollapsingHeader("Path", ImGuiTreeNodeFlags_DefaultOpen);
+  Record(app, "header:Path");
+  if (!open) return;
   ImGui::TextWrapped(
       "Click the ground to add a point; drag points and handles (Alt: break the handle into a "
       "corner); right-click or Delete removes the selected point.");
@@ -172,7 +174,9 @@ void PathPanel(App& app) {
 }
 
 void PlaybackPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Playback", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const bool open = ImGui::CollapsingHeader("Playback", ImGuiTreeNodeFlags_DefaultOpen);
+  Record(app, "header:Playback");
+  if (!open) return;
   if (ImGui::Button(app.playing ? "Pause" : "Play")) app.playing = !app.playing;
   Record(app, "play");
   ImGui::SameLine();
@@ -207,7 +211,9 @@ void PlaybackPanel(App& app) {
 }
 
 void ModelPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Model orders", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const bool open = ImGui::CollapsingHeader("Model orders", ImGuiTreeNodeFlags_DefaultOpen);
+  Record(app, "header:Model orders");
+  if (!open) return;
   ImGui::TextWrapped("%s", app.model_file.c_str());
   if (!app.has_pack) {
     ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "no training pack: order sliders off");
@@ -239,7 +245,9 @@ void ModelPanel(App& app) {
 }
 
 void ModelDetailsPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Model details")) return;
+  const bool open = ImGui::CollapsingHeader("Model details");
+  Record(app, "header:Model details");
+  if (!open) return;
   if (app.model.subsystems.empty()) return;
   const int ps =
       std::clamp(app.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
@@ -317,7 +325,9 @@ void ModelDetailsPanel(App& app) {
 }
 
 void DisplayPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Display")) return;
+  const bool open = ImGui::CollapsingHeader("Display");
+  Record(app, "header:Display");
+  if (!open) return;
   int mode = static_cast<int>(app.show);
   ImGui::RadioButton("mesh", &mode, 0);
   ImGui::SameLine();
@@ -349,7 +359,9 @@ void DisplayPanel(App& app) {
 }
 
 void FilesPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Files")) return;
+  const bool open = ImGui::CollapsingHeader("Files");
+  Record(app, "header:Files");
+  if (!open) return;
   ImGui::SetNextItemWidth(220);
   ImGui::InputText("##model", app.model_input, sizeof app.model_input);
   ImGui::SameLine();
@@ -377,7 +389,9 @@ void FilesPanel(App& app) {
 }
 
 void ExportPanel(App& app) {
-  if (!ImGui::CollapsingHeader("Export", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const bool open = ImGui::CollapsingHeader("Export", ImGuiTreeNodeFlags_DefaultOpen);
+  Record(app, "header:Export");
+  if (!open) return;
   const char* formats[] = {".glb", ".gltf + .bin", ".bvh"};
   ImGui::SetNextItemWidth(120);
   if (ImGui::Combo("format", &app.export_format, formats, 3)) {
