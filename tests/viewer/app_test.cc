@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "test_data.h"
+
 namespace stride::viewer {
 namespace {
 
@@ -107,6 +109,24 @@ TEST(ViewerApp, AlphaChangesReidentifyOnTheWorker) {
   app.Refit(25.0, 0.3);
   EXPECT_NE(app.status.find("/nonexistent-mocap"), std::string::npos) << app.status;
   EXPECT_FALSE(app.worker.busy());
+}
+
+TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
+  STRIDE_REQUIRE_MOCAP();
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  ASSERT_TRUE(app.LoadClipFile(testing::MocapDir() + "/07_01.bvh", &err)) << err;
+  EXPECT_TRUE(app.has_clip);
+  EXPECT_GT(app.clip_mesh.vertices(), 1000);
+  Pose a, b;
+  app.time = 0.5;
+  ASSERT_TRUE(app.ClipPose(&a));
+  app.time = 1.0;
+  ASSERT_TRUE(app.ClipPose(&b));
+  EXPECT_GT((a.root - b.root).norm(), 0.2);  // it walks
+  EXPECT_FALSE(app.LoadClipFile("/nonexistent.bvh", &err));
+  EXPECT_TRUE(app.has_clip);  // the previous clip stays
 }
 
 TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
