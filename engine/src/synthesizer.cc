@@ -353,13 +353,14 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
         "the walk stops before the end of the path (--duration is shorter than the " +
         std::to_string(walk_end) + " s the path takes)");
   }
+  const bool stop = options.stop_at_end || !arc.closed();
   auto speed_fraction = [&](double t) {
     if (!options.stand_at_ends) return 1.0;
-    return Ramp(t, tb) - Ramp(t - (t_end - tb), tb);
+    return Ramp(t, tb) - (stop ? Ramp(t - (t_end - tb), tb) : 0.0);
   };
   auto distance = [&](double t) {
     if (!options.stand_at_ends) return w.speed * t;
-    return w.speed * (RampIntegral(t, tb) - RampIntegral(t - (t_end - tb), tb));
+    return w.speed * (RampIntegral(t, tb) - (stop ? RampIntegral(t - (t_end - tb), tb) : 0.0));
   };
 
   Runner sp, legs[2], spine_r, arms[2], osc;

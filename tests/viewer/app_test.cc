@@ -129,6 +129,34 @@ TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
   EXPECT_TRUE(app.has_clip);  // the previous clip stays
 }
 
+TEST(ViewerApp, AClosedPathIsWalkedRoundWithoutAJump) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("circle", &p));
+  app.SetPath(p);
+  app.fade_length = 0.0;  // compare the walks themselves
+  Pose prev, cur;
+  ASSERT_TRUE(app.CurrentPose(&prev));
+  double worst = 0.0, travelled = 0.0;
+  for (int i = 0; i < 150 * 30; ++i) {  // two and a half minutes at 30 fps
+    app.Update(1.0 / 30);
+    ASSERT_TRUE(app.CurrentPose(&cur));
+    worst = std::max(worst, (cur.root - prev.root).norm());
+    travelled += (cur.root - prev.root).norm();
+    prev = cur;
+  }
+  EXPECT_TRUE(app.continued);  // it went on past the first minute's walk
+  // No jump back to the start: the pelvis never moves more than 10 cm in a frame (1.3 m/s is
+  // 4.3 cm per frame), and it kept walking.
+  EXPECT_LT(worst, 0.10);
+  EXPECT_GT(travelled, 150.0 * 1.3 * 0.9);
+  app.Restart();
+  EXPECT_FALSE(app.continued);
+  EXPECT_EQ(app.time, 0.0);
+}
+
 TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
   App app;
   std::string err;

@@ -99,6 +99,11 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
   o.speed = s["speed"].get<double>();
   o.foot_lock = s["foot_lock"].get<bool>();
   o.duration = s["synth_duration"].get<double>();
+  if (path.closed) {
+    o.stop_at_end = false;
+    o.start_arc = s["synth_start_arc"].get<double>();
+    o.stand_at_ends = !s["synth_continued"].get<bool>();
+  }
   stride::Walk walk;
   if (!stride::SynthesizeWalk(model, path, o, &walk, &err)) {
     std::fprintf(stderr, "synthesis: %s\n", err.c_str());

@@ -134,13 +134,22 @@ void App::Resynthesize() {
   const auto t0 = Clock::now();
   if (walk_ok) {
     fade_from = walk;
+    fade_offset = 0.0;
     fading = true;
     fade_start = Clock::now();
   }
   SynthOptions o = synth;
-  if (path.closed)
-    o.duration = 60.0;  // a minute of laps, then the timeline loops (the state
-                        // dump's synth_duration says so too)
+  if (path.closed) {
+    // A minute of laps that never stops; near its end the next minute continues from where the
+    // character is (see Update). The state dump's synth_* fields say which stretch is shown.
+    o.duration = 60.0;
+    o.stop_at_end = false;
+    o.start_arc = walk_start_arc;
+    o.stand_at_ends = !continued;
+  } else {
+    walk_start_arc = 0.0;
+    continued = false;
+  }
   Walk w;
   std::string err;
   if (SynthesizeWalk(model, path, o, &w, &err)) {
@@ -391,6 +400,17 @@ void App::Export() {
   if (!started) Message("busy: " + worker.label());
 }
 
+void App::Restart() {
+  time = 0.0;
+  trail.clear();
+  if (continued || walk_start_arc != 0.0) {
+    walk_start_arc = 0.0;
+    continued = false;
+    Resynthesize();
+  }
+  fading = false;
+}
+
 void App::Update(double dt) {
   worker.Poll();
   const std::string err = worker.TakeError();
@@ -399,7 +419,19 @@ void App::Update(double dt) {
   const double step = fixed_step > 0 ? fixed_step : dt;
   if (playing) {
     time += step * rate;
-    if (time > walk.duration) {
+    if (path.closed && time > walk.duration - 1.0) {
+      // Keep walking round: the next stretch starts where the character is, cross-faded in.
+      const double keep_time = time;
+      const double f = walk.step_seconds > 0 ? keep_time / walk.step_seconds : 0.0;
+      const int k = std::clamp(static_cast<int>(f), 0, walk.steps() - 1);
+      const double arc_now = walk.keys[k].arc;
+      const double base = keep_time - walk.keys[k].time;  // the time since that key
+      walk_start_arc += arc_now;
+      continued = true;
+      Resynthesize();
+      fade_offset = keep_time - base;
+      time = base;
+    } else if (time > walk.duration) {
       if (loop) {
         time = path.closed ? std::fmod(time, walk.duration) : 0.0;
         trail.clear();
@@ -422,10 +454,11 @@ bool App::CurrentPose(Pose* pose) const {
   if (!walk_ok) return false;
   walk.Sample(time, pose);
   if (fading && fade_from.steps() > 0) {
-    const double w = std::clamp(Us(fade_start, Clock::now()) / (1e6 * fade_length), 0.0, 1.0);
+    const double w =
+        std::clamp(Us(fade_start, Clock::now()) / (1e6 * std::max(fade_length, 1e-6)), 0.0, 1.0);
     const double s = w * w * (3 - 2 * w);
     Pose old;
-    fade_from.Sample(time, &old);
+    fade_from.Sample(time + fade_offset, &old);
     for (int j = 0; j < kNumJoints; ++j) pose->local[j] = old.local[j].slerp(s, pose->local[j]);
     pose->root = (1 - s) * old.root + s * pose->root;
   }
@@ -479,6 +512,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"playing", playing},
             {"speed", synth.speed},
             {"synth_duration", path.closed ? 60.0 : synth.duration},
+            {"synth_start_arc", walk_start_arc},
+            {"synth_continued", continued},
             {"foot_lock", synth.foot_lock},
             {"export",
              {{"file", std::string(export_file)},

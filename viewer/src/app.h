@@ -59,7 +59,10 @@ struct App {
   Walk walk;
   bool walk_ok = false;
   std::string walk_error;
-  Walk fade_from;  // the walk before the last change, cross-faded out
+  Walk fade_from;               // the walk before the last change, cross-faded out
+  double fade_offset = 0.0;     // fade_from is sampled at time + fade_offset
+  double walk_start_arc = 0.0;  // closed paths: where the current stretch of laps began
+  bool continued = false;       // the current walk continues an earlier one (no blend in)
   bool fading = false;
   std::chrono::steady_clock::time_point fade_start;  // wall clock: fades also while paused
   double fade_length = 0.35;                         // seconds
@@ -142,7 +145,9 @@ struct App {
   void Refit(double rate_hz, double cutoff_hz);
   bool LoadClipFile(const std::string& file, std::string* error);
   void Export();
-  // Advances playback by dt seconds of wall time.
+  // Back to the start of the path, standing.
+  void Restart();
+  // Advances playback by dt seconds of wall time; on a closed path the walk goes round for ever.
   void Update(double dt);
   // The pose shown now (cross-fade included); false when there is no walk.
   bool CurrentPose(Pose* pose) const;

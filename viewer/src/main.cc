@@ -512,7 +512,7 @@ int main(int argc, char** argv) {
       }
       // (Also on the frame of the release: a last move and the release may arrive together.)
       if ((left || prev_left) && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
-                   drag.kind == Drag::kHandleOut)) {
+                                  drag.kind == Drag::kHandleOut)) {
         Eigen::Vector2d hit;
         if ((px != drag.x || py != drag.y) && GroundHit(vp, px, py, view, &hit) &&
             drag.point < static_cast<int>(app.path.points.size())) {

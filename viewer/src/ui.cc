@@ -180,11 +180,7 @@ void PlaybackPanel(App& app) {
   if (ImGui::Button(app.playing ? "Pause" : "Play")) app.playing = !app.playing;
   Record(app, "play");
   ImGui::SameLine();
-  if (ImGui::Button("Restart")) {
-    app.time = 0;
-    app.fading = false;
-    app.trail.clear();
-  }
+  if (ImGui::Button("Restart")) app.Restart();
   ImGui::SameLine();
   ImGui::Checkbox("loop", &app.loop);
   float t = static_cast<float>(app.time);

@@ -25,6 +25,8 @@ struct SynthOptions {
   double blend_seconds = 1.0;  // blend in from standing and out to standing (not identified)
   bool foot_lock = true;       // lock planted feet with two-bone IK
   bool stand_at_ends = true;   // false: steady walking from the first to the last frame
+  bool stop_at_end = true;     // closed paths: false keeps walking to the last frame (no blend
+                               // out), for a walk that another one continues
   double start_arc = 0.0;      // arc length where the walk starts, metres
 };
 
