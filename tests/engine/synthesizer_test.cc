@@ -80,6 +80,32 @@ TEST(Synthesizer, CadenceFollowsTheModelsRelationAndSpeedIsClamped) {
   EXPECT_NE(fast.messages[0].find("outside the training data"), std::string::npos);
 }
 
+TEST(Synthesizer, AClosedWalkCanGoOnAndBeContinued) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("circle", &p));
+  SynthOptions o;
+  o.duration = 20.0;
+  o.stop_at_end = false;
+  Walk a;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &a, &err)) << err;
+  EXPECT_NEAR(a.keys.front().walk_weight, 0.0, 1e-9);  // blends in from standing
+  EXPECT_NEAR(a.keys.back().walk_weight, 1.0, 1e-9);   // but does not stop
+  // A continuation from the last key's arc, without blends, starts where the first one is.
+  SynthOptions c = o;
+  c.stand_at_ends = false;
+  c.start_arc = a.keys.back().arc;
+  Walk b;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, c, &b, &err)) << err;
+  EXPECT_LT((b.keys.front().ground - a.keys.back().ground).norm(), 1e-6);
+  EXPECT_LT((b.keys.front().pose.root - a.keys.back().pose.root).norm(), 0.15);  // sway apart
+  // On an open path the walk always ends standing at the end.
+  ASSERT_TRUE(PathPreset("line", &p));
+  o.duration = 0.0;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &a, &err)) << err;
+  EXPECT_NEAR(a.keys.back().walk_weight, 0.0, 1e-9);
+}
+
 TEST(Synthesizer, RejectsBadInputWithAMessage) {
   BezierPath p;
   Walk w;
