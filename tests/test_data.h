@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <string>
 
+#include "stride/engine/model_file.h"
+
 namespace stride::testing {
 
 inline std::string MocapDir() {
@@ -19,6 +21,18 @@ inline std::string MocapDir() {
 inline bool InCi() {
   const char* ci = std::getenv("CI");
   return ci != nullptr && std::string(ci) == "true";
+}
+
+// The bundled model (assets/default_model.json), loaded once; a load failure fails the caller.
+inline const WalkModel& DefaultModel() {
+  static std::string error;
+  static const WalkModel model = [] {
+    WalkModel m;
+    LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &error);
+    return m;
+  }();
+  if (!error.empty()) ADD_FAILURE() << error;
+  return model;
 }
 
 }  // namespace stride::testing

@@ -64,27 +64,15 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
     return false;
   }
   if (!path_.Build(path, error)) return false;
-  const char* names[] = {"sp",       "left_leg",  "right_leg", "spine",
-                         "left_arm", "right_arm", "oscillator"};
-  const Subsystem* s[7];
-  for (int i = 0; i < 7; ++i) {
-    s[i] = model.Find(names[i]);
-    if (s[i] == nullptr) {
-      *error = std::string("the model has no subsystem '") + names[i] + "'";
-      return false;
-    }
-  }
+  Cascade cascade;
+  if (!FindCascade(model, &cascade, error)) return false;
+  const auto& s = cascade.subsystems;
   if (!model.options.velocity_inputs || model.options.phase_harmonics != 0 ||
       s[0]->input_mean.size() != 4) {
     *error = "the batch synthesizer needs a model with velocity inputs and no phase inputs";
     return false;
   }
-  const auto neck = std::find(s[3]->joints.begin(), s[3]->joints.end(), kNeckJoint);
-  if (neck == s[3]->joints.end()) {
-    *error = "the model's spine does not output the Neck joint";
-    return false;
-  }
-  neck_row_ = 3 * static_cast<int>(neck - s[3]->joints.begin());
+  neck_row_ = cascade.neck_row;
   count_ = count;
   skeleton_ = model.skeleton;
   speed_ = std::clamp(speed, model.cadence.min_speed, model.cadence.max_speed);

@@ -21,6 +21,10 @@ Eigen::Vector3d ExpMapFromQuat(const Eigen::Quaterniond& q_in) {
   return xyz * (angle / s);
 }
 
+Eigen::Quaterniond QuatFromYaw(double psi) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
+}
+
 Eigen::Quaterniond QuatFromExpMap(const Eigen::Vector3d& v) {
   const double angle = v.norm();
   if (angle < kSmallAngle) {

@@ -10,14 +10,7 @@ namespace stride {
 namespace {
 
 constexpr double kRadToDeg = 57.29577951308232;
-constexpr int kToes[2] = {4, 8};
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * v.size()));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
+constexpr int kToes[2] = {kLeftToeJoint, kRightToeJoint};
 
 // Angle between two vectors, degrees.
 double Between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -28,8 +21,7 @@ double Between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 double Swing(const Eigen::Vector3d& v, const Eigen::Quaterniond& pelvis) {
   const Eigen::Vector3d fwd3 = pelvis * Eigen::Vector3d::UnitZ();
   const double yaw = std::atan2(fwd3.x(), fwd3.z());
-  const Eigen::Vector3d h =
-      Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitY()) * v;  // into the heading frame
+  const Eigen::Vector3d h = QuatFromYaw(-yaw) * v;  // into the heading frame
   return kRadToDeg * std::atan2(h.z(), -h.y());
 }
 
@@ -73,6 +65,13 @@ std::vector<double> Centered(std::vector<double> v) {
 }
 
 }  // namespace
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * v.size()));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
 
 FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames,
                                double fs) {

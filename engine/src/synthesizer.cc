@@ -5,6 +5,7 @@
 
 #include "stride/engine/exp_map.h"
 #include "stride/engine/gait_inputs.h"
+#include "stride/engine/gait_metrics.h"
 #include "stride/engine/state_space_model.h"
 
 namespace stride {
@@ -13,11 +14,7 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kToes[2] = {4, 8};  // LeftToeBase, RightToeBase
-
-Eigen::Quaterniond Yaw(double psi) {
-  return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
-}
+constexpr int kToes[2] = {kLeftToeJoint, kRightToeJoint};
 
 double SmoothStep(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -58,13 +55,6 @@ struct Runner {
     y += sub->output_mean;
   }
 };
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * v.size()));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
 
 // Marks contacts of one foot on the keys and sets the plant of each contact interval.
 // A toe target the leg can reach at a key: hip, ankle and toe positions of the animated pose.
@@ -217,6 +207,15 @@ bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& 
   return (world->position[toe_joint] - toe_target).norm() < 1e-4;
 }
 
+void Walk::KeyBracket(double t, int* i, int* j, double* a) const {
+  t = std::isfinite(t) ? std::clamp(t, 0.0, duration) : 0.0;
+  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
+  const int last = static_cast<int>(keys.size()) - 1;
+  *i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
+  *j = std::min(*i + 1, last);
+  *a = std::clamp(f - *i, 0.0, 1.0);
+}
+
 int Walk::FrameCount(double fps) const {
   if (!(fps > 0.0) || keys.empty()) return 0;
   return static_cast<int>(std::floor(duration * fps + 1e-9)) + 1;
@@ -224,13 +223,9 @@ int Walk::FrameCount(double fps) const {
 
 void Walk::SampleUnlocked(double t, Pose* pose) const {
   if (keys.empty()) return;
-  if (!std::isfinite(t)) t = 0.0;
-  t = std::clamp(t, 0.0, duration);
-  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
-  const int last = static_cast<int>(keys.size()) - 1;
-  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
-  const int j = std::min(i + 1, last);
-  const double a = std::clamp(f - i, 0.0, 1.0);
+  int i, j;
+  double a;
+  KeyBracket(t, &i, &j, &a);
   const Pose& p = keys[i].pose;
   const Pose& q = keys[j].pose;
   for (int k = 0; k < kNumJoints; ++k) pose->local[k] = p.local[k].slerp(a, q.local[k]);
@@ -239,12 +234,9 @@ void Walk::SampleUnlocked(double t, Pose* pose) const {
 
 void Walk::SampleGround(double t, Eigen::Vector3d* ground, double* heading) const {
   if (keys.empty()) return;
-  t = std::isfinite(t) ? std::clamp(t, 0.0, duration) : 0.0;
-  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
-  const int last = static_cast<int>(keys.size()) - 1;
-  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
-  const int j = std::min(i + 1, last);
-  const double a = std::clamp(f - i, 0.0, 1.0);
+  int i, j;
+  double a;
+  KeyBracket(t, &i, &j, &a);
   *ground = (1 - a) * keys[i].ground + a * keys[j].ground;
   *heading = (1 - a) * keys[i].heading + a * keys[j].heading;
 }
@@ -252,12 +244,9 @@ void Walk::SampleGround(double t, Eigen::Vector3d* ground, double* heading) cons
 void Walk::Sample(double t, Pose* pose) const {
   SampleUnlocked(t, pose);
   if (!foot_lock || keys.empty()) return;
-  t = std::isfinite(t) ? std::clamp(t, 0.0, duration) : 0.0;
-  const double f = step_seconds > 0 ? t / step_seconds : 0.0;
-  const int last = static_cast<int>(keys.size()) - 1;
-  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
-  const int j = std::min(i + 1, last);
-  const double a = std::clamp(f - i, 0.0, 1.0);
+  int i, j;
+  double a;
+  KeyBracket(t, &i, &j, &a);
   WorldPose world;
   ForwardKinematics(skeleton, *pose, &world);
   for (int foot = 0; foot < 2; ++foot) {
@@ -295,23 +284,11 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
                     Walk* walk, std::string* error, const std::function<void(double)>& progress) {
   std::string dummy;
   if (error == nullptr) error = &dummy;
-  const char* names[] = {"sp",       "left_leg",  "right_leg", "spine",
-                         "left_arm", "right_arm", "oscillator"};
-  const Subsystem* subs[7];
-  for (int i = 0; i < 7; ++i) {
-    subs[i] = model.Find(names[i]);
-    if (subs[i] == nullptr) {
-      *error = std::string("the model has no subsystem '") + names[i] + "'";
-      return false;
-    }
-  }
+  Cascade cascade;
+  if (!FindCascade(model, &cascade, error)) return false;
+  const auto& subs = cascade.subsystems;
   const Subsystem& spine = *subs[3];
-  const auto neck_it = std::find(spine.joints.begin(), spine.joints.end(), kNeckJoint);
-  if (neck_it == spine.joints.end()) {
-    *error = "the model's spine does not output the Neck joint";
-    return false;
-  }
-  const int neck_row = 3 * static_cast<int>(neck_it - spine.joints.begin());
+  const int neck_row = cascade.neck_row;
   if (!std::isfinite(options.speed) || !std::isfinite(options.duration) ||
       !std::isfinite(options.blend_seconds) || !std::isfinite(options.start_arc) ||
       options.duration < 0 || options.blend_seconds < 0) {
@@ -394,7 +371,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     key.arc = distance(key.time);
     key.walk_weight = std::clamp(speed_fraction(key.time), 0.0, 1.0);
     const PathSample ps = arc.Sample(options.start_arc + key.arc);
-    const Eigen::Quaterniond heading = Yaw(ps.heading);
+    const Eigen::Quaterniond heading = QuatFromYaw(ps.heading);
     key.ground = Eigen::Vector3d(ps.position.x(), 0.0, ps.position.y());
     key.heading = ps.heading;
     // Inputs of steady walking at the chosen speed (the models never see a standing start).

@@ -18,10 +18,6 @@ namespace {
 
 constexpr double kRadToDeg = 57.29577951308232;
 
-Eigen::Quaterniond Yaw(double psi) {
-  return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
-}
-
 bool EndsWith(const std::string& s, const std::string& suffix) {
   if (s.size() < suffix.size()) return false;
   std::string tail = s.substr(s.size() - suffix.size());
@@ -105,7 +101,7 @@ void HipsTransform(const AnimationClip& clip, size_t i, Eigen::Vector3d* t, Eige
     *r = p.local[0];
     return;
   }
-  const Eigen::Quaterniond inv = Yaw(clip.root_heading[i]).conjugate();
+  const Eigen::Quaterniond inv = QuatFromYaw(clip.root_heading[i]).conjugate();
   *t = inv * (p.root - clip.root_position[i]);
   *r = inv * p.local[0];
 }
@@ -258,7 +254,7 @@ bool BuildGltf(const AnimationClip& clip, const SkinnedMesh& mesh, tinygltf::Mod
     std::vector<Eigen::Quaterniond> rr;
     for (size_t i = 0; i < nf; ++i) {
       for (int k = 0; k < 3; ++k) rt.push_back(static_cast<float>(clip.root_position[i][k]));
-      rr.push_back(Yaw(clip.root_heading[i]));
+      rr.push_back(QuatFromYaw(clip.root_heading[i]));
     }
     std::vector<float> rq;
     AppendQuats(rr, &rq);

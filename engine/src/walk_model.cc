@@ -1,5 +1,7 @@
 #include "stride/engine/walk_model.h"
 
+#include <algorithm>
+
 #include "stride/engine/gait_inputs.h"
 
 namespace stride {
@@ -22,6 +24,25 @@ const std::vector<std::string>& SubsystemNames() {
   static const std::vector<std::string> names = {"sp",       "left_leg",  "right_leg", "spine",
                                                  "left_arm", "right_arm", "oscillator"};
   return names;
+}
+
+bool FindCascade(const WalkModel& model, Cascade* cascade, std::string* why) {
+  const std::vector<std::string>& names = SubsystemNames();
+  for (size_t i = 0; i < names.size() && i < cascade->subsystems.size(); ++i) {
+    cascade->subsystems[i] = model.Find(names[i]);
+    if (cascade->subsystems[i] == nullptr) {
+      *why = "the model has no subsystem '" + names[i] + "'";
+      return false;
+    }
+  }
+  const std::vector<int>& spine = cascade->subsystems[3]->joints;
+  const auto neck = std::find(spine.begin(), spine.end(), kNeckJoint);
+  if (neck == spine.end()) {
+    *why = "the model's spine does not output the Neck joint";
+    return false;
+  }
+  cascade->neck_row = 3 * static_cast<int>(neck - spine.begin());
+  return true;
 }
 
 bool ValidateWalkModel(const WalkModel& model, std::string* why) {

@@ -83,10 +83,6 @@ Eigen::MatrixXd Derivative(const Eigen::MatrixXd& x, double fs) {
   return d;
 }
 
-Eigen::Quaterniond Yaw(double psi) {
-  return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
-}
-
 }  // namespace
 
 Eigen::MatrixXd LowPass(const Eigen::Ref<const Eigen::MatrixXd>& x, double fs, double fc) {
@@ -225,7 +221,7 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options) {
   Eigen::MatrixXd joints(n, 3 * kNumJoints), velocity(n, 3), sway(n, 3);
   Eigen::VectorXd height(n);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Quaterniond to_heading = Yaw(-s.heading[i]);
+    const Eigen::Quaterniond to_heading = QuatFromYaw(-s.heading[i]);
     for (int j = 0; j < kNumJoints; ++j) {
       const Eigen::Quaterniond q =
           j == 0 ? to_heading * clip.frames[i].local[0] : clip.frames[i].local[j];

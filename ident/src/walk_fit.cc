@@ -87,7 +87,7 @@ double ToeFloorHeight(const std::vector<Clip>& clips) {
   std::vector<double> per_clip;
   WorldPose world;
   for (const Clip& c : clips) {
-    for (int toe : {JointIndex("LeftToeBase"), JointIndex("RightToeBase")}) {
+    for (int toe : {kLeftToeJoint, kRightToeJoint}) {
       std::vector<double> h;
       for (const Pose& p : c.frames) {
         ForwardKinematics(c.skeleton, p, &world);

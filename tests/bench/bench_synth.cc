@@ -67,42 +67,28 @@ void BM_SynthesizeWalk60s(benchmark::State& state) {
 }
 BENCHMARK(BM_SynthesizeWalk60s)->Unit(benchmark::kMillisecond);
 
-// Export of a 60 s walk at 30 fps: synthesis, sampling with foot locking, mannequin, .glb write.
-void BM_Export60sGlb(benchmark::State& state) {
+// Export of a 60 s walk at 30 fps: synthesis, sampling with foot locking, then a .glb (with the
+// mannequin) for Arg 0 or a .bvh for Arg 1.
+void BM_Export60s(benchmark::State& state) {
   const stride::BezierPath path = Preset("figure-eight");
   stride::SynthOptions o;
   o.duration = 60.0;
-  const std::string out = "/tmp/stride_bench_export.glb";
+  const bool bvh = state.range(0) == 1;
+  const std::string out = bvh ? "/tmp/stride_bench_export.bvh" : "/tmp/stride_bench_export.glb";
   std::string err;
   for (auto _ : state) {
     stride::Walk walk;
     stride::AnimationClip clip;
     if (!stride::SynthesizeWalk(Model(), path, o, &walk, &err) ||
         !stride::SampleWalk(walk, 30.0, false, &clip, &err) ||
-        !stride::ExportGltf(clip, stride::BuildMannequin(clip.skeleton), out, &err))
+        !(bvh ? stride::ExportBvh(clip, out, &err)
+              : stride::ExportGltf(clip, stride::BuildMannequin(clip.skeleton), out, &err)))
       state.SkipWithError(err.c_str());
   }
+  state.SetLabel(bvh ? "bvh" : "glb");
   std::remove(out.c_str());
 }
-BENCHMARK(BM_Export60sGlb)->Unit(benchmark::kMillisecond);
-
-// Same, to BVH.
-void BM_Export60sBvh(benchmark::State& state) {
-  const stride::BezierPath path = Preset("figure-eight");
-  stride::SynthOptions o;
-  o.duration = 60.0;
-  const std::string out = "/tmp/stride_bench_export.bvh";
-  std::string err;
-  for (auto _ : state) {
-    stride::Walk walk;
-    stride::AnimationClip clip;
-    if (!stride::SynthesizeWalk(Model(), path, o, &walk, &err) ||
-        !stride::SampleWalk(walk, 30.0, false, &clip, &err) || !stride::ExportBvh(clip, out, &err))
-      state.SkipWithError(err.c_str());
-  }
-  std::remove(out.c_str());
-}
-BENCHMARK(BM_Export60sBvh)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Export60s)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

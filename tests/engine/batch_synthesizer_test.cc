@@ -4,16 +4,14 @@
 
 #include "stride/engine/model_file.h"
 #include "stride/engine/synthesizer.h"
+#include "test_data.h"
 
 namespace stride {
 namespace {
 
 TEST(BatchSynthesizer, MatchesTheSynthesizerCharacterForCharacter) {
-  WalkModel model;
+  const WalkModel& model = testing::DefaultModel();
   std::string err;
-  ASSERT_TRUE(
-      LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &model, &err))
-      << err;
   BezierPath circle;
   ASSERT_TRUE(PathPreset("circle", &circle));
   BatchSynthesizer batch;

@@ -5,18 +5,12 @@
 #include <map>
 
 #include "stride/engine/model_file.h"
+#include "test_data.h"
 
 namespace stride {
 namespace {
 
-Skeleton ModelSkeleton() {
-  WalkModel m;
-  std::string err;
-  EXPECT_TRUE(
-      LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
-      << err;
-  return m.skeleton;
-}
+const Skeleton& ModelSkeleton() { return testing::DefaultModel().skeleton; }
 
 TEST(Mannequin, WeightsAreNormalisedAndIndicesValid) {
   const SkinnedMesh mesh = BuildMannequin(ModelSkeleton());

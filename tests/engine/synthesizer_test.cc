@@ -8,21 +8,12 @@
 #include "stride/engine/exp_map.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/model_file.h"
+#include "test_data.h"
 
 namespace stride {
 namespace {
 
-const WalkModel& Model() {
-  static const WalkModel model = [] {
-    WalkModel m;
-    std::string err;
-    EXPECT_TRUE(
-        LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
-        << err;
-    return m;
-  }();
-  return model;
-}
+const WalkModel& Model() { return testing::DefaultModel(); }
 
 Walk Synth(const std::string& preset, double speed, double duration, bool lock = true) {
   BezierPath p;

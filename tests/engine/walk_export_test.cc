@@ -10,21 +10,12 @@
 #include "stride/engine/exp_map.h"
 #include "stride/engine/model_file.h"
 #include "stride/ident/clip.h"
+#include "test_data.h"
 
 namespace stride {
 namespace {
 
-const WalkModel& Model() {
-  static const WalkModel model = [] {
-    WalkModel m;
-    std::string err;
-    EXPECT_TRUE(
-        LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
-        << err;
-    return m;
-  }();
-  return model;
-}
+const WalkModel& Model() { return testing::DefaultModel(); }
 
 AnimationClip SCurveClip(bool in_place) {
   BezierPath p;

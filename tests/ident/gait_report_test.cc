@@ -12,14 +12,7 @@
 namespace stride {
 namespace {
 
-WalkModel Model() {
-  WalkModel m;
-  std::string err;
-  EXPECT_TRUE(
-      LoadWalkModel(std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json", &m, &err))
-      << err;
-  return m;
-}
+const WalkModel& Model() { return testing::DefaultModel(); }
 
 std::vector<Clip> TrainingClips(const WalkModel& model) {
   std::vector<Clip> clips;

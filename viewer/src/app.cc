@@ -60,6 +60,8 @@ bool App::LoadModel(const std::string& file, std::string* error) {
   }
   mesh = BuildMannequin(model.skeleton);
   mesh_dirty = true;
+  alpha_input_for = -1;
+  rate_input = 0.0f;
   idents.clear();
   idents_ready = false;
   has_pack = false;
@@ -106,26 +108,27 @@ void App::SetPath(const BezierPath& p, bool record) {
   }
   path = p;
   if (selected >= static_cast<int>(path.points.size())) selected = -1;
-  Resynthesize();
-  Autosave();
+  PathChanged();
 }
 
-void App::Undo() {
-  if (undo.empty()) return;
-  redo.push_back(path);
-  path = undo.back();
-  undo.pop_back();
+void App::Undo() { Restore(&undo, &redo); }
+
+void App::Redo() { Restore(&redo, &undo); }
+
+void App::Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to) {
+  if (from->empty()) return;
+  to->push_back(path);
+  path = from->back();
+  from->pop_back();
   selected = -1;
-  Resynthesize();
-  Autosave();
+  PathChanged();
 }
 
-void App::Redo() {
-  if (redo.empty()) return;
-  undo.push_back(path);
-  path = redo.back();
-  redo.pop_back();
-  selected = -1;
+void App::PathChanged() {
+  ArcLengthPath arc;
+  std::string err;
+  path_polyline.clear();
+  if (arc.Build(path, &err)) path_polyline = arc.polyline();
   Resynthesize();
   Autosave();
 }
@@ -228,6 +231,7 @@ void App::SetAlpha(int s, int alpha) {
           if (s >= static_cast<int>(idents.size())) return;
           idents[s] = std::move(*ident);
           model.subsystems[s] = idents[s].subsystem;
+          alpha_input_for = -1;  // show the alpha the data allowed
           Message(name + ": re-identified with alpha " + std::to_string(idents[s].subsystem.alpha) +
                   (idents[s].subsystem.alpha != alpha ? " (capped by the data)" : ""));
           plot_dirty = true;
@@ -367,18 +371,16 @@ void App::Export() {
   const bool in_place = export_in_place;
   auto w = std::make_shared<Walk>(walk);
   auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
-  const WalkModel* m = mc.get();
   const BezierPath p = path;
   const SynthOptions so = synth;
   const bool started = worker.Start("export " + file, [=](std::atomic<double>* progress) {
-    (void)mc;  // keeps the copy alive
     std::string err;
     Walk walk_copy;
     const Walk* src = w.get();
     if (duration > 0) {  // another length than the one on screen
       SynthOptions o = so;
       o.duration = duration;
-      if (!SynthesizeWalk(*m, p, o, &walk_copy, &err))
+      if (!SynthesizeWalk(*mc, p, o, &walk_copy, &err))
         return std::function<void()>([this, err] { Message("export failed: " + err); });
       src = &walk_copy;
     }

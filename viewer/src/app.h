@@ -49,8 +49,9 @@ struct App {
   SkinnedMesh mesh;
   bool mesh_dirty = true;
 
-  // The path and its edit history.
+  // The path, its drawn polyline (the arc-length table's points) and its edit history.
   BezierPath path;
+  std::vector<Eigen::Vector2d> path_polyline;
   std::vector<BezierPath> undo, redo;
   int selected = -1;  // selected anchor
 
@@ -160,6 +161,15 @@ struct App {
   void UpdatePlot();
   // Points the camera at the middle of the path, far enough to see all of it.
   void FramePath();
+
+  // Model details panel inputs: alpha for the shown subsystem, and the refit's rate and cutoff.
+  int alpha_input = 0, alpha_input_for = -1;
+  float rate_input = 0.0f, cutoff_input = 0.0f;
+
+ private:
+  void Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to);
+  // After any change of the path: polyline, walk, autosave.
+  void PathChanged();
 };
 
 // The subsystem's largest order the data allows (from its factorisation, or alpha * outputs).

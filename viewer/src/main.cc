@@ -144,14 +144,10 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   // Path.
   std::vector<ColorVertex> lines;
   const glm::vec4 path_color(0.95f, 0.5f, 0.1f, 1.0f);
-  stride::ArcLengthPath arc;
-  std::string err;
-  if (arc.Build(app.path, &err)) {
-    const auto& poly = arc.polyline();
-    for (size_t i = 1; i < poly.size(); ++i) {
-      lines.push_back({glm::vec3(poly[i - 1].x(), 0.01f, poly[i - 1].y()), path_color});
-      lines.push_back({glm::vec3(poly[i].x(), 0.01f, poly[i].y()), path_color});
-    }
+  const auto& poly = app.path_polyline;
+  for (size_t i = 1; i < poly.size(); ++i) {
+    lines.push_back({glm::vec3(poly[i - 1].x(), 0.01f, poly[i - 1].y()), path_color});
+    lines.push_back({glm::vec3(poly[i].x(), 0.01f, poly[i].y()), path_color});
   }
   std::vector<ColorVertex> points;
   if (app.show_handles) {
@@ -200,7 +196,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       const double f = app.walk.step_seconds > 0 ? app.time / app.walk.step_seconds : 0;
       const int k = std::clamp(static_cast<int>(std::lround(f)), 0, app.walk.steps() - 1);
       for (int foot = 0; foot < 2; ++foot) {
-        const int toe = foot == 0 ? 4 : 8;
+        const int toe = foot == 0 ? stride::kLeftToeJoint : stride::kRightToeJoint;
         const bool planted = app.walk.keys[k].lock_weight[foot] >= 0.99;
         feet.push_back(
             {ToGlm(world.position[toe]) + glm::vec3(0, 0.005f, 0),

@@ -273,25 +273,28 @@ void ModelDetailsPanel(App& app) {
                   ? 1.0f
                   : static_cast<float>(app.model.options.max_pole_radius));
   // alpha, rate and cutoff: heavier, on the worker thread.
-  static int alpha = 0;
-  if (alpha == 0 || ImGui::IsWindowAppearing()) alpha = s.alpha;
+  if (app.alpha_input_for != ps) {  // another subsystem shown, or re-identified: its own alpha
+    app.alpha_input = s.alpha;
+    app.alpha_input_for = ps;
+  }
   ImGui::SetNextItemWidth(100);
-  ImGui::InputInt("alpha", &alpha);
-  alpha = std::clamp(alpha, 2, 60);
+  ImGui::InputInt("alpha", &app.alpha_input);
+  app.alpha_input = std::clamp(app.alpha_input, 2, 60);
   ImGui::SameLine();
   ImGui::BeginDisabled(!app.has_pack || app.worker.busy());
-  if (ImGui::Button("Re-identify")) app.SetAlpha(ps, alpha);
+  if (ImGui::Button("Re-identify")) app.SetAlpha(ps, app.alpha_input);
   ImGui::EndDisabled();
   Record(app, "alpha_apply");
-  static float rate = 0, cutoff = 0;
-  if (rate == 0) rate = static_cast<float>(app.model.options.rate_hz);
-  if (cutoff == 0) cutoff = static_cast<float>(app.model.options.path_cutoff_hz);
+  if (app.rate_input <= 0) {  // after a model load: the model's own
+    app.rate_input = static_cast<float>(app.model.options.rate_hz);
+    app.cutoff_input = static_cast<float>(app.model.options.path_cutoff_hz);
+  }
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("rate (Hz)", &rate, 10.0f, 60.0f, "%.0f");
+  ImGui::SliderFloat("rate (Hz)", &app.rate_input, 10.0f, 60.0f, "%.0f");
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("path cutoff (Hz)", &cutoff, 0.1f, 1.0f, "%.2f");
+  ImGui::SliderFloat("path cutoff (Hz)", &app.cutoff_input, 0.1f, 1.0f, "%.2f");
   ImGui::BeginDisabled(app.worker.busy());
-  if (ImGui::Button("Refit from the clips")) app.Refit(rate, cutoff);
+  if (ImGui::Button("Refit from the clips")) app.Refit(app.rate_input, app.cutoff_input);
   ImGui::EndDisabled();
   ImGui::TextDisabled("(rate and cutoff re-sample the clips: needs the mocap)");
   // True vs model on a training clip.

@@ -15,6 +15,9 @@ Eigen::Vector3d ExpMapFromQuat(const Eigen::Quaterniond& q);
 // Unit quaternion of a rotation vector of any length (|v| may exceed pi).
 Eigen::Quaterniond QuatFromExpMap(const Eigen::Vector3d& v);
 
+// Rotation by psi radians about +y (the heading of a Y-up world: +z turns toward +x).
+Eigen::Quaterniond QuatFromYaw(double psi);
+
 // Among the rotation vectors equivalent to v (v + 2*pi*k*v/|v| for integer k), the one closest
 // to `previous`. Use it frame after frame to keep a signal continuous through |v| = pi.
 Eigen::Vector3d ContinuousExpMap(const Eigen::Vector3d& v, const Eigen::Vector3d& previous);

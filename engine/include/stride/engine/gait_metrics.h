@@ -17,6 +17,9 @@ inline constexpr double kReferenceLegLength = 0.92;
 // A toe is in contact within this height of its own 5th-percentile height, metres.
 inline constexpr double kContactHeight = 0.025;
 
+// The q-quantile (0..1) of v, by selection (nearest rank); 0 for an empty v.
+double Percentile(std::vector<double> v, double q);
+
 // Mean horizontal toe speed during contact, cm/s, per foot and their mean. Contact: the toe joint
 // within kContactHeight of its 5th-percentile height over the frames (fixed thresholds, not the
 // foot locking's own detector); the skeleton is scaled so that its leg is kReferenceLegLength.

@@ -25,7 +25,8 @@ struct SkinnedMesh {
   int triangles() const { return static_cast<int>(indices.size() / 3); }
 };
 
-// Builds the mannequin of `skeleton`. `detail` scales the tessellation (1 = about 12k triangles).
+// Builds the mannequin of `skeleton`. `detail` scales the tessellation (1: about 8.8k vertices,
+// 17k triangles for the default model).
 SkinnedMesh BuildMannequin(const Skeleton& skeleton, double detail = 1.0);
 
 // World positions of the bind pose's joints (FK of the identity pose at the origin).

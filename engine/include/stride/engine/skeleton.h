@@ -32,6 +32,8 @@ const std::vector<ChainSpec>& Chains();
 
 // Joint index whose rotation drives the arms ("lower neck").
 inline constexpr int kNeckJoint = 12;
+inline constexpr int kLeftToeJoint = 4;   // LeftToeBase
+inline constexpr int kRightToeJoint = 8;  // RightToeBase
 
 // A skeleton: bone offsets of each joint in its parent's frame (metres), plus the end-site
 // offset of leaf joints (toe tips, head top, hands; zero where the file has none).

@@ -66,6 +66,10 @@ struct Walk {
   void SampleGround(double t, Eigen::Vector3d* ground, double* heading) const;
   // The walk's time span [0, duration] in `fps` frames: frame count of a sampled export.
   int FrameCount(double fps) const;
+
+ private:
+  // The two keys around time t (clamped to the walk; NaN counts as 0) and the blend between them.
+  void KeyBracket(double t, int* i, int* j, double* a) const;
 };
 
 // Synthesizes a walk along `path`. Returns false with `error` set when the model lacks a

@@ -5,6 +5,7 @@
 #define STRIDE_ENGINE_WALK_MODEL_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -80,6 +81,15 @@ struct WalkModel {
 
 // Names of the subsystems in cascade order.
 const std::vector<std::string>& SubsystemNames();
+
+// The subsystems of the cascade, in SubsystemNames() order (sp, the five chains, oscillator),
+// and the row of the Neck joint's rotation among the spine's outputs. False, with `why`, when the
+// model lacks one of them or its spine does not output the Neck.
+struct Cascade {
+  std::array<const Subsystem*, 7> subsystems{};
+  int neck_row = 0;
+};
+bool FindCascade(const WalkModel& model, Cascade* cascade, std::string* why);
 
 // True when sizes of every subsystem are consistent (models, means, priors); `why` says what is
 // not.
