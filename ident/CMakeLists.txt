@@ -6,6 +6,7 @@ add_library(ident STATIC
   src/po_moesp.cc
   src/signal_scaling.cc
   src/walk_fit.cc
+  src/model_selection.cc
   src/evaluate.cc
   src/sysid_csv.cc
   src/gait_report.cc

@@ -67,18 +67,20 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
   Cascade cascade;
   if (!FindCascade(model, &cascade, error)) return false;
   const auto& s = cascade.subsystems;
-  if (!model.options.velocity_inputs || model.options.phase_harmonics != 0 ||
-      s[0]->input_mean.size() != 4) {
-    *error = "the batch synthesizer needs a model with velocity inputs and no phase inputs";
-    return false;
-  }
   neck_row_ = cascade.neck_row;
   count_ = count;
   skeleton_ = model.skeleton;
+  options_ = model.options;
+  readout_ = s[6]->phase_readout.rows() == 4 && s[6]->phase_readout.cols() == s[6]->order()
+                 ? Eigen::MatrixXf(s[6]->phase_readout.cast<float>())
+                 : Eigen::MatrixXf();
   speed_ = std::clamp(speed, model.cadence.min_speed, model.cadence.max_speed);
   const int spp = std::max(1, model.options.samples_per_stride);
   dt_ = 1.0 / (model.cadence.StrideFrequency(speed_) * spp);
-  height_ = s[0]->input_mean[3];
+  phase_step_ = 6.283185307179586 / spp;
+  height_ = NominalPelvisHeight(model);
+  for (int k = 0; k < 3; ++k) u_[k].setZero(s[k == 0 ? 0 : (k == 1 ? 1 : 4)]->model.inputs());
+  features_.assign(count_, PelvisFeatures());
   InitBlock(*s[0], &sp_, false);
   InitBlock(*s[1], &legs_[0], false);
   InitBlock(*s[2], &legs_[1], false);
@@ -96,13 +98,15 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
     osc_.X.col(i) = x;
     arc_[i] = path_.length() * i / count_;
   }
+  phase_.resize(count_);
+  next_phase_.resize(count_);
+  for (int i = 0; i < count_; ++i) PhaseOf(i, &phase_[i]);
   Run(&osc_);
   sway_cur_ = osc_.Y;
   // The sway one step back, for the first central difference: run the cycle backwards once.
   const Eigen::MatrixXf back = osc_.A.inverse() * (osc_.A.inverse() * osc_.X);
   sway_prev_ = osc_.C * back;
   sway_prev_.colwise() += osc_.y_mean;
-  path_inputs_.resize(4, count_);
   local_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Quaternionf::Identity());
   pos_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Vector3f::Zero());
   skin_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Matrix4f::Identity());
@@ -111,29 +115,57 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
   return true;
 }
 
+void BatchSynthesizer::PhaseOf(int i, double* phase) const {
+  // The oscillator's phase readout (as OscillatorPhase, in single precision); model files
+  // without one advance the phase by the step count.
+  if (readout_.rows() == 4) {
+    const auto x = osc_.X.col(i);
+    const float sway = std::atan2(readout_.row(1).dot(x), readout_.row(0).dot(x));
+    float p = 0.5f * std::atan2(readout_.row(3).dot(x), readout_.row(2).dot(x));
+    if (std::cos(p - sway) < 0.0f) p += 3.14159265f;
+    *phase = p;
+  } else {
+    *phase = std::fmod(*phase + phase_step_, 6.283185307179586);
+  }
+}
+
 void BatchSynthesizer::Step() {
-  // Oscillator one step ahead: sway at k+1 for the central difference of the velocity.
-  Run(&osc_);
-  const float inv2dt = static_cast<float>(0.5 / dt_);
+  // Gait phase of the next step, then the oscillator one step ahead: sway at k+1 for the central
+  // difference of the velocity.
   for (int i = 0; i < count_; ++i) {
-    const Eigen::Vector3f v = (osc_.Y.col(i) - sway_prev_.col(i)) * inv2dt;
-    sp_.U(0, i) = v.x();
-    sp_.U(1, i) = v.y();
-    sp_.U(2, i) = static_cast<float>(speed_) + v.z();
-    sp_.U(3, i) = static_cast<float>(height_) + sway_cur_(1, i);
+    next_phase_[i] = phase_[i];
+    PhaseOf(i, &next_phase_[i]);
   }
-  path_inputs_ = sp_.U;  // velocity + height, absolute (before Run subtracts the means)
+  Run(&osc_);
+  const double inv2dt = 0.5 / dt_;
+  const Eigen::Vector3d no_neck = Eigen::Vector3d::Zero();
+  // SP's inputs: what the path and the oscillator say.
+  for (int i = 0; i < count_; ++i) {
+    PelvisFeatures& f = features_[i];
+    f.velocity = ((osc_.Y.col(i) - sway_prev_.col(i)).cast<double>() * inv2dt);
+    f.velocity.z() += speed_;
+    f.height = height_ + sway_cur_(1, i);
+    f.phase = phase_[i];
+    f.speed = speed_;
+    f.turn_rate = speed_ * path_.Curvature(arc_[i], 0.5 * speed_);
+    SubsystemInput(options_, SubsystemKind::kSp, f, no_neck, u_[0]);
+    sp_.U.col(i) = u_[0].cast<float>();
+  }
   Run(&sp_);
-  for (Block* b : {&legs_[0], &legs_[1], &spine_}) {
-    b->U.topRows(3) = sp_.Y;
-    b->U.bottomRows(4) = path_inputs_;
-    Run(b);
+  // Legs and spine: SP's pelvis rotation with the same path inputs.
+  for (int i = 0; i < count_; ++i) {
+    features_[i].rotation = sp_.Y.col(i).cast<double>();
+    SubsystemInput(options_, SubsystemKind::kPelvisDriven, features_[i], no_neck, u_[1]);
+    for (Block* b : {&legs_[0], &legs_[1], &spine_}) b->U.col(i) = u_[1].cast<float>();
   }
-  for (Block& b : arms_) {
-    b.U.topRows(3) = spine_.Y.middleRows(neck_row_, 3);
-    b.U.bottomRows(4) = path_inputs_;
-    Run(&b);
+  for (Block* b : {&legs_[0], &legs_[1], &spine_}) Run(b);
+  // Arms: the spine's Neck.
+  for (int i = 0; i < count_; ++i) {
+    const Eigen::Vector3d neck = spine_.Y.col(i).segment<3>(neck_row_).cast<double>();
+    SubsystemInput(options_, SubsystemKind::kNeckDriven, features_[i], neck, u_[2]);
+    for (Block& b : arms_) b.U.col(i) = u_[2].cast<float>();
   }
+  for (Block& b : arms_) Run(&b);
   // Poses, FK and skinning matrices per character.
   for (int i = 0; i < count_; ++i) {
     Eigen::Quaternionf* q = &local_[static_cast<size_t>(i) * kNumJoints];
@@ -172,6 +204,7 @@ void BatchSynthesizer::Step() {
   }
   sway_prev_ = sway_cur_;
   sway_cur_ = osc_.Y;
+  phase_.swap(next_phase_);
 }
 
 }  // namespace stride

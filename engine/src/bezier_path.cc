@@ -248,6 +248,17 @@ PathSample ArcLengthPath::Sample(double s) const {
   return out;
 }
 
+double ArcLengthPath::Curvature(double s, double h) const {
+  if (s_.empty() || !(h > 0.0) || !std::isfinite(s)) return 0.0;
+  double a = s - h, b = s + h;
+  if (!closed_) {
+    a = std::clamp(a, 0.0, length_);
+    b = std::clamp(b, 0.0, length_);
+  }
+  if (b - a < 1e-9) return 0.0;
+  return (Sample(b).heading - Sample(a).heading) / (b - a);
+}
+
 bool ParsePath(const std::string& text, const std::string& source, BezierPath* path,
                std::string* error) {
   json j;

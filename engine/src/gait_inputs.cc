@@ -1,11 +1,20 @@
 #include "stride/engine/gait_inputs.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include "stride/engine/skeleton.h"
 
 namespace stride {
 
 namespace {
-int PhaseCount(const ModelOptions& o) { return 2 * o.phase_harmonics; }
+int PhaseCount(const ModelOptions& o) {
+  return 2 * o.phase_harmonics + (o.speed_harmonics >= 0 ? 1 + 2 * o.speed_harmonics : 0);
+}
+// The turn rate drives SP only when turn_input is set (the chains see it through the pelvis).
+bool HasTurn(const ModelOptions& o, SubsystemKind kind) {
+  return o.turn_input && kind == SubsystemKind::kSp;
+}
 bool HasVelocity(const ModelOptions& o, SubsystemKind kind) {
   return o.velocity_inputs || kind == SubsystemKind::kSp;
 }
@@ -17,10 +26,12 @@ int InputCount(const ModelOptions& options, SubsystemKind kind) {
       return 0;
     case SubsystemKind::kSp:
       // The path's velocity (and its height when velocity inputs are on) plus the phase.
-      return 3 + (options.velocity_inputs ? 1 : 0) + PhaseCount(options);
+      return 3 + (options.velocity_inputs ? 1 : 0) + PhaseCount(options) +
+             (HasTurn(options, kind) ? 1 : 0);
     case SubsystemKind::kPelvisDriven:
     case SubsystemKind::kNeckDriven:
-      return 3 + (HasVelocity(options, kind) ? 4 : 0) + PhaseCount(options);
+      return 3 + (HasVelocity(options, kind) ? 4 : 0) + PhaseCount(options) +
+             (HasTurn(options, kind) ? 1 : 0);
   }
   return 0;
 }
@@ -38,6 +49,12 @@ std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind k
     names.push_back("sin" + std::to_string(h) + "phase");
     names.push_back("cos" + std::to_string(h) + "phase");
   }
+  if (options.speed_harmonics >= 0) names.push_back("speed");
+  for (int h = 1; h <= options.speed_harmonics; ++h) {
+    names.push_back("speed_sin" + std::to_string(h) + "phase");
+    names.push_back("speed_cos" + std::to_string(h) + "phase");
+  }
+  if (HasTurn(options, kind)) names.push_back("turn_rate");
   return names;
 }
 
@@ -63,7 +80,31 @@ bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const Pelvi
     u[i++] = std::sin(h * pelvis.phase);
     u[i++] = std::cos(h * pelvis.phase);
   }
+  // Speed scheduling: the speed and its products with the phase harmonics.
+  const double speed = options.speed_max > options.speed_min
+                           ? std::clamp(pelvis.speed, options.speed_min, options.speed_max)
+                           : pelvis.speed;
+  const double dv = speed - kReferenceSpeed;
+  if (options.speed_harmonics >= 0) u[i++] = dv;
+  for (int h = 1; h <= options.speed_harmonics; ++h) {
+    u[i++] = dv * std::sin(h * pelvis.phase);
+    u[i++] = dv * std::cos(h * pelvis.phase);
+  }
+  if (HasTurn(options, kind)) u[i++] = pelvis.turn_rate;
   return i == u.size();
+}
+
+double NominalPelvisHeight(const WalkModel& model) {
+  for (const char* name : {"sp", "left_leg"}) {
+    const Subsystem* s = model.Find(name);
+    if (s == nullptr) continue;
+    const std::vector<std::string> names = InputNames(model.options, s->kind);
+    for (size_t i = 0; i < names.size(); ++i) {
+      if (names[i] == "height" && static_cast<Eigen::Index>(i) < s->input_mean.size())
+        return s->input_mean[static_cast<Eigen::Index>(i)];
+    }
+  }
+  return 1.05 * LegLength(model.skeleton);
 }
 
 }  // namespace stride

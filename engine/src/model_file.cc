@@ -143,7 +143,12 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"velocity_inputs", o.velocity_inputs},
                   {"max_pole_radius", o.max_pole_radius},
                   {"bd_method", o.bd_method},
-                  {"unit_scale", o.unit_scale}};
+                  {"unit_scale", o.unit_scale},
+                  {"speed_harmonics", o.speed_harmonics},
+                  {"speed_min", o.speed_min},
+                  {"speed_max", o.speed_max},
+                  {"turn_input", o.turn_input},
+                  {"trial_offsets", o.trial_offsets}};
   j["cadence"] = {{"intercept", m.cadence.intercept},
                   {"slope", m.cadence.slope},
                   {"min_speed", m.cadence.min_speed},
@@ -171,6 +176,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                     {"radius_before", s.radius_before},
                     {"reference_state", VectorJson(s.reference_state)},
                     {"held_out", s.held_out}});
+    if (s.phase_readout.size() > 0) subs.back()["phase_readout"] = MatrixJson(s.phase_readout);
   }
   j["subsystems"] = subs;
   return j.dump(1);
@@ -229,6 +235,22 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.max_pole_radius = Number(Field(o, "max_pole_radius", "options"), "options");
     m.options.bd_method = String(Field(o, "bd_method", "options"), "options.bd_method");
     m.options.unit_scale = Number(Field(o, "unit_scale", "options"), "options.unit_scale");
+    // Added later: optional, absent means off.
+    m.options.speed_harmonics = -1;
+    m.options.speed_min = m.options.speed_max = 0.0;
+    m.options.turn_input = false;
+    m.options.trial_offsets = false;
+    if (o.contains("speed_harmonics"))
+      m.options.speed_harmonics = Integer(o["speed_harmonics"], "options.speed_harmonics");
+    if (o.contains("speed_min")) m.options.speed_min = Number(o["speed_min"], "options.speed_min");
+    if (o.contains("speed_max")) m.options.speed_max = Number(o["speed_max"], "options.speed_max");
+    for (auto [key, flag] : {std::pair<const char*, bool*>{"turn_input", &m.options.turn_input},
+                             {"trial_offsets", &m.options.trial_offsets}}) {
+      if (!o.contains(key)) continue;
+      if (!o[key].is_boolean())
+        throw SchemaError(std::string("options.") + key + ": expected true or false");
+      *flag = o[key].get<bool>();
+    }
     const json& c = Field(j, "cadence", "file");
     m.cadence.intercept = Number(Field(c, "intercept", "cadence"), "cadence.intercept");
     m.cadence.slope = Number(Field(c, "slope", "cadence"), "cadence.slope");
@@ -272,6 +294,12 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
         if (sub.reference_state.size() != 0 && sub.reference_state.size() != sub.model.order())
           throw SchemaError(ws + ".reference_state: expected " + std::to_string(sub.model.order()) +
                             " numbers (the order)");
+      }
+      if (s.contains("phase_readout") && !s["phase_readout"].empty()) {
+        sub.phase_readout = Matrix(s["phase_readout"], ws + ".phase_readout");
+        if (sub.phase_readout.rows() != 4 || sub.phase_readout.cols() != sub.model.order())
+          throw SchemaError(ws + ".phase_readout: expected 4 rows of " +
+                            std::to_string(sub.model.order()) + " numbers (the order)");
       }
       const json& ho = Field(s, "held_out", ws);
       if (!ho.is_object()) throw SchemaError(ws + ".held_out: expected an object");

@@ -349,17 +349,20 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   arms[1].Init(*subs[5], false);
   osc.Init(*subs[6], true);
   const ModelOptions& mo = model.options;
-  double h0 = LegLength(model.skeleton) * 1.05;
-  if (mo.velocity_inputs && subs[0]->input_mean.size() >= 4) h0 = subs[0]->input_mean[3];
+  const double h0 = NominalPelvisHeight(model);
 
   Pose standing;
   StandingPose(model, &standing);
   const int steps = static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1;
   w.keys.resize(steps);
   // The oscillator runs one step ahead for a central difference of the sway.
+  // The gait phase comes from the oscillator's own state (the same quantity the models were
+  // identified with, read off the pelvis); x_cur is the state of the current step.
+  Eigen::VectorXd x_cur = osc.state.x, x_next;
   Eigen::Vector3d sway_prev, sway_cur, sway_next;
   osc.Run();
   sway_cur = osc.y.head<3>();
+  x_next = osc.state.x;
   osc.Run();
   sway_next = osc.y.head<3>();
   sway_prev = sway_cur - (sway_next - sway_cur);
@@ -377,7 +380,10 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     // Inputs of steady walking at the chosen speed (the models never see a standing start).
     f.velocity = Eigen::Vector3d(0.0, 0.0, w.speed) + (sway_next - sway_prev) / (2.0 * dt);
     f.height = h0 + sway_cur.y();
-    f.phase = kTwoPi * k / std::max(spp, 1);
+    if (!OscillatorPhase(*subs[6], x_cur, &f.phase)) f.phase = kTwoPi * k / std::max(spp, 1);
+    f.speed = w.speed;
+    // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
+    f.turn_rate = w.speed * arc.Curvature(options.start_arc + key.arc, 0.5 * w.speed);
     SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, sp.u);
     sp.Run();
     f.rotation = sp.y.head<3>();
@@ -409,6 +415,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     // Advance the oscillator.
     sway_prev = sway_cur;
     sway_cur = sway_next;
+    x_cur = x_next;
+    x_next = osc.state.x;
     osc.Run();
     sway_next = osc.y.head<3>();
     if (progress && (k % 4096) == 0) progress(0.8 * k / steps);

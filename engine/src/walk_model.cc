@@ -1,6 +1,7 @@
 #include "stride/engine/walk_model.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "stride/engine/gait_inputs.h"
 
@@ -45,14 +46,31 @@ bool FindCascade(const WalkModel& model, Cascade* cascade, std::string* why) {
   return true;
 }
 
+bool OscillatorPhase(const Subsystem& oscillator, const Eigen::Ref<const Eigen::VectorXd>& x,
+                     double* phase) {
+  const Eigen::MatrixXd& r = oscillator.phase_readout;
+  if (r.rows() != 4 || r.cols() != x.size() || x.size() == 0) return false;
+  // As GaitPhase on the pelvis: half the phase of the bob (two cycles per stride), in the half
+  // where the lateral sway is to the left (phase 0: bob peak, pelvis furthest left).
+  const double sway = std::atan2(r.row(1).dot(x), r.row(0).dot(x));
+  double p = 0.5 * std::atan2(r.row(3).dot(x), r.row(2).dot(x));
+  if (std::cos(p - sway) < 0.0) p += 3.14159265358979323846;
+  *phase = p;
+  return std::isfinite(p);
+}
+
 bool ValidateWalkModel(const WalkModel& model, std::string* why) {
   auto fail = [why](const std::string& s) {
     if (why) *why = s;
     return false;
   };
   if (model.options.rate_hz <= 0.0 || model.options.samples_per_stride < 0 ||
-      model.options.phase_harmonics < 0 || model.options.unit_scale <= 0.0) {
-    return fail("options: rate_hz and unit_scale must be positive, counts non-negative");
+      model.options.phase_harmonics < 0 || model.options.phase_harmonics > 16 ||
+      model.options.speed_harmonics < -1 || model.options.speed_harmonics > 16 ||
+      model.options.unit_scale <= 0.0) {
+    return fail(
+        "options: rate_hz and unit_scale must be positive, harmonics counts in [0, 16] "
+        "(speed_harmonics in [-1, 16])");
   }
   for (const std::string& name : SubsystemNames()) {
     const Subsystem* s = model.Find(name);

@@ -1,6 +1,7 @@
 #include "stride/ident/evaluate.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -91,11 +92,38 @@ void Accumulate(Scores* acc, const Scores& s) {
 
 void Evaluation::Add(const std::vector<ClipEvaluation>& more) {
   for (const ClipEvaluation& c : more) clips.push_back(c);
-  subsystems.clear();
+  // Per subject: frame-weighted over its clips.
+  subjects.clear();
   for (const ClipEvaluation& c : clips) {
     for (const auto& [name, sc] : c.subsystems) {
-      Accumulate(&subsystems[name].measured, sc.measured);
-      Accumulate(&subsystems[name].cascade, sc.cascade);
+      Accumulate(&subjects[c.subject][name].measured, sc.measured);
+      Accumulate(&subjects[c.subject][name].cascade, sc.cascade);
+    }
+  }
+  // Across subjects: equal weights (frames only add up), and the worst subject per figure.
+  subsystems.clear();
+  worst.clear();
+  const double count = static_cast<double>(subjects.size());
+  for (const auto& [subject, subs] : subjects) {
+    for (const auto& [name, sc] : subs) {
+      for (int mode = 0; mode < 2; ++mode) {
+        const Scores& s = mode == 0 ? sc.measured : sc.cascade;
+        Scores& mean = mode == 0 ? subsystems[name].measured : subsystems[name].cascade;
+        Scores& bad = mode == 0 ? worst[name].measured : worst[name].cascade;
+        const bool first = mean.frames == 0.0;
+        mean.fit += s.fit / count;
+        mean.angle_err_deg += s.angle_err_deg / count;
+        mean.fit_b0 += s.fit_b0 / count;
+        mean.mean_pose_err_deg += s.mean_pose_err_deg / count;
+        mean.frames += s.frames;
+        // Worst: lowest fit, highest error (NaN errors stay NaN).
+        bad.fit = first ? s.fit : std::min(bad.fit, s.fit);
+        bad.fit_b0 = first ? s.fit_b0 : std::min(bad.fit_b0, s.fit_b0);
+        bad.angle_err_deg = first ? s.angle_err_deg : std::max(bad.angle_err_deg, s.angle_err_deg);
+        bad.mean_pose_err_deg =
+            first ? s.mean_pose_err_deg : std::max(bad.mean_pose_err_deg, s.mean_pose_err_deg);
+        bad.frames += s.frames;
+      }
     }
   }
 }
@@ -163,6 +191,7 @@ Evaluation Evaluate(const WalkModel& model, const std::vector<SampledClip>& clip
   for (const SampledClip& c : clips) {
     ClipEvaluation ce;
     ce.name = c.name;
+    ce.subject = c.subject;
     const int warm = WarmUpSamples(c, fs);
     Eigen::MatrixXd pelvis_cascade, neck_cascade;
     for (const std::string& name : SubsystemNames()) {

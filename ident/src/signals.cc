@@ -217,6 +217,10 @@ ClipSignals SignalsFromClip(const Clip& clip, const ModelOptions& options) {
   }
   s.heading = LowPass(yaw, s.fs, options.path_cutoff_hz).col(0);
   s.speed = speed_sum / n;
+  s.path_speed.resize(n);
+  for (int i = 0; i < n; ++i)
+    s.path_speed[i] = std::hypot(main_velocity(i, 0), main_velocity(i, 2));
+  s.turn_rate = Derivative(Eigen::MatrixXd(s.heading), s.fs).col(0);
   // Per frame: exp maps (pelvis in the heading frame), velocity, height, sway.
   Eigen::MatrixXd joints(n, 3 * kNumJoints), velocity(n, 3), sway(n, 3);
   Eigen::VectorXd height(n);
@@ -275,6 +279,8 @@ SampledClip SampleClip(const ClipSignals& s, const ModelOptions& options) {
   c.velocity = InterpolateRows(s.velocity, c.positions);
   c.sway = InterpolateRows(s.sway, c.positions);
   c.height = InterpolateRows(s.height, c.positions);
+  c.path_speed = InterpolateRows(s.path_speed, c.positions);
+  c.turn_rate = InterpolateRows(s.turn_rate, c.positions);
   if (spp > 0) {
     c.phase = Eigen::Map<Eigen::VectorXd>(sample_phase.data(), sample_phase.size());
   } else {
@@ -300,6 +306,8 @@ void PelvisFeaturesAt(const SampledClip& c, int k, PelvisFeatures* f) {
   f->velocity = c.velocity.row(k).transpose();
   f->height = c.height[k];
   f->phase = c.phase[k];
+  f->speed = c.path_speed.size() > k ? c.path_speed[k] : 0.0;
+  f->turn_rate = c.turn_rate.size() > k ? c.turn_rate[k] : 0.0;
 }
 
 void SubsystemData(const SampledClip& c, const ModelOptions& options, SubsystemKind kind,

@@ -24,8 +24,8 @@ class Writer {
     U32(static_cast<uint32_t>(m.cols()));
     for (Eigen::Index i = 0; i < m.rows(); ++i)
       for (Eigen::Index j = 0; j < m.cols(); ++j) {
-        const float f = static_cast<float>(m(i, j));
-        Raw(&f, 4);
+        const double f = m(i, j);
+        Raw(&f, 8);
       }
   }
   void Vec(const std::vector<double>& v) {
@@ -61,15 +61,15 @@ class Reader {
   }
   Eigen::MatrixXd Mat() {
     const uint32_t r = U32(), c = U32();
-    if (!ok || static_cast<uint64_t>(r) * c * 4 > b_.size() - pos_) {
+    if (!ok || static_cast<uint64_t>(r) * c * 8 > b_.size() - pos_) {
       ok = false;
       return {};
     }
     Eigen::MatrixXd m(r, c);
     for (uint32_t i = 0; i < r; ++i)
       for (uint32_t j = 0; j < c; ++j) {
-        float f;
-        Raw(&f, 4);
+        double f;
+        Raw(&f, 8);
         m(i, j) = f;
       }
     return m;
@@ -125,6 +125,8 @@ bool SaveTrainingPack(const TrainingData& data, const std::string& filename, std
     w.Mat(c.sway);
     w.Mat(Col(c.height));
     w.Mat(Col(c.phase));
+    w.Mat(Col(c.path_speed));
+    w.Mat(Col(c.turn_rate));
     w.Vec(c.score_frames);
     w.Vec(c.score_samples);
     w.Mat(c.score_joints);
@@ -168,12 +170,17 @@ bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::stri
     c.velocity = rd.Mat();
     c.sway = rd.Mat();
     const Eigen::MatrixXd height = rd.Mat(), phase = rd.Mat();
-    if (rd.ok && (height.cols() != 1 || phase.cols() != 1)) {
-      *error = filename + ": clip " + std::to_string(i) + ": height and phase must be columns";
+    const Eigen::MatrixXd path_speed = rd.Mat(), turn_rate = rd.Mat();
+    if (rd.ok && (height.cols() != 1 || phase.cols() != 1 || path_speed.cols() != 1 ||
+                  turn_rate.cols() != 1)) {
+      *error = filename + ": clip " + std::to_string(i) +
+               ": height, phase, speed and turn rate must be columns";
       return false;
     }
     c.height = height;
     c.phase = phase;
+    c.path_speed = path_speed;
+    c.turn_rate = turn_rate;
     c.score_frames = rd.Vec();
     c.score_samples = rd.Vec();
     c.score_joints = rd.Mat();
@@ -181,7 +188,8 @@ bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::stri
     const Eigen::Index t = c.joints.rows();
     if (rd.ok && (c.joints.cols() != 3 * kNumJoints || c.velocity.rows() != t ||
                   c.velocity.cols() != 3 || c.sway.rows() != t || c.height.rows() != t ||
-                  c.phase.rows() != t || static_cast<Eigen::Index>(c.positions.size()) != t ||
+                  c.phase.rows() != t || c.path_speed.rows() != t || c.turn_rate.rows() != t ||
+                  static_cast<Eigen::Index>(c.positions.size()) != t ||
                   c.score_joints.rows() != static_cast<Eigen::Index>(c.score_frames.size()))) {
       *error = filename + ": clip " + std::to_string(i) + " (" + c.name + "): inconsistent sizes";
       return false;

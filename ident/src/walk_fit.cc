@@ -1,7 +1,9 @@
 #include "stride/ident/walk_fit.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <set>
 #include <stdexcept>
 
@@ -104,6 +106,52 @@ double ToeFloorHeight(const std::vector<Clip>& clips) {
   return per_clip[per_clip.size() / 2];
 }
 
+// Output component of the mode of A at eigenvalue angle `angle` (the one nearest the unit circle
+// there): the complex row q with that mode's part of output `row` equal to 2 Re(q x), so that
+// arg(q x) is the phase of the analytic signal of that output at that frequency. Empty if A has
+// no such mode.
+Eigen::RowVectorXcd ModeReadout(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c, int row,
+                                double angle) {
+  using Complex = std::complex<double>;
+  const Eigen::EigenSolver<Eigen::MatrixXd> right(a), left(a.transpose());
+  if (right.info() != Eigen::Success || left.info() != Eigen::Success) return {};
+  auto nearest = [&](const Eigen::VectorXcd& values, Complex target) {
+    int best = -1;
+    double gap = 1e300;
+    for (Eigen::Index i = 0; i < values.size(); ++i) {
+      if (std::abs(values[i] - target) < gap) {
+        gap = std::abs(values[i] - target);
+        best = static_cast<int>(i);
+      }
+    }
+    return gap < 0.05 ? best : -1;
+  };
+  const Complex target = std::polar(1.0, angle);
+  const int i = nearest(right.eigenvalues(), target), j = nearest(left.eigenvalues(), target);
+  if (i < 0 || j < 0) return {};
+  const Eigen::VectorXcd r = right.eigenvectors().col(i), v = left.eigenvectors().col(j);
+  const Complex norm = v.transpose() * r;
+  if (std::abs(norm) < 1e-12) return {};
+  const Complex gain = (c.row(row).cast<Complex>() * r)(0) / norm;
+  return gain * v.transpose();
+}
+
+// The oscillator's phase readout, rows: Re, Im of the lateral sway's fundamental and of the
+// vertical bob's second harmonic (OscillatorPhase reads the pelvis phase off them exactly as
+// GaitPhase reads it off the pelvis: half the bob's phase, the half picked by the sway).
+Eigen::MatrixXd PhaseReadout(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c,
+                             double stride_angle) {
+  const Eigen::RowVectorXcd sway = ModeReadout(a, c, 0, stride_angle);
+  const Eigen::RowVectorXcd bob = ModeReadout(a, c, 1, 2.0 * stride_angle);
+  if (sway.size() != a.rows() || bob.size() != a.rows()) return Eigen::MatrixXd();
+  Eigen::MatrixXd out(4, a.rows());
+  out.row(0) = sway.real();
+  out.row(1) = sway.imag();
+  out.row(2) = bob.real();
+  out.row(3) = bob.imag();
+  return out;
+}
+
 }  // namespace
 
 std::map<std::string, int> DefaultOrders() {
@@ -120,6 +168,8 @@ ModelOptions SeedFaithfulOptions() {
   ModelOptions o;
   o.samples_per_stride = 0;
   o.phase_harmonics = 0;
+  o.trial_offsets = false;
+  o.speed_harmonics = -1;
   o.velocity_inputs = false;
   o.bd_method = "eq9";
   return o;
@@ -144,6 +194,15 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
   return d;
 }
 
+ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
+  ModelOptions o = options;
+  if (!data.speed.empty()) {
+    o.speed_min = *std::min_element(data.speed.begin(), data.speed.end());
+    o.speed_max = *std::max_element(data.speed.begin(), data.speed.end());
+  }
+  return o;
+}
+
 SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& options,
                                 const std::string& name, int alpha) {
   SubsystemIdent ident;
@@ -163,6 +222,30 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   ident.scaling = ScalingOf(raw);
   sub.input_mean = m > 0 ? ident.scaling.input_mean : Eigen::VectorXd();
   sub.output_mean = ident.scaling.output_mean;
+  // Walker offsets: the spread of the trials' own output means around the pooled mean (the prior
+  // of the warm-up's offset estimate).
+  ident.trial_offset_var = Eigen::VectorXd::Zero(p);
+  for (const Experiment& e : raw) {
+    ident.trial_offset_var +=
+        (e.y.colwise().mean().transpose() - ident.scaling.output_mean).cwiseAbs2() / raw.size();
+  }
+  if (options.trial_offsets && sub.kind != SubsystemKind::kOscillator) {
+    // Each trial about its own output mean and its own means of the level inputs (the driving
+    // rotation, the lateral and vertical velocity, the height): what a walker's posture and
+    // size add to them is an offset the warm-up estimates, not dynamics to identify.
+    const std::vector<std::string> names = InputNames(options, sub.kind);
+    for (Experiment& e : raw) {
+      const Eigen::RowVectorXd ym = e.y.colwise().mean();
+      e.y.rowwise() -= ym - ident.scaling.output_mean.transpose();
+      for (int c = 0; c < m; ++c) {
+        const std::string& nm = names[c];
+        if (nm.rfind("pelvis_r", 0) == 0 || nm.rfind("neck_r", 0) == 0 || nm == "vel_lateral" ||
+            nm == "vel_up" || nm == "height") {
+          e.u.col(c).array() += ident.scaling.input_mean[c] - e.u.col(c).mean();
+        }
+      }
+    }
+  }
   ident.experiments = Normalise(raw, ident.scaling);
   // Small training sets (a held-out fold) cannot fill the Hankel matrix for a large alpha: use
   // the largest alpha the data allows (at least 2 columns per row), and record it.
@@ -251,12 +334,16 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
     }
     // The average's direction with the trials' mean amplitude (averaging alone shrinks it).
     sub.reference_state = sum.normalized() * (norm_sum / starts.size());
+    sub.phase_readout = PhaseReadout(model.A, model.C, ident->stride_angle);
   }
   sub.state_mean = state_sum / count;
   sub.state_cov = state_sq / count - sub.state_mean * sub.state_mean.transpose();
   sub.state_cov.diagonal().array() += 1e-6 * std::max(sub.state_cov.trace() / n, 1e-12);
-  // Walker offsets: the spread of the per-trial output means around zero (they are deviations).
+  // Walker offsets: the spread of the per-trial residual means around zero (they are
+  // deviations); with trial offsets removed, the spread of the trials' own output means.
   sub.bias_var = (bias_sq.array() / ident->experiments.size() * sy2).matrix().cwiseMax(1e-10);
+  if (options.trial_offsets && sub.kind != SubsystemKind::kOscillator)
+    sub.bias_var = (sub.bias_var + ident->trial_offset_var).cwiseMax(1e-10);
   sub.noise_var = (noise_sq.array() / count * sy2).matrix().cwiseMax(1e-10);
   // Back from unit-variance signals to physical units.
   ToPhysicalUnits(ident->scaling, &model);
@@ -277,7 +364,7 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
     done += 1.0;
   };
   WalkModel model;
-  model.options = opts.model;
+  model.options = OptionsFor(opts.model, data);
   model.program_version = STRIDE_VERSION;
   for (const Clip& c : clips) model.clips.push_back(c.name);
   // Mean skeleton over the clips.
@@ -291,15 +378,20 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
   }
   model.cadence = FitCadence(data);
   model.toe_floor_height = ToeFloorHeight(clips);
-  model.subsystems = FitSubsystems(data, opts, [&](const std::string& n) { report("fit " + n); });
+  FitOptions full = opts;
+  full.model = model.options;
+  model.subsystems = FitSubsystems(data, full, [&](const std::string& n) { report("fit " + n); });
   // Leave one subject out: fit on the others, score on the subject's clips.
   Evaluation eval;
   if (folds) {
     for (const std::string& subject : subjects) {
       WalkModel fold = model;
       const TrainingData train = Subset(data, subject, false);
-      fold.subsystems = FitSubsystems(
-          train, opts, [&](const std::string& n) { report("held-out " + subject + ": " + n); });
+      FitOptions fold_opts = opts;
+      fold_opts.model = fold.options = OptionsFor(opts.model, train);
+      fold.subsystems = FitSubsystems(train, fold_opts, [&](const std::string& n) {
+        report("held-out " + subject + ": " + n);
+      });
       eval.Add(Evaluate(fold, Subset(data, subject, true).clips, data.fs).clips);
     }
     for (Subsystem& s : model.subsystems) {

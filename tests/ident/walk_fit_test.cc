@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "stride/engine/model_file.h"
+#include "stride/ident/evaluate.h"
 #include "test_data.h"
 #include "test_systems.h"
 
@@ -122,6 +125,38 @@ TEST_F(WalkFitData, HeldOutFoldsScoreEverySubsystem) {
       EXPECT_GT(s.cascade.angle_err_deg, 0.0) << name;
       EXPECT_LT(s.cascade.angle_err_deg, 90.0) << name;
     }
+  }
+}
+
+// The phase that drives the models in synthesis (read off the oscillator's state) is the phase
+// they were identified with (read off the pelvis): on a subject the model never saw, the
+// oscillator warmed up on the first 0.5 s and then run free agrees with the pelvis phase.
+TEST_F(WalkFitData, OscillatorPhaseAgreesWithThePelvisPhaseOnAnUnseenWalker) {
+  FitOptions opts;
+  opts.held_out = false;
+  const WalkModel m = FitWalkModel(clips_, opts, nullptr);
+  const Subsystem& osc = *m.Find("oscillator");
+  ASSERT_EQ(osc.phase_readout.rows(), 4);
+  for (const char* name : {"06_01", "07_03"}) {  // unseen walker; a training clip
+    const TrainingData d = PrepareClips(LoadNamed({name}), m.options);
+    const SampledClip& c = d.clips[0];
+    const Eigen::MatrixXd u(c.samples(), 0);
+    const Eigen::MatrixXd y = c.sway.rowwise() - osc.output_mean.transpose();
+    Eigen::VectorXd x, bias;
+    WarmUp(osc, u, y, WarmUpSamples(c, d.fs), false, &x, &bias);
+    std::vector<double> gaps;
+    for (int k = 0; k < c.samples(); ++k) {
+      double phase = 0.0;
+      ASSERT_TRUE(OscillatorPhase(osc, x, &phase));
+      gaps.push_back(std::abs(std::remainder(c.phase[k] - phase, 2.0 * M_PI)) * 180.0 / M_PI);
+      x = osc.model.A * x;
+    }
+    std::sort(gaps.begin(), gaps.end());
+    const double median = gaps[gaps.size() / 2], p90 = gaps[gaps.size() * 9 / 10];
+    std::printf("%s: oscillator vs pelvis phase, median %.1f deg, 90th percentile %.1f deg\n", name,
+                median, p90);
+    EXPECT_LT(median, 15.0) << name;
+    EXPECT_LT(p90, 25.0) << name;
   }
 }
 

@@ -96,10 +96,12 @@ TEST(ViewerApp, AlphaChangesReidentifyOnTheWorker) {
   const int s = 3;  // spine
   const int order = app.model.subsystems[s].order();
   const int max_before = MaxOrder(app, s);
-  app.SetAlpha(s, 9);
-  EXPECT_TRUE(app.worker.busy() || app.model.subsystems[s].alpha == 9);
+  const int alpha = app.model.subsystems[s].alpha - 2;
+  ASSERT_GT(alpha, order / 3);
+  app.SetAlpha(s, alpha);
+  EXPECT_TRUE(app.worker.busy() || app.model.subsystems[s].alpha == alpha);
   WaitForWorker(&app);
-  EXPECT_EQ(app.model.subsystems[s].alpha, 9);
+  EXPECT_EQ(app.model.subsystems[s].alpha, alpha);
   EXPECT_EQ(app.model.subsystems[s].order(), order);
   EXPECT_LT(MaxOrder(app, s), max_before);  // fewer block rows: a smaller largest order
   EXPECT_TRUE(app.walk_ok);

@@ -265,9 +265,10 @@ void App::ScoreHeldOut(int s) {
             d.speed.push_back(data->speed[i]);
             d.seconds.push_back(data->seconds[i]);
           }
-          SubsystemIdent ident = PrepareSubsystem(train, base->options, name, alpha);
-          IdentifyOrder(&ident, base->options, std::min(order, ident.factorisation.MaxOrder()));
           WalkModel fold = *base;
+          fold.options = OptionsFor(base->options, train);
+          SubsystemIdent ident = PrepareSubsystem(train, fold.options, name, alpha);
+          IdentifyOrder(&ident, fold.options, std::min(order, ident.factorisation.MaxOrder()));
           *fold.Find(name) = ident.subsystem;
           eval.Add(Evaluate(fold, test.clips, test.fs).clips);
           *p = static_cast<double>(f + 1) / subjects.size();

@@ -1,6 +1,8 @@
 // Many characters walking at once: the same cascade as the synthesizer, for a crowd stepped
 // together, so that each subsystem's matrix-vector products become one matrix-matrix product per
-// step (single precision). Steady walking only (no blends, no foot locking); each step gives every
+// step (single precision). Inputs are built by SubsystemInput, as the synthesizer does, for any
+// input layout of the model file; the gait phase is read off each character's oscillator.
+// Steady walking only (no blends, no foot locking); each step gives every
 // character's pose, its forward kinematics and the 23 skinning matrices.
 #ifndef STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
 #define STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "stride/engine/bezier_path.h"
+#include "stride/engine/gait_inputs.h"
 #include "stride/engine/mannequin.h"
 #include "stride/engine/walk_model.h"
 
@@ -40,17 +43,22 @@ class BatchSynthesizer {
   };
   void InitBlock(const Subsystem& s, Block* b, bool oscillator);
   static void Run(Block* b);
+  void PhaseOf(int i, double* phase) const;
 
   int count_ = 0;
-  double dt_ = 0.0, speed_ = 0.0, height_ = 0.0;
+  double dt_ = 0.0, speed_ = 0.0, height_ = 0.0, phase_step_ = 0.0;
+  ModelOptions options_;
+  Eigen::MatrixXf readout_;                 // the oscillator's phase readout (2 x order)
+  std::vector<double> phase_, next_phase_;  // gait phase of each character, now and next step
+  Eigen::VectorXd u_[3];                    // scratch inputs: sp, pelvis-driven, neck-driven
   int neck_row_ = 0;
   ArcLengthPath path_;
   Skeleton skeleton_;
   std::array<Eigen::Matrix4f, kNumJoints> inverse_bind_;
   Block sp_, legs_[2], spine_, arms_[2], osc_;
   Eigen::MatrixXf sway_prev_, sway_cur_;  // 3 x count
-  Eigen::MatrixXf path_inputs_;           // 4 x count: velocity and height
   std::vector<double> arc_;
+  std::vector<PelvisFeatures> features_;   // per character, this step
   std::vector<Eigen::Quaternionf> local_;  // count x 23
   std::vector<Eigen::Vector3f> pos_;
   std::vector<Eigen::Matrix4f> skin_;

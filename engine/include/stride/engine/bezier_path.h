@@ -69,6 +69,9 @@ class ArcLengthPath {
   // The sample at arc length s: clamped to [0, length] on an open path, wrapped on a closed one.
   // Headings are continuous along the table (no jump of 2*pi within one lap).
   PathSample Sample(double s) const;
+  // Curvature (rad/m, left turns positive) averaged over [s - h, s + h]: the heading's change
+  // over that stretch divided by its length (h > 0; clamped at an open path's ends).
+  double Curvature(double s, double h) const;
   // Polyline of the path for drawing (the table's points).
   const std::vector<Eigen::Vector2d>& polyline() const { return points_; }
 

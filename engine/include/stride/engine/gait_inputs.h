@@ -16,6 +16,8 @@ struct PelvisFeatures {
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // pelvis velocity, m/s
   double height = 0.0;                                 // pelvis height above ground, m
   double phase = 0.0;                                  // gait phase, radians (2*pi per stride)
+  double speed = 0.0;                                  // walking speed along the main path, m/s
+  double turn_rate = 0.0;  // yaw rate of the main path's heading, rad/s (left turns positive)
 };
 
 // Number of inputs of a subsystem of `kind` under `options`.
@@ -28,6 +30,10 @@ std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind k
 // Returns false if u has the wrong size.
 bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const PelvisFeatures& pelvis,
                     const Eigen::Vector3d& neck, Eigen::Ref<Eigen::VectorXd> u);
+
+// The pelvis height (m) the models were identified around: the mean of a "height" input (SP's,
+// else the left leg's), else 1.05 leg lengths of the model's skeleton.
+double NominalPelvisHeight(const WalkModel& model);
 
 }  // namespace stride
 

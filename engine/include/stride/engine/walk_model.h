@@ -23,12 +23,26 @@ struct ModelOptions {
   double rate_hz = 30.0;         // output (scoring) rate, Hz; also the step rate in real time
   int samples_per_stride = 32;   // canonical gait time: samples per stride; 0 = real time
   double path_cutoff_hz = 0.25;  // low-pass cutoff splitting the pelvis path into main + sway
-  int phase_harmonics = 0;       // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
+  int phase_harmonics = 2;       // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
   bool velocity_inputs = true;   // pelvis velocity and height (heading frame) as inputs
   double max_pole_radius = 0.5;  // poles of driven models are pulled inside this radius
   std::string bd_method = "ls";  // "ls" (least squares, one x0 per trial) or "eq9"
   double unit_scale = 0.056444;  // metres per BVH length unit (CMU: 1/0.45 inch)
+  // Speed scheduling: the walking speed (main path, m/s, minus kReferenceSpeed) as an input, and
+  // its products with sin/cos(h*phase), h = 1..speed_harmonics, so that amplitudes can change
+  // with speed. -1 = no speed input at all.
+  int speed_harmonics = 1;
+  // The training clips' range of walking speed (m/s): the speed inputs are clamped to it, so that
+  // a walk outside it does not extrapolate the speed products. Set by fitting.
+  double speed_min = 0.0, speed_max = 0.0;
+  bool turn_input = false;  // the main path's turn rate (yaw rate, rad/s) as an input
+  // Each training trial's own output mean is removed before identification (the warm-up then
+  // estimates a walker's offset), instead of the pooled mean alone.
+  bool trial_offsets = true;
 };
+
+// Speed around which the speed inputs are centred, m/s.
+inline constexpr double kReferenceSpeed = 1.3;
 
 // Which signals drive a subsystem.
 enum class SubsystemKind { kSp, kPelvisDriven, kNeckDriven, kOscillator };
@@ -51,6 +65,11 @@ struct Subsystem {
   // A typical state on the oscillator's limit cycle (training trials aligned in phase and
   // averaged): where synthesis starts the autonomous model. Empty for driven subsystems.
   Eigen::VectorXd reference_state;
+  // The oscillator's gait phase read off its own state x (OscillatorPhase), 4 x order: rows Re, Im
+  // of the complex readouts of the lateral sway's fundamental and of the vertical bob's second
+  // harmonic, so that the phase is the pelvis phase the models were identified with (GaitPhase).
+  // Empty for driven subsystems and for models written before it existed.
+  Eigen::MatrixXd phase_readout;
   std::map<std::string, double> held_out;  // leave-one-subject-out figures of `stride fit`
   int order() const { return model.order(); }
 };
@@ -78,6 +97,11 @@ struct WalkModel {
   const Subsystem* Find(const std::string& name) const;
   Subsystem* Find(const std::string& name);
 };
+
+// The gait phase (radians, in (-pi/2, 3pi/2]) of an oscillator in state x; false when it has no
+// phase readout (older model files) or x has the wrong size.
+bool OscillatorPhase(const Subsystem& oscillator, const Eigen::Ref<const Eigen::VectorXd>& x,
+                     double* phase);
 
 // Names of the subsystems in cascade order.
 const std::vector<std::string>& SubsystemNames();

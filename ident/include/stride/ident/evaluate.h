@@ -31,14 +31,20 @@ struct SubsystemScores {
 };
 
 struct ClipEvaluation {
-  std::string name;
+  std::string name, subject;
   std::map<std::string, SubsystemScores> subsystems;
 };
 
+// Scores over many clips, weighted so that every subject counts the same (DESIGN.md section 4):
+// within a subject clips are weighted by their scored frames, then subjects are averaged with
+// equal weights. `worst` holds, per subsystem and figure, the worst subject's value.
 struct Evaluation {
-  std::map<std::string, SubsystemScores> subsystems;  // frame-weighted means over clips
+  std::map<std::string, SubsystemScores> subsystems;  // equal-weight means over subjects
+  std::map<std::string, SubsystemScores> worst;       // per figure, the worst subject's value
+  // subject -> subsystem -> frame-weighted means over that subject's clips
+  std::map<std::string, std::map<std::string, SubsystemScores>> subjects;
   std::vector<ClipEvaluation> clips;
-  // Adds clips and recomputes the frame-weighted means.
+  // Adds clips and recomputes the per-subject, mean and worst figures.
   void Add(const std::vector<ClipEvaluation>& more);
 };
 

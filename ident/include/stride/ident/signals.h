@@ -36,15 +36,17 @@ Eigen::VectorXd GaitPhase(const Eigen::Ref<const Eigen::VectorXd>& lateral,
 // A clip's signals at its own frame rate, after anti-alias filtering.
 struct ClipSignals {
   std::string name, subject;
-  double fs = 0.0;           // Hz
-  Eigen::MatrixXd joints;    // N x 69: exp maps; joint 0 = pelvis rotation in the heading frame
-  Eigen::MatrixXd velocity;  // N x 3: pelvis velocity, heading frame (lateral, up, forward), m/s
-  Eigen::VectorXd height;    // N: pelvis height, m
-  Eigen::MatrixXd sway;      // N x 3: pelvis oscillation around the main path, heading frame, m
-  Eigen::VectorXd heading;   // N: yaw of the main path, radians
-  Eigen::VectorXd phase;     // N: gait phase, radians
-  double stride_hz = 0.0;    // from the pelvis
-  double speed = 0.0;        // mean speed along the main path, m/s
+  double fs = 0.0;             // Hz
+  Eigen::MatrixXd joints;      // N x 69: exp maps; joint 0 = pelvis rotation in the heading frame
+  Eigen::MatrixXd velocity;    // N x 3: pelvis velocity, heading frame (lateral, up, forward), m/s
+  Eigen::VectorXd height;      // N: pelvis height, m
+  Eigen::MatrixXd sway;        // N x 3: pelvis oscillation around the main path, heading frame, m
+  Eigen::VectorXd heading;     // N: yaw of the main path, radians
+  Eigen::VectorXd path_speed;  // N: speed along the main path, m/s
+  Eigen::VectorXd turn_rate;   // N: yaw rate of the heading, rad/s
+  Eigen::VectorXd phase;       // N: gait phase, radians
+  double stride_hz = 0.0;      // from the pelvis
+  double speed = 0.0;          // mean speed along the main path, m/s
   int frames() const { return static_cast<int>(joints.rows()); }
 };
 
@@ -55,7 +57,7 @@ struct SampledClip {
   std::string name, subject;
   std::vector<double> positions;           // native frame index of each model sample (fractional)
   Eigen::MatrixXd joints, velocity, sway;  // rows: model samples
-  Eigen::VectorXd height, phase;
+  Eigen::VectorXd height, phase, path_speed, turn_rate;
   // Real-time scoring grid at options.rate_hz: native frame positions and the (fractional) model
   // sample index of each.
   std::vector<double> score_frames;

@@ -1,4 +1,5 @@
-// The training pack: the model's training clips resampled to its time base (single precision),
+// The training pack: the model's training clips resampled to its time base (double precision:
+// with periodic inputs, single precision changes the identified model visibly),
 // stored next to the model file so that the viewer can re-identify any subsystem at another order
 // or alpha without the mocap (the factorisations are rebuilt from it in milliseconds). Written by
 // `stride fit --pack FILE`.
@@ -11,7 +12,7 @@
 
 namespace stride {
 
-inline constexpr int kTrainingPackVersion = 1;
+inline constexpr int kTrainingPackVersion = 2;  // 2: speed and turn rate, double precision
 
 // Writes the signals that PrepareSubsystem and Evaluate read (atomically).
 bool SaveTrainingPack(const TrainingData& data, const std::string& filename, std::string* error);

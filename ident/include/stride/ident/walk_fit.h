@@ -41,6 +41,9 @@ struct TrainingData {
 // Prepares clips; all must share one frame rate. Throws std::invalid_argument otherwise.
 TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& options);
 
+// `options` with the speed range of `data` (ModelOptions::speed_min/max), for fitting on it.
+ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data);
+
 // Identification state of one subsystem kept for live order changes: the factorisation of the
 // normalised data and the normalisation itself.
 struct SubsystemIdent {
@@ -48,7 +51,8 @@ struct SubsystemIdent {
   MoespFactorisation factorisation;
   SignalScaling scaling;
   std::vector<Experiment> experiments;  // normalised training data (for B, D by least squares)
-  double stride_angle = 0.0;  // gait phase advance per sample (radians), for the oscillator
+  double stride_angle = 0.0;         // gait phase advance per sample (radians), for the oscillator
+  Eigen::VectorXd trial_offset_var;  // spread of the trials' output means (physical units)
 };
 
 // Builds the factorisation of one subsystem (the expensive part).
