@@ -91,8 +91,11 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
   // Spread the characters over the gait cycle (advance each oscillator by its own phase) and
   // along the path.
   arc_.resize(count_);
+  // The synthesizer's pre-roll: two strides of the cascade before the first step, so that the
+  // driven states follow the gait (each oscillator starts that much earlier on its cycle).
+  const int preroll = 2 * spp;
   for (int i = 0; i < count_; ++i) {
-    const int advance = (i * 7) % spp;
+    const int advance = (((i * 7) % spp - preroll) % spp + spp) % spp;
     Eigen::VectorXf x = osc_.X.col(i);
     for (int k = 0; k < advance; ++k) x = osc_.A * x;
     osc_.X.col(i) = x;
@@ -112,6 +115,7 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
   skin_.assign(static_cast<size_t>(count_) * kNumJoints, Eigen::Matrix4f::Identity());
   const SkinnedMesh ibm_source = BuildMannequin(model.skeleton, 0.2);
   inverse_bind_ = ibm_source.inverse_bind;
+  for (int k = 0; k < preroll; ++k) StepModels(false);
   return true;
 }
 
@@ -129,7 +133,9 @@ void BatchSynthesizer::PhaseOf(int i, double* phase) const {
   }
 }
 
-void BatchSynthesizer::Step() {
+void BatchSynthesizer::Step() { StepModels(true); }
+
+void BatchSynthesizer::StepModels(bool advance) {
   // Gait phase of the next step, then the oscillator one step ahead: sway at k+1 for the central
   // difference of the velocity.
   for (int i = 0; i < count_; ++i) {
@@ -170,7 +176,7 @@ void BatchSynthesizer::Step() {
   for (int i = 0; i < count_; ++i) {
     Eigen::Quaternionf* q = &local_[static_cast<size_t>(i) * kNumJoints];
     const PathSample ps = path_.Sample(arc_[i]);
-    arc_[i] += speed_ * dt_;
+    if (advance) arc_[i] += speed_ * dt_;
     const Eigen::Quaternionf heading(
         Eigen::AngleAxisf(static_cast<float>(ps.heading), Eigen::Vector3f::UnitY()));
     q[0] = heading * QuatFromExpMapF(sp_.Y(0, i), sp_.Y(1, i), sp_.Y(2, i));

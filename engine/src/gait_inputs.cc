@@ -31,7 +31,7 @@ int InputCount(const ModelOptions& options, SubsystemKind kind) {
     case SubsystemKind::kPelvisDriven:
     case SubsystemKind::kNeckDriven:
       return 3 + (HasVelocity(options, kind) ? 4 : 0) + PhaseCount(options) +
-             (HasTurn(options, kind) ? 1 : 0);
+             (HasTurn(options, kind) ? 1 : 0) + 6 * options.phase_lift;
   }
   return 0;
 }
@@ -55,6 +55,15 @@ std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind k
     names.push_back("speed_cos" + std::to_string(h) + "phase");
   }
   if (HasTurn(options, kind)) names.push_back("turn_rate");
+  if (kind == SubsystemKind::kPelvisDriven || kind == SubsystemKind::kNeckDriven) {
+    const std::string base = kind == SubsystemKind::kPelvisDriven ? "pelvis_r" : "neck_r";
+    for (int h = 1; h <= options.phase_lift; ++h) {
+      for (const char* f : {"sin", "cos"}) {
+        for (const char* axis : {"x", "y", "z"})
+          names.push_back(base + axis + "_" + f + std::to_string(h) + "phase");
+      }
+    }
+  }
   return names;
 }
 
@@ -91,6 +100,15 @@ bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const Pelvi
     u[i++] = dv * std::cos(h * pelvis.phase);
   }
   if (HasTurn(options, kind)) u[i++] = pelvis.turn_rate;
+  // Phase-varying maps of the driving rotation.
+  if (kind == SubsystemKind::kPelvisDriven || kind == SubsystemKind::kNeckDriven) {
+    const Eigen::Vector3d& r = kind == SubsystemKind::kPelvisDriven ? pelvis.rotation : neck;
+    for (int h = 1; h <= options.phase_lift; ++h) {
+      u.segment<3>(i) = std::sin(h * pelvis.phase) * r;
+      u.segment<3>(i + 3) = std::cos(h * pelvis.phase) * r;
+      i += 6;
+    }
+  }
   return i == u.size();
 }
 

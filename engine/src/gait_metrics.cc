@@ -107,6 +107,129 @@ FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>
   return out;
 }
 
+namespace {
+
+// World positions of the toes and ankles (left toe, right toe, left ankle, right ankle) of every
+// frame, with the skeleton scaled to the reference leg length.
+std::array<std::vector<Eigen::Vector3d>, 4> FootJoints(const Skeleton& skeleton,
+                                                       const std::vector<Pose>& frames) {
+  const double leg = LegLength(skeleton);
+  const double scale = leg > 1e-6 ? kReferenceLegLength / leg : 1.0;
+  std::array<std::vector<Eigen::Vector3d>, 4> out;
+  WorldPose world;
+  for (const Pose& p : frames) {
+    ForwardKinematics(skeleton, p, &world);
+    for (int f = 0; f < 2; ++f) {
+      out[f].push_back(world.position[kToes[f]] * scale);
+      out[2 + f].push_back(world.position[kToes[f] - 1] * scale);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+SupportMeasures MeasureSupport(const Skeleton& skeleton, const std::vector<Pose>& frames,
+                               double fs) {
+  SupportMeasures out;
+  const int n = static_cast<int>(frames.size());
+  if (n < 3 || !(fs > 0)) return out;
+  const auto joints = FootJoints(skeleton, frames);
+  const int half = std::max(1, static_cast<int>(std::lround(kSupportWindow * fs)));
+  // Per joint and frame: near its local floor and slow.
+  std::array<std::vector<char>, 4> low;
+  for (int j = 0; j < 4; ++j) {
+    low[j].assign(n, 0);
+    for (int i = 0; i < n; ++i) {
+      double floor = 1e300;
+      for (int k = std::max(0, i - half); k <= std::min(n - 1, i + half); ++k)
+        floor = std::min(floor, joints[j][k].y());
+      const int a = std::max(0, i - 1), b = std::min(n - 1, i + 1);
+      const Eigen::Vector3d d = (joints[j][b] - joints[j][a]) * (fs / std::max(1, b - a));
+      low[j][i] =
+          joints[j][i].y() < floor + kSupportHeight && std::hypot(d.x(), d.z()) < kSupportSpeed;
+    }
+  }
+  double width_sum = 0.0;
+  int width_count = 0;
+  int stance[2] = {0, 0}, flight = 0, both = 0;
+  for (int i = 0; i < n; ++i) {
+    const bool l = low[0][i] || low[2][i], r = low[1][i] || low[3][i];
+    stance[0] += l;
+    stance[1] += r;
+    flight += !l && !r;
+    both += l && r;
+    if (l && r) {
+      // Lateral distance of the ankles, across the direction the pelvis travels.
+      const Eigen::Vector3d d = joints[3][i] - joints[2][i];
+      const int a = std::max(0, i - half), b = std::min(n - 1, i + half);
+      Eigen::Vector3d fwd = frames[b].root - frames[a].root;
+      fwd.y() = 0.0;
+      if (fwd.norm() > 1e-6) {
+        fwd.normalize();
+        width_sum += std::abs(d.x() * fwd.z() - d.z() * fwd.x());
+        ++width_count;
+      }
+    }
+  }
+  out.stance_left = static_cast<double>(stance[0]) / n;
+  out.stance_right = static_cast<double>(stance[1]) / n;
+  out.flight = static_cast<double>(flight) / n;
+  out.double_support = static_cast<double>(both) / n;
+  out.step_width_cm = width_count > 0 ? 100.0 * width_sum / width_count : 0.0;
+  // Heel (ankle) peaks: the highest point of each swing, between two supports of that foot.
+  for (int f = 0; f < 2; ++f) {
+    const std::vector<Eigen::Vector3d>& ankle = joints[2 + f];
+    std::vector<double> h(n);
+    for (int i = 0; i < n; ++i) h[i] = ankle[i].y();
+    const double floor = Percentile(h, 0.05);
+    double sum = 0.0, peak = -1.0;
+    int count = 0;
+    bool seen_support = false;
+    for (int i = 0; i < n; ++i) {
+      const bool sup = low[f][i] || low[2 + f][i];
+      if (sup) {
+        if (seen_support && peak >= 0.0) {
+          sum += peak;
+          ++count;
+        }
+        seen_support = true;
+        peak = -1.0;
+      } else if (seen_support) {
+        peak = std::max(peak, h[i] - floor);
+      }
+    }
+    (f == 0 ? out.heel_peak_left_cm : out.heel_peak_right_cm) =
+        count > 0 ? 100.0 * sum / count : 0.0;
+  }
+  return out;
+}
+
+double PublishedFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames, double fs) {
+  constexpr double kH = 0.033, kRate = 30.0;
+  const int n = static_cast<int>(frames.size());
+  if (n < 2 || !(fs > 0)) return 0.0;
+  const auto joints = FootJoints(skeleton, frames);
+  const double step = fs / kRate;  // native frames per 30 Hz frame
+  double sum = 0.0;
+  int count = 0;
+  for (int j = 0; j < 4; ++j) {
+    auto at = [&](double pos) {
+      const int i = std::min(n - 2, static_cast<int>(pos));
+      const double a = std::clamp(pos - i, 0.0, 1.0);
+      return Eigen::Vector3d((1 - a) * joints[j][i] + a * joints[j][i + 1]);
+    };
+    for (double pos = step; pos <= n - 1; pos += step) {
+      const Eigen::Vector3d p = at(pos), q = at(pos - step);
+      const double height = p.y();  // above the floor, y = 0
+      const double d = 100.0 * std::hypot(p.x() - q.x(), p.z() - q.z());
+      sum += height < kH ? d * (2.0 - std::pow(2.0, std::max(0.0, height) / kH)) : 0.0;
+      ++count;
+    }
+  }
+  return count > 0 ? sum / count : 0.0;
+}
+
 GaitMeasures MeasureGait(const Skeleton& skeleton, const std::vector<Pose>& frames, double fs,
                          double toe_floor) {
   GaitMeasures g;
@@ -156,6 +279,8 @@ GaitMeasures MeasureGait(const Skeleton& skeleton, const std::vector<Pose>& fram
     g.left_right_phase = std::fmod(lag / period, 1.0);
   }
   g.skating = MeasureFootSkating(skeleton, frames, fs);
+  g.support = MeasureSupport(skeleton, frames, fs);
+  g.published_skating = PublishedFootSkating(skeleton, frames, fs);
   g.penetration_cm = std::max(0.0, 100.0 * (toe_floor - lowest));
   return g;
 }

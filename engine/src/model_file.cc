@@ -148,6 +148,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"speed_min", o.speed_min},
                   {"speed_max", o.speed_max},
                   {"turn_input", o.turn_input},
+                  {"phase_lift", o.phase_lift},
                   {"trial_offsets", o.trial_offsets}};
   j["cadence"] = {{"intercept", m.cadence.intercept},
                   {"slope", m.cadence.slope},
@@ -239,9 +240,12 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.speed_harmonics = -1;
     m.options.speed_min = m.options.speed_max = 0.0;
     m.options.turn_input = false;
+    m.options.phase_lift = 0;
     m.options.trial_offsets = false;
     if (o.contains("speed_harmonics"))
       m.options.speed_harmonics = Integer(o["speed_harmonics"], "options.speed_harmonics");
+    if (o.contains("phase_lift"))
+      m.options.phase_lift = Integer(o["phase_lift"], "options.phase_lift");
     if (o.contains("speed_min")) m.options.speed_min = Number(o["speed_min"], "options.speed_min");
     if (o.contains("speed_max")) m.options.speed_max = Number(o["speed_max"], "options.speed_max");
     for (auto [key, flag] : {std::pair<const char*, bool*>{"turn_input", &m.options.turn_input},

@@ -348,6 +348,16 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   arms[0].Init(*subs[4], false);
   arms[1].Init(*subs[5], false);
   osc.Init(*subs[6], true);
+  // The driven models are run for two strides before the first key (a pre-roll), so that their
+  // states have left the prior mean and follow the gait; the oscillator starts as many steps
+  // earlier, and further on by start_step (a continued walk keeps its gait phase).
+  const int preroll = 2 * (spp > 0 ? spp : static_cast<int>(std::lround(model.options.rate_hz)));
+  {
+    const long period = spp > 0 ? spp : 1000000;
+    const long start = options.start_step > 0 ? options.start_step % period : 0;
+    const long advance = ((start - preroll) % period + period) % period;
+    for (long i = 0; i < advance; ++i) osc.state.x = subs[6]->model.A * osc.state.x;
+  }
   const ModelOptions& mo = model.options;
   const double h0 = NominalPelvisHeight(model);
 
@@ -366,11 +376,20 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   osc.Run();
   sway_next = osc.y.head<3>();
   sway_prev = sway_cur - (sway_next - sway_cur);
+  auto AdvanceOscillator = [&] {
+    sway_prev = sway_cur;
+    sway_cur = sway_next;
+    x_cur = x_next;
+    x_next = osc.state.x;
+    osc.Run();
+    sway_next = osc.y.head<3>();
+  };
   PelvisFeatures f;
   const Eigen::Vector3d no_neck = Eigen::Vector3d::Zero();
-  for (int k = 0; k < steps; ++k) {
-    WalkKey& key = w.keys[k];
-    key.time = std::min(k * dt, duration);
+  WalkKey preroll_key;
+  for (int k = -preroll; k < steps; ++k) {
+    WalkKey& key = k >= 0 ? w.keys[k] : preroll_key;
+    key.time = std::min(std::max(k, 0) * dt, duration);
     key.arc = distance(key.time);
     key.walk_weight = std::clamp(speed_fraction(key.time), 0.0, 1.0);
     const PathSample ps = arc.Sample(options.start_arc + key.arc);
@@ -380,7 +399,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     // Inputs of steady walking at the chosen speed (the models never see a standing start).
     f.velocity = Eigen::Vector3d(0.0, 0.0, w.speed) + (sway_next - sway_prev) / (2.0 * dt);
     f.height = h0 + sway_cur.y();
-    if (!OscillatorPhase(*subs[6], x_cur, &f.phase)) f.phase = kTwoPi * k / std::max(spp, 1);
+    if (!OscillatorPhase(*subs[6], x_cur, &f.phase))
+      f.phase = kTwoPi * (k + preroll) / std::max(spp, 1);
     f.speed = w.speed;
     // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
     f.turn_rate = w.speed * arc.Curvature(options.start_arc + key.arc, 0.5 * w.speed);
@@ -398,6 +418,10 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
       r.Run();
     }
     // Assemble the pose: chains' joint rotations, pelvis in the world, blended with standing.
+    if (k < 0) {
+      AdvanceOscillator();
+      continue;
+    }
     Pose walking;
     walking.local[0] = heading * QuatFromExpMap(f.rotation);
     for (Runner* r : {&legs[0], &legs[1], &spine_r, &arms[0], &arms[1]}) {
@@ -412,35 +436,47 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     }
     key.pose.root =
         Eigen::Vector3d(ps.position.x(), h0, ps.position.y()) + ww * (heading * sway_cur);
-    // Advance the oscillator.
-    sway_prev = sway_cur;
-    sway_cur = sway_next;
-    x_cur = x_next;
-    x_next = osc.state.x;
-    osc.Run();
-    sway_next = osc.y.head<3>();
+    AdvanceOscillator();
     if (progress && (k % 4096) == 0) progress(0.8 * k / steps);
   }
   w.distance = distance(duration);
 
-  // Ground: put the planted toes of steady walking, and of the standing pose, at toe_floor.
+  // Ground: walking always has a foot down. Each key's root height is set so that the lowest of
+  // the feet touches the floor: its toe at the toe's planted height, or its ankle (heel strike)
+  // at the ankle's. The models' own pelvis bob and leg lengths need not agree exactly, and a
+  // constant offset left both feet in the air for part of every stride.
+  // The ankle's floor: its height above the toe's in the standing pose (foot flat), above the
+  // toe's floor.
   WorldPose world;
-  std::vector<double> toe_h[2];
-  for (const WalkKey& key : w.keys) {
-    if (key.walk_weight < 0.999) continue;
-    ForwardKinematics(w.skeleton, key.pose, &world);
-    for (int foot = 0; foot < 2; ++foot) toe_h[foot].push_back(world.position[kToes[foot]].y());
-  }
   standing.root = Eigen::Vector3d(0.0, h0, 0.0);
   ForwardKinematics(w.skeleton, standing, &world);
-  const double stand_offset =
-      w.toe_floor - std::min(world.position[kToes[0]].y(), world.position[kToes[1]].y());
-  const double walk_offset =
-      toe_h[0].empty()
-          ? stand_offset
-          : w.toe_floor - 0.5 * (Percentile(toe_h[0], 0.05) + Percentile(toe_h[1], 0.05));
-  for (WalkKey& key : w.keys) {
-    key.pose.root.y() += (1 - key.walk_weight) * stand_offset + key.walk_weight * walk_offset;
+  double ankle_floor = 1e300;
+  for (int foot = 0; foot < 2; ++foot) {
+    ankle_floor = std::min(ankle_floor, w.toe_floor + world.position[kToes[foot] - 1].y() -
+                                            world.position[kToes[foot]].y());
+  }
+  std::vector<double> clearance(w.keys.size(), 1e300);
+  for (size_t k = 0; k < w.keys.size(); ++k) {
+    ForwardKinematics(w.skeleton, w.keys[k].pose, &world);
+    for (int foot = 0; foot < 2; ++foot) {
+      const int toe = kToes[foot];
+      clearance[k] = std::min({clearance[k], world.position[toe].y() - w.toe_floor,
+                               world.position[toe - 1].y() - ankle_floor});
+    }
+  }
+  // Smoothed over a few steps (the foot locks plant what is left), so that the pelvis does not
+  // follow every kink of the lowest foot (a Gaussian of one model step; 1/32 of a stride).
+  constexpr double sigma = 1.0;
+  const int radius = static_cast<int>(std::ceil(3.0 * sigma));
+  const int count = static_cast<int>(w.keys.size());
+  for (int k = 0; k < count; ++k) {
+    double sum = 0.0, weight = 0.0;
+    for (int i = std::max(0, k - radius); i <= std::min(count - 1, k + radius); ++i) {
+      const double g = sigma > 0 ? std::exp(-0.5 * (i - k) * (i - k) / (sigma * sigma)) : 1.0;
+      sum += g * clearance[i];
+      weight += g;
+    }
+    w.keys[k].pose.root.y() -= sum / weight;
   }
   if (progress) progress(0.9);
   // Foot contacts and plants on the keys.

@@ -67,6 +67,7 @@ bool ValidateWalkModel(const WalkModel& model, std::string* why) {
   if (model.options.rate_hz <= 0.0 || model.options.samples_per_stride < 0 ||
       model.options.phase_harmonics < 0 || model.options.phase_harmonics > 16 ||
       model.options.speed_harmonics < -1 || model.options.speed_harmonics > 16 ||
+      model.options.phase_lift < 0 || model.options.phase_lift > 8 ||
       model.options.unit_scale <= 0.0) {
     return fail(
         "options: rate_hz and unit_scale must be positive, harmonics counts in [0, 16] "

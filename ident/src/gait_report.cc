@@ -1,6 +1,7 @@
 #include "stride/ident/gait_report.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -61,6 +62,29 @@ bool GaitRealism(const WalkModel& model, const std::vector<Clip>& clips, double 
     r.mocap_skating.mean += m.g.skating.mean / clips.size();
     measured.push_back(m);
   }
+  // The clips' spread of support, stance, heel heights and step width.
+  {
+    SupportSpread& sp = r.mocap_support;
+    auto fields = [](SupportMeasures& x) {
+      return std::array<double*, 7>{&x.stance_left,    &x.stance_right,      &x.flight,
+                                    &x.double_support, &x.heel_peak_left_cm, &x.heel_peak_right_cm,
+                                    &x.step_width_cm};
+    };
+    const auto lo = fields(sp.min), hi = fields(sp.max), mean = fields(sp.mean);
+    for (size_t k = 0; k < lo.size(); ++k) {
+      *lo[k] = 1e300;
+      *hi[k] = -1e300;
+    }
+    for (ClipMeasure& m : measured) {
+      const auto v = fields(m.g.support);
+      for (size_t k = 0; k < v.size(); ++k) {
+        *lo[k] = std::min(*lo[k], *v[k]);
+        *hi[k] = std::max(*hi[k], *v[k]);
+        *mean[k] += *v[k] / measured.size();
+      }
+      sp.published_skating += m.g.published_skating / measured.size();
+    }
+  }
   const double lo = model.cadence.min_speed, hi = model.cadence.max_speed;
   const double speeds[3] = {lo + 0.15 * (hi - lo), 0.5 * (lo + hi), hi - 0.15 * (hi - lo)};
   for (const char* path_name : {"line", "circle"}) {
@@ -104,6 +128,14 @@ bool GaitRealism(const WalkModel& model, const std::vector<Clip>& clips, double 
           rc.mocap.range_deg[i] += k * m->g.range_deg[i];
         rc.mocap.left_right_phase += k * m->g.left_right_phase;
         rc.mocap.skating.mean += k * m->g.skating.mean;
+        rc.mocap.published_skating += k * m->g.published_skating;
+        rc.mocap.support.stance_left += k * m->g.support.stance_left;
+        rc.mocap.support.stance_right += k * m->g.support.stance_right;
+        rc.mocap.support.flight += k * m->g.support.flight;
+        rc.mocap.support.double_support += k * m->g.support.double_support;
+        rc.mocap.support.heel_peak_left_cm += k * m->g.support.heel_peak_left_cm;
+        rc.mocap.support.heel_peak_right_cm += k * m->g.support.heel_peak_right_cm;
+        rc.mocap.support.step_width_cm += k * m->g.support.step_width_cm;
         rc.mocap.penetration_cm = std::max(rc.mocap.penetration_cm, m->g.penetration_cm);
         rc.mocap.speed += k * m->g.speed;
       }
@@ -161,6 +193,45 @@ std::vector<std::string> RealismReport::Failures() const {
                     c.locked.skating.mean, mocap_skating.mean);
       f.push_back(where + buf);
     }
+    // Support: always a foot down, each foot's stance within the clips' range and the feet alike,
+    // heel heights within the clips' spread (DESIGN.md section 4; issue 8).
+    const SupportMeasures& su = c.locked.support;
+    const SupportSpread& ms = mocap_support;
+    if (!(su.flight <= 0.05)) {
+      std::snprintf(buf, sizeof buf,
+                    "no foot supports %.0f%% of the time (flight; clips %.0f-%.0f%%)",
+                    100 * su.flight, 100 * ms.min.flight, 100 * ms.max.flight);
+      f.push_back(where + buf);
+    }
+    const double stance_lo = std::min(ms.min.stance_left, ms.min.stance_right);
+    const double stance_hi = std::max(ms.max.stance_left, ms.max.stance_right);
+    for (double st : {su.stance_left, su.stance_right}) {
+      if (!(st >= stance_lo && st <= stance_hi)) {
+        std::snprintf(buf, sizeof buf, "a foot supports %.0f%% of the time (clips %.0f-%.0f%%)",
+                      100 * st, 100 * stance_lo, 100 * stance_hi);
+        f.push_back(where + buf);
+      }
+    }
+    if (!(std::abs(su.stance_left - su.stance_right) <= 0.10)) {
+      std::snprintf(buf, sizeof buf, "stance left %.0f%% vs right %.0f%% (within 10 points)",
+                    100 * su.stance_left, 100 * su.stance_right);
+      f.push_back(where + buf);
+    }
+    const double heel_lo = std::min(ms.min.heel_peak_left_cm, ms.min.heel_peak_right_cm);
+    const double heel_hi = std::max(ms.max.heel_peak_left_cm, ms.max.heel_peak_right_cm);
+    for (double h : {su.heel_peak_left_cm, su.heel_peak_right_cm}) {
+      if (!(h >= heel_lo && h <= heel_hi)) {
+        std::snprintf(buf, sizeof buf, "peak heel height %.1f cm (clips %.1f-%.1f cm)", h, heel_lo,
+                      heel_hi);
+        f.push_back(where + buf);
+      }
+    }
+    if (!(c.locked.published_skating <= ms.published_skating)) {
+      std::snprintf(buf, sizeof buf,
+                    "foot skating (Ling et al. 2020) %.3f cm/frame is worse than the clips' %.3f",
+                    c.locked.published_skating, ms.published_skating);
+      f.push_back(where + buf);
+    }
     if (!(c.locked.penetration_cm <= 1.0)) {
       std::snprintf(buf, sizeof buf, "a foot goes %.1f cm below the ground",
                     c.locked.penetration_cm);
@@ -202,6 +273,38 @@ void RealismReport::Print(std::ostream& out) const {
         c.unlocked.penetration_cm, c.mocap.penetration_cm);
     out << line;
   }
+  // Support, feet and skating as published.
+  out << "\nSupport and feet (locked; mocap at a similar speed in brackets): stance share "
+         "left/right,"
+         " flight, double support, peak heel height cm left/right, step width cm, foot skating "
+         "(Ling et al. 2020) cm/frame\n";
+  for (const RealismCase& c : cases) {
+    const SupportMeasures& a = c.locked.support;
+    const SupportMeasures& b = c.mocap.support;
+    std::snprintf(
+        line, sizeof line,
+        "%-7s %5.2f | stance %2.0f/%2.0f%% (%2.0f/%2.0f) | flight %2.0f%% (%2.0f) | double "
+        "%2.0f%% (%2.0f) | heel %4.1f/%4.1f (%4.1f/%4.1f) | width %4.1f (%4.1f) | "
+        "skating %.3f (%.3f)\n",
+        c.path.c_str(), c.speed, 100 * a.stance_left, 100 * a.stance_right, 100 * b.stance_left,
+        100 * b.stance_right, 100 * a.flight, 100 * b.flight, 100 * a.double_support,
+        100 * b.double_support, a.heel_peak_left_cm, a.heel_peak_right_cm, b.heel_peak_left_cm,
+        b.heel_peak_right_cm, a.step_width_cm, b.step_width_cm, c.locked.published_skating,
+        c.mocap.published_skating);
+    out << line;
+  }
+  const SupportSpread& ms = mocap_support;
+  std::snprintf(
+      line, sizeof line,
+      "clips' spread: stance %.0f-%.0f%%, flight %.0f-%.0f%%, double support %.0f-%.0f%%, "
+      "heel %.1f-%.1f cm, step width %.1f-%.1f cm, skating (Ling et al.) %.3f cm/frame\n",
+      100 * std::min(ms.min.stance_left, ms.min.stance_right),
+      100 * std::max(ms.max.stance_left, ms.max.stance_right), 100 * ms.min.flight,
+      100 * ms.max.flight, 100 * ms.min.double_support, 100 * ms.max.double_support,
+      std::min(ms.min.heel_peak_left_cm, ms.min.heel_peak_right_cm),
+      std::max(ms.max.heel_peak_left_cm, ms.max.heel_peak_right_cm), ms.min.step_width_cm,
+      ms.max.step_width_cm, ms.published_skating);
+  out << line;
   std::snprintf(line, sizeof line,
                 "mocap foot skating, all clips: %.1f cm/s (left %.1f, right %.1f)\n",
                 mocap_skating.mean, mocap_skating.left, mocap_skating.right);

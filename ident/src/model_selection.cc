@@ -135,4 +135,74 @@ Selection SelectOptions(const std::vector<Clip>& clips, const std::vector<Candid
   return s;
 }
 
+std::vector<LearningCurvePoint> LearningCurve(
+    const std::vector<Clip>& clips, const FitOptions& opts,
+    const std::function<void(double, const std::string&)>& progress) {
+  const std::vector<std::string> subjects = [&] {
+    const std::set<std::string> s = SubjectsOf(clips);
+    return std::vector<std::string>(s.begin(), s.end());
+  }();
+  const int count = static_cast<int>(subjects.size());
+  if (count < 2) throw std::invalid_argument("a learning curve needs at least two subjects");
+  FitOptions o = opts;
+  o.held_out = false;
+  o.cap_orders = true;  // one subject may be one short clip
+  o.progress = nullptr;
+  std::vector<LearningCurvePoint> curve(count - 1);
+  const double total = count * ((1 << (count - 1)) - 1.0);
+  double done = 0.0;
+  for (int held = 0; held < count; ++held) {
+    const TrainingData test = PrepareClips(Without(clips, subjects[held], true), o.model);
+    std::vector<int> others;
+    for (int k = 0; k < count; ++k)
+      if (k != held) others.push_back(k);
+    // Every non-empty subset of the other subjects (bit masks), grouped by size.
+    std::vector<double> sum(count, 0.0);
+    std::vector<std::map<std::string, double>> chain_sum(count);
+    std::vector<int> fits(count, 0);
+    for (int mask = 1; mask < (1 << others.size()); ++mask) {
+      std::vector<Clip> train;
+      int n = 0;
+      for (size_t b = 0; b < others.size(); ++b) {
+        if (!(mask & (1 << b))) continue;
+        ++n;
+        for (const Clip& c : clips)
+          if (c.subject == subjects[others[b]]) train.push_back(c);
+      }
+      if (progress) progress(done / total, "without " + subjects[held]);
+      done += 1.0;
+      WalkModel model;
+      try {
+        model = FitWalkModel(train, o, nullptr);
+      } catch (const std::invalid_argument&) {
+        continue;  // too little data for these inputs (one short clip): no model, no point
+      }
+      Evaluation e;
+      e.Add(Evaluate(model, test.clips, test.fs).clips);
+      sum[n] += SelectionScore(e);
+      for (const auto& [name, sc] : e.subsystems) {
+        if (std::isfinite(sc.cascade.angle_err_deg)) chain_sum[n][name] += sc.cascade.angle_err_deg;
+      }
+      ++fits[n];
+    }
+    for (int n = 1; n < count; ++n) {
+      LearningCurvePoint& p = curve[n - 1];
+      p.subjects = n;
+      if (fits[n] == 0) continue;
+      p.fits += fits[n];
+      p.held_out += 1;
+      p.score += sum[n] / fits[n];
+      for (const auto& [name, v] : chain_sum[n]) p.chains[name] += v / fits[n];
+    }
+  }
+  // Means over the held-out subjects that had a model at that size.
+  for (LearningCurvePoint& p : curve) {
+    if (p.held_out == 0) continue;
+    p.score /= p.held_out;
+    for (auto& [name, v] : p.chains) v /= p.held_out;
+  }
+  if (progress) progress(1.0, "done");
+  return curve;
+}
+
 }  // namespace stride

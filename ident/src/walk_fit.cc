@@ -56,7 +56,9 @@ std::vector<Subsystem> FitSubsystems(const TrainingData& data, const FitOptions&
     const auto o = opts.orders.find(name);
     SubsystemIdent ident = PrepareSubsystem(data, opts.model, name,
                                             a != opts.alphas.end() ? a->second : alphas.at(name));
-    IdentifyOrder(&ident, opts.model, o != opts.orders.end() ? o->second : orders.at(name));
+    int order = o != opts.orders.end() ? o->second : orders.at(name);
+    if (opts.cap_orders) order = std::min(order, ident.factorisation.MaxOrder());
+    IdentifyOrder(&ident, opts.model, order);
     subs.push_back(std::move(ident.subsystem));
   }
   return subs;

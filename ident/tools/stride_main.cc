@@ -62,7 +62,9 @@ constexpr const char* kFitUsage =
     "  --speed-harmonics S   walking speed as an input, and its products with sin/cos of S\n"
     "                        phase harmonics (-1 = no speed input; default 1), clamped to the\n"
     "                        training clips' speed range\n"
-    "  --turn-input          the main path's turn rate (rad/s) as an input\n"
+    "  --turn-input          the main path's turn rate (rad/s) as SP's input\n"
+    "  --phase-lift L        phase-varying maps: the driving rotation also times sin/cos of L\n"
+    "                        phase harmonics (default 0)\n"
     "  --no-trial-offsets    identify around the pooled means only (default: each trial's own\n"
     "                        output mean is removed; the warm-up estimates a walker's offset)\n"
     "  --bd ls|eq9           B and D by least squares (default) or by the paper's eq. 9\n"
@@ -78,13 +80,15 @@ constexpr const char* kFitUsage =
 
 constexpr const char* kSelectUsage =
     "usage: stride select CLIPS... --candidate \"OPTIONS\" [--candidate \"OPTIONS\" ...]\n"
-    "                     [--nested] [--json FILE] [--joint-map FILE] [--quiet]\n"
+    "                     [--nested] [--learning-curve] [--json FILE] [--joint-map FILE]\n"
+    "                     [--quiet]\n"
     "  Scores each candidate set of `stride fit` options by leave-one-subject-out (every subject\n"
     "  weighs the same; score = mean cascade joint error over sp and the five chains) and keeps\n"
     "  one only when it beats the first candidate (the reference; \"\" = the defaults) on the\n"
     "  mean and on at least 2/3 of the subjects. --nested also scores the choosing: for each\n"
     "  subject, the rule applied to the other subjects alone, its choice fitted on them and\n"
-    "  scored on the subject it never saw.\n";
+    "  scored on the subject it never saw. --learning-curve prints instead, per candidate, the\n"
+    "  held-out error against the number of training subjects (every subset of the others).\n";
 
 constexpr const char* kEvalUsage =
     "usage: stride eval --model MODEL [--json] [--joint-map FILE] CLIPS...\n"
@@ -227,6 +231,11 @@ int ParseModelOption(const std::vector<std::string>& args, size_t* index, stride
         opts.model.speed_harmonics < -1 || opts.model.speed_harmonics > 6) {
       return Fail("--speed-harmonics expects an integer in [-1, 6]");
     }
+  } else if (a == "--phase-lift") {
+    if (!value(&v) || !ParseInt(v, &opts.model.phase_lift) || opts.model.phase_lift < 0 ||
+        opts.model.phase_lift > 4) {
+      return Fail("--phase-lift expects an integer in [0, 4]");
+    }
   } else if (a == "--turn-input") {
     opts.model.turn_input = true;
   } else if (a == "--trial-offsets") {
@@ -338,7 +347,7 @@ int CmdSelect(const std::vector<std::string>& args) {
   std::vector<stride::Candidate> candidates;
   std::vector<std::string> clips;
   std::string joint_map, json_out, error;
-  bool nested = false, quiet = false;
+  bool nested = false, quiet = false, curve = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "--help" || a == "-h") {
@@ -362,6 +371,8 @@ int CmdSelect(const std::vector<std::string>& args) {
       candidates.push_back(std::move(c));
     } else if (a == "--nested") {
       nested = true;
+    } else if (a == "--learning-curve") {
+      curve = true;
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--json") {
@@ -385,6 +396,40 @@ int CmdSelect(const std::vector<std::string>& args) {
   if (!LoadClips(clips, map, candidates[0].options.model.unit_scale, &loaded, &error))
     return Fail(error);
   ProgressBar bar(!quiet);
+  if (curve) {
+    // Held-out error against the number of training subjects, per candidate.
+    std::cout << "learning curve: held-out cascade error ° against training subjects (each "
+                 "held-out subject weighs the same; all subsets of the others)\n";
+    for (size_t k = 0; k < candidates.size(); ++k) {
+      std::vector<stride::LearningCurvePoint> lc;
+      try {
+        lc = stride::LearningCurve(loaded, candidates[k].options,
+                                   [&bar](double f, const std::string& w) { bar(f, w); });
+      } catch (const std::exception& e) {
+        return Fail(std::string("select: ") + e.what());
+      }
+      bar(1.0, "done");
+      std::cout << "\n#" << k << " "
+                << (candidates[k].label.empty() ? "(defaults)" : candidates[k].label)
+                << "\n  subjects  fits held-out  score |";
+      for (const std::string& n : stride::SubsystemNames())
+        if (n != "oscillator") std::cout << " " << n;
+      std::cout << "\n";
+      for (const stride::LearningCurvePoint& p : lc) {
+        char line[256];
+        std::snprintf(line, sizeof line, "  %8d %5d %8d %6s |", p.subjects, p.fits, p.held_out,
+                      p.held_out > 0 ? Num(p.score, 2).c_str() : "-");
+        std::cout << line;
+        for (const std::string& n : stride::SubsystemNames()) {
+          if (n == "oscillator") continue;
+          const auto it = p.chains.find(n);
+          std::cout << " " << (it != p.chains.end() ? Num(it->second) : std::string("-"));
+        }
+        std::cout << "\n";
+      }
+    }
+    return 0;
+  }
   stride::Selection sel;
   try {
     sel = stride::SelectOptions(loaded, candidates, nested,

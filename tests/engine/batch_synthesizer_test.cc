@@ -16,33 +16,43 @@ TEST(BatchSynthesizer, MatchesTheSynthesizerCharacterForCharacter) {
   ASSERT_TRUE(PathPreset("circle", &circle));
   BatchSynthesizer batch;
   ASSERT_TRUE(batch.Init(model, circle, 64, 1.3, &err)) << err;
-  // Character 0 starts at arc 0 with the reference oscillator state: the synthesizer's walk.
-  SynthOptions o;
-  o.speed = 1.3;
-  o.stand_at_ends = false;
-  o.foot_lock = false;
-  o.duration = 10.0;
-  Walk walk;
-  ASSERT_TRUE(SynthesizeWalk(model, circle, o, &walk, &err)) << err;
-  EXPECT_NEAR(batch.step_seconds(), walk.step_seconds, 1e-12);
+  // Character i starts at arc L i / N, (7 i mod 32) steps along the gait cycle: the synthesizer's
+  // walk with that start. Every 9th character is compared, the whole crowd steps together.
+  std::vector<int> checked;
+  for (int i = 0; i < batch.count(); i += 9) checked.push_back(i);
+  std::vector<Walk> walks(checked.size());
+  ArcLengthPath arc;
+  ASSERT_TRUE(arc.Build(circle, &err)) << err;
+  for (size_t c = 0; c < checked.size(); ++c) {
+    SynthOptions o;
+    o.speed = 1.3;
+    o.stand_at_ends = false;
+    o.foot_lock = false;
+    o.duration = 10.0;
+    o.start_arc = arc.length() * checked[c] / batch.count();
+    o.start_step = (checked[c] * 7) % model.options.samples_per_stride;
+    ASSERT_TRUE(SynthesizeWalk(model, circle, o, &walks[c], &err)) << err;
+    EXPECT_NEAR(batch.step_seconds(), walks[c].step_seconds, 1e-12);
+  }
   WorldPose world;
   double worst = 0.0;
   for (int k = 0; k < 200; ++k) {
     batch.Step();
-    ForwardKinematics(walk.skeleton, walk.keys[k].pose, &world);
-    // Relative to the pelvis (the synthesizer also puts the ground under the feet). The first
-    // steps differ by how the sway before the start is taken (extrapolated there, the cycle run
-    // backwards here); driven poles <= 0.5 forget it within a few steps.
-    if (k < 20) continue;
-    for (int j = 1; j < kNumJoints; ++j) {
-      const Eigen::Vector3d rel = world.position[j] - world.position[0];
-      const Eigen::Vector3f b = batch.JointPosition(0, j) - batch.JointPosition(0, 0);
-      worst = std::max(worst, (b.cast<double>() - rel).norm());
+    for (size_t c = 0; c < checked.size(); ++c) {
+      const int i = checked[c];
+      ForwardKinematics(walks[c].skeleton, walks[c].keys[k].pose, &world);
+      // Relative to the pelvis (the synthesizer also puts the ground under the feet).
+      for (int j = 1; j < kNumJoints; ++j) {
+        const Eigen::Vector3d rel = world.position[j] - world.position[0];
+        const Eigen::Vector3f b = batch.JointPosition(i, j) - batch.JointPosition(i, 0);
+        worst = std::max(worst, (b.cast<double>() - rel).norm());
+      }
+      const Eigen::Vector3f p0 = batch.JointPosition(i, 0);
+      ASSERT_NEAR(p0.x(), world.position[0].x(), 1e-3) << "character " << i << " step " << k;
+      ASSERT_NEAR(p0.z(), world.position[0].z(), 1e-3) << "character " << i << " step " << k;
     }
-    const Eigen::Vector3f p0 = batch.JointPosition(0, 0);
-    ASSERT_NEAR(p0.x(), world.position[0].x(), 1e-3) << "step " << k;
-    ASSERT_NEAR(p0.z(), world.position[0].z(), 1e-3) << "step " << k;
   }
+  EXPECT_GE(checked.size(), 7u);
   EXPECT_LT(worst, 1e-3);
   // The skinning matrices map the bind pose's joint to the joint's world position.
   WorldPose bind;

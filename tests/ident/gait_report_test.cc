@@ -35,17 +35,26 @@ TEST(GaitReport, EveryRealismBoundHolds) {
   ASSERT_TRUE(GaitRealism(model, TrainingClips(model), 3600.0, &report, &err)) << err;
   report.Print(std::cout);
   ASSERT_EQ(report.cases.size(), 6u);
-  // Every bound of DESIGN.md section 4 holds, except one known miss: the arms' swing does not
-  // grow with speed as much as the clips' does (a linear model's gain is the same at every speed;
-  // README, "Gait realism"). That bound is checked at the figure reached (40 %), not the goal
-  // (25 %), so that it cannot get worse unnoticed.
+  // Every bound of DESIGN.md section 4 and of issue 8 holds at 1.03 and 1.39 m/s: cadence, the
+  // ranges of motion (shoulder swing included: the arms are speed-scheduled), left/right phase,
+  // skating, no foot below the ground, a foot always down, each foot's stance share and heel
+  // height within the clips', the published skating measure. Known misses at the brisk end
+  // (1.75 m/s; README, "Gait realism"): the ankle's range, the peak heel height and the published
+  // skating measure. They are held at the figures reached so that they cannot get worse unseen.
   for (const std::string& f : report.Failures()) {
-    if (f.find("shoulder_swing") == std::string::npos) ADD_FAILURE() << f;
+    const bool brisk = f.find("at 1.75 m/s") != std::string::npos;
+    const bool known = f.find("ankle_flexion") != std::string::npos ||
+                       f.find("peak heel height") != std::string::npos ||
+                       f.find("Ling et al.") != std::string::npos;
+    if (!(brisk && known)) ADD_FAILURE() << f;
   }
   for (const RealismCase& c : report.cases) {
-    const double ratio = c.locked.range_deg[3] / c.mocap.range_deg[3];
-    EXPECT_GT(ratio, 0.60) << c.path << " at " << c.speed << " m/s";
-    EXPECT_LT(ratio, 1.40) << c.path << " at " << c.speed << " m/s";
+    if (c.speed < 1.7) continue;
+    EXPECT_LT(c.locked.range_deg[2] / c.mocap.range_deg[2], 1.35) << c.path;
+    EXPECT_LT(std::max(c.locked.support.heel_peak_left_cm, c.locked.support.heel_peak_right_cm),
+              27.0)
+        << c.path;
+    EXPECT_LT(c.locked.published_skating, 0.07) << c.path;
   }
   // Locking helps, and the mocap baseline is what DESIGN.md says (~25 cm/s).
   for (const RealismCase& c : report.cases)

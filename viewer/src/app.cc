@@ -148,9 +148,11 @@ void App::Resynthesize() {
     o.duration = 60.0;
     o.stop_at_end = false;
     o.start_arc = walk_start_arc;
+    o.start_step = walk_start_step;
     o.stand_at_ends = !continued;
   } else {
     walk_start_arc = 0.0;
+    walk_start_step = 0;
     continued = false;
   }
   Walk w;
@@ -408,6 +410,7 @@ void App::Restart() {
   trail.clear();
   if (continued || walk_start_arc != 0.0) {
     walk_start_arc = 0.0;
+    walk_start_step = 0;
     continued = false;
     Resynthesize();
   }
@@ -430,6 +433,7 @@ void App::Update(double dt) {
       const double arc_now = walk.keys[k].arc;
       const double base = keep_time - walk.keys[k].time;  // the time since that key
       walk_start_arc += arc_now;
+      walk_start_step += k;
       continued = true;
       Resynthesize();
       fade_offset = keep_time - base;

@@ -63,6 +63,7 @@ struct App {
   Walk fade_from;               // the walk before the last change, cross-faded out
   double fade_offset = 0.0;     // fade_from is sampled at time + fade_offset
   double walk_start_arc = 0.0;  // closed paths: where the current stretch of laps began
+  long walk_start_step = 0;     // and the model steps walked before it (the gait phase)
   bool continued = false;       // the current walk continues an earlier one (no blend in)
   bool fading = false;
   std::chrono::steady_clock::time_point fade_start;  // wall clock: fades also while paused

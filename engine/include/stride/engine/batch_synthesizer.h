@@ -44,6 +44,7 @@ class BatchSynthesizer {
   void InitBlock(const Subsystem& s, Block* b, bool oscillator);
   static void Run(Block* b);
   void PhaseOf(int i, double* phase) const;
+  void StepModels(bool advance);  // one step; `advance` false: the path position stays
 
   int count_ = 0;
   double dt_ = 0.0, speed_ = 0.0, height_ = 0.0, phase_step_ = 0.0;

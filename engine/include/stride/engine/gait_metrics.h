@@ -33,6 +33,27 @@ FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>
 inline constexpr std::array<const char*, 5> kRangeNames = {
     "hip_flexion", "knee_flexion", "ankle_flexion", "shoulder_swing", "elbow_flexion"};
 
+// Which feet support (DESIGN.md section 4): a foot supports while its toe or its ankle is within
+// kSupportHeight of that joint's lowest height within +-kSupportWindow s and moves slower than
+// kSupportSpeed horizontally (legs scaled to kReferenceLegLength). Fractions of the frames.
+inline constexpr double kSupportHeight = 0.03, kSupportWindow = 0.4, kSupportSpeed = 0.5;
+struct SupportMeasures {
+  double stance_left = 0.0, stance_right = 0.0;              // each foot supporting
+  double flight = 0.0;                                       // neither foot supporting
+  double double_support = 0.0;                               // both
+  double heel_peak_left_cm = 0.0, heel_peak_right_cm = 0.0;  // mean per-stride peak ankle height
+                                                             // above its lowest, scaled legs
+  double step_width_cm = 0.0;  // mean lateral distance of the supporting ankles, scaled legs
+};
+SupportMeasures MeasureSupport(const Skeleton& skeleton, const std::vector<Pose>& frames,
+                               double fs);
+
+// Foot skating as published by Ling et al. 2020 (Motion VAEs, Table 1), cm per frame: per foot
+// joint (toes and ankles) and frame resampled to 30 Hz, the horizontal displacement d weighted by
+// (2 - 2^(h/H)) when the joint's height h above the floor (y = 0) is below H = 3.3 cm, else 0;
+// mean over frames and joints. Legs scaled to kReferenceLegLength.
+double PublishedFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames, double fs);
+
 struct GaitMeasures {
   double stride_hz = 0.0;             // from the hip flexion signals (autocorrelation), Hz
   std::array<double, 5> range_deg{};  // 5th-to-95th percentile range of each angle, degrees
@@ -40,6 +61,8 @@ struct GaitMeasures {
   FootSkating skating;
   double penetration_cm = 0.0;  // deepest toe below `toe_floor`, cm (0 if never below)
   double speed = 0.0;           // mean horizontal pelvis speed, m/s
+  SupportMeasures support;
+  double published_skating = 0.0;  // PublishedFootSkating, cm per frame
 };
 
 // Gait measures of frames sampled at fs Hz. `toe_floor` is the toe joint's height when planted

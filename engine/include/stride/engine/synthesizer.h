@@ -28,6 +28,9 @@ struct SynthOptions {
   bool stop_at_end = true;     // closed paths: false keeps walking to the last frame (no blend
                                // out), for a walk that another one continues
   double start_arc = 0.0;      // arc length where the walk starts, metres
+  // Model steps the gait has already made (a walk continued from another): the oscillator starts
+  // that many steps along its cycle, so that the gait phase goes on where the other walk was.
+  long start_step = 0;
 };
 
 // One model step of a synthesized walk.

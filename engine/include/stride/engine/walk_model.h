@@ -35,7 +35,11 @@ struct ModelOptions {
   // The training clips' range of walking speed (m/s): the speed inputs are clamped to it, so that
   // a walk outside it does not extrapolate the speed products. Set by fitting.
   double speed_min = 0.0, speed_max = 0.0;
-  bool turn_input = false;  // the main path's turn rate (yaw rate, rad/s) as an input
+  bool turn_input = false;  // the main path's turn rate (yaw rate, rad/s) as SP's input
+  // Phase-varying maps: the driving rotation (pelvis or neck) also enters multiplied by
+  // sin/cos(h*phase), h = 1..phase_lift (u (x) [1, sin, cos, ...]; still linear in the lifted
+  // input, so PO-MOESP identifies it). 0 = off.
+  int phase_lift = 0;
   // Each training trial's own output mean is removed before identification (the warm-up then
   // estimates a walker's offset), instead of the pooled mean alone.
   bool trial_offsets = true;

@@ -23,10 +23,17 @@ struct RealismCase {
   std::vector<std::string> mocap_clips;
 };
 
+// The spread over the mocap clips of what MeasureSupport gives.
+struct SupportSpread {
+  SupportMeasures min, max, mean;
+  double published_skating = 0.0;  // mean over the clips, cm per frame
+};
+
 struct RealismReport {
   std::vector<RealismCase> cases;
   FootSkating mocap_skating;  // mean over all clips
-  double hour_drift = -1.0;   // amplitude drift over a long walk (negative: not run)
+  SupportSpread mocap_support;
+  double hour_drift = -1.0;  // amplitude drift over a long walk (negative: not run)
   double hour_seconds = 0.0;
   std::string hour_worst;
   // Each bound of DESIGN.md section 4 that a case misses, in words (empty: all hold).

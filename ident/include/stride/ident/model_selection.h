@@ -56,6 +56,20 @@ Selection SelectOptions(const std::vector<Clip>& clips, const std::vector<Candid
                         bool nested,
                         const std::function<void(double, const std::string&)>& progress = {});
 
+// The learning curve over training subjects: for each held-out subject and each n, the model
+// fitted on every n-subject subset of the other subjects, scored on the held-out one. Row n holds
+// the mean over held-out subjects (each weighs the same) of the mean over its subsets.
+struct LearningCurvePoint {
+  int subjects = 0;    // n, training subjects
+  int fits = 0;        // models fitted for this row (subsets too small to fit are left out)
+  int held_out = 0;    // held-out subjects with at least one model of this size
+  double score = 0.0;  // SelectionScore
+  std::map<std::string, double> chains;  // cascade error per subsystem (not the oscillator)
+};
+std::vector<LearningCurvePoint> LearningCurve(
+    const std::vector<Clip>& clips, const FitOptions& opts,
+    const std::function<void(double, const std::string&)>& progress = {});
+
 }  // namespace stride
 
 #endif  // STRIDE_IDENT_MODEL_SELECTION_H_
