@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stride/engine/synthesizer.h"
+
 namespace stride {
 
 namespace {
@@ -75,6 +77,7 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
                  ? Eigen::MatrixXf(s[6]->phase_readout.cast<float>())
                  : Eigen::MatrixXf();
   speed_ = std::clamp(speed, model.cadence.min_speed, model.cadence.max_speed);
+  followed_.Build(path_, FollowSigma(model, speed_));
   const int spp = std::max(1, model.options.samples_per_stride);
   dt_ = 1.0 / (model.cadence.StrideFrequency(speed_) * spp);
   phase_step_ = 6.283185307179586 / spp;
@@ -175,7 +178,7 @@ void BatchSynthesizer::StepModels(bool advance) {
   // Poses, FK and skinning matrices per character.
   for (int i = 0; i < count_; ++i) {
     Eigen::Quaternionf* q = &local_[static_cast<size_t>(i) * kNumJoints];
-    const PathSample ps = path_.Sample(arc_[i]);
+    const PathSample ps = followed_.Sample(arc_[i]);
     if (advance) arc_[i] += speed_ * dt_;
     const Eigen::Quaternionf heading(
         Eigen::AngleAxisf(static_cast<float>(ps.heading), Eigen::Vector3f::UnitY()));

@@ -259,6 +259,57 @@ double ArcLengthPath::Curvature(double s, double h) const {
   return (Sample(b).heading - Sample(a).heading) / (b - a);
 }
 
+void FollowedPath::Build(const ArcLengthPath& arc, double sigma) {
+  position_.clear();
+  heading_.clear();
+  length_ = arc.length();
+  closed_ = arc.closed();
+  lap_turn_ = closed_ ? arc.Sample(length_).heading - arc.Sample(0.0).heading : 0.0;
+  if (arc.empty() || !(length_ > 0.0)) return;
+  const int n = std::max(2, static_cast<int>(std::ceil(length_ / kStep)) + 1);
+  step_ = length_ / (n - 1);
+  const int half = sigma > 0.0 ? static_cast<int>(std::ceil(3.0 * sigma / step_)) : 0;
+  std::vector<double> g(2 * half + 1);
+  double gsum = 0.0;
+  for (int j = -half; j <= half; ++j) {
+    const double x = j * step_;
+    g[j + half] = half > 0 ? std::exp(-0.5 * x * x / (sigma * sigma)) : 1.0;
+    gsum += g[j + half];
+  }
+  position_.assign(n, Eigen::Vector2d::Zero());
+  heading_.assign(n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    for (int j = -half; j <= half; ++j) {
+      // Open paths go on straight beyond their ends, so that the ends stay where they are.
+      const double at = i * step_ + j * step_;
+      PathSample p = arc.Sample(at);
+      if (!closed_ && (at < 0.0 || at > length_))
+        p.position += (at < 0.0 ? at : at - length_) * p.tangent;
+      position_[i] += g[j + half] / gsum * p.position;
+      heading_[i] += g[j + half] / gsum * p.heading;
+    }
+  }
+}
+
+PathSample FollowedPath::Sample(double s) const {
+  if (position_.empty()) return PathSample();
+  double turns = 0.0;
+  if (closed_) {
+    const double lap = std::floor(s / length_);
+    turns = lap * lap_turn_;
+    s -= lap * length_;
+  }
+  if (!std::isfinite(s)) s = 0.0;
+  const double f = std::clamp(s, 0.0, length_) / step_;
+  const int i = std::clamp(static_cast<int>(f), 0, static_cast<int>(position_.size()) - 2);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  PathSample out;
+  out.position = (1 - a) * position_[i] + a * position_[i + 1];
+  out.heading = (1 - a) * heading_[i] + a * heading_[i + 1] + turns;
+  out.tangent = Eigen::Vector2d(std::sin(out.heading), std::cos(out.heading));
+  return out;
+}
+
 bool ParsePath(const std::string& text, const std::string& source, BezierPath* path,
                std::string* error) {
   json j;

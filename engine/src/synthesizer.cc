@@ -127,6 +127,10 @@ void FootLocks(std::vector<WalkKey>* keys, const std::vector<LegAtKey>& legs, do
 
 }  // namespace
 
+double FollowSigma(const WalkModel& model, double speed) {
+  return 0.5 * speed * std::sqrt(std::log(2.0)) / (kTwoPi * model.options.path_cutoff_hz);
+}
+
 void StandingPose(const WalkModel& model, Pose* pose) {
   for (auto& q : pose->local) q.setIdentity();
   pose->root.setZero();
@@ -386,13 +390,15 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   };
   PelvisFeatures f;
   const Eigen::Vector3d no_neck = Eigen::Vector3d::Zero();
+  FollowedPath followed;
+  followed.Build(arc, FollowSigma(model, w.speed));
   WalkKey preroll_key;
   for (int k = -preroll; k < steps; ++k) {
     WalkKey& key = k >= 0 ? w.keys[k] : preroll_key;
     key.time = std::min(std::max(k, 0) * dt, duration);
     key.arc = distance(key.time);
     key.walk_weight = std::clamp(speed_fraction(key.time), 0.0, 1.0);
-    const PathSample ps = arc.Sample(options.start_arc + key.arc);
+    const PathSample ps = followed.Sample(options.start_arc + key.arc);
     const Eigen::Quaterniond heading = QuatFromYaw(ps.heading);
     key.ground = Eigen::Vector3d(ps.position.x(), 0.0, ps.position.y());
     key.heading = ps.heading;

@@ -228,7 +228,7 @@ std::vector<std::string> RealismReport::Failures() const {
     }
     if (!(c.locked.published_skating <= ms.published_skating)) {
       std::snprintf(buf, sizeof buf,
-                    "foot skating (Ling et al. 2020) %.3f cm/frame is worse than the clips' %.3f",
+                    "foot skating (Ling et al. 2020) %.4f cm/frame is worse than the clips' %.4f",
                     c.locked.published_skating, ms.published_skating);
       f.push_back(where + buf);
     }

@@ -200,6 +200,52 @@ TEST(Synthesizer, FootLockingHoldsPlantedToesAndReducesSkating) {
   EXPECT_LT(moved_sum / contact_keys, 4e-3) << "mean drift of a planted toe";
 }
 
+// A 90 degree corner is turned over about two steps, as a walker does: no spin in one step, no
+// lunge, and the walk still ends where the path ends.
+TEST(Synthesizer, ACornerIsTurnedWithoutALungeOrASpin) {
+  BezierPath p;
+  PathPoint a, b, c;
+  a.anchor = {0, 0};
+  a.handle_in = {0, -1};
+  a.handle_out = {0, 1};
+  b.anchor = {0, 6};
+  b.handle_in = {0, 5};
+  b.handle_out = {1, 6};
+  b.corner = true;
+  c.anchor = {6, 6};
+  c.handle_in = {5, 6};
+  c.handle_out = {7, 6};
+  p.points = {a, b, c};
+  SynthOptions o;
+  o.speed = 1.3;
+  Walk w;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+  double rate = 0.0, longest = 0.0, straight = 0.0;
+  Eigen::Vector3d last_plant;
+  bool have_plant = false;
+  for (int k = 1; k < w.steps(); ++k) {
+    rate = std::max(rate, std::abs(w.keys[k].heading - w.keys[k - 1].heading) / w.step_seconds);
+    for (int f = 0; f < 2; ++f) {
+      if (!w.keys[k].contact[f] || w.keys[k - 1].contact[f]) continue;
+      const Eigen::Vector3d plant = w.keys[k].lock_target[f];
+      if (have_plant && w.keys[k].walk_weight > 0.999) {
+        const double step = (plant - last_plant).norm();
+        (w.keys[k].time < 3.5 ? straight : longest) =
+            std::max(w.keys[k].time < 3.5 ? straight : longest, step);
+      }
+      last_plant = plant;
+      have_plant = true;
+    }
+  }
+  EXPECT_GT(straight, 0.5);
+  EXPECT_LT(rate * 180.0 / M_PI, 180.0) << "the body turns at most 180 deg/s";
+  EXPECT_LT(longest, 1.1 * straight) << "no lunge into the corner";
+  Pose end;
+  w.Sample(w.duration, &end);
+  EXPECT_LT(std::hypot(end.root.x() - 6.0, end.root.z() - 6.0), 0.1);
+}
+
 TEST(Synthesizer, AnHourOnAClosedPathStaysBoundedWithFeetOnTheGround) {
   const Walk w = Synth("figure-eight", 1.4, 3600.0);
   ASSERT_GT(w.steps(), 90000);

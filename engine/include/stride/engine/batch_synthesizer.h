@@ -54,6 +54,7 @@ class BatchSynthesizer {
   Eigen::VectorXd u_[3];                    // scratch inputs: sp, pelvis-driven, neck-driven
   int neck_row_ = 0;
   ArcLengthPath path_;
+  FollowedPath followed_;  // what the characters walk (as the synthesizer)
   Skeleton skeleton_;
   std::array<Eigen::Matrix4f, kNumJoints> inverse_bind_;
   Block sp_, legs_[2], spine_, arms_[2], osc_;

@@ -84,6 +84,25 @@ class ArcLengthPath {
   bool closed_ = false;
 };
 
+// The path as a walker follows it: position and heading averaged over a Gaussian window of arc
+// length (sigma metres), the way the clips' main path and heading are low-passed, so that a
+// corner is turned over a couple of steps, cutting it a little, instead of in one. Open paths go
+// on straight beyond their ends for the average, so the ends stay where they are. Built once on
+// a 5 cm grid (one lap of a closed path); Sample interpolates and never allocates (a default
+// sample before Build or for an empty arc).
+class FollowedPath {
+ public:
+  void Build(const ArcLengthPath& arc, double sigma);
+  PathSample Sample(double s) const;
+
+ private:
+  static constexpr double kStep = 0.05;
+  double length_ = 0.0, step_ = 0.0, lap_turn_ = 0.0;
+  bool closed_ = false;
+  std::vector<Eigen::Vector2d> position_;
+  std::vector<double> heading_;
+};
+
 // Path files: JSON {"format": "stride-path", "version": 1, "closed": bool, "points": [{"anchor":
 // [x, z], "in": [x, z], "out": [x, z], "corner": bool}, ...]}. Errors name the file, the line
 // and what was expected.

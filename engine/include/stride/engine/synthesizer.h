@@ -78,6 +78,11 @@ struct Walk {
 // Synthesizes a walk along `path`. Returns false with `error` set when the model lacks a
 // subsystem, the path cannot be walked (see ValidatePath) or the options are not numbers.
 // `progress` (optional) gets a fraction in [0, 1].
+// The width (metres) of the FollowedPath a walk at `speed` follows: half the Gaussian of the
+// clips' heading low-pass (path_cutoff_hz), which turns a 90 degree corner in about two steps
+// without shrinking a 3 m circle noticeably.
+double FollowSigma(const WalkModel& model, double speed);
+
 bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthOptions& options,
                     Walk* walk, std::string* error,
                     const std::function<void(double)>& progress = nullptr);
