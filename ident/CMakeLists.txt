@@ -7,6 +7,7 @@ add_library(ident STATIC
   src/signal_scaling.cc
   src/walk_fit.cc
   src/model_selection.cc
+  src/bd_moments.cc
   src/evaluate.cc
   src/sysid_csv.cc
   src/gait_report.cc

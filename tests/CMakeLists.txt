@@ -12,6 +12,7 @@ function(stride_test name source)
 endfunction()
 
 stride_test(po_moesp_test ident/po_moesp_test.cc)
+stride_test(bd_moments_test ident/bd_moments_test.cc)
 stride_test(exp_map_test engine/exp_map_test.cc)
 stride_test(model_file_test engine/model_file_test.cc)
 stride_test(skeleton_test engine/skeleton_test.cc)

@@ -143,6 +143,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"velocity_inputs", o.velocity_inputs},
                   {"max_pole_radius", o.max_pole_radius},
                   {"bd_method", o.bd_method},
+                  {"bd_ridge", o.bd_ridge},
                   {"unit_scale", o.unit_scale},
                   {"speed_harmonics", o.speed_harmonics},
                   {"speed_min", o.speed_min},
@@ -238,12 +239,18 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.unit_scale = Number(Field(o, "unit_scale", "options"), "options.unit_scale");
     // Added later: optional, absent means off.
     m.options.speed_harmonics = -1;
+    m.options.bd_ridge = 1e-14;
     m.options.speed_min = m.options.speed_max = 0.0;
     m.options.turn_input = false;
     m.options.phase_lift = 0;
     m.options.trial_offsets = false;
     if (o.contains("speed_harmonics"))
       m.options.speed_harmonics = Integer(o["speed_harmonics"], "options.speed_harmonics");
+    if (o.contains("bd_ridge")) {
+      m.options.bd_ridge = Number(o["bd_ridge"], "options.bd_ridge");
+      if (!(m.options.bd_ridge >= 0.0 && m.options.bd_ridge < 1.0))
+        throw SchemaError("options.bd_ridge: expected a number in [0, 1)");
+    }
     if (o.contains("phase_lift"))
       m.options.phase_lift = Integer(o["phase_lift"], "options.phase_lift");
     if (o.contains("speed_min")) m.options.speed_min = Number(o["speed_min"], "options.speed_min");

@@ -164,7 +164,7 @@ StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool 
 void BdLeastSquares(const std::vector<Experiment>& experiments,
                     const Eigen::Ref<const Eigen::MatrixXd>& A,
                     const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
-                    Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0) {
+                    Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0, double relative_ridge) {
   const int n = static_cast<int>(A.rows());
   const int p = static_cast<int>(C.rows());
   if (experiments.empty() || A.cols() != n || C.cols() != n) {
@@ -244,7 +244,7 @@ void BdLeastSquares(const std::vector<Experiment>& experiments,
     rhs.head(shared) += r.head(shared);
     rhs.segment(xo, n) += r.tail(n);
   }
-  const double ridge = 1e-14 * std::max(normal.diagonal().mean(), 1e-300);
+  const double ridge = relative_ridge * std::max(normal.diagonal().mean(), 1e-300);
   normal.diagonal().array() += ridge;
   const Eigen::VectorXd theta = normal.ldlt().solve(rhs);
   *B = Eigen::Map<const Eigen::MatrixXd>(theta.data(), n, m);

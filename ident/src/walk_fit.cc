@@ -259,6 +259,10 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   while (alpha > 2 && columns(alpha) < 2L * 2 * alpha * (m + p)) --alpha;
   sub.alpha = alpha;
   ident.factorisation = Factorise(ident.experiments, alpha);
+  // Lagged moments for B and D of models whose poles stay within the radius limit.
+  const int lags = BdLags(options.max_pole_radius);
+  if (options.bd_method != "eq9" && m > 0 && lags > 0)
+    ident.bd_moments = BdMomentsOf(ident.experiments, lags);
   sub.singular_values = ident.factorisation.singular_values;
   sub.suggested_order =
       SuggestedOrder(sub.singular_values, std::min(30, ident.factorisation.MaxOrder()));
@@ -282,7 +286,15 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
       sustain.push_back(h * ident->stride_angle);
   }
   sub.radius_before = Stabilise(&model, options.max_pole_radius, sustain);
-  if (!eq9 && f.m > 0) BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D);
+  if (!eq9 && f.m > 0) {
+    if (!ident->bd_moments.empty()) {
+      BdLeastSquaresFromMoments(ident->bd_moments, model.A, model.C, &model.B, &model.D,
+                                options.bd_ridge);
+    } else {
+      BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D, nullptr,
+                     options.bd_ridge);
+    }
+  }
   // Warm-up priors from the training trials, computed on the normalised data with the normalised
   // model (scaling changes B, C, D but not the state): state statistics, per-walker offsets and
   // residual noise, the last two brought back to physical units.

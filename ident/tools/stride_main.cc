@@ -68,6 +68,8 @@ constexpr const char* kFitUsage =
     "  --no-trial-offsets    identify around the pooled means only (default: each trial's own\n"
     "                        output mean is removed; the warm-up estimates a walker's offset)\n"
     "  --bd ls|eq9           B and D by least squares (default) or by the paper's eq. 9\n"
+    "  --bd-ridge R          ridge of the B, D least squares, relative to its mean diagonal\n"
+    "                        (default 0.01)\n"
     "  --max-radius R        pole radius limit of driven models (default 0.5)\n"
     "  --cutoff HZ           low-pass cutoff of the main pelvis path (default 0.25)\n"
     "  --seed-faithful       the paper's configuration: real time, pelvis rotation only, eq. 9\n"
@@ -247,6 +249,11 @@ int ParseModelOption(const std::vector<std::string>& args, size_t* index, stride
   } else if (a == "--bd") {
     if (!value(&v) || (v != "ls" && v != "eq9")) return Fail("--bd expects ls or eq9");
     opts.model.bd_method = v;
+  } else if (a == "--bd-ridge") {
+    if (!value(&v) || !ParseDouble(v, &opts.model.bd_ridge) || opts.model.bd_ridge < 0 ||
+        opts.model.bd_ridge >= 1) {
+      return Fail("--bd-ridge expects a number in [0, 1)");
+    }
   } else if (a == "--max-radius") {
     if (!value(&v) || !ParseDouble(v, &opts.model.max_pole_radius) ||
         opts.model.max_pole_radius <= 0 || opts.model.max_pole_radius >= 1) {

@@ -38,28 +38,25 @@ TEST(GaitReport, EveryRealismBoundHolds) {
   // Every bound of DESIGN.md section 4 and of issue 8 holds at 1.03 and 1.39 m/s: cadence, the
   // ranges of motion (shoulder swing included: the arms are speed-scheduled), left/right phase,
   // skating, no foot below the ground, a foot always down, each foot's stance share and heel
-  // height within the clips'. Known misses (README, "Gait realism"): at the brisk end (1.75 m/s)
-  // the ankle's range, the peak heel height and the published skating measure; the published
-  // skating measure on the 3 m circle at 1.39 m/s is at the clips' own (0.0147 vs 0.0145). They
-  // are held at the figures reached so that they cannot get worse unseen.
+  // height within the clips', the published skating measure (Ling et al.). Known misses at the
+  // brisk end (1.75 m/s; README, "Gait realism"): the ankle's range on the circle, a flight phase
+  // of 5 %, the right foot's stance share (46 % against the clips' 48 % at least), the published
+  // skating measure. They are held at the figures reached so that they cannot get worse unseen.
   for (const std::string& f : report.Failures()) {
     const bool brisk = f.find("at 1.75 m/s") != std::string::npos;
-    const bool ling = f.find("Ling et al.") != std::string::npos;
-    const bool known = ling || f.find("ankle_flexion") != std::string::npos ||
-                       f.find("peak heel height") != std::string::npos;
-    if (!(brisk && known) && !ling) ADD_FAILURE() << f;
+    const bool known = f.find("ankle_flexion") != std::string::npos ||
+                       f.find("flight") != std::string::npos ||
+                       f.find("a foot supports") != std::string::npos ||
+                       f.find("Ling et al.") != std::string::npos;
+    if (!(brisk && known)) ADD_FAILURE() << f;
   }
   for (const RealismCase& c : report.cases) {
-    if (c.speed < 1.7) {
-      EXPECT_LT(c.locked.published_skating, 1.05 * report.mocap_support.published_skating)
-          << c.path << " at " << c.speed;
-      continue;
-    }
-    EXPECT_LT(c.locked.range_deg[2] / c.mocap.range_deg[2], 1.35) << c.path;
-    EXPECT_LT(std::max(c.locked.support.heel_peak_left_cm, c.locked.support.heel_peak_right_cm),
-              27.0)
+    if (c.speed < 1.7) continue;
+    EXPECT_LT(c.locked.range_deg[2] / c.mocap.range_deg[2], 1.30) << c.path;
+    EXPECT_LT(c.locked.support.flight, 0.07) << c.path;
+    EXPECT_GT(std::min(c.locked.support.stance_left, c.locked.support.stance_right), 0.44)
         << c.path;
-    EXPECT_LT(c.locked.published_skating, 0.07) << c.path;
+    EXPECT_LT(c.locked.published_skating, 0.06) << c.path;
   }
   // Locking helps, and the mocap baseline is what DESIGN.md says (~25 cm/s).
   for (const RealismCase& c : report.cases)

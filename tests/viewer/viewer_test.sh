@@ -115,14 +115,16 @@ python3 -c "import sys; a,b=map(float,'$got'.split(',')); sys.exit(0 if abs(a+1.
 "$check" path s.json s.json.png >/dev/null && ok "the dragged anchor is drawn at its new place" || bad "anchor pixels after drag"
 cp s.json.png before_slider.png
 # An order slider.
-before=$(q 's["orders"]["left_leg"]')
-# (slider frames are 160 px wide; the left leg's slider runs from 1 to its largest order)
-read -r x y < <(python3 "$here/project.py" s.json slider order:left_leg 8 1 "$(q 's["max_orders"]["left_leg"]')" 160)
+# The oscillator's: with the phase and speed inputs, the chains' orders barely change the walk
+# (left_leg 10 -> 1 moves a joint by 6 mm at most), the oscillator's changes the sway.
+before=$(q 's["orders"]["oscillator"]')
+# (slider frames are 160 px wide; the oscillator's slider runs from 1 to its largest order)
+read -r x y < <(python3 "$here/project.py" s.json slider order:oscillator 4 1 "$(q 's["max_orders"]["oscillator"]')" 160)
 xdotool mousemove --window "$wid" "$x" "$y" click 1
 sleep 0.8
 dump
-after=$(q 's["orders"]["left_leg"]')
-[ "$after" = 8 ] && [ "$before" = 10 ] && ok "order slider: left_leg $before -> $after" || bad "order slider: left_leg $before -> $after (wanted 8)"
+after=$(q 's["orders"]["oscillator"]')
+[ "$after" = 4 ] && [ "$before" = 6 ] && ok "order slider: oscillator $before -> $after" || bad "order slider: oscillator $before -> $after (wanted 4)"
 ms=$(q '"%.1f" % s["stats"]["reident_to_frame_ms"]')
 cms=$(q '"%.1f" % s["stats"]["reident_compute_ms"]')
 fms=$(q '"%.1f" % s["stats"]["frame_ms"]')

@@ -27,6 +27,8 @@ struct ModelOptions {
   bool velocity_inputs = true;   // pelvis velocity and height (heading frame) as inputs
   double max_pole_radius = 0.5;  // poles of driven models are pulled inside this radius
   std::string bd_method = "ls";  // "ls" (least squares, one x0 per trial) or "eq9"
+  // Ridge of the B, D least squares, relative to the mean diagonal of its normal equations.
+  double bd_ridge = 0.01;
   double unit_scale = 0.056444;  // metres per BVH length unit (CMU: 1/0.45 inch)
   // Speed scheduling: the walking speed (main path, m/s, minus kReferenceSpeed) as an input, and
   // its products with sin/cos(h*phase), h = 1..speed_harmonics, so that amplitudes can change

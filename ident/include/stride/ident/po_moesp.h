@@ -42,11 +42,15 @@ MoespFactorisation Factorise(const std::vector<Experiment>& experiments, int alp
 StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool with_bd = true);
 
 // B and D by least squares once A and C are known, with one free initial state per experiment.
-// x0 (optional) receives those initial states. Throws std::invalid_argument on size mismatch.
+// x0 (optional) receives those initial states. relative_ridge times the mean diagonal of the
+// normal equations is added to it (Tikhonov): periodic inputs leave directions the data cannot
+// tell apart, and the ridge keeps the solution there small instead of hanging on rounding.
+// Throws std::invalid_argument on size mismatch.
 void BdLeastSquares(const std::vector<Experiment>& experiments,
                     const Eigen::Ref<const Eigen::MatrixXd>& A,
                     const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
-                    Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0 = nullptr);
+                    Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0 = nullptr,
+                    double relative_ridge = 1e-14);
 
 // Least-squares initial state of one experiment for a known model.
 Eigen::VectorXd InitialState(const StateSpaceModel& model, const Experiment& e);

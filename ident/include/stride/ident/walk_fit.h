@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "stride/engine/walk_model.h"
+#include "stride/ident/bd_moments.h"
 #include "stride/ident/clip.h"
 #include "stride/ident/evaluate.h"
 #include "stride/ident/po_moesp.h"
@@ -56,6 +57,7 @@ struct SubsystemIdent {
   std::vector<Experiment> experiments;  // normalised training data (for B, D by least squares)
   double stride_angle = 0.0;         // gait phase advance per sample (radians), for the oscillator
   Eigen::VectorXd trial_offset_var;  // spread of the trials' output means (physical units)
+  BdMoments bd_moments;  // for B, D by least squares in a few ms (empty: the exact pass)
 };
 
 // Builds the factorisation of one subsystem (the expensive part).

@@ -1,0 +1,49 @@
+// B and D by least squares from lagged moments of the data. For a model whose impulse response
+// dies out within `lags` steps (driven models with every pole inside a radius below 1), the normal
+// equations of BdLeastSquares need the data only through sums of lagged products of the inputs
+// and outputs, which do not depend on the model: they are formed once per subsystem, and each
+// order change then costs a few milliseconds instead of a pass over every sample (the viewer's
+// order sliders).
+#ifndef STRIDE_IDENT_BD_MOMENTS_H_
+#define STRIDE_IDENT_BD_MOMENTS_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "stride/ident/po_moesp.h"
+
+namespace stride {
+
+inline constexpr int kMaxBdLags = 40;
+
+struct BdMoments {
+  int lags = 0, m = 0, p = 0;
+  // ruu[(k + 1) * (lags + 1) + (l + 1)] = sum over experiments and t of u(t-1-k) u(t-1-l)^T, for
+  // k, l in [-1, lags - 1] (k = -1 is u(t) itself; samples before an experiment's start are 0).
+  std::vector<Eigen::MatrixXd> ruu;
+  // ryu[k + 1] = sum of y(t) u(t-1-k)^T, p x m.
+  std::vector<Eigen::MatrixXd> ryu;
+  // The first `lags` samples of each experiment (the initial-state terms).
+  std::vector<Experiment> heads;
+  bool empty() const { return lags == 0; }
+};
+
+// The lags after which radius^lags <= 1e-8, or 0 when that is more than kMaxBdLags (or radius
+// is not in (0, 1)): then the exact pass (BdLeastSquares) is the one to use.
+int BdLags(double radius);
+
+// The moments of `experiments` for `lags` lags. Throws std::invalid_argument on experiments of
+// different sizes or lags outside [1, kMaxBdLags].
+BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags);
+
+// B and D (one free initial state per experiment) from the moments: BdLeastSquares' normal
+// equations with the impulse response cut after `lags` steps (A's spectral radius must be within
+// the radius the lags were chosen for), with the same ridge as BdLeastSquares. Throws
+// std::invalid_argument on sizes that do not match.
+void BdLeastSquaresFromMoments(const BdMoments& moments, const Eigen::Ref<const Eigen::MatrixXd>& A,
+                               const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
+                               Eigen::MatrixXd* D, double relative_ridge = 1e-14);
+
+}  // namespace stride
+
+#endif  // STRIDE_IDENT_BD_MOMENTS_H_

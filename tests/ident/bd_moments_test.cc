@@ -1,0 +1,52 @@
+// B and D from lagged moments agree with the exact least-squares pass for models whose impulse
+// response dies out within the lags, and the moments reject what they cannot serve.
+#include "stride/ident/bd_moments.h"
+
+#include <gtest/gtest.h>
+
+#include "stride/engine/state_space_model.h"
+#include "test_systems.h"
+
+namespace stride {
+namespace {
+
+TEST(BdMoments, MatchTheExactLeastSquaresForShortImpulseResponses) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    StateSpaceModel truth = testing::RandomStableSystem(6, 3, 4, seed);
+    truth.A *= 0.5 / SpectralRadius(truth.A);  // every pole within 0.5, as the driven models
+    // Experiments of different lengths, with noise (the least-squares solution is not exact).
+    std::vector<Experiment> exps = testing::SimulatedExperiments(truth, 4, 150, 0.05, seed);
+    exps[1].u.conservativeResize(70, Eigen::NoChange);
+    exps[1].y.conservativeResize(70, Eigen::NoChange);
+    const int lags = BdLags(0.5);
+    ASSERT_GT(lags, 0);
+    const BdMoments mo = BdMomentsOf(exps, lags);
+    Eigen::MatrixXd b_exact, d_exact, b_fast, d_fast;
+    BdLeastSquares(exps, truth.A, truth.C, &b_exact, &d_exact);
+    BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b_fast, &d_fast);
+    EXPECT_LT((b_fast - b_exact).norm(), 1e-6 * b_exact.norm()) << "seed " << seed;
+    EXPECT_LT((d_fast - d_exact).norm(), 1e-6 * d_exact.norm()) << "seed " << seed;
+    // And both near the truth (noise 0.05).
+    EXPECT_LT((d_fast - truth.D).norm(), 0.05 * truth.D.norm() + 0.05) << "seed " << seed;
+  }
+}
+
+TEST(BdMoments, LagsFollowTheRadiusAndBadInputIsRefused) {
+  EXPECT_EQ(BdLags(0.5), 27);
+  EXPECT_EQ(BdLags(0.99), 0);  // too slow: the exact pass is used
+  EXPECT_EQ(BdLags(1.0), 0);
+  EXPECT_EQ(BdLags(-0.1), 0);
+  EXPECT_THROW(BdMomentsOf({}, 10), std::invalid_argument);
+  const auto exps =
+      testing::SimulatedExperiments(testing::RandomStableSystem(2, 1, 1, 4), 1, 50, 0.0, 1);
+  EXPECT_THROW(BdMomentsOf(exps, 0), std::invalid_argument);
+  EXPECT_THROW(BdMomentsOf(exps, kMaxBdLags + 1), std::invalid_argument);
+  const BdMoments mo = BdMomentsOf(exps, 5);
+  Eigen::MatrixXd b, d;
+  EXPECT_THROW(BdLeastSquaresFromMoments(mo, Eigen::MatrixXd::Identity(2, 2) * 0.3,
+                                         Eigen::MatrixXd::Ones(3, 2), &b, &d),
+               std::invalid_argument);  // C has 3 rows, the data 1 output
+}
+
+}  // namespace
+}  // namespace stride
