@@ -319,6 +319,15 @@ bool ParsePath(const std::string& text, const std::string& source, BezierPath* p
     *error = source + ":" + std::to_string(LineOf(text, e.byte > 0 ? e.byte - 1 : 0)) +
              ": not valid JSON (" + e.what() + ")";
     return false;
+  } catch (const json::exception& e) {
+    // A number too large for a double ("1e400"): name the line of the number the message quotes.
+    const std::string what = e.what();
+    const size_t q0 = what.find('\''), q1 = what.rfind('\'');
+    size_t at = std::string::npos;
+    if (q0 != std::string::npos && q1 > q0) at = text.find(what.substr(q0 + 1, q1 - q0 - 1));
+    *error = source + (at != std::string::npos ? ":" + std::to_string(LineOf(text, at)) : "") +
+             ": expected numbers a double can hold (" + what + ")";
+    return false;
   }
   auto fail = [&](const std::string& what) {
     *error = source + ": " + what;

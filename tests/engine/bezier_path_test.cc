@@ -136,6 +136,14 @@ TEST(BezierPath, FileRoundTripAndErrors) {
       "{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": [0, \"a\"]}]}",
       "f.json", &q, &err));
   EXPECT_NE(err.find("points[0].anchor"), std::string::npos) << err;
+  // A number a double cannot hold is an error with the file and line, not an exception (issue 9:
+  // stride synth aborted, and the viewer at every start when it was the autosave).
+  EXPECT_FALSE(
+      ParsePath("{\"format\": \"stride-path\", \"version\": 1,\n \"points\": [{\"anchor\": "
+                "[0, 0]},\n {\"anchor\": [1e400, 5]}]}",
+                "big.json", &q, &err));
+  EXPECT_NE(err.find("big.json:3"), std::string::npos) << err;
+  EXPECT_NE(err.find("1e400"), std::string::npos) << err;
   // Anchors alone get smooth handles.
   ASSERT_TRUE(
       ParsePath("{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": "
