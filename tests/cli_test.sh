@@ -97,11 +97,33 @@ for n in names:
             assert 0 < s["angle_err_deg"] < 90 and 0 < s["mean_pose_err_deg"] < 90, s
 assert [c["name"] for c in j["clips"]] == ["07_01", "02_01"]
 assert set(j["clips"][0]["chains"]) == set(names)
+# Per subject (every subject weighs the same) and the worst subject.
+assert set(j["subjects"]) == {"07", "02"}, j["subjects"].keys()
+for n in names[:-1]:
+    a = j["subjects"]["07"][n]["cascade"]["angle_err_deg"]
+    b = j["subjects"]["02"][n]["cascade"]["angle_err_deg"]
+    assert abs(j["chains"][n]["cascade"]["angle_err_deg"] - (a + b) / 2) < 1e-9
+    assert abs(j["worst"][n]["cascade"]["angle_err_deg"] - max(a, b)) < 1e-9
+assert j["clips"][1]["subject"] == "02"
 PY
+  # stride select: the rule and its table, on three subjects (fast: a small candidate set).
+  check "select" "$stride" select --quiet --candidate "" --candidate "--harmonics 0" \
+    "$mocap/02_01.bvh" "$mocap/05_01.bvh" "$mocap/07_01.bvh" "$mocap/07_03.bvh"
+  cp "$tmp/out" "$tmp/select.txt"
+  check "select table" grep -q "rule: beat the reference on the mean and on at least 2 subjects" "$tmp/select.txt"
+  refuse "select needs a candidate" "at least one --candidate" "$stride" select "$mocap/07_01.bvh"
+  refuse "select rejects a bad candidate" "not a model option" "$stride" select --candidate "--bogus" \
+    "$mocap/07_01.bvh"
 elif [ "${CI:-}" = "true" ]; then
   fail=$((fail + 1)); echo "FAIL: mocap data missing at $mocap (needed under CI=true)"
 else
   echo "skipping eval tests: no mocap at $mocap"
 fi
+# synth: the extension in any case, and --quiet prints nothing but errors.
+check "synth upper-case extension" "$stride" synth --path preset:line --out "$tmp/WALK.GLB" --quiet
+check "synth wrote WALK.GLB" test -s "$tmp/WALK.GLB"
+check "synth --quiet is quiet" test ! -s "$tmp/out"
+refuse "synth path number overflow" "big.json:1: expected numbers a double can hold" \
+  bash -c "printf '{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": [0, 0]}, {\"anchor\": [1e400, 5]}]}' > '$tmp/big.json' && '$stride' synth --path '$tmp/big.json' --out '$tmp/x.glb'"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

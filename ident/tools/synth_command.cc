@@ -1,5 +1,6 @@
 // `stride synth`: walk a path with a model and export the walk (glTF or BVH); `--report` prints
 // the gait realism of synthesized walks beside the mocap's.
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -44,7 +45,7 @@ constexpr const char* kSynthUsage =
     "                    (first and last pose equal; --path and --duration are not used)\n"
     "  --joints FILE     also write joint world positions (engine FK) at 7 frame times, JSON\n"
     "                    (what the re-import tests compare against)\n"
-    "  --quiet           no progress bar\n"
+    "  --quiet           no progress bar and no summary (errors are still printed)\n"
     "report options:\n"
     "  --report          cadence, ranges of motion, left/right phase, foot skating, ground\n"
     "                    penetration at three speeds on a line and a circle, beside the clips\n"
@@ -67,9 +68,14 @@ std::string DefaultMocap() {
   return std::string(STRIDE_SOURCE_ASSETS) + "/../../shared/mocap/cmu";
 }
 
+// Case-insensitive, as the exporters take the extension (WALK.GLB is a .glb).
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() &&
-         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  if (s.size() < suffix.size()) return false;
+  for (size_t i = 0; i < suffix.size(); ++i) {
+    const unsigned char a = static_cast<unsigned char>(s[s.size() - suffix.size() + i]);
+    if (std::tolower(a) != std::tolower(static_cast<unsigned char>(suffix[i]))) return false;
+  }
+  return true;
 }
 
 // Joint world positions of 7 exported frames, by engine's forward kinematics.
@@ -232,6 +238,7 @@ int CmdSynth(const std::vector<std::string>& args) {
   double distance = 0.0;
   for (size_t i = 1; i < clip.path.size(); ++i)
     distance += (clip.path[i] - clip.path[i - 1]).norm();
+  if (quiet) return 0;  // --quiet: the exit status says it all
   std::printf("wrote %s\n", out.c_str());
   std::printf("  distance   %.2f m\n", cycle > 0 ? distance : walk.distance);
   std::printf("  duration   %.2f s (%zu frames at %.3f fps)\n", clip.duration(), clip.frames.size(),
