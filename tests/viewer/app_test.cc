@@ -236,6 +236,32 @@ TEST(ViewerApp, AutosaveExportAndState) {
   EXPECT_EQ(s["path"]["control_points"].size(), p.points.size());
   EXPECT_EQ(s["orders"]["left_leg"], app.model.Find("left_leg")->order());
   EXPECT_TRUE(s.contains("frame"));
+  // A bad autosave (issue 9: a number a double cannot hold made every start abort) is reported,
+  // moved aside and kept, and the viewer starts with an empty path.
+  {
+    std::ofstream f(app.autosave_file);
+    f << "{\"format\": \"stride-path\", \"version\": 1, \"points\": [{\"anchor\": [0, 0]}, "
+         "{\"anchor\": [1e400, 5]}]}";
+  }
+  BezierPath restored;
+  EXPECT_FALSE(app.RestoreAutosave(&restored));
+  EXPECT_TRUE(restored.points.empty());
+  EXPECT_NE(app.status.find("could not be read"), std::string::npos) << app.status;
+  EXPECT_NE(app.status.find(app.autosave_file + ".bad"), std::string::npos) << app.status;
+  EXPECT_FALSE(std::filesystem::exists(app.autosave_file));
+  EXPECT_TRUE(std::filesystem::exists(app.autosave_file + ".bad"));
+  app.Message("order sliders ready");  // a later message does not hide it
+  EXPECT_NE(app.warning.find("could not be read"), std::string::npos) << app.warning;
+  EXPECT_NE(nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720))["warning"]
+                .get<std::string>()
+                .find("kept as"),
+            std::string::npos);
+  // A good one is restored; none at all is not an error.
+  ASSERT_TRUE(SavePath(p, app.autosave_file, &err)) << err;
+  EXPECT_TRUE(app.RestoreAutosave(&restored));
+  EXPECT_EQ(restored.points.size(), p.points.size());
+  std::filesystem::remove(app.autosave_file);
+  EXPECT_FALSE(app.RestoreAutosave(&restored));
 }
 
 }  // namespace

@@ -102,6 +102,7 @@ void App::PrepareIdents() {
 
 void App::SetPath(const BezierPath& p, bool record) {
   if (record) {
+    warning.clear();  // the person is editing: the start-up warning has been seen
     undo.push_back(path);
     if (undo.size() > 200) undo.erase(undo.begin());
     redo.clear();
@@ -551,6 +552,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
               {"reident_to_frame_ms", reident_ms},
               {"reident_compute_ms", last_reident_compute_ms}}},
             {"status", status},
+            {"warning", warning},
             {"log", log}};
   return j.dump(1) + "\n";
 }
@@ -558,6 +560,27 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
 bool App::DumpState(const std::string& file, const glm::mat4& vp, int width, int height,
                     std::string* error) const {
   return WriteFileAtomic(file, StateJson(vp, width, height), error);
+}
+
+bool App::RestoreAutosave(BezierPath* restored) {
+  std::error_code ec;
+  if (autosave_file.empty() || !std::filesystem::exists(autosave_file, ec)) return false;
+  std::string err;
+  if (LoadPath(autosave_file, restored, &err)) {
+    Message("restored the unsaved path from " + autosave_file);
+    return true;
+  }
+  // Keep the bad file for the person to look at, under a name the next start will not read.
+  std::string aside = autosave_file + ".bad";
+  for (int i = 2; std::filesystem::exists(aside, ec) && i < 1000; ++i)
+    aside = autosave_file + ".bad" + std::to_string(i);
+  std::filesystem::rename(autosave_file, aside, ec);
+  *restored = BezierPath();
+  Message("the autosaved path could not be read (" + err + "); " +
+          (ec ? "it could not be moved aside either (" + ec.message() + ")" : "kept as " + aside) +
+          "; starting with an empty path");
+  warning = status;
+  return false;
 }
 
 void App::Autosave() {

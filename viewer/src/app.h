@@ -116,6 +116,9 @@ struct App {
   // Messages for the status line and the log.
   std::vector<std::string> log;
   std::string status;
+  // A problem the person must see even after later messages (a bad autosave moved aside): shown
+  // before the status in the status line until the next path edit.
+  std::string warning;
   void Message(const std::string& m);
 
   Worker worker;
@@ -159,6 +162,11 @@ struct App {
   bool DumpState(const std::string& file, const glm::mat4& view_proj, int width, int height,
                  std::string* error) const;
   void Autosave();
+  // The path kept in autosave_file at start-up: true with `path` and a status message when it
+  // reads; false when there is none. A file that does not read is reported in the status line and
+  // moved aside (renamed FILE.bad, or FILE.bad2 ... if that exists), and `path` is left empty, so
+  // one bad save never locks anyone out of the viewer.
+  bool RestoreAutosave(BezierPath* path);
   void UpdatePlot();
   // Points the camera at the middle of the path, far enough to see all of it.
   void FramePath();

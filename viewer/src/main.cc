@@ -316,11 +316,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
       return 1;
     }
-  } else if (!app.autosave_file.empty() && std::filesystem::exists(app.autosave_file) &&
-             stride::LoadPath(app.autosave_file, &start, &error)) {
-    app.Message("restored the unsaved path from " + app.autosave_file);
-  } else {
-    stride::PathPreset("figure-eight", &start);
+  } else if (!app.RestoreAutosave(&start) &&
+             app.status.find("autosaved path") == std::string::npos) {
+    stride::PathPreset("figure-eight", &start);  // no autosave yet: a preset to start from
   }
   app.SetPath(start, false);
   app.FramePath();

@@ -447,6 +447,12 @@ void DrawPanels(App& app, int width, int height) {
     ImGui::Text("%s", app.worker.label().c_str());
     ImGui::SameLine();
   }
+  if (!app.warning.empty()) {
+    ImGui::TextColored(ImVec4(1.0f, 0.55f, 0.3f, 1.0f), "%s", app.warning.c_str());
+    ImGui::SameLine();
+    ImGui::TextUnformatted("|");
+    ImGui::SameLine();
+  }
   ImGui::TextUnformatted(app.status.c_str());
   ImGui::End();
 }
