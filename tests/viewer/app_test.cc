@@ -131,6 +131,29 @@ TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
   EXPECT_TRUE(app.has_clip);  // the previous clip stays
 }
 
+// Issue 12, bug 1: a binary file typed into the BVH field put its raw bytes into the message, and
+// the state JSON then aborted (invalid UTF-8). Every message shown or written is valid UTF-8.
+TEST(ViewerApp, ABinaryFileAsAClipGivesAValidMessageAndState) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  const std::string bin = ::testing::TempDir() + "/stride_binary.bvh";
+  {
+    std::ofstream f(bin, std::ios::binary);
+    f << "HIERARCHY\nROOT Hips\n{\n\xff\xfe\x80 0 0 0\n";  // the reader quotes the bytes
+  }
+  EXPECT_FALSE(app.LoadClipFile(bin, &err));
+  EXPECT_NE(err.find('\xff'), std::string::npos) << "the reader's message quotes the bad bytes";
+  app.Message("clip not loaded: " + err);
+  std::string state;
+  ASSERT_NO_THROW(state = app.StateJson(glm::mat4(1.0f), 1280, 720));
+  const nlohmann::json s = nlohmann::json::parse(state);
+  const std::string status = s["status"].get<std::string>();
+  EXPECT_NE(status.find("clip not loaded"), std::string::npos) << status;
+  EXPECT_EQ(status.find('\xff'), std::string::npos);
+  EXPECT_EQ(status.find('\x80'), std::string::npos);
+}
+
 TEST(ViewerApp, AClosedPathIsWalkedRoundWithoutAJump) {
   App app;
   std::string err;

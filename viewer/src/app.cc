@@ -30,7 +30,38 @@ double Us(Clock::time_point a, Clock::time_point b) {
 
 }  // namespace
 
-void App::Message(const std::string& m) {
+namespace {
+
+// `s` with every byte that is not part of a well-formed UTF-8 sequence replaced by '?' (an error
+// message can quote a binary file).
+std::string ValidUtf8(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (size_t i = 0; i < s.size();) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    const int len = c < 0x80           ? 1
+                    : (c >> 5) == 0x6  ? 2
+                    : (c >> 4) == 0xE  ? 3
+                    : (c >> 3) == 0x1E ? 4
+                                       : 0;
+    bool ok = len > 0 && i + len <= s.size() && !(len == 2 && c < 0xC2);
+    for (int k = 1; ok && k < len; ++k) ok = (static_cast<unsigned char>(s[i + k]) & 0xC0) == 0x80;
+    if (ok && len == 1 && c < 0x20 && c != '\t') ok = false;  // control bytes
+    if (ok) {
+      out.append(s, i, len);
+      i += len;
+    } else {
+      out += '?';
+      ++i;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void App::Message(const std::string& raw) {
+  const std::string m = ValidUtf8(raw);
   status = m;
   log.push_back(m);
   if (log.size() > 200) log.erase(log.begin());
@@ -554,7 +585,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"status", status},
             {"warning", warning},
             {"log", log}};
-  return j.dump(1) + "\n";
+  // Whatever a string still holds (a file name typed in), the JSON stays valid UTF-8.
+  return j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 bool App::DumpState(const std::string& file, const glm::mat4& vp, int width, int height,
