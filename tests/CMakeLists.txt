@@ -46,7 +46,7 @@ endif()
 
 # libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DSTRIDE_BUILD_FUZZERS=ON
 if(STRIDE_BUILD_FUZZERS)
-  foreach(f bvh_fuzzer model_fuzzer)
+  foreach(f bvh_fuzzer model_fuzzer path_fuzzer)
     add_executable(${f} fuzz/${f}.cc)
     target_link_libraries(${f} PRIVATE ident)
     target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)

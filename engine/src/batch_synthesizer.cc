@@ -123,14 +123,12 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
 }
 
 void BatchSynthesizer::PhaseOf(int i, double* phase) const {
-  // The oscillator's phase readout (as OscillatorPhase, in single precision); model files
-  // without one advance the phase by the step count.
+  // The oscillator's phase readout (as OscillatorPhase, the products in single precision); model
+  // files without one advance the phase by the step count.
   if (readout_.rows() == 4) {
     const auto x = osc_.X.col(i);
-    const float sway = std::atan2(readout_.row(1).dot(x), readout_.row(0).dot(x));
-    float p = 0.5f * std::atan2(readout_.row(3).dot(x), readout_.row(2).dot(x));
-    if (std::cos(p - sway) < 0.0f) p += 3.14159265f;
-    *phase = p;
+    *phase = PhaseFromReadout(readout_.row(0).dot(x), readout_.row(1).dot(x),
+                              readout_.row(2).dot(x), readout_.row(3).dot(x));
   } else {
     *phase = std::fmod(*phase + phase_step_, 6.283185307179586);
   }
@@ -156,7 +154,7 @@ void BatchSynthesizer::StepModels(bool advance) {
     f.height = height_ + sway_cur_(1, i);
     f.phase = phase_[i];
     f.speed = speed_;
-    f.turn_rate = speed_ * path_.Curvature(arc_[i], 0.5 * speed_);
+    if (options_.turn_input) f.turn_rate = speed_ * path_.Curvature(arc_[i], 0.5 * speed_);
     SubsystemInput(options_, SubsystemKind::kSp, f, no_neck, u_[0]);
     sp_.U.col(i) = u_[0].cast<float>();
   }

@@ -409,7 +409,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
       f.phase = kTwoPi * (k + preroll) / std::max(spp, 1);
     f.speed = w.speed;
     // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
-    f.turn_rate = w.speed * arc.Curvature(options.start_arc + key.arc, 0.5 * w.speed);
+    if (mo.turn_input)
+      f.turn_rate = w.speed * arc.Curvature(options.start_arc + key.arc, 0.5 * w.speed);
     SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, sp.u);
     sp.Run();
     f.rotation = sp.y.head<3>();

@@ -50,11 +50,8 @@ bool OscillatorPhase(const Subsystem& oscillator, const Eigen::Ref<const Eigen::
                      double* phase) {
   const Eigen::MatrixXd& r = oscillator.phase_readout;
   if (r.rows() != 4 || r.cols() != x.size() || x.size() == 0) return false;
-  // As GaitPhase on the pelvis: half the phase of the bob (two cycles per stride), in the half
-  // where the lateral sway is to the left (phase 0: bob peak, pelvis furthest left).
-  const double sway = std::atan2(r.row(1).dot(x), r.row(0).dot(x));
-  double p = 0.5 * std::atan2(r.row(3).dot(x), r.row(2).dot(x));
-  if (std::cos(p - sway) < 0.0) p += 3.14159265358979323846;
+  const double p =
+      PhaseFromReadout(r.row(0).dot(x), r.row(1).dot(x), r.row(2).dot(x), r.row(3).dot(x));
   *phase = p;
   return std::isfinite(p);
 }

@@ -60,8 +60,8 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
     head.y = e.y.topRows(h);
     mo.heads.push_back(std::move(head));
   }
-  // The recurrence runs per experiment on the totals: it needs the diagonals filled in order.
-  // (Done above by subtracting each experiment's end terms; now accumulate along diagonals.)
+  // Each diagonal cell so far holds minus its experiments' end terms; adding the cell one lag
+  // back along the diagonal (already complete, in this order) completes it.
   for (int k = 0; k < lags; ++k) {
     for (int l = 0; l < lags; ++l) mo.ruu[at(k, l)] += mo.ruu[at(k - 1, l - 1)];
   }

@@ -62,18 +62,14 @@ Selection Score(const std::vector<Clip>& clips, const std::vector<Candidate>& ca
 }  // namespace
 
 Evaluation LeaveOneSubjectOut(const std::vector<Clip>& clips, const FitOptions& opts) {
-  const std::set<std::string> subjects = SubjectsOf(clips);
-  if (subjects.size() < 2)
+  if (SubjectsOf(clips).size() < 2)
     throw std::invalid_argument("leave-one-subject-out needs clips of at least two subjects");
-  FitOptions fold_opts = opts;
-  fold_opts.held_out = false;
-  fold_opts.progress = nullptr;
+  // FitWalkModel's own folds (the clips prepared once); the full model it also fits is not used.
+  FitOptions o = opts;
+  o.held_out = true;
+  o.progress = nullptr;
   Evaluation eval;
-  for (const std::string& subject : subjects) {
-    const WalkModel fold = FitWalkModel(Without(clips, subject, false), fold_opts, nullptr);
-    const TrainingData test = PrepareClips(Without(clips, subject, true), opts.model);
-    eval.Add(Evaluate(fold, test.clips, test.fs).clips);
-  }
+  FitWalkModel(clips, o, &eval);
   return eval;
 }
 

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -108,6 +109,16 @@ struct WalkModel {
 // phase readout (older model files) or x has the wrong size.
 bool OscillatorPhase(const Subsystem& oscillator, const Eigen::Ref<const Eigen::VectorXd>& x,
                      double* phase);
+
+// The phase from the four readout projections of a state (the rows of phase_readout times x):
+// half the bob's phase, in the half where the lateral sway is to the left (phase 0: bob peak,
+// pelvis furthest left), as GaitPhase reads it off the pelvis. Shared by both synthesizers.
+inline double PhaseFromReadout(double sway_re, double sway_im, double bob_re, double bob_im) {
+  const double sway = std::atan2(sway_im, sway_re);
+  double p = 0.5 * std::atan2(bob_im, bob_re);
+  if (std::cos(p - sway) < 0.0) p += 3.14159265358979323846;
+  return p;
+}
 
 // Names of the subsystems in cascade order.
 const std::vector<std::string>& SubsystemNames();
