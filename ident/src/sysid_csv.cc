@@ -32,6 +32,12 @@ bool ReadExperimentCsv(const std::string& path, Experiment* out,
                        std::vector<std::string>* output_names, std::string* error) {
   std::string text;
   if (!ReadFile(path, &text, error)) return false;
+  return ParseExperimentCsv(text, path, out, input_names, output_names, error);
+}
+
+bool ParseExperimentCsv(const std::string& text, const std::string& path, Experiment* out,
+                        std::vector<std::string>* input_names,
+                        std::vector<std::string>* output_names, std::string* error) {
   std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line)) {

@@ -1,5 +1,6 @@
 #include "stride/ident/training_pack.h"
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -105,6 +106,12 @@ class Reader {
 
 Eigen::MatrixXd Col(const Eigen::VectorXd& v) { return v; }
 
+bool AllFinite(const std::vector<double>& v) {
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
 }  // namespace
 
 bool SaveTrainingPack(const TrainingData& data, const std::string& filename, std::string* error) {
@@ -138,6 +145,11 @@ bool SaveTrainingPack(const TrainingData& data, const std::string& filename, std
 bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::string* error) {
   std::string bytes;
   if (!ReadFile(filename, &bytes, error)) return false;
+  return ParseTrainingPack(bytes, filename, data, error);
+}
+
+bool ParseTrainingPack(const std::string& bytes, const std::string& filename, TrainingData* data,
+                       std::string* error) {
   if (bytes.size() < 12 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
     *error = filename + ": not a Stride training pack (expected the bytes 'STRIDEPK' first)";
     return false;
@@ -157,7 +169,8 @@ bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::stri
   d.speed = rd.Vec();
   d.seconds = rd.Vec();
   const uint32_t n = rd.U32();
-  if (!rd.ok || n > 100000 || n != d.stride_hz.size()) {
+  if (!rd.ok || n > 100000 || n != d.stride_hz.size() || n != d.speed.size() ||
+      n != d.seconds.size()) {
     *error = filename + ": truncated or corrupt header (clip count)";
     return false;
   }
@@ -171,7 +184,8 @@ bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::stri
     c.sway = rd.Mat();
     const Eigen::MatrixXd height = rd.Mat(), phase = rd.Mat();
     const Eigen::MatrixXd path_speed = rd.Mat(), turn_rate = rd.Mat();
-    if (rd.ok && (height.cols() != 1 || phase.cols() != 1 || path_speed.cols() != 1 ||
+    if (!rd.ok) break;  // truncated: reported below (the matrices may be empty)
+    if ((height.cols() != 1 || phase.cols() != 1 || path_speed.cols() != 1 ||
                   turn_rate.cols() != 1)) {
       *error = filename + ": clip " + std::to_string(i) +
                ": height, phase, speed and turn rate must be columns";
@@ -189,15 +203,32 @@ bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::stri
     if (rd.ok && (c.joints.cols() != 3 * kNumJoints || c.velocity.rows() != t ||
                   c.velocity.cols() != 3 || c.sway.rows() != t || c.height.rows() != t ||
                   c.phase.rows() != t || c.path_speed.rows() != t || c.turn_rate.rows() != t ||
-                  static_cast<Eigen::Index>(c.positions.size()) != t ||
-                  c.score_joints.rows() != static_cast<Eigen::Index>(c.score_frames.size()))) {
+                  static_cast<Eigen::Index>(c.positions.size()) != t || t < 2 ||
+                  c.sway.cols() != 3 || c.score_samples.size() != c.score_frames.size() ||
+                  c.score_joints.rows() != static_cast<Eigen::Index>(c.score_frames.size()) ||
+                  c.score_joints.cols() != 3 * kNumJoints ||
+                  c.score_sway.rows() != c.score_joints.rows() || c.score_sway.cols() != 3)) {
       *error = filename + ": clip " + std::to_string(i) + " (" + c.name + "): inconsistent sizes";
+      return false;
+    }
+    if (rd.ok && !(AllFinite(c.positions) && c.joints.allFinite() && c.velocity.allFinite() &&
+                   c.sway.allFinite() && c.height.allFinite() && c.phase.allFinite() &&
+                   c.path_speed.allFinite() && c.turn_rate.allFinite() &&
+                   AllFinite(c.score_frames) && AllFinite(c.score_samples) &&
+                   c.score_joints.allFinite() && c.score_sway.allFinite())) {
+      *error = filename + ": clip " + std::to_string(i) + " (" + c.name +
+               "): expected finite numbers, found NaN or infinity";
       return false;
     }
     d.clips.push_back(std::move(c));
   }
   if (!rd.ok || !rd.AtEnd()) {
     *error = filename + ": truncated or corrupt (the data ends before, or runs past, its clips)";
+    return false;
+  }
+  if (!(std::isfinite(d.fs) && d.fs > 0.0) || !AllFinite(d.stride_hz) || !AllFinite(d.speed) ||
+      !AllFinite(d.seconds)) {
+    *error = filename + ": expected a positive frame rate and finite clip figures in the header";
     return false;
   }
   *data = std::move(d);

@@ -1,21 +1,12 @@
-// libFuzzer target for the BVH reader and the joint mapping.
+// libFuzzer target for the bvh reader; the promises it checks are in fuzz_checks.h.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
-#include "stride/ident/bvh_import.h"
-#include "stride/ident/clip.h"
+#include "fuzz/fuzz_checks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string text(reinterpret_cast<const char*>(data), size);
-  stride::RawBvh bvh;
-  std::string err;
-  if (stride::ParseBvh(text, "fuzz.bvh", &bvh, &err)) {
-    if (!bvh.Validate()) __builtin_trap();
-    stride::Clip clip;
-    stride::ClipFromBvh(bvh, stride::JointMap::Cmu(), 0.056444, "fuzz.bvh", &clip, &err);
-  } else if (err.empty()) {
+  if (!stride::fuzz::CheckBvh(std::string(reinterpret_cast<const char*>(data), size)))
     __builtin_trap();
-  }
   return 0;
 }

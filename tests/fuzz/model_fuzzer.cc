@@ -1,19 +1,12 @@
-// libFuzzer target for the model-file loader.
+// libFuzzer target for the model reader; the promises it checks are in fuzz_checks.h.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
-#include "stride/engine/model_file.h"
+#include "fuzz/fuzz_checks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string text(reinterpret_cast<const char*>(data), size);
-  stride::WalkModel model;
-  std::string err;
-  if (stride::WalkModelFromJson(text, "fuzz.json", &model, &err)) {
-    std::string why;
-    if (!stride::ValidateWalkModel(model, &why)) __builtin_trap();
-  } else if (err.empty()) {
+  if (!stride::fuzz::CheckModel(std::string(reinterpret_cast<const char*>(data), size)))
     __builtin_trap();
-  }
   return 0;
 }

@@ -16,6 +16,10 @@ namespace stride {
 bool ReadExperimentCsv(const std::string& path, Experiment* out,
                        std::vector<std::string>* input_names,
                        std::vector<std::string>* output_names, std::string* error);
+// The same from text already read; `path` names it in errors.
+bool ParseExperimentCsv(const std::string& text, const std::string& path, Experiment* out,
+                        std::vector<std::string>* input_names,
+                        std::vector<std::string>* output_names, std::string* error);
 
 struct SysidResult {
   StateSpaceModel model;

@@ -18,6 +18,9 @@ inline constexpr int kTrainingPackVersion = 2;  // 2: speed and turn rate, doubl
 bool SaveTrainingPack(const TrainingData& data, const std::string& filename, std::string* error);
 // Reads a pack; on error names the file and what was expected, and leaves `data` untouched.
 bool LoadTrainingPack(const std::string& filename, TrainingData* data, std::string* error);
+// The same from bytes already read; `filename` names them in errors. Every number must be finite.
+bool ParseTrainingPack(const std::string& bytes, const std::string& filename, TrainingData* data,
+                       std::string* error);
 
 }  // namespace stride
 

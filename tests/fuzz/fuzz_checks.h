@@ -1,0 +1,110 @@
+// What every reader promises for any input, checked by the libFuzzer targets (tests/fuzz/*_fuzzer.cc)
+// and, on the seed corpora and every past finding (tests/fuzz/regressions/), by fuzz_regression_test:
+// the input gives an object or an error naming the file, never an exception or a crash, and what is
+// accepted is consistent. Each returns false when a promise is broken.
+#ifndef STRIDE_TESTS_FUZZ_FUZZ_CHECKS_H_
+#define STRIDE_TESTS_FUZZ_FUZZ_CHECKS_H_
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "stride/engine/bezier_path.h"
+#include "stride/engine/model_file.h"
+#include "stride/ident/bvh_import.h"
+#include "stride/ident/clip.h"
+#include "stride/ident/sysid_csv.h"
+#include "stride/ident/training_pack.h"
+#include "stride/ident/walk_fit.h"
+
+namespace stride::fuzz {
+
+inline bool NamesFile(const std::string& err, const std::string& file) {
+  return err.rfind(file, 0) == 0;
+}
+
+// BVH: parse, then map onto Stride's joints as `stride fit` does.
+inline bool CheckBvh(const std::string& text) {
+  RawBvh bvh;
+  std::string err;
+  if (!ParseBvh(text, "fuzz.bvh", &bvh, &err)) return NamesFile(err, "fuzz.bvh");
+  if (!bvh.Validate()) return false;
+  Clip clip;
+  err.clear();
+  if (!ClipFromBvh(bvh, JointMap::Cmu(), 0.056444, "fuzz.bvh", &clip, &err))
+    return NamesFile(err, "fuzz.bvh");
+  return true;
+}
+
+// Model file: a model it accepts passes its own validation.
+inline bool CheckModel(const std::string& text) {
+  WalkModel model;
+  std::string err;
+  if (!WalkModelFromJson(text, "fuzz.json", &model, &err)) return NamesFile(err, "fuzz.json");
+  std::string why;
+  return ValidateWalkModel(model, &why);
+}
+
+// Path file: a path it accepts builds, samples and follows without a non-finite number.
+inline bool CheckPath(const std::string& text) {
+  BezierPath path;
+  std::string err;
+  if (!ParsePath(text, "fuzz.json", &path, &err)) return NamesFile(err, "fuzz.json");
+  ArcLengthPath arc;
+  if (!arc.Build(path, &err)) return !err.empty();  // parsed, but not walkable: an error, fine
+  FollowedPath followed;
+  followed.Build(arc, 0.3);
+  for (double s : {0.0, 0.5 * arc.length(), arc.length(), 2.5 * arc.length()}) {
+    const PathSample p = followed.Sample(s);
+    if (!std::isfinite(p.heading) || !p.position.allFinite()) return false;
+  }
+  return true;
+}
+
+// Training pack: consistent sizes and finite numbers; re-identifying SP from it (what the viewer's
+// order sliders do) works or reports bad sizes as documented.
+inline bool CheckPack(const std::string& bytes) {
+  TrainingData pack;
+  std::string err;
+  if (!ParseTrainingPack(bytes, "fuzz.pack", &pack, &err))
+    return NamesFile(err, "fuzz.pack") && pack.clips.empty();
+  if (pack.clips.size() != pack.stride_hz.size() || !(pack.fs > 0.0)) return false;
+  int samples = 0;
+  for (const SampledClip& c : pack.clips) {
+    if (c.joints.cols() != 3 * kNumJoints || c.phase.size() != c.joints.rows()) return false;
+    samples += c.samples();
+  }
+  if (samples > 4000) return true;  // keep each run short
+  try {
+    SubsystemIdent ident = PrepareSubsystem(pack, ModelOptions{}, "sp", 4);
+    IdentifyOrder(&ident, ModelOptions{}, 2);
+  } catch (const std::invalid_argument&) {
+    // documented: too few samples for the factorisation, or an order out of range
+  }
+  return true;
+}
+
+// `stride sysid` CSV: an experiment it accepts has finite numbers and matching rows, and identifies.
+inline bool CheckCsv(const std::string& text) {
+  Experiment e;
+  std::vector<std::string> in, out;
+  std::string err;
+  if (!ParseExperimentCsv(text, "fuzz.csv", &e, &in, &out, &err)) return NamesFile(err, "fuzz.csv");
+  if (e.y.rows() == 0 || e.y.cols() != static_cast<Eigen::Index>(out.size()) ||
+      e.u.cols() != static_cast<Eigen::Index>(in.size()) || e.u.rows() != e.y.rows() ||
+      !e.u.allFinite() || !e.y.allFinite())
+    return false;
+  if (e.y.rows() > 400 || e.y.cols() + e.u.cols() > 8) return true;
+  try {
+    const SysidResult r = Sysid({e}, 1, 2, true);
+    if (r.model.A.rows() != 1) return false;
+  } catch (const std::invalid_argument&) {
+    // documented: too few samples for the Hankel matrices
+  }
+  return true;
+}
+
+}  // namespace stride::fuzz
+
+#endif  // STRIDE_TESTS_FUZZ_FUZZ_CHECKS_H_
