@@ -1,7 +1,9 @@
 #include "stride/engine/batch_synthesizer.h"
 
+#include <cassert>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "stride/engine/synthesizer.h"
 
@@ -45,17 +47,30 @@ void BatchSynthesizer::InitBlock(const Subsystem& s, Block* b, bool oscillator) 
   } else if (s.state_mean.size() == n) {
     x0 = s.state_mean;
   }
-  for (int i = 0; i < count_; ++i) b->X.col(i) = x0.cast<float>();
+  b->x0 = x0.cast<float>();
+  for (int i = 0; i < count_; ++i) b->X.col(i) = b->x0;
 }
 
 void BatchSynthesizer::Run(Block* b) {
+  assert(b->X.rows() == b->A.rows() && b->U.rows() == b->B.cols() && "block not initialised");
   // Inputs are written absolute; the models run on deviations.
   if (b->U.rows() > 0) b->U.colwise() -= b->u_mean;
   b->Y.noalias() = b->C * b->X;
   if (b->U.rows() > 0) b->Y.noalias() += b->D * b->U;
-  b->Y.colwise() += b->y_mean;
   b->Xn.noalias() = b->A * b->X;
   if (b->U.rows() > 0) b->Xn.noalias() += b->B * b->U;
+  // A character whose state or output is not finite or has blown up is reset to the reference
+  // state and given the mean output, as the synthesizer does (NaN fails every comparison).
+  constexpr float kBlownUp = 100.0f, kFloatMax = std::numeric_limits<float>::max();
+  for (Eigen::Index i = 0; i < b->Y.cols(); ++i) {
+    if (!(b->Y.col(i).array().abs() <= kBlownUp).all() ||
+        !(b->Xn.col(i).array().abs() <= kFloatMax).all()) {
+      b->Xn.col(i) = b->x0;
+      b->Y.col(i).setZero();
+      ++b->resets;
+    }
+  }
+  b->Y.colwise() += b->y_mean;
   b->X.swap(b->Xn);
 }
 
@@ -136,6 +151,13 @@ void BatchSynthesizer::PhaseOf(int i, double* phase) const {
 
 void BatchSynthesizer::Step() { StepModels(true); }
 
+long BatchSynthesizer::model_resets() const {
+  long n = 0;
+  for (const Block* b : {&sp_, &legs_[0], &legs_[1], &spine_, &arms_[0], &arms_[1], &osc_})
+    n += b->resets;
+  return n;
+}
+
 void BatchSynthesizer::StepModels(bool advance) {
   // Gait phase of the next step, then the oscillator one step ahead: sway at k+1 for the central
   // difference of the velocity.
@@ -155,21 +177,26 @@ void BatchSynthesizer::StepModels(bool advance) {
     f.phase = phase_[i];
     f.speed = speed_;
     if (options_.turn_input) f.turn_rate = speed_ * path_.Curvature(arc_[i], 0.5 * speed_);
-    SubsystemInput(options_, SubsystemKind::kSp, f, no_neck, u_[0]);
+    [[maybe_unused]] const bool ok = SubsystemInput(options_, SubsystemKind::kSp, f, no_neck, u_[0]);
+    assert(ok && "SP's input size is not the layout of its model options");
     sp_.U.col(i) = u_[0].cast<float>();
   }
   Run(&sp_);
   // Legs and spine: SP's pelvis rotation with the same path inputs.
   for (int i = 0; i < count_; ++i) {
     features_[i].rotation = sp_.Y.col(i).cast<double>();
-    SubsystemInput(options_, SubsystemKind::kPelvisDriven, features_[i], no_neck, u_[1]);
+    [[maybe_unused]] const bool ok =
+        SubsystemInput(options_, SubsystemKind::kPelvisDriven, features_[i], no_neck, u_[1]);
+    assert(ok && "a pelvis-driven input size is not the layout of the model options");
     for (Block* b : {&legs_[0], &legs_[1], &spine_}) b->U.col(i) = u_[1].cast<float>();
   }
   for (Block* b : {&legs_[0], &legs_[1], &spine_}) Run(b);
   // Arms: the spine's Neck.
   for (int i = 0; i < count_; ++i) {
     const Eigen::Vector3d neck = spine_.Y.col(i).segment<3>(neck_row_).cast<double>();
-    SubsystemInput(options_, SubsystemKind::kNeckDriven, features_[i], neck, u_[2]);
+    [[maybe_unused]] const bool ok =
+        SubsystemInput(options_, SubsystemKind::kNeckDriven, features_[i], neck, u_[2]);
+    assert(ok && "an arm's input size is not the layout of the model options");
     for (Block& b : arms_) b.U.col(i) = u_[2].cast<float>();
   }
   for (Block& b : arms_) Run(&b);

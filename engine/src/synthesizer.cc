@@ -1,6 +1,7 @@
 #include "stride/engine/synthesizer.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 #include "stride/engine/exp_map.h"
@@ -36,7 +37,8 @@ double Ramp(double t, double tb) { return tb <= 0.0 ? (t >= 0.0 ? 1.0 : 0.0) : S
 struct Runner {
   const Subsystem* sub = nullptr;
   SimState state;
-  Eigen::VectorXd u, y;
+  Eigen::VectorXd u, y, x_reference;
+  int resets = 0;  // steps whose state or output was not finite or had blown up
   void Init(const Subsystem& s, bool oscillator) {
     sub = &s;
     state.Reset(s.model);
@@ -45,15 +47,27 @@ struct Runner {
     } else if (s.state_mean.size() == s.order()) {
       state.x = s.state_mean;
     }
+    x_reference = state.x;
     u.setZero(s.model.inputs());
     y.setZero(s.model.outputs());
   }
-  // Steps with the absolute input `u` already written; y becomes absolute.
+  // Steps with the absolute input `u` already written; y becomes absolute. A step that leaves
+  // the finite numbers, or whose output strays absurdly far from the mean (an unstable model, a
+  // NaN input), resets the state to its reference and gives the mean output, and is counted.
   void Run() {
+    assert(sub != nullptr && "Runner::Run before Init");
+    assert(u.size() == sub->model.inputs() && "input size is not the model's");
     if (u.size() > 0) u -= sub->input_mean;
-    Step(sub->model, &state, u, y);
+    const bool finite = Step(sub->model, &state, u, y);
+    if (!finite || !y.allFinite() || y.cwiseAbs().maxCoeff() > kBlownUp) {
+      state.x = x_reference;
+      y.setZero();
+      ++resets;
+    }
     y += sub->output_mean;
   }
+  // An output this far from the mean (radians, or metres for the oscillator) is a blow-up.
+  static constexpr double kBlownUp = 100.0;
 };
 
 // Marks contacts of one foot on the keys and sets the plant of each contact interval.
@@ -411,17 +425,20 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
     if (mo.turn_input)
       f.turn_rate = w.speed * arc.Curvature(options.start_arc + key.arc, 0.5 * w.speed);
-    SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, sp.u);
+    [[maybe_unused]] bool ok = SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, sp.u);
+    assert(ok && "SP's input size is not the layout of its model options");
     sp.Run();
     f.rotation = sp.y.head<3>();
     Runner* driven[3] = {&legs[0], &legs[1], &spine_r};
     for (Runner* r : driven) {
-      SubsystemInput(mo, SubsystemKind::kPelvisDriven, f, no_neck, r->u);
+      ok = SubsystemInput(mo, SubsystemKind::kPelvisDriven, f, no_neck, r->u);
+      assert(ok && "a pelvis-driven input size is not the layout of the model options");
       r->Run();
     }
     const Eigen::Vector3d neck = spine_r.y.segment<3>(neck_row);
     for (Runner& r : arms) {
-      SubsystemInput(mo, SubsystemKind::kNeckDriven, f, neck, r.u);
+      ok = SubsystemInput(mo, SubsystemKind::kNeckDriven, f, neck, r.u);
+      assert(ok && "an arm's input size is not the layout of the model options");
       r.Run();
     }
     // Assemble the pose: chains' joint rotations, pelvis in the world, blended with standing.
@@ -447,6 +464,14 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     if (progress && (k % 4096) == 0) progress(0.8 * k / steps);
   }
   w.distance = distance(duration);
+  for (const Runner* r : {&sp, &legs[0], &legs[1], &spine_r, &arms[0], &arms[1], &osc}) {
+    if (r->resets == 0) continue;
+    w.model_resets += r->resets;
+    w.messages.push_back(r->sub->name + ": its state blew up or was not a number in " +
+                         std::to_string(r->resets) +
+                         " step(s) (an unstable model or a NaN input); reset to its reference "
+                         "state each time");
+  }
 
   // Ground: walking always has a foot down. Each key's root height is set so that the lowest of
   // the feet touches the floor: its toe at the toe's planted height, or its ankle (heel strike)

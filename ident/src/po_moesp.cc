@@ -1,5 +1,6 @@
 #include "stride/ident/po_moesp.h"
 
+#include <cassert>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
@@ -130,6 +131,7 @@ StateSpaceModel ModelFromFactorisation(const MoespFactorisation& f, int n, bool 
                                 "] for alpha = " + std::to_string(f.alpha));
   }
   const int p = f.p, m = f.m, alpha = f.alpha, ap = alpha * p;
+  assert(f.U.rows() == ap && f.singular_values.size() >= n && "factorisation of other sizes");
   // Extended observability matrix from the n dominant singular directions.
   const Eigen::MatrixXd gamma =
       f.U.leftCols(n) * f.singular_values.head(n).cwiseMax(1e-300).cwiseSqrt().asDiagonal();

@@ -1,5 +1,6 @@
 #include "stride/ident/signals.h"
 
+#include <cassert>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -112,6 +113,7 @@ Eigen::MatrixXd LowPass(const Eigen::Ref<const Eigen::MatrixXd>& x, double fs, d
 
 Eigen::MatrixXd InterpolateRows(const Eigen::Ref<const Eigen::MatrixXd>& x,
                                 const std::vector<double>& positions) {
+  assert((x.rows() > 0 || positions.empty()) && "interpolating rows of an empty signal");
   Eigen::MatrixXd y(positions.size(), x.cols());
   const double last = static_cast<double>(x.rows() - 1);
   for (size_t r = 0; r < positions.size(); ++r) {
@@ -302,6 +304,9 @@ SampledClip SampleClip(const ClipSignals& s, const ModelOptions& options) {
 }
 
 void PelvisFeaturesAt(const SampledClip& c, int k, PelvisFeatures* f) {
+  assert(k >= 0 && k < c.samples() && "sample index outside the clip");
+  assert(c.velocity.rows() == c.samples() && c.height.size() == c.samples() &&
+         c.phase.size() == c.samples() && "clip signals of different lengths");
   f->rotation = c.joints.block<1, 3>(k, 0).transpose();
   f->velocity = c.velocity.row(k).transpose();
   f->height = c.height[k];
@@ -332,7 +337,8 @@ void SubsystemData(const SampledClip& c, const ModelOptions& options, SubsystemK
     const Eigen::Vector3d nk =
         neck != nullptr ? Eigen::Vector3d(neck->row(k).transpose())
                         : Eigen::Vector3d(c.joints.block<1, 3>(k, 3 * kNeckJoint).transpose());
-    SubsystemInput(options, kind, f, nk, row);
+    [[maybe_unused]] const bool ok = SubsystemInput(options, kind, f, nk, row);
+    assert(ok && "input row size is not the layout of the model options");
     u->row(k) = row.transpose();
   }
 }

@@ -66,5 +66,23 @@ TEST(BatchSynthesizer, MatchesTheSynthesizerCharacterForCharacter) {
   EXPECT_FALSE(batch.Init(model, circle, 0, 1.3, &err));
 }
 
+TEST(BatchSynthesizer, ABlowUpIsResetPerCharacterAndCounted) {
+  WalkModel broken = testing::DefaultModel();
+  broken.Find("left_leg")->model.A *= 3.0;
+  BezierPath circle;
+  ASSERT_TRUE(PathPreset("circle", &circle));
+  BatchSynthesizer batch;
+  std::string err;
+  ASSERT_TRUE(batch.Init(broken, circle, 16, 1.3, &err)) << err;
+  for (int k = 0; k < 100; ++k) batch.Step();
+  EXPECT_GT(batch.model_resets(), 0);
+  for (int i = 0; i < batch.count(); ++i)
+    for (int j = 0; j < kNumJoints; ++j) ASSERT_TRUE(batch.JointPosition(i, j).allFinite());
+  BatchSynthesizer healthy;
+  ASSERT_TRUE(healthy.Init(testing::DefaultModel(), circle, 16, 1.3, &err)) << err;
+  for (int k = 0; k < 100; ++k) healthy.Step();
+  EXPECT_EQ(healthy.model_resets(), 0);
+}
+
 }  // namespace
 }  // namespace stride

@@ -121,6 +121,39 @@ TEST(Synthesizer, RejectsBadInputWithAMessage) {
   EXPECT_TRUE(Finite(q));
 }
 
+// An unstable model (a leg's A scaled past the unit circle) and a NaN input (an arm whose input
+// mean is NaN): every step that blows up is reset to the reference state and counted, the walk
+// stays finite, and its messages name the subsystem.
+TEST(Synthesizer, ABlowUpIsResetCountedAndReported) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  Walk healthy, w;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, SynthOptions(), &healthy, &err)) << err;
+  EXPECT_EQ(healthy.model_resets, 0);
+  WalkModel broken = Model();
+  broken.Find("left_leg")->model.A *= 3.0;
+  broken.Find("right_arm")->input_mean(0) = std::numeric_limits<double>::quiet_NaN();
+  ASSERT_TRUE(SynthesizeWalk(broken, p, SynthOptions(), &w, &err)) << err;
+  EXPECT_GT(w.model_resets, w.steps()) << "the NaN arm resets at every step, the leg now and then";
+  int named = 0;
+  for (const std::string& m : w.messages) {
+    if (m.find("left_leg") != std::string::npos || m.find("right_arm") != std::string::npos) {
+      EXPECT_NE(m.find("reset"), std::string::npos) << m;
+      ++named;
+    }
+  }
+  EXPECT_EQ(named, 2);
+  for (const WalkKey& k : w.keys) ASSERT_TRUE(Finite(k.pose)) << "t = " << k.time;
+  // The untouched chains walk as before (spine: same inputs, same model).
+  const int spine_joint = Model().Find("spine")->joints[0];
+  for (int k = 0; k < w.steps(); k += 7) {
+    EXPECT_LT(healthy.keys[k].pose.local[spine_joint].angularDistance(
+                  w.keys[k].pose.local[spine_joint]),
+              1e-9);
+  }
+}
+
 TEST(Synthesizer, DisplayRateSamplesAreSmooth) {
   const Walk w = Synth("s-curve", 1.3, 0.0);
   Pose a, b;

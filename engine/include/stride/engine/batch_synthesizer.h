@@ -29,6 +29,9 @@ class BatchSynthesizer {
   void Step();
   int count() const { return count_; }
   double step_seconds() const { return dt_; }
+  // Character-steps whose subsystem state or output was not finite or had blown up, each reset
+  // to the subsystem's reference state (counted per subsystem, since Init).
+  long model_resets() const;
   // Skinning matrices of character i after the last Step (column-major 4x4, 23 per character).
   const Eigen::Matrix4f* SkinningMatrices(int i) const { return &skin_[i * kNumJoints]; }
   // World position of joint j of character i.
@@ -39,6 +42,8 @@ class BatchSynthesizer {
     Eigen::MatrixXf A, B, C, D;
     Eigen::VectorXf u_mean, y_mean;
     Eigen::MatrixXf X, Xn, U, Y;  // states, inputs, outputs: one column per character
+    Eigen::VectorXf x0;           // reference state
+    long resets = 0;
     std::vector<int> joints;
   };
   void InitBlock(const Subsystem& s, Block* b, bool oscillator);

@@ -59,6 +59,9 @@ struct Walk {
   double toe_floor = 0.03;    // toe joint height when planted, metres (ground at y = 0)
   bool foot_lock = true;
   std::vector<std::string> messages;  // e.g. "speed clamped to ..."
+  // Model steps whose state or output was not finite or had blown up, each reset to the
+  // subsystem's reference state (all subsystems; each is also named in `messages`).
+  int model_resets = 0;
   int steps() const { return static_cast<int>(keys.size()); }
   // The pose at time t (clamped to [0, duration]): slerp between the bracketing keys, then foot
   // locking and ground clamping if foot_lock. Never allocates.
