@@ -6,6 +6,7 @@ add_library(engine STATIC
   src/walk_model.cc
   src/model_file.cc
   src/atomic_file.cc
+  src/message_text.cc
   src/gait_inputs.cc
   src/bezier_path.cc
   src/synthesizer.cc

@@ -33,6 +33,15 @@ if(STRIDE_BUILD_SLICOT_CHECK)
   stride_test(slicot_test ident/slicot_test.cc ${SLICOT_LIB} ${LAPACK_LIBRARIES} gfortran)
 endif()
 
+# The README's bad-input table, row by row (the viewer's rows when the viewer is built).
+if(STRIDE_BUILD_VIEWER)
+  set(STRIDE_VIEWER_FOR_TESTS $<TARGET_FILE:stride-viewer>)
+else()
+  set(STRIDE_VIEWER_FOR_TESTS -)
+endif()
+add_test(NAME bad_inputs_test COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs_test.py
+         $<TARGET_FILE:stride> ${STRIDE_VIEWER_FOR_TESTS} ${PROJECT_SOURCE_DIR})
+
 add_test(NAME cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stride> ${PROJECT_SOURCE_DIR})
 
 # Benchmarks (figures, not tests): build/tests/bench_ident

@@ -65,7 +65,7 @@ refuse "bad column" "bad_col.csv:1: column 2 'z1'" "$stride" sysid --order 1 --a
 printf 'u1,y1\n1,2\n3\n' > "$tmp/short.csv"
 refuse "short row" "short.csv:3: expected 2 values" "$stride" sysid --order 1 --alpha 2 "$tmp/short.csv"
 printf 'u1,y1\n1,abc\n' > "$tmp/nan.csv"
-refuse "non-number" "nan.csv:2: column y1" "$stride" sysid --order 1 --alpha 2 "$tmp/nan.csv"
+refuse "non-number" "nan.csv:2: column 'y1'" "$stride" sysid --order 1 --alpha 2 "$tmp/nan.csv"
 refuse "order too high" "outside" "$stride" sysid --order 50 --alpha 6 "$tmp/exp0.csv"
 refuse "missing args" "required" "$stride" sysid "$tmp/exp0.csv"
 refuse "unknown command" "unknown command" "$stride" frobnicate

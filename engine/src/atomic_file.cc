@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -15,7 +16,16 @@ bool WriteFileAtomic(const std::string& path, const std::string& bytes, std::str
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {
-    if (error) *error = path + ": cannot create temporary file: " + std::strerror(errno);
+    const int err = errno;
+    if (error) {
+      const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+      std::error_code ec;
+      if (!dir.empty() && !std::filesystem::is_directory(dir, ec)) {
+        *error = path + ": cannot write: the folder '" + dir.string() + "' does not exist";
+      } else {
+        *error = path + ": cannot write: " + std::strerror(err);
+      }
+    }
     return false;
   }
   const bool wrote = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "stride/engine/atomic_file.h"
+#include "json_error.h"
 
 namespace stride {
 
@@ -19,12 +20,6 @@ Eigen::Vector2d Bezier(const Eigen::Vector2d p[4], double t) {
 }
 
 bool Finite(const Eigen::Vector2d& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
-
-// Line (1-based) of a byte offset in text.
-int LineOf(const std::string& text, size_t offset) {
-  offset = std::min(offset, text.size());
-  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + offset, '\n'));
-}
 
 bool ReadPoint(const json& j, const std::string& where, Eigen::Vector2d* v, std::string* why) {
   if (!j.is_array() || j.size() != 2 || !j[0].is_number() || !j[1].is_number()) {
@@ -315,18 +310,8 @@ bool ParsePath(const std::string& text, const std::string& source, BezierPath* p
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    *error = source + ":" + std::to_string(LineOf(text, e.byte > 0 ? e.byte - 1 : 0)) +
-             ": not valid JSON (" + e.what() + ")";
-    return false;
   } catch (const json::exception& e) {
-    // A number too large for a double ("1e400"): name the line of the number the message quotes.
-    const std::string what = e.what();
-    const size_t q0 = what.find('\''), q1 = what.rfind('\'');
-    size_t at = std::string::npos;
-    if (q0 != std::string::npos && q1 > q0) at = text.find(what.substr(q0 + 1, q1 - q0 - 1));
-    *error = source + (at != std::string::npos ? ":" + std::to_string(LineOf(text, at)) : "") +
-             ": expected numbers a double can hold (" + what + ")";
+    *error = internal::JsonError(source, text, e);
     return false;
   }
   auto fail = [&](const std::string& what) {

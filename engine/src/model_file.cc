@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "stride/engine/atomic_file.h"
+#include "json_error.h"
 
 namespace stride {
 
@@ -112,12 +113,6 @@ SubsystemKind KindFromName(const std::string& s, const std::string& where) {
   throw SchemaError(where + ": unknown kind '" + s + "'");
 }
 
-// Line number (1-based) of a byte offset in text.
-size_t LineOf(const std::string& text, size_t byte) {
-  byte = std::min(byte, text.size());
-  return 1 + static_cast<size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
-}
-
 }  // namespace
 
 std::string WalkModelToJson(const WalkModel& m) {
@@ -189,15 +184,8 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    if (error) {
-      *error = source + ":" + std::to_string(LineOf(text, e.byte)) + ": not valid JSON (" +
-               e.what() + ")";
-    }
-    return false;
   } catch (const json::exception& e) {
-    // Out-of-range numbers (e.g. 1e400) throw out_of_range, not parse_error (found by fuzzing).
-    if (error) *error = source + ": not valid JSON (" + e.what() + ")";
+    if (error) *error = internal::JsonError(source, text, e);
     return false;
   }
   WalkModel m;

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/engine/message_text.h"
 
 namespace stride {
 
@@ -104,7 +105,7 @@ class Parser {
   bool Run(RawBvh* out) {
     if (!Expect("HIERARCHY")) return false;
     const std::string_view root = lex_.Next();
-    if (root != "ROOT") return Fail("expected ROOT, found '" + std::string(root) + "'");
+    if (root != "ROOT") return Fail("expected ROOT, found " + Quoted(root));
     if (!ParseJoint(-1, out)) return false;
     if (!Expect("MOTION")) return false;
     return ParseMotion(out);
@@ -121,7 +122,7 @@ class Parser {
     const std::string_view t = lex_.Next();
     if (t != word) {
       return Fail("expected '" + std::string(word) + "', found " +
-                  (t.empty() ? std::string("end of file") : "'" + std::string(t) + "'"));
+                  (t.empty() ? std::string("end of file") : Quoted(t)));
     }
     return true;
   }
@@ -129,7 +130,7 @@ class Parser {
     for (int i = 0; i < 3; ++i) {
       const std::string_view t = lex_.Next();
       if (!ParseNumber(t, &(*v)[i])) {
-        return Fail("expected a finite number in OFFSET, found '" + std::string(t) + "'");
+        return Fail("expected a finite number in OFFSET, found " + Quoted(t));
       }
     }
     return true;
@@ -150,15 +151,14 @@ class Parser {
     const std::string_view count_token = lex_.Next();
     double count = 0.0;
     if (!ParseNumber(count_token, &count) || (count != 3.0 && count != 6.0)) {
-      return Fail("expected a channel count of 3 or 6, found '" + std::string(count_token) + "'");
+      return Fail("expected a channel count of 3 or 6, found " + Quoted(count_token));
     }
     int rotations = 0;
     for (int i = 0; i < static_cast<int>(count); ++i) {
       const std::string_view t = lex_.Next();
       BvhChannel c;
       if (!ChannelFromName(t, &c)) {
-        return Fail("expected a channel name (Xposition ... Zrotation), found '" + std::string(t) +
-                    "'");
+        return Fail("expected a channel name (Xposition ... Zrotation), found " + Quoted(t));
       }
       for (BvhChannel prev : joint.channels) {
         if (prev == c) return Fail("channel '" + std::string(t) + "' listed twice");
@@ -185,7 +185,7 @@ class Parser {
         out->joints[index].end_offset = end;
       } else {
         return Fail("expected JOINT, End Site or '}' in joint " + joint.name + ", found " +
-                    (t.empty() ? std::string("end of file") : "'" + std::string(t) + "'"));
+                    (t.empty() ? std::string("end of file") : Quoted(t)));
       }
     }
     --depth_;
@@ -197,12 +197,12 @@ class Parser {
     double frames = 0.0;
     const std::string_view ft = lex_.Next();
     if (!ParseNumber(ft, &frames) || frames < 1.0 || frames != std::floor(frames) || frames > 1e7) {
-      return Fail("expected a positive whole number of frames, found '" + std::string(ft) + "'");
+      return Fail("expected a positive whole number of frames, found " + Quoted(ft));
     }
     if (!Expect("Frame") || !Expect("Time:")) return false;
     const std::string_view tt = lex_.Next();
     if (!ParseNumber(tt, &out->frame_time) || out->frame_time <= 0.0) {
-      return Fail("expected a positive frame time in seconds, found '" + std::string(tt) + "'");
+      return Fail("expected a positive frame time in seconds, found " + Quoted(tt));
     }
     lex_.SkipLine();
     const int n = static_cast<int>(frames);
@@ -224,8 +224,8 @@ class Parser {
                       " values, found " + std::to_string(c));
         }
         if (!ParseNumber(t, &v)) {
-          return Fail("frame " + std::to_string(f) + ": expected a finite number, found '" +
-                      std::string(t) + "'");
+          return Fail("frame " + std::to_string(f) + ": expected a finite number, found " +
+                      Quoted(t));
         }
         values.push_back(v);
       }

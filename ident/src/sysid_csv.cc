@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/engine/message_text.h"
 #include "stride/ident/signal_scaling.h"
 
 namespace stride {
@@ -55,8 +56,8 @@ bool ParseExperimentCsv(const std::string& text, const std::string& path, Experi
       out_cols.push_back(static_cast<int>(c));
       out_names.push_back(header[c]);
     } else {
-      *error = path + ":1: column " + std::to_string(c + 1) + " '" + header[c] +
-               "': expected a name starting with u (input) or y (output)";
+      *error = path + ":1: column " + std::to_string(c + 1) + " " + Quoted(header[c]) +
+               ": expected a name starting with u (input) or y (output)";
       return false;
     }
   }
@@ -80,8 +81,8 @@ bool ParseExperimentCsv(const std::string& text, const std::string& path, Experi
       if (b != e && *b == '+') ++b;
       const auto r = std::from_chars(b, e, row[c]);
       if (cells[c].empty() || r.ec != std::errc() || r.ptr != e || !std::isfinite(row[c])) {
-        *error = path + ":" + std::to_string(n) + ": column " + header[c] +
-                 ": expected a finite number, found '" + cells[c] + "'";
+        *error = path + ":" + std::to_string(n) + ": column " + Quoted(header[c]) +
+                 ": expected a finite number, found " + Quoted(cells[c]);
         return false;
       }
     }

@@ -3,6 +3,8 @@
 #define STRIDE_IDENT_TOOLS_CLI_UTIL_H_
 
 #include <algorithm>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -77,21 +79,33 @@ inline std::string Num(double v, int prec = 1) {
   return s.str();
 }
 
+// A progress line on stderr, drawn only when stderr is a terminal (logs and pipes get no \r noise).
+// A message printed while the bar is drawn starts on a new line: call Break() first (the
+// destructor does it too).
 class ProgressBar {
  public:
-  explicit ProgressBar(bool on) : on_(on) {}
+  explicit ProgressBar(bool on) : on_(on && ::isatty(2)) {}
+  ~ProgressBar() { Break(); }
   void operator()(double f, const std::string& what) {
     if (!on_) return;
     const int width = 30, filled = static_cast<int>(std::round(f * width));
     std::fprintf(stderr, "\r[%s%s] %3d%% %-40.40s", std::string(filled, '#').c_str(),
                  std::string(width - filled, ' ').c_str(), static_cast<int>(std::round(100 * f)),
                  what.c_str());
-    if (f >= 1.0) std::fprintf(stderr, "\n");
+    open_ = f < 1.0;
+    if (!open_) std::fprintf(stderr, "\n");
     std::fflush(stderr);
+  }
+  // Ends a drawn, unfinished bar's line.
+  void Break() {
+    if (!open_) return;
+    std::fprintf(stderr, "\n");
+    open_ = false;
   }
 
  private:
   bool on_;
+  bool open_ = false;
 };
 
 }  // namespace stride_cli

@@ -328,6 +328,7 @@ int CmdFit(const std::vector<std::string>& args) {
   try {
     model = stride::FitWalkModel(loaded, opts, &held_out);
   } catch (const std::exception& e) {
+    bar.Break();
     return Fail(std::string("fit: ") + e.what());
   }
   if (!stride::SaveWalkModel(out, model, &error)) return Fail(error);
@@ -413,6 +414,7 @@ int CmdSelect(const std::vector<std::string>& args) {
         lc = stride::LearningCurve(loaded, candidates[k].options,
                                    [&bar](double f, const std::string& w) { bar(f, w); });
       } catch (const std::exception& e) {
+        bar.Break();
         return Fail(std::string("select: ") + e.what());
       }
       bar(1.0, "done");
@@ -442,6 +444,7 @@ int CmdSelect(const std::vector<std::string>& args) {
     sel = stride::SelectOptions(loaded, candidates, nested,
                                 [&bar](double f, const std::string& w) { bar(f, w); });
   } catch (const std::exception& e) {
+    bar.Break();
     return Fail(std::string("select: ") + e.what());
   }
   bar(1.0, "done");

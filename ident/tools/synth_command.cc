@@ -211,8 +211,11 @@ int CmdSynth(const std::vector<std::string>& args) {
       return Fail(error);
     }
     if (!stride::SynthesizeWalk(model, path, opts, &walk, &error,
-                                [&](double f) { bar(0.5 * f, "synthesizing"); }))
+                                [&](double f) { bar(0.5 * f, "synthesizing"); })) {
+      bar.Break();
       return Fail(path_arg + ": " + error);
+    }
+    bar.Break();
     for (const std::string& m : walk.messages) std::cerr << "stride: " << m << "\n";
     if (!stride::SampleWalk(walk, fps, in_place, &clip, &error)) return Fail(error);
     clip.generator = "Stride " STRIDE_VERSION;
@@ -227,7 +230,7 @@ int CmdSynth(const std::vector<std::string>& args) {
     ok = stride::ExportGltf(clip, mesh, out, &error);
   }
   if (!ok) {
-    if (!quiet) std::cerr << "\n";
+    bar.Break();
     return Fail("export failed: " + error);
   }
   bar(1.0, "written");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -62,6 +63,7 @@ std::string ValidUtf8(const std::string& s) {
 
 void App::Message(const std::string& raw) {
   const std::string m = ValidUtf8(raw);
+  if (echo_messages) std::fprintf(stderr, "stride-viewer: %s\n", m.c_str());
   status = m;
   log.push_back(m);
   if (log.size() > 200) log.erase(log.begin());
@@ -103,6 +105,8 @@ bool App::LoadModel(const std::string& file, std::string* error) {
     pack = std::move(d);
     has_pack = true;
     PrepareIdents();
+  } else if (std::filesystem::exists(pack_file)) {
+    Message(pack_error + ": order sliders are off (`stride fit --pack` writes a pack)");
   } else {
     Message("no training pack beside the model (" + pack_file +
             "): order sliders are off; `stride fit --pack` writes one");

@@ -113,8 +113,10 @@ struct App {
   bool reident_pending = false;
   double last_reident_compute_ms = 0.0;
 
-  // Messages for the status line and the log.
+  // Messages for the status line and the log; also written to stderr ("stride-viewer: ...") when
+  // echo_messages (the viewer's main sets it; tests leave it off).
   std::vector<std::string> log;
+  bool echo_messages = false;
   std::string status;
   // A problem the person must see even after later messages (a bad autosave moved aside): shown
   // before the status in the status line until the next path edit.

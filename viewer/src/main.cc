@@ -241,6 +241,7 @@ int main(int argc, char** argv) {
   app.mocap_dir =
       std::getenv("STRIDE_MOCAP") ? std::getenv("STRIDE_MOCAP") : source + "/../shared/mocap/cmu";
   app.autosave_file = DefaultAutosave();
+  app.echo_messages = true;
   std::string path_arg, screenshot;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
   for (int i = 1; i < argc; ++i) {
