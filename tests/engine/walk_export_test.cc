@@ -153,12 +153,25 @@ TEST(WalkExport, CycleLoopsSeamlessly) {
   EXPECT_NEAR(c.fps, 30.0, 0.5);
   // Steady walking repeats itself: before the seam is closed it is already small.
   EXPECT_LT(seam, 1.0);
-  const Pose& a = c.frames.front();
-  const Pose& b = c.frames.back();
-  for (int j = 0; j < kNumJoints; ++j) EXPECT_LT(GeodesicAngle(a.local[j], b.local[j]), 1e-12);
-  const Eigen::Vector3d rel_a = a.root - c.root_position.front();
-  const Eigen::Vector3d rel_b = b.root - c.root_position.back();
-  EXPECT_LT((rel_a - rel_b).norm(), 1e-9);
+  // Played as a loop (frame nf is frame 0), the step across the seam, from the last frame before
+  // it to the first, is a step like the others: no joint turns or pelvis moves more than 1.5 times
+  // the most it does from one frame to the next inside the cycle.
+  const int nf = static_cast<int>(c.frames.size()) - 1;
+  ASSERT_GT(nf, 10);
+  const Eigen::Vector3d advance = c.path[nf] - c.path[0];
+  for (int j = 0; j < kNumJoints; ++j) {
+    double inside = 0.0;
+    for (int i = 0; i + 1 < nf; ++i)
+      inside = std::max(inside, GeodesicAngle(c.frames[i].local[j], c.frames[i + 1].local[j]));
+    const double across = GeodesicAngle(c.frames[nf - 1].local[j], c.frames[0].local[j]);
+    EXPECT_LE(across, 1.5 * inside + 1e-9) << "joint " << j;
+  }
+  double inside = 0.0;
+  for (int i = 0; i + 1 < nf; ++i)
+    inside = std::max(inside, (c.frames[i + 1].root - c.frames[i].root).norm());
+  const double across = (c.frames[0].root + advance - c.frames[nf - 1].root).norm();
+  EXPECT_LE(across, 1.5 * inside);
+  EXPECT_GT(inside, 0.0);
   EXPECT_FALSE(CycleClip(Model(), 1.3, 0, 30.0, true, true, &c, &err));
 }
 

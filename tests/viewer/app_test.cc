@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -17,12 +18,17 @@ namespace {
 
 const std::string kModel = std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json";
 
+// Polls the worker until its job is done; a job still running after 10 minutes is a hang and
+// fails the test (a generous bound: no speed is asserted, only that the job ends).
 void WaitForWorker(App* app) {
-  for (int i = 0; i < 2000 && app->worker.busy(); ++i) {
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (app->worker.busy() && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
     app->worker.Poll();
   }
   app->worker.Poll();
+  if (app->worker.busy()) ADD_FAILURE() << "the worker's job '" << app->worker.label()
+                                        << "' did not end";
 }
 
 bool FinitePose(const App& app) {
@@ -99,7 +105,9 @@ TEST(ViewerApp, AlphaChangesReidentifyOnTheWorker) {
   const int alpha = app.model.subsystems[s].alpha - 2;
   ASSERT_GT(alpha, order / 3);
   app.SetAlpha(s, alpha);
-  EXPECT_TRUE(app.worker.busy() || app.model.subsystems[s].alpha == alpha);
+  // On the worker: the new alpha is applied when its job is polled, not before.
+  EXPECT_TRUE(app.worker.busy());
+  EXPECT_NE(app.model.subsystems[s].alpha, alpha);
   WaitForWorker(&app);
   EXPECT_EQ(app.model.subsystems[s].alpha, alpha);
   EXPECT_EQ(app.model.subsystems[s].order(), order);
@@ -143,8 +151,11 @@ TEST(ViewerApp, ABinaryFileAsAClipGivesAValidMessageAndState) {
     f << "HIERARCHY\nROOT Hips\n{\n\xff\xfe\x80 0 0 0\n";  // the reader quotes the bytes
   }
   EXPECT_FALSE(app.LoadClipFile(bin, &err));
-  EXPECT_NE(err.find('\xff'), std::string::npos) << "the reader's message quotes the bad bytes";
-  app.Message("clip not loaded: " + err);
+  // The reader escapes the bytes it quotes; a message with raw bytes (any other source) is made
+  // valid by App::Message itself.
+  EXPECT_NE(err.find("\\xff\\xfe\\x80"), std::string::npos) << err;
+  EXPECT_EQ(err.find('\xff'), std::string::npos) << err;
+  app.Message("clip not loaded: " + err + " raw \xff\xfe\x80");
   std::string state;
   ASSERT_NO_THROW(state = app.StateJson(glm::mat4(1.0f), 1280, 720));
   const nlohmann::json s = nlohmann::json::parse(state);
@@ -249,12 +260,24 @@ TEST(ViewerApp, AutosaveExportAndState) {
   WaitForWorker(&app);
   EXPECT_TRUE(std::filesystem::exists(dir + "/walk.glb")) << app.status;
   EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
-  // An export that cannot be written says why and leaves nothing.
-  std::snprintf(app.export_file, sizeof app.export_file, "/nonexistent-dir/walk.glb");
+  // An export that cannot be written says why and leaves nothing: its name is a folder's, so the
+  // temporary file is written and the rename onto it fails; the folder must hold what it held.
+  const std::string blocked = dir + "/blocked.glb";
+  std::filesystem::create_directories(blocked);
+  auto listing = [&dir] {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      names.push_back(e.path().filename());
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  const std::vector<std::string> before = listing();
+  std::snprintf(app.export_file, sizeof app.export_file, "%s", blocked.c_str());
   app.Export();
   WaitForWorker(&app);
   EXPECT_NE(app.status.find("export failed"), std::string::npos) << app.status;
-  EXPECT_FALSE(std::filesystem::exists("/nonexistent-dir/walk.glb"));
+  EXPECT_EQ(listing(), before) << "a temporary file was left beside the export";
+  EXPECT_TRUE(std::filesystem::is_directory(blocked));
   const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
   EXPECT_EQ(s["path"]["control_points"].size(), p.points.size());
   EXPECT_EQ(s["orders"]["left_leg"], app.model.Find("left_leg")->order());

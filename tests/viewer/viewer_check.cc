@@ -109,6 +109,13 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
     std::fprintf(stderr, "synthesis: %s\n", err.c_str());
     return false;
   }
+  // The joints are those of the frame drawn; during a cross-fade they blend in the walk before
+  // the last edit, which this check cannot rebuild: the test dumps again once the fade is over.
+  if (s.value("fading", false)) {
+    std::fprintf(stderr, "FAIL: %s was written during a cross-fade (blend %.3f)\n",
+                 state_file.c_str(), s.value("fade_blend", -1.0));
+    return false;
+  }
   stride::Pose pose;
   walk.Sample(s["time"].get<double>(), &pose);
   stride::WorldPose world;

@@ -66,12 +66,19 @@ wid=$(timeout 20 xdotool search --sync --name '^Stride$' | head -1)
 [ -n "$wid" ] || { bad "no viewer window"; cat log_v; echo "$pass passed, $fail failed"; exit 1; }
 xdotool windowfocus --sync "$wid" 2>/dev/null
 sleep 2
-dump() {  # F2: the viewer writes s.json and s.json.png at once
-  local before=$(stat -c %Y.%s s.json 2>/dev/null || echo none) i
-  rm -f s.json
-  xdotool key F2
-  for i in $(seq 100); do [ -s s.json ] && [ -s s.json.png ] && break; sleep 0.05; done
-  sleep 0.2
+dump() {  # F2: the viewer writes s.json and s.json.png of the frame it has just drawn
+  local i try
+  # Again while the frame was mid cross-fade (its joints then blend in the walk before the last
+  # edit): on a loaded machine the 0.35 s fade spans more time than the test waits.
+  for try in $(seq 20); do
+    rm -f s.json s.json.png
+    xdotool key F2
+    for i in $(seq 200); do [ -s s.json ] && [ -s s.json.png ] && break; sleep 0.05; done
+    sleep 0.2
+    python3 -c "import json,sys; sys.exit(1 if json.load(open('s.json')).get('fading') else 0)" 2>/dev/null && return
+    sleep 0.3
+  done
+  echo "note: every dump fell in a cross-fade"
 }
 q() { python3 -c "import json,sys; s=json.load(open('s.json')); print($1)"; }
 dump

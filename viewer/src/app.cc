@@ -175,7 +175,8 @@ void App::Resynthesize() {
     fade_from = walk;
     fade_offset = 0.0;
     fading = true;
-    fade_start = Clock::now();
+    fade_elapsed = 0.0;
+    fade_blend = 0.0;
   }
   SynthOptions o = synth;
   if (path.closed) {
@@ -485,7 +486,12 @@ void App::Update(double dt) {
     }
     if (time < 0) time = 0;
   }
-  if (fading && Us(fade_start, Clock::now()) > 1e6 * fade_length) fading = false;
+  if (fading) {
+    fade_elapsed += fixed_step > 0 ? fixed_step : dt;
+    const double w = std::clamp(fade_elapsed / std::max(fade_length, 1e-6), 0.0, 1.0);
+    fade_blend = w * w * (3 - 2 * w);
+    if (w >= 1.0) fading = false;
+  }
   Pose p;
   if (CurrentPose(&p)) {
     if (trail.empty() || (trail.back() - p.root).norm() > 0.02) trail.push_back(p.root);
@@ -497,9 +503,7 @@ bool App::CurrentPose(Pose* pose) const {
   if (!walk_ok) return false;
   walk.Sample(time, pose);
   if (fading && fade_from.steps() > 0) {
-    const double w =
-        std::clamp(Us(fade_start, Clock::now()) / (1e6 * std::max(fade_length, 1e-6)), 0.0, 1.0);
-    const double s = w * w * (3 - 2 * w);
+    const double s = fade_blend;
     Pose old;
     fade_from.Sample(time + fade_offset, &old);
     for (int j = 0; j < kNumJoints; ++j) pose->local[j] = old.local[j].slerp(s, pose->local[j]);
@@ -540,7 +544,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   for (const auto& [name, r] : widgets) widget_json[name] = {r.x0, r.y0, r.x1, r.y1};
   json joints = json::array();
   Pose p;
-  if (CurrentPose(&p)) {
+  if (has_drawn_pose) p = drawn_pose;
+  if (has_drawn_pose || CurrentPose(&p)) {
     WorldPose w;
     ForwardKinematics(walk.skeleton, p, &w);
     for (int j = 0; j < kNumJoints; ++j)
@@ -553,6 +558,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"frame", frame},
             {"time", time},
             {"playing", playing},
+            {"fading", fading},
+            {"fade_blend", fade_blend},
             {"speed", synth.speed},
             {"synth_duration", path.closed ? 60.0 : synth.duration},
             {"synth_start_arc", walk_start_arc},

@@ -66,8 +66,11 @@ struct App {
   long walk_start_step = 0;     // and the model steps walked before it (the gait phase)
   bool continued = false;       // the current walk continues an earlier one (no blend in)
   bool fading = false;
-  std::chrono::steady_clock::time_point fade_start;  // wall clock: fades also while paused
-  double fade_length = 0.35;                         // seconds
+  // The fade advances by each frame's time step (also while paused; the fixed step in headless
+  // runs), once per frame in Update: every pose of one frame (drawn, dumped, trailed) is the same.
+  double fade_elapsed = 0.0;  // seconds into the fade
+  double fade_blend = 1.0;    // weight of the current walk in this frame's pose
+  double fade_length = 0.35;  // seconds
 
   // Playback (walk time, seconds).
   double time = 0.0;
@@ -112,6 +115,11 @@ struct App {
   std::chrono::steady_clock::time_point reident_start;
   bool reident_pending = false;
   double last_reident_compute_ms = 0.0;
+
+  // The pose of the last frame drawn (main sets it): what the state JSON reports, so that its
+  // joints are those of the picture written beside it.
+  Pose drawn_pose;
+  bool has_drawn_pose = false;
 
   // Messages for the status line and the log; also written to stderr ("stride-viewer: ...") when
   // echo_messages (the viewer's main sets it; tests leave it off).

@@ -584,6 +584,8 @@ int main(int argc, char** argv) {
       const auto pose_start = std::chrono::steady_clock::now();
       stride::Pose pose;
       const bool have_pose = app.CurrentPose(&pose);
+      app.drawn_pose = pose;
+      app.has_drawn_pose = have_pose;
       app.pose_us =
           std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - pose_start)
               .count();
