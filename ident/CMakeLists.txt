@@ -24,7 +24,8 @@ target_compile_options(ident PRIVATE ${STRIDE_WARNINGS})
 
 # The command-line tool.
 add_executable(stride tools/stride_main.cc tools/synth_command.cc)
-target_link_libraries(stride PRIVATE ident nlohmann_json::nlohmann_json)
+find_package(CLI11 2 REQUIRED)
+target_link_libraries(stride PRIVATE ident nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(stride PRIVATE ${STRIDE_WARNINGS})
 target_compile_definitions(stride PRIVATE STRIDE_VERSION="${PROJECT_VERSION}"
   STRIDE_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets"

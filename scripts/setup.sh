@@ -10,7 +10,7 @@ packages=(build-essential cmake g++ gfortran pkg-config python3 git
   libeigen3-dev nlohmann-json3-dev libtinygltf-dev libstb-dev
   libglfw3-dev libglm-dev libimgui-dev python3-glad
   libgl1-mesa-dri libglx-mesa0 libegl-mesa0 libgl-dev libegl-dev libx11-dev xvfb xauth xdotool
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libslicot-dev liblapack-dev libblas-dev)
 lean=(blender python3-numpy)  # installed without Recommends (Blender's pull in ~100 MB more)
 command -v node >/dev/null || lean+=(nodejs)

@@ -69,8 +69,8 @@ refuse "non-number" "nan.csv:2: column 'y1'" "$stride" sysid --order 1 --alpha 2
 refuse "order too high" "outside" "$stride" sysid --order 50 --alpha 6 "$tmp/exp0.csv"
 refuse "missing args" "required" "$stride" sysid "$tmp/exp0.csv"
 refuse "unknown command" "unknown command" "$stride" frobnicate
-refuse "fit without out" "--out MODEL is required" "$stride" fit x.bvh
-refuse "bad order name" "--order expects NAME=N" "$stride" fit x.bvh --out m.json --order foot=3
+refuse "fit without out" "--out is required" "$stride" fit x.bvh
+refuse "bad order name" "--order: expects NAME=N" "$stride" fit x.bvh --out m.json --order foot=3
 printf 'HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.01\n1 2 3 4 5 6\n' > "$tmp/trunc.bvh"
 refuse "truncated bvh" "trunc.bvh:11: motion is truncated" "$stride" fit "$tmp/trunc.bvh" --out "$tmp/m.json"
 test ! -e "$tmp/m.json" && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: a failed fit left a file"; }

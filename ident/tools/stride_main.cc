@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cli_util.h"
+#include "synth_command.h"
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/model_file.h"
 #include "stride/ident/clip.h"
@@ -21,7 +22,6 @@
 #include "stride/ident/training_pack.h"
 #include "stride/ident/walk_fit.h"
 
-int CmdSynth(const std::vector<std::string>& args);
 
 namespace {
 
@@ -29,80 +29,6 @@ using nlohmann::json;
 using stride::Evaluation;
 using stride::Scores;
 using namespace stride_cli;  // NOLINT: the tool's own helpers
-
-constexpr const char* kUsage =
-    "stride " STRIDE_VERSION
-    " - linear state-space models of human walking\n"
-    "\n"
-    "usage:\n"
-    "  stride fit CLIPS... --out MODEL [options]   identify a walking model from BVH clips\n"
-    "  stride eval --model MODEL [--json] CLIPS... score a model on BVH clips\n"
-    "  stride sysid --order N --alpha K [--json] EXPERIMENT.csv...\n"
-    "                                              multi-experiment PO-MOESP on CSV data\n"
-    "  stride synth --path FILE|preset:NAME --out FILE.glb|.gltf|.bvh [options]\n"
-    "                                              walk a path and export the walk\n"
-    "  stride synth --report                       gait realism against the mocap\n"
-    "  stride select CLIPS... --candidate OPTS...  choose fit options by held-out subjects\n"
-    "  stride COMMAND --help                       options of one command\n";
-
-constexpr const char* kFitUsage =
-    "usage: stride fit CLIPS... --out MODEL [options]\n"
-    "  CLIPS are BVH files or folders of them; the subject is the file name's prefix (07_01 -> "
-    "07).\n"
-    "  Prints leave-one-subject-out held-out figures per subsystem and stores them in MODEL.\n"
-    "options:\n"
-    "  --out MODEL           model file to write (JSON, written atomically)\n"
-    "  --rate HZ             output rate of the models in real time (default 30)\n"
-    "  --alpha N             Hankel block rows for every subsystem (default 12; oscillator 16)\n"
-    "  --order NAME=N        order of one subsystem (repeatable; NAME in sp, left_leg, right_leg,\n"
-    "                        spine, left_arm, right_arm, oscillator)\n"
-    "  --samples-per-stride N  canonical gait time with N samples per stride; 0 = real time (32)\n"
-    "  --harmonics H         gait-phase inputs sin/cos of H harmonics (default 2; 0 = none)\n"
-    "  --no-velocity         no pelvis velocity/height inputs for the chains\n"
-    "  --speed-harmonics S   walking speed as an input, and its products with sin/cos of S\n"
-    "                        phase harmonics (-1 = no speed input; default 1), clamped to the\n"
-    "                        training clips' speed range\n"
-    "  --turn-input          the main path's turn rate (rad/s) as SP's input\n"
-    "  --phase-lift L        phase-varying maps: the driving rotation also times sin/cos of L\n"
-    "                        phase harmonics (default 0)\n"
-    "  --no-trial-offsets    identify around the pooled means only (default: each trial's own\n"
-    "                        output mean is removed; the warm-up estimates a walker's offset)\n"
-    "  --bd ls|eq9           B and D by least squares (default) or by the paper's eq. 9\n"
-    "  --bd-ridge R          ridge of the B, D least squares, relative to its mean diagonal\n"
-    "                        (default 0.01)\n"
-    "  --max-radius R        pole radius limit of driven models (default 0.5)\n"
-    "  --cutoff HZ           low-pass cutoff of the main pelvis path (default 0.25)\n"
-    "  --seed-faithful       the paper's configuration: real time, pelvis rotation only, eq. 9\n"
-    "  --unit-scale S        metres per BVH unit (default 0.056444, CMU)\n"
-    "  --joint-map FILE      joint names for non-CMU skeletons ('StrideName SourceName' lines)\n"
-    "  --no-held-out         skip the leave-one-subject-out folds\n"
-    "  --pack FILE           also write the training pack: the resampled training signals the\n"
-    "                        viewer re-identifies from (order and alpha changes without mocap)\n"
-    "  --quiet               no progress bar\n";
-
-constexpr const char* kSelectUsage =
-    "usage: stride select CLIPS... --candidate \"OPTIONS\" [--candidate \"OPTIONS\" ...]\n"
-    "                     [--nested] [--learning-curve] [--json FILE] [--joint-map FILE]\n"
-    "                     [--quiet]\n"
-    "  Scores each candidate set of `stride fit` options by leave-one-subject-out (every subject\n"
-    "  weighs the same; score = mean cascade joint error over sp and the five chains) and keeps\n"
-    "  one only when it beats the first candidate (the reference; \"\" = the defaults) on the\n"
-    "  mean and on at least 2/3 of the subjects. --nested also scores the choosing: for each\n"
-    "  subject, the rule applied to the other subjects alone, its choice fitted on them and\n"
-    "  scored on the subject it never saw. --learning-curve prints instead, per candidate, the\n"
-    "  held-out error against the number of training subjects (every subset of the others).\n";
-
-constexpr const char* kEvalUsage =
-    "usage: stride eval --model MODEL [--json] [--joint-map FILE] CLIPS...\n"
-    "  Warm-up on the first 0.5 s of each clip, free simulation scored on the rest; per subsystem\n"
-    "  fit %, RMS geodesic joint error, with measured inputs and in the cascade from the true\n"
-    "  pelvis path, beside the B = 0 and mean-pose baselines.\n";
-
-constexpr const char* kSysidUsage =
-    "usage: stride sysid --order N --alpha K [--json] [--bd ls|eq9] EXPERIMENT.csv...\n"
-    "  One CSV per experiment with a header row: columns u... are inputs, y... outputs. No u\n"
-    "  column gives an autonomous model. Prints A, B, C, D, the singular values and each\n"
-    "  experiment's simulation fit % (x0 by least squares).\n";
 
 void PrintTable(const Evaluation& e, std::ostream& out) {
   char line[256];
@@ -169,154 +95,159 @@ json ChainsJson(const std::map<std::string, stride::SubsystemScores>& m) {
   return j;
 }
 
-// Parses the model option at args[*i] (advancing *i past its value) into opts. Returns 1 when it
-// was one, 0 when args[*i] is not a model option, -1 on a bad value (with *error set).
-int ParseModelOption(const std::vector<std::string>& args, size_t* index, stride::FitOptions* fit,
-                     std::string* error) {
-  size_t& i = *index;
-  stride::FitOptions& opts = *fit;
-  const std::string& a = args[i];
-  auto value = [&](std::string* v) {
-    if (i + 1 >= args.size()) return false;
-    *v = args[++i];
-    return true;
+// The model options of `stride fit` (also what a `stride select` candidate holds). --seed-faithful
+// comes first: its callback runs first (CLI11 runs them in the order they are added), so that the
+// options given with it change the paper's configuration rather than being reset by it.
+void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
+  stride::ModelOptions& m = opts->model;
+  cmd->add_flag_callback(
+      "--seed-faithful",
+      [&m] {
+        const double rate = m.rate_hz, scale = m.unit_scale;
+        m = stride::SeedFaithfulOptions();
+        m.rate_hz = rate;
+        m.unit_scale = scale;
+      },
+      "the paper's configuration: real time, pelvis rotation only, eq. 9");
+  AddDouble(cmd, "--rate", &m.rate_hz, [](double v) { return v >= 5 && v <= 120; },
+            "a rate in Hz between 5 and 120", "output rate of the models in real time (default 30)",
+            "HZ");
+  cmd->add_option_function<std::string>(
+         "--alpha",
+         [opts](const std::string& v) {
+           int alpha = 0;
+           ParseInt(v, &alpha);
+           for (const std::string& n : stride::SubsystemNames()) opts->alphas[n] = alpha;
+         },
+         "Hankel block rows for every subsystem (default 12; oscillator 16)")
+      ->check(CLI::Validator(
+          [](std::string& v) {
+            int a = 0;
+            return ParseInt(v, &a) && a >= 2 && a <= 200
+                       ? std::string()
+                       : "expects an integer in [2, 200], got '" + v + "'";
+          },
+          ""))
+      ->type_name("N");
+  auto order_ok = [](const std::string& item, std::string* name, int* n) {
+    const size_t eq = item.find('=');
+    *name = item.substr(0, eq);
+    const auto& names = stride::SubsystemNames();
+    return eq != std::string::npos && ParseInt(item.substr(eq + 1), n) && *n >= 1 &&
+           std::find(names.begin(), names.end(), *name) != names.end();
   };
-  auto Fail = [error](const std::string& msg) {
-    *error = msg;
-    return -1;
-  };
-  std::string v;
-  if (false) {
-  } else if (a == "--rate") {
-    if (!value(&v) || !ParseDouble(v, &opts.model.rate_hz) || opts.model.rate_hz < 5 ||
-        opts.model.rate_hz > 120) {
-      return Fail("--rate expects a rate in Hz between 5 and 120");
-    }
-  } else if (a == "--alpha") {
-    int alpha = 0;
-    if (!value(&v) || !ParseInt(v, &alpha) || alpha < 2 || alpha > 200)
-      return Fail("--alpha expects an integer in [2, 200]");
-    for (const std::string& n : stride::SubsystemNames()) opts.alphas[n] = alpha;
-  } else if (a == "--order") {
-    if (!value(&v)) return Fail("--order expects NAME=N");
-    std::istringstream list(v);
-    std::string item;
-    while (std::getline(list, item, ',')) {
-      const size_t eq = item.find('=');
-      int n = 0;
-      const std::string name = item.substr(0, eq);
-      const auto& names = stride::SubsystemNames();
-      if (eq == std::string::npos || !ParseInt(item.substr(eq + 1), &n) || n < 1 ||
-          std::find(names.begin(), names.end(), name) == names.end()) {
-        return Fail(
-            "--order expects NAME=N with NAME in sp, left_leg, right_leg, spine, left_arm, "
-            "right_arm, "
-            "oscillator and N >= 1, got '" +
-            item + "'");
-      }
-      opts.orders[name] = n;
-    }
-  } else if (a == "--samples-per-stride") {
-    if (!value(&v) || !ParseInt(v, &opts.model.samples_per_stride) ||
-        opts.model.samples_per_stride < 0 ||
-        (opts.model.samples_per_stride > 0 && opts.model.samples_per_stride < 8) ||
-        opts.model.samples_per_stride > 200) {
-      return Fail("--samples-per-stride expects 0 or an integer in [8, 200]");
-    }
-  } else if (a == "--harmonics") {
-    if (!value(&v) || !ParseInt(v, &opts.model.phase_harmonics) || opts.model.phase_harmonics < 0 ||
-        opts.model.phase_harmonics > 6) {
-      return Fail("--harmonics expects an integer in [0, 6]");
-    }
-  } else if (a == "--speed-harmonics") {
-    if (!value(&v) || !ParseInt(v, &opts.model.speed_harmonics) ||
-        opts.model.speed_harmonics < -1 || opts.model.speed_harmonics > 6) {
-      return Fail("--speed-harmonics expects an integer in [-1, 6]");
-    }
-  } else if (a == "--phase-lift") {
-    if (!value(&v) || !ParseInt(v, &opts.model.phase_lift) || opts.model.phase_lift < 0 ||
-        opts.model.phase_lift > 4) {
-      return Fail("--phase-lift expects an integer in [0, 4]");
-    }
-  } else if (a == "--turn-input") {
-    opts.model.turn_input = true;
-  } else if (a == "--trial-offsets") {
-    opts.model.trial_offsets = true;
-  } else if (a == "--no-trial-offsets") {
-    opts.model.trial_offsets = false;
-  } else if (a == "--no-velocity") {
-    opts.model.velocity_inputs = false;
-  } else if (a == "--bd") {
-    if (!value(&v) || (v != "ls" && v != "eq9")) return Fail("--bd expects ls or eq9");
-    opts.model.bd_method = v;
-  } else if (a == "--bd-ridge") {
-    if (!value(&v) || !ParseDouble(v, &opts.model.bd_ridge) || opts.model.bd_ridge < 0 ||
-        opts.model.bd_ridge >= 1) {
-      return Fail("--bd-ridge expects a number in [0, 1)");
-    }
-  } else if (a == "--max-radius") {
-    if (!value(&v) || !ParseDouble(v, &opts.model.max_pole_radius) ||
-        opts.model.max_pole_radius <= 0 || opts.model.max_pole_radius >= 1) {
-      return Fail("--max-radius expects a number in (0, 1)");
-    }
-  } else if (a == "--cutoff") {
-    if (!value(&v) || !ParseDouble(v, &opts.model.path_cutoff_hz) ||
-        opts.model.path_cutoff_hz < 0.05 || opts.model.path_cutoff_hz > 2) {
-      return Fail("--cutoff expects a frequency in Hz between 0.05 and 2");
-    }
-  } else if (a == "--unit-scale") {
-    if (!value(&v) || !ParseDouble(v, &opts.model.unit_scale) || opts.model.unit_scale <= 0) {
-      return Fail("--unit-scale expects a positive number (metres per file unit)");
-    }
-  } else if (a == "--seed-faithful") {
-    const double rate = opts.model.rate_hz, scale = opts.model.unit_scale;
-    opts.model = stride::SeedFaithfulOptions();
-    opts.model.rate_hz = rate;
-    opts.model.unit_scale = scale;
-  } else {
-    return 0;
-  }
-  return 1;
+  cmd->add_option_function<std::vector<std::string>>(
+         "--order",
+         [opts, order_ok](const std::vector<std::string>& items) {
+           for (const std::string& list : items) {
+             std::istringstream in(list);
+             for (std::string item; std::getline(in, item, ',');) {
+               std::string name;
+               int n = 0;
+               if (order_ok(item, &name, &n)) opts->orders[name] = n;
+             }
+           }
+         },
+         "order of one subsystem, or a comma list (repeatable; NAME in sp, left_leg, right_leg, "
+         "spine, left_arm, right_arm, oscillator)")
+      ->check(CLI::Validator(
+          [order_ok](std::string& list) {
+            std::istringstream in(list);
+            for (std::string item; std::getline(in, item, ',');) {
+              std::string name;
+              int n = 0;
+              if (!order_ok(item, &name, &n)) {
+                return "expects NAME=N with NAME in sp, left_leg, right_leg, spine, left_arm, "
+                       "right_arm, oscillator and N >= 1, got '" +
+                       item + "'";
+              }
+            }
+            return std::string();
+          },
+          ""))
+      ->type_name("NAME=N")
+      ->expected(1)
+      ->take_all();
+  AddInt(cmd, "--samples-per-stride", &m.samples_per_stride,
+         [](int v) { return v == 0 || (v >= 8 && v <= 200); }, "0 or an integer in [8, 200]",
+         "canonical gait time with N samples per stride; 0 = real time (default 32)");
+  AddInt(cmd, "--harmonics", &m.phase_harmonics, [](int v) { return v >= 0 && v <= 6; },
+         "an integer in [0, 6]", "gait-phase inputs sin/cos of H harmonics (default 2; 0 = none)",
+         "H");
+  cmd->add_flag_callback("--no-velocity", [&m] { m.velocity_inputs = false; },
+                         "no pelvis velocity/height inputs for the chains");
+  AddInt(cmd, "--speed-harmonics", &m.speed_harmonics, [](int v) { return v >= -1 && v <= 6; },
+         "an integer in [-1, 6]",
+         "walking speed as an input, and its products with sin/cos of S phase harmonics (-1 = no "
+         "speed input; default 1), clamped to the training clips' speed range",
+         "S");
+  cmd->add_flag_callback("--turn-input", [&m] { m.turn_input = true; },
+                         "the main path's turn rate (rad/s) as SP's input");
+  AddInt(cmd, "--phase-lift", &m.phase_lift, [](int v) { return v >= 0 && v <= 4; },
+         "an integer in [0, 4]",
+         "phase-varying maps: the driving rotation also times sin/cos of L phase harmonics "
+         "(default 0)",
+         "L");
+  cmd->add_flag_callback("--trial-offsets", [&m] { m.trial_offsets = true; },
+                         "each trial's own output mean is removed (the default)");
+  cmd->add_flag_callback("--no-trial-offsets", [&m] { m.trial_offsets = false; },
+                         "identify around the pooled means only");
+  AddChoice(cmd, "--bd", &m.bd_method, {"ls", "eq9"},
+            "B and D by least squares (default) or by the paper's eq. 9");
+  AddDouble(cmd, "--bd-ridge", &m.bd_ridge, [](double v) { return v >= 0 && v < 1; },
+            "a number in [0, 1)",
+            "ridge of the B, D least squares, relative to its mean diagonal (default 0.01)", "R");
+  AddDouble(cmd, "--max-radius", &m.max_pole_radius, [](double v) { return v > 0 && v < 1; },
+            "a number in (0, 1)", "pole radius limit of driven models (default 0.5)", "R");
+  AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
+            "a frequency in Hz between 0.05 and 2",
+            "low-pass cutoff of the main pelvis path (default 0.25)", "HZ");
+  AddDouble(cmd, "--unit-scale", &m.unit_scale, [](double v) { return v > 0; },
+            "a positive number (metres per file unit)",
+            "metres per BVH unit (default 0.056444, CMU)", "S");
 }
 
-int CmdFit(const std::vector<std::string>& args) {
+struct FitArgs {
   stride::FitOptions opts;
   std::vector<std::string> clips;
   std::string out, joint_map, pack;
   bool quiet = false;
+};
+
+CLI::App* AddFit(CLI::App* app, FitArgs* a) {
+  CLI::App* cmd = app->add_subcommand(
+      "fit",
+      "Identify a walking model from BVH clips. Prints leave-one-subject-out held-out figures per "
+      "subsystem and stores them in the model.");
+  cmd->add_option("clips", a->clips,
+                  "BVH files or folders of them; the subject is the file name's prefix "
+                  "(07_01 -> 07)")
+      ->type_name("CLIPS");
+  cmd->add_option("--out", a->out, "model file to write (JSON, written atomically)")
+      ->required()
+      ->type_name("MODEL");
+  AddModelOptions(cmd, &a->opts);
+  cmd->add_option("--joint-map", a->joint_map,
+                  "joint names for non-CMU skeletons ('StrideName SourceName' lines)")
+      ->type_name("FILE");
+  cmd->add_flag_callback("--no-held-out", [a] { a->opts.held_out = false; },
+                         "skip the leave-one-subject-out folds");
+  cmd->add_option("--pack", a->pack,
+                  "also write the training pack: the resampled training signals the viewer "
+                  "re-identifies from (order and alpha changes without mocap)")
+      ->type_name("FILE");
+  cmd->add_flag("--quiet", a->quiet, "no progress bar");
+  return cmd;
+}
+
+int RunFit(FitArgs& a) {
+  stride::FitOptions& opts = a.opts;
+  std::vector<std::string> clips = a.clips;
+  const std::string &out = a.out, &joint_map = a.joint_map, &pack = a.pack;
+  const bool quiet = a.quiet;
   std::string error;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](std::string* v) {
-      if (i + 1 >= args.size()) return false;
-      *v = args[++i];
-      return true;
-    };
-    std::string v;
-    if (a == "--help" || a == "-h") {
-      std::cout << kFitUsage;
-      return 0;
-    } else if (a == "--out") {
-      if (!value(&out)) return Fail("--out needs a file name");
-    } else if (a == "--joint-map") {
-      if (!value(&joint_map)) return Fail("--joint-map needs a file name");
-    } else if (a == "--no-held-out") {
-      opts.held_out = false;
-    } else if (a == "--pack") {
-      if (!value(&pack)) return Fail("--pack needs a file name");
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (const int r = ParseModelOption(args, &i, &opts, &error); r != 0) {
-      if (r < 0) return Fail(error);
-    } else if (!a.empty() && a[0] == '-') {
-      return Fail("fit: unknown option '" + a + "' (see stride fit --help)");
-    } else {
-      clips.push_back(a);
-    }
-  }
-  if (out.empty()) return Fail("fit: --out MODEL is required (see stride fit --help)");
   clips = ExpandClips(clips);
-  if (clips.empty()) return Fail("fit: no clips given");
+  if (clips.empty()) return Usage("fit", "no clips given");
   stride::JointMap map = stride::JointMap::Cmu();
   if (!joint_map.empty() && !stride::LoadJointMap(joint_map, &map, &error)) return Fail(error);
   std::vector<stride::Clip> loaded;
@@ -351,53 +282,67 @@ int CmdFit(const std::vector<std::string>& args) {
   return 0;
 }
 
-int CmdSelect(const std::vector<std::string>& args) {
-  std::vector<stride::Candidate> candidates;
-  std::vector<std::string> clips;
-  std::string joint_map, json_out, error;
+struct SelectArgs {
+  std::vector<std::string> labels, clips;
+  std::string joint_map, json_out;
   bool nested = false, quiet = false, curve = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << kSelectUsage;
-      return 0;
-    } else if (a == "--candidate") {
-      if (i + 1 >= args.size()) return Fail("--candidate needs a (quoted) list of fit options");
-      stride::Candidate c;
-      c.label = args[++i];
-      std::istringstream words(c.label);
-      std::vector<std::string> tokens;
-      for (std::string w; words >> w;) tokens.push_back(w);
-      for (size_t k = 0; k < tokens.size(); ++k) {
-        const int r = ParseModelOption(tokens, &k, &c.options, &error);
-        if (r < 0) return Fail("--candidate \"" + c.label + "\": " + error);
-        if (r == 0) {
-          return Fail("--candidate \"" + c.label + "\": '" + tokens[k] +
-                      "' is not a model option of stride fit");
-        }
-      }
-      candidates.push_back(std::move(c));
-    } else if (a == "--nested") {
-      nested = true;
-    } else if (a == "--learning-curve") {
-      curve = true;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--json") {
-      if (i + 1 >= args.size()) return Fail("--json needs a file name");
-      json_out = args[++i];
-    } else if (a == "--joint-map") {
-      if (i + 1 >= args.size()) return Fail("--joint-map needs a file name");
-      joint_map = args[++i];
-    } else if (!a.empty() && a[0] == '-') {
-      return Fail("select: unknown option '" + a + "' (see stride select --help)");
-    } else {
-      clips.push_back(a);
+};
+
+CLI::App* AddSelect(CLI::App* app, SelectArgs* a) {
+  CLI::App* cmd = app->add_subcommand(
+      "select",
+      "Score each candidate set of `stride fit` options by leave-one-subject-out (every subject "
+      "weighs the same; score = mean cascade joint error over sp and the five chains) and keep "
+      "one only when it beats the first candidate (the reference; \"\" = the defaults) on the "
+      "mean and on at least 2/3 of the subjects.");
+  cmd->add_option("clips", a->clips, "BVH files or folders of them")->type_name("CLIPS");
+  // Read by main before CLI11 (its value may start with "--"); here for --help.
+  cmd->add_option("--candidate", a->labels,
+                  "fit options as one quoted argument, e.g. --candidate \"--harmonics 0\" "
+                  "(repeatable; the first is the reference; \"\" = the defaults)")
+      ->type_name("\"OPTIONS\"")
+      ->expected(1)
+      ->take_all();
+  cmd->add_flag("--nested", a->nested,
+                "also score the choosing: for each subject, the rule run on the others alone, "
+                "its choice scored on the subject it never saw");
+  cmd->add_flag("--learning-curve", a->curve,
+                "print instead, per candidate, the held-out error against the number of "
+                "training subjects (every subset of the others)");
+  cmd->add_option("--json", a->json_out, "also write the results as JSON")->type_name("FILE");
+  cmd->add_option("--joint-map", a->joint_map, "joint names for non-CMU skeletons")
+      ->type_name("FILE");
+  cmd->add_flag("--quiet", a->quiet, "no progress bar");
+  return cmd;
+}
+
+int RunSelect(const SelectArgs& a) {
+  std::vector<stride::Candidate> candidates;
+  std::vector<std::string> clips = a.clips;
+  const std::string &joint_map = a.joint_map, &json_out = a.json_out;
+  const bool nested = a.nested, quiet = a.quiet, curve = a.curve;
+  std::string error;
+  if (a.labels.empty()) return Usage("select", "give at least one --candidate (the reference)");
+  // Each candidate's options, read by the model options of `stride fit`.
+  for (const std::string& label : a.labels) {
+    stride::Candidate c;
+    c.label = label;
+    CLI::App parser("a candidate's fit options", "--candidate");
+    AddModelOptions(&parser, &c.options);
+    try {
+      parser.parse(label, false);
+    } catch (const CLI::ExtrasError& e) {
+      std::cerr << "stride select: --candidate \"" << label
+                << "\": not a model option of stride fit (" << e.what() << ")\n";
+      return 2;
+    } catch (const CLI::ParseError& e) {
+      std::cerr << "stride select: --candidate \"" << label << "\": " << e.what() << "\n";
+      return 2;
     }
+    candidates.push_back(std::move(c));
   }
-  if (candidates.empty()) return Fail("select: give at least one --candidate (the reference)");
   clips = ExpandClips(clips);
-  if (clips.empty()) return Fail("select: no clips given");
+  if (clips.empty()) return Usage("select", "no clips given");
   stride::JointMap map = stride::JointMap::Cmu();
   if (!joint_map.empty() && !stride::LoadJointMap(joint_map, &map, &error)) return Fail(error);
   std::vector<stride::Clip> loaded;
@@ -532,32 +477,32 @@ int CmdSelect(const std::vector<std::string>& args) {
   return 0;
 }
 
-int CmdEval(const std::vector<std::string>& args) {
+struct EvalArgs {
   std::string model_path, joint_map;
   bool as_json = false;
   std::vector<std::string> clips;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << kEvalUsage;
-      return 0;
-    } else if (a == "--model") {
-      if (i + 1 >= args.size()) return Fail("--model needs a file name");
-      model_path = args[++i];
-    } else if (a == "--json") {
-      as_json = true;
-    } else if (a == "--joint-map") {
-      if (i + 1 >= args.size()) return Fail("--joint-map needs a file name");
-      joint_map = args[++i];
-    } else if (!a.empty() && a[0] == '-') {
-      return Fail("eval: unknown option '" + a + "' (see stride eval --help)");
-    } else {
-      clips.push_back(a);
-    }
-  }
-  if (model_path.empty()) return Fail("eval: --model MODEL is required");
+};
+
+CLI::App* AddEval(CLI::App* app, EvalArgs* a) {
+  CLI::App* cmd = app->add_subcommand(
+      "eval",
+      "Score a model on BVH clips: warm-up on the first 0.5 s of each clip, free simulation "
+      "scored on the rest; per subsystem fit %, RMS geodesic joint error, with measured inputs "
+      "and in the cascade from the true pelvis path, beside the B = 0 and mean-pose baselines.");
+  cmd->add_option("clips", a->clips, "BVH files or folders of them")->type_name("CLIPS");
+  cmd->add_option("--model", a->model_path, "model file")->required()->type_name("MODEL");
+  cmd->add_flag("--json", a->as_json, "print JSON (per chain, per subject, worst, per clip)");
+  cmd->add_option("--joint-map", a->joint_map, "joint names for non-CMU skeletons")
+      ->type_name("FILE");
+  return cmd;
+}
+
+int RunEval(const EvalArgs& a) {
+  const std::string &model_path = a.model_path, &joint_map = a.joint_map;
+  const bool as_json = a.as_json;
+  std::vector<std::string> clips = a.clips;
   clips = ExpandClips(clips);
-  if (clips.empty()) return Fail("eval: no clips given");
+  if (clips.empty()) return Usage("eval", "no clips given");
   std::string error;
   stride::WalkModel model;
   if (!stride::LoadWalkModel(model_path, &model, &error)) return Fail(error);
@@ -600,36 +545,37 @@ json MatrixJson(const Eigen::MatrixXd& m) {
   return rows;
 }
 
-int CmdSysid(const std::vector<std::string>& args) {
+struct SysidArgs {
   int order = 0, alpha = 0;
-  bool as_json = false, ls = true;
+  bool as_json = false;
+  std::string bd = "ls";
   std::vector<std::string> files;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << kSysidUsage;
-      return 0;
-    } else if (a == "--order") {
-      if (i + 1 >= args.size() || !ParseInt(args[++i], &order) || order < 1)
-        return Fail("--order expects N >= 1");
-    } else if (a == "--alpha") {
-      if (i + 1 >= args.size() || !ParseInt(args[++i], &alpha) || alpha < 2)
-        return Fail("--alpha expects K >= 2");
-    } else if (a == "--json") {
-      as_json = true;
-    } else if (a == "--bd") {
-      if (i + 1 >= args.size() || (args[i + 1] != "ls" && args[i + 1] != "eq9"))
-        return Fail("--bd expects ls or eq9");
-      ls = args[++i] == "ls";
-    } else if (!a.empty() && a[0] == '-') {
-      return Fail("sysid: unknown option '" + a + "' (see stride sysid --help)");
-    } else {
-      files.push_back(a);
-    }
-  }
-  if (order < 1 || alpha < 2)
-    return Fail("sysid: --order N and --alpha K are required (see stride sysid --help)");
-  if (files.empty()) return Fail("sysid: no experiment files given");
+};
+
+CLI::App* AddSysid(CLI::App* app, SysidArgs* a) {
+  CLI::App* cmd = app->add_subcommand(
+      "sysid",
+      "Multi-experiment PO-MOESP on CSV data: one CSV per experiment with a header row, columns "
+      "u... are inputs and y... outputs (no u column: an autonomous model). Prints A, B, C, D, "
+      "the singular values and each experiment's simulation fit % (x0 by least squares).");
+  cmd->add_option("experiments", a->files, "CSV files, one per experiment")
+      ->required()
+      ->type_name("EXPERIMENT.csv");
+  AddInt(cmd, "--order", &a->order, [](int v) { return v >= 1; }, "N >= 1", "model order")
+      ->required();
+  AddInt(cmd, "--alpha", &a->alpha, [](int v) { return v >= 2; }, "K >= 2",
+         "Hankel block rows", "K")
+      ->required();
+  cmd->add_flag("--json", a->as_json, "print JSON");
+  AddChoice(cmd, "--bd", &a->bd, {"ls", "eq9"},
+            "B and D by least squares (default) or by the paper's eq. 9");
+  return cmd;
+}
+
+int RunSysid(const SysidArgs& a) {
+  const int order = a.order, alpha = a.alpha;
+  const bool as_json = a.as_json, ls = a.bd == "ls";
+  const std::vector<std::string>& files = a.files;
   std::vector<stride::Experiment> exps;
   std::vector<std::string> in0, out0;
   for (const std::string& f : files) {
@@ -680,26 +626,56 @@ int CmdSysid(const std::vector<std::string>& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> args(argv + 1, argv + argc);
-  if (args.empty()) {
-    std::cerr << kUsage;
+  CLI::App app("stride " STRIDE_VERSION " - linear state-space models of human walking",
+               "stride");
+  app.require_subcommand(1, 1);
+  app.set_version_flag("--version", "stride " STRIDE_VERSION);
+  app.footer("stride COMMAND --help lists the options of one command.");
+  FitArgs fit;
+  EvalArgs eval;
+  SelectArgs select;
+  SysidArgs sysid;
+  SynthArgs synth;
+  CLI::App* fit_cmd = AddFit(&app, &fit);
+  CLI::App* eval_cmd = AddEval(&app, &eval);
+  CLI::App* select_cmd = AddSelect(&app, &select);
+  CLI::App* sysid_cmd = AddSysid(&app, &sysid);
+  CLI::App* synth_cmd = AddSynth(&app, &synth);
+  std::vector<std::string> args;
+  for (int i = argc - 1; i >= 1; --i) args.emplace_back(argv[i]);  // CLI11 wants them reversed
+  // A select candidate's options are one argument that may start with "--" (or be empty, the
+  // defaults): taken out here, so that CLI11 does not read them as options of select itself.
+  if (!args.empty() && args.back() == "select") {
+    for (size_t k = args.size(); k-- > 0;) {
+      if (args[k] != "--candidate") continue;
+      if (k == 0) {
+        std::cerr << "stride select: --candidate needs a (quoted) list of fit options\n";
+        return 2;
+      }
+      select.labels.push_back(args[k - 1]);
+      args.erase(args.begin() + static_cast<long>(k) - 1, args.begin() + static_cast<long>(k) + 1);
+      --k;
+    }
+  }
+  if (!args.empty() && !args.back().empty() && args.back()[0] != '-' &&
+      app.get_subcommands([&args](const CLI::App* c) { return c->check_name(args.back()); })
+          .empty()) {
+    std::cerr << "stride: unknown command '" << args.back() << "'\n" << app.help();
     return 2;
   }
-  const std::string cmd = args[0];
-  args.erase(args.begin());
-  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
-    std::cout << kUsage;
-    return 0;
+  try {
+    app.parse(args);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::string where = "stride";
+    for (const CLI::App* c : app.get_subcommands()) where += " " + c->get_name();
+    std::cerr << where << ": " << e.what() << " (" << where << " --help lists the options)\n";
+    return 2;
   }
-  if (cmd == "--version") {
-    std::cout << "stride " STRIDE_VERSION "\n";
-    return 0;
-  }
-  if (cmd == "fit") return CmdFit(args);
-  if (cmd == "eval") return CmdEval(args);
-  if (cmd == "select") return CmdSelect(args);
-  if (cmd == "sysid") return CmdSysid(args);
-  if (cmd == "synth") return CmdSynth(args);
-  std::cerr << "stride: unknown command '" << cmd << "'\n" << kUsage;
+  if (fit_cmd->parsed()) return RunFit(fit);
+  if (eval_cmd->parsed()) return RunEval(eval);
+  if (select_cmd->parsed()) return RunSelect(select);
+  if (sysid_cmd->parsed()) return RunSysid(sysid);
+  if (synth_cmd->parsed()) return RunSynth(synth);
   return 2;
 }

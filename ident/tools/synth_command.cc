@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli_util.h"
+#include "synth_command.h"
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/gait_metrics.h"
@@ -22,37 +23,6 @@
 namespace {
 
 using namespace stride_cli;  // NOLINT: the tool's own helpers
-
-constexpr const char* kSynthUsage =
-    "usage: stride synth --path FILE|preset:NAME --out FILE.glb|.gltf|.bvh [options]\n"
-    "       stride synth --report [--model MODEL] [--mocap DIR] [--hour SECONDS]\n"
-    "  Walks the path with the model's cascade (SP -> legs, spine -> neck -> arms, the pelvis\n"
-    "  oscillation from the autonomous model) and exports the walk. The walk blends in from\n"
-    "  standing over its first second and out to standing at an open path's end.\n"
-    "options:\n"
-    "  --model MODEL     model file (default: the bundled assets/default_model.json)\n"
-    "  --path P          a path file (JSON, see README) or "
-    "preset:line|circle|s-curve|figure-eight\n"
-    "  --out FILE        .glb, .gltf (+ .bin beside it) or .bvh; written atomically\n"
-    "  --fps N           export rate (default 30)\n"
-    "  --speed V         walking speed in m/s (default 1.3; clamped to the training range)\n"
-    "  --duration S      length of the walk in seconds: a closed path is walked round and round,\n"
-    "                    an open one ends standing at its end (default: the path once)\n"
-    "  --no-foot-lock    no foot locking (planted feet may slide)\n"
-    "  --in-place        root motion on a separate 'Root' joint (glTF); the Hips keep only\n"
-    "                    their motion relative to it\n"
-    "  --cycle N         N strides of steady walking on a straight line as a seamless loop\n"
-    "                    (first and last pose equal; --path and --duration are not used)\n"
-    "  --joints FILE     also write joint world positions (engine FK) at 7 frame times, JSON\n"
-    "                    (what the re-import tests compare against)\n"
-    "  --quiet           no progress bar and no summary (errors are still printed)\n"
-    "report options:\n"
-    "  --report          cadence, ranges of motion, left/right phase, foot skating, ground\n"
-    "                    penetration at three speeds on a line and a circle, beside the clips\n"
-    "  --mocap DIR       folder of the model's training clips (default ../shared/mocap/cmu or\n"
-    "                    $STRIDE_MOCAP)\n"
-    "  --hour S          also walk S seconds on the circle and report the amplitude drift\n"
-    "                    (default 3600; 0 = skip)\n";
 
 std::string DefaultModel() {
   for (const std::string& p : {std::string(STRIDE_SOURCE_ASSETS) + "/default_model.json",
@@ -120,69 +90,78 @@ int Report(const stride::WalkModel& model, const std::string& mocap, double hour
 
 }  // namespace
 
-int CmdSynth(const std::vector<std::string>& args) {
-  std::string model_file = DefaultModel(), path_arg, out, mocap = DefaultMocap(), joints_file;
-  double fps = 30.0, hour = 3600.0;
-  stride::SynthOptions opts;
-  bool quiet = false, report = false, in_place = false;
-  int cycle = 0;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](std::string* v) {
-      if (i + 1 >= args.size()) return false;
-      *v = args[++i];
-      return true;
-    };
-    std::string v;
-    if (a == "--help" || a == "-h") {
-      std::cout << kSynthUsage;
-      return 0;
-    } else if (a == "--model") {
-      if (!value(&model_file)) return Fail("--model needs a file name");
-    } else if (a == "--path") {
-      if (!value(&path_arg)) return Fail("--path needs a file name or preset:NAME");
-    } else if (a == "--out") {
-      if (!value(&out)) return Fail("--out needs a file name");
-    } else if (a == "--fps") {
-      if (!value(&v) || !ParseDouble(v, &fps) || fps < 1 || fps > 240)
-        return Fail("--fps expects a rate between 1 and 240");
-    } else if (a == "--speed") {
-      if (!value(&v) || !ParseDouble(v, &opts.speed) || opts.speed <= 0)
-        return Fail("--speed expects a positive speed in m/s");
-    } else if (a == "--duration") {
-      if (!value(&v) || !ParseDouble(v, &opts.duration) || opts.duration <= 0 ||
-          opts.duration > 48 * 3600)
-        return Fail("--duration expects seconds, more than 0 and at most 48 hours");
-    } else if (a == "--no-foot-lock") {
-      opts.foot_lock = false;
-    } else if (a == "--in-place") {
-      in_place = true;
-    } else if (a == "--cycle") {
-      if (!value(&v) || !ParseInt(v, &cycle) || cycle < 1 || cycle > 1000)
-        return Fail("--cycle expects a number of strides between 1 and 1000");
-    } else if (a == "--joints") {
-      if (!value(&joints_file)) return Fail("--joints needs a file name");
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "--report") {
-      report = true;
-    } else if (a == "--mocap") {
-      if (!value(&mocap)) return Fail("--mocap needs a folder");
-    } else if (a == "--hour") {
-      if (!value(&v) || !ParseDouble(v, &hour) || hour < 0) return Fail("--hour expects seconds");
-    } else {
-      return Fail("synth: unknown option '" + a + "' (see stride synth --help)");
-    }
-  }
+CLI::App* AddSynth(CLI::App* app, SynthArgs* a) {
+  a->model_file = DefaultModel();
+  a->mocap = DefaultMocap();
+  CLI::App* cmd = app->add_subcommand(
+      "synth",
+      "Walk a path with the model's cascade (SP -> legs, spine -> neck -> arms, the pelvis "
+      "oscillation from the autonomous model) and export the walk. The walk blends in from "
+      "standing over its first second and out to standing at an open path's end. With "
+      "--report: the gait realism of synthesized walks beside the mocap's.");
+  cmd->add_option("--model", a->model_file,
+                  "model file (default: the bundled assets/default_model.json)")
+      ->type_name("MODEL");
+  cmd->add_option("--path", a->path_arg,
+                  "a path file (JSON, see README) or preset:line|circle|s-curve|figure-eight")
+      ->type_name("FILE|preset:NAME");
+  cmd->add_option("--out", a->out, ".glb, .gltf (+ .bin beside it) or .bvh; written atomically")
+      ->type_name("FILE");
+  AddDouble(cmd, "--fps", &a->fps, [](double v) { return v >= 1 && v <= 240; },
+            "a rate between 1 and 240", "export rate (default 30)", "N");
+  AddDouble(cmd, "--speed", &a->opts.speed, [](double v) { return v > 0; },
+            "a positive speed in m/s",
+            "walking speed in m/s (default 1.3; clamped to the training range)", "V");
+  AddDouble(cmd, "--duration", &a->opts.duration,
+            [](double v) { return v > 0 && v <= 48 * 3600; },
+            "seconds, more than 0 and at most 48 hours",
+            "length of the walk in seconds: a closed path is walked round and round, an open "
+            "one ends standing at its end (default: the path once)",
+            "S");
+  cmd->add_flag_callback("--no-foot-lock", [a] { a->opts.foot_lock = false; },
+                         "no foot locking (planted feet may slide)");
+  cmd->add_flag("--in-place", a->in_place,
+                "root motion on a separate 'Root' joint (glTF); the Hips keep only their motion "
+                "relative to it");
+  AddInt(cmd, "--cycle", &a->cycle, [](int v) { return v >= 1 && v <= 1000; },
+         "a number of strides between 1 and 1000",
+         "N strides of steady walking on a straight line as a seamless loop (first and last "
+         "pose equal; --path and --duration are not used)");
+  cmd->add_option("--joints", a->joints_file,
+                  "also write joint world positions (engine FK) at 7 frame times, JSON (what the "
+                  "re-import tests compare against)")
+      ->type_name("FILE");
+  cmd->add_flag("--quiet", a->quiet, "no progress bar and no summary (errors are still printed)");
+  cmd->add_flag("--report", a->report,
+                "cadence, ranges of motion, left/right phase, foot skating, ground penetration "
+                "at three speeds on a line and a circle, beside the clips");
+  cmd->add_option("--mocap", a->mocap,
+                  "report: folder of the model's training clips (default ../shared/mocap/cmu or "
+                  "$STRIDE_MOCAP)")
+      ->type_name("DIR");
+  AddDouble(cmd, "--hour", &a->hour, [](double v) { return v >= 0; }, "seconds (0 or more)",
+            "report: also walk S seconds on the circle and report the amplitude drift (default "
+            "3600; 0 = skip)",
+            "S");
+  return cmd;
+}
+
+int RunSynth(const SynthArgs& a) {
+  const std::string &model_file = a.model_file, &path_arg = a.path_arg, &out = a.out,
+                    &mocap = a.mocap, &joints_file = a.joints_file;
+  const double fps = a.fps, hour = a.hour;
+  stride::SynthOptions opts = a.opts;
+  const bool quiet = a.quiet, report = a.report, in_place = a.in_place;
+  const int cycle = a.cycle;
   if (model_file.empty()) return Fail("no model: pass --model MODEL");
   stride::WalkModel model;
   std::string error;
   if (!stride::LoadWalkModel(model_file, &model, &error)) return Fail(error);
   if (report) return Report(model, mocap, hour);
-  if (out.empty()) return Fail("synth: --out FILE.glb|.gltf|.bvh is required");
+  if (out.empty()) return Usage("synth", "--out FILE.glb|.gltf|.bvh is required");
   const bool bvh = EndsWith(out, ".bvh");
   if (!bvh && !EndsWith(out, ".glb") && !EndsWith(out, ".gltf"))
-    return Fail(out + ": the output must end in .glb, .gltf or .bvh");
+    return Usage("synth", out + ": the output must end in .glb, .gltf or .bvh");
 
   ProgressBar bar(!quiet);
   stride::AnimationClip clip;
@@ -205,7 +184,7 @@ int CmdSynth(const std::vector<std::string>& args) {
       if (!stride::PathPreset(path_arg.substr(7), &path)) {
         std::string names;
         for (const std::string& n : stride::PathPresetNames()) names += " " + n;
-        return Fail("unknown preset '" + path_arg.substr(7) + "' (presets:" + names + ")");
+        return Usage("synth", "unknown preset '" + path_arg.substr(7) + "' (presets:" + names + ")");
       }
     } else if (!stride::LoadPath(path_arg, &path, &error)) {
       return Fail(error);

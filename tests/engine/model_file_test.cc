@@ -100,7 +100,7 @@ TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {
       {wrong_joint, "LeftLeg"},
       {nan, "not valid JSON"},
       {"{\"format\": 0.026099e404149728587}",
-       "not valid JSON"},  // number overflow, from the fuzzer
+       "model.json:1: expected numbers a double can hold"},  // number overflow, from the fuzzer
   };
   for (const Case& c : cases) {
     WalkModel m = SmallModel();

@@ -34,6 +34,12 @@ struct WidgetRect {
 };
 
 struct App {
+  App() = default;
+  App(const App&) = delete;
+  App& operator=(const App&) = delete;
+  // The worker's job reads the app's model and pack: it ends before any member goes.
+  ~App() { worker.Join(); }
+
   // Files.
   std::string model_file, pack_file, mocap_dir, shader_dir, autosave_file, dump_state_file;
   std::string screenshot_file;

@@ -17,7 +17,9 @@ class Worker {
   // `job` runs on the worker thread and returns the function the UI thread runs when it is done.
   using Job = std::function<std::function<void()>(std::atomic<double>* progress)>;
 
-  ~Worker() {
+  ~Worker() { Join(); }
+  // Waits for a running job to end (its finishing step is not run).
+  void Join() {
     if (thread_.joinable()) thread_.join();
   }
   bool busy() const { return running_; }
