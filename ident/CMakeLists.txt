@@ -22,10 +22,15 @@ target_link_libraries(ident PUBLIC engine Eigen3::Eigen)
 target_compile_definitions(ident PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
 target_compile_options(ident PRIVATE ${STRIDE_WARNINGS})
 
+# Option helpers shared by the command-line programs (header only, on CLI11).
+find_package(CLI11 2 REQUIRED)
+add_library(stride_cli INTERFACE)
+target_include_directories(stride_cli INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+target_link_libraries(stride_cli INTERFACE CLI11::CLI11)
+
 # The command-line tool.
 add_executable(stride tools/stride_main.cc tools/synth_command.cc)
-find_package(CLI11 2 REQUIRED)
-target_link_libraries(stride PRIVATE ident nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(stride PRIVATE ident nlohmann_json::nlohmann_json stride_cli)
 target_compile_options(stride PRIVATE ${STRIDE_WARNINGS})
 target_compile_definitions(stride PRIVATE STRIDE_VERSION="${PROJECT_VERSION}"
   STRIDE_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets"

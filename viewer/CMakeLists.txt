@@ -42,7 +42,7 @@ target_compile_options(stride_viewer_app PRIVATE ${STRIDE_WARNINGS})
 target_compile_definitions(stride_viewer_app PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
 
 add_executable(stride-viewer src/main.cc src/ui.cc src/gl/renderer.cc)
-target_link_libraries(stride-viewer PRIVATE stride_viewer_app stride_imgui_backends stride_glad glfw
+target_link_libraries(stride-viewer PRIVATE stride_viewer_app stride_cli stride_imgui_backends stride_glad glfw
                                             OpenGL::OpenGL nlohmann_json::nlohmann_json stb)
 target_compile_options(stride-viewer PRIVATE ${STRIDE_WARNINGS})
 target_compile_definitions(stride-viewer PRIVATE STRIDE_VERSION="${PROJECT_VERSION}"

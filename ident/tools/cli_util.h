@@ -14,9 +14,7 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-#include <functional>
-
+#include "cli_options.h"
 #include "stride/ident/clip.h"
 
 namespace stride_cli {
@@ -33,70 +31,6 @@ inline int Usage(const std::string& command, const std::string& msg) {
   std::cerr << "stride " << command << ": " << msg << " (stride " << command
             << " --help lists the options)\n";
   return 2;
-}
-
-inline bool ParseInt(const std::string& s, int* v) {
-  char* end = nullptr;
-  const long x = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || x < -1000000 || x > 1000000) return false;
-  *v = static_cast<int>(x);
-  return true;
-}
-
-inline bool ParseDouble(const std::string& s, double* v) {
-  char* end = nullptr;
-  *v = std::strtod(s.c_str(), &end);
-  return !s.empty() && *end == '\0' && std::isfinite(*v);
-}
-
-// An option whose value Stride's own strict parser reads (ParseDouble or ParseInt: the whole
-// word, finite) and `ok` checks; otherwise CLI11 reports "--NAME: expects EXPECTS, got 'V'".
-inline CLI::Option* AddDouble(CLI::App* app, const std::string& name, double* value,
-                              std::function<bool(double)> ok, const std::string& expects,
-                              const std::string& help, const std::string& type = "X") {
-  return app
-      ->add_option_function<std::string>(
-          name, [value](const std::string& s) { ParseDouble(s, value); }, help)
-      ->check(CLI::Validator(
-          [ok, expects](std::string& s) {
-            double x = 0;
-            return ParseDouble(s, &x) && ok(x) ? std::string()
-                                               : "expects " + expects + ", got '" + s + "'";
-          },
-          ""))
-      ->type_name(type);
-}
-
-inline CLI::Option* AddInt(CLI::App* app, const std::string& name, int* value,
-                           std::function<bool(int)> ok, const std::string& expects,
-                           const std::string& help, const std::string& type = "N") {
-  return app
-      ->add_option_function<std::string>(
-          name, [value](const std::string& s) { ParseInt(s, value); }, help)
-      ->check(CLI::Validator(
-          [ok, expects](std::string& s) {
-            int x = 0;
-            return ParseInt(s, &x) && ok(x) ? std::string()
-                                            : "expects " + expects + ", got '" + s + "'";
-          },
-          ""))
-      ->type_name(type);
-}
-
-// One of a few words.
-inline CLI::Option* AddChoice(CLI::App* app, const std::string& name, std::string* value,
-                              const std::vector<std::string>& words, const std::string& help) {
-  std::string list;
-  for (const std::string& w : words) list += (list.empty() ? "" : "|") + w;
-  return app->add_option(name, *value, help)
-      ->check(CLI::Validator(
-          [words, list](std::string& s) {
-            return std::find(words.begin(), words.end(), s) != words.end()
-                       ? std::string()
-                       : "expects " + list + ", got '" + s + "'";
-          },
-          ""))
-      ->type_name(list);
 }
 
 // Expands folders into their .bvh files (sorted).

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "app.h"
+#include "cli_options.h"
 #include "gl/renderer.h"
 #include "stride/engine/mannequin.h"
 #include "ui.h"
@@ -27,30 +28,14 @@ namespace {
 using stride::viewer::App;
 using stride::viewer::ColorVertex;
 
-constexpr const char* kUsage =
-    "usage: stride-viewer [options]\n"
-    "  Draw a pelvis path with Bezier curves, watch the mannequin walk it, tune model orders.\n"
-    "options:\n"
-    "  --model FILE        model (default: the bundled assets/default_model.json)\n"
-    "  --path FILE|preset:NAME  start with this path (default: the autosaved one, else a preset)\n"
-    "  --mocap DIR         training clips, for rate/cutoff refits (default ../shared/mocap/cmu)\n"
-    "  --shaders DIR       GLSL folder (default: the bundled shaders/)\n"
-    "  --size WxH          window size (default 1280x720)\n"
-    "  --screenshot FILE   render --frames frames (1/60 s of walk each), write FILE (PNG), exit\n"
-    "  --frames N          frames before the screenshot (default 60)\n"
-    "  --dump-state FILE   write the state JSON at exit; F2 writes it (and FILE.png) at once\n"
-    "  --autosave FILE     where unsaved path edits are kept (default\n"
-    "                      $XDG_STATE_HOME/stride/autosave_path.json); --no-autosave: off\n"
-    "  --fixed-step S      advance S seconds of walk per frame (deterministic runs)\n"
-    "  --exit-after N      quit after N frames\n"
-    "  --msaa N            multisampling (default 4; 0 = off)\n"
+constexpr const char* kControls =
     "controls: left click ground = add point, drag point/handle (Alt: corner), right click point "
     "=\n"
     "  delete, right drag = orbit, middle or Shift+right drag = pan, wheel = zoom, Space = "
     "play/pause,\n"
     "  F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo, Delete = delete selected point, Ctrl+S = "
     "save\n"
-    "  the path, F2 = dump state, Ctrl+Q = quit\n";
+    "  the path, F2 = dump state, Ctrl+Q = quit";
 
 struct Input {
   double scroll = 0.0;
@@ -244,56 +229,68 @@ int main(int argc, char** argv) {
   app.echo_messages = true;
   std::string path_arg, screenshot;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&](std::string* v) {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "stride-viewer: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      *v = argv[++i];
-    };
-    std::string v;
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--model") {
-      next(&model_file);
-    } else if (a == "--path") {
-      next(&path_arg);
-    } else if (a == "--mocap") {
-      next(&app.mocap_dir);
-    } else if (a == "--shaders") {
-      next(&app.shader_dir);
-    } else if (a == "--screenshot") {
-      next(&screenshot);
-    } else if (a == "--frames") {
-      next(&v);
-      frames = std::max(1, std::atoi(v.c_str()));
-    } else if (a == "--dump-state") {
-      next(&app.dump_state_file);
-    } else if (a == "--autosave") {
-      next(&app.autosave_file);
-    } else if (a == "--no-autosave") {
-      app.autosave_file.clear();
-    } else if (a == "--fixed-step") {
-      next(&v);
-      app.fixed_step = std::atof(v.c_str());
-    } else if (a == "--msaa") {
-      next(&v);
-      msaa = std::clamp(std::atoi(v.c_str()), 0, 16);
-    } else if (a == "--exit-after") {
-      next(&v);
-      exit_after = std::atoi(v.c_str());
-    } else if (a == "--size") {
-      next(&v);
-      if (std::sscanf(v.c_str(), "%dx%d", &width, &height) != 2 || width < 64 || height < 64 ||
-          width > 8192 || height > 8192) {
-        std::fprintf(stderr, "stride-viewer: --size expects WxH, e.g. 1280x720\n");
-        return 2;
-      }
-    } else {
-      std::fprintf(stderr, "stride-viewer: unknown option '%s'\n%s", a.c_str(), kUsage);
+  {
+    using stride_cli::AddDouble;
+    using stride_cli::AddInt;
+    CLI::App cli(
+        "stride-viewer " STRIDE_VERSION
+        ": draw a pelvis path with Bezier curves, watch the mannequin walk it, tune model orders.",
+        "stride-viewer");
+    cli.footer(kControls);
+    cli.add_option("--model", model_file, "model (default: the bundled assets/default_model.json)")
+        ->type_name("FILE");
+    cli.add_option("--path", path_arg,
+                   "start with this path (default: the autosaved one, else a preset)")
+        ->type_name("FILE|preset:NAME");
+    cli.add_option("--mocap", app.mocap_dir,
+                   "training clips, for rate/cutoff refits (default ../shared/mocap/cmu)")
+        ->type_name("DIR");
+    cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")
+        ->type_name("DIR");
+    cli.add_option_function<std::string>(
+           "--size",
+           [&width, &height](const std::string& v) {
+             std::sscanf(v.c_str(), "%dx%d", &width, &height);
+           },
+           "window size (default 1280x720)")
+        ->check(CLI::Validator(
+            [](std::string& v) {
+              int w = 0, h = 0;
+              char rest = 0;
+              return std::sscanf(v.c_str(), "%dx%d%c", &w, &h, &rest) == 2 && w >= 64 &&
+                             h >= 64 && w <= 8192 && h <= 8192
+                         ? std::string()
+                         : "expects WxH, e.g. 1280x720 (64 to 8192 each), got '" + v + "'";
+            },
+            ""))
+        ->type_name("WxH");
+    cli.add_option("--screenshot", screenshot,
+                   "render --frames frames (1/60 s of walk each), write FILE (PNG), exit")
+        ->type_name("FILE");
+    AddInt(&cli, "--frames", &frames, [](int v) { return v >= 1; }, "a number of frames >= 1",
+           "frames before the screenshot (default 60)");
+    cli.add_option("--dump-state", app.dump_state_file,
+                   "write the state JSON at exit; F2 writes it (and FILE.png) at once")
+        ->type_name("FILE");
+    cli.add_option("--autosave", app.autosave_file,
+                   "where unsaved path edits are kept (default "
+                   "$XDG_STATE_HOME/stride/autosave_path.json)")
+        ->type_name("FILE");
+    cli.add_flag_callback("--no-autosave", [&app] { app.autosave_file.clear(); },
+                          "no autosave");
+    AddDouble(&cli, "--fixed-step", &app.fixed_step, [](double v) { return v > 0 && v <= 1; },
+              "seconds in (0, 1]", "advance S seconds of walk per frame (deterministic runs)",
+              "S");
+    AddInt(&cli, "--exit-after", &exit_after, [](int v) { return v >= 1; },
+           "a number of frames >= 1", "quit after N frames");
+    AddInt(&cli, "--msaa", &msaa, [](int v) { return v >= 0 && v <= 16; },
+           "0 to 16 samples", "multisampling (default 4; 0 = off)");
+    try {
+      cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      if (e.get_exit_code() == 0) return cli.exit(e);
+      std::fprintf(stderr, "stride-viewer: %s (stride-viewer --help lists the options)\n",
+                   e.what());
       return 2;
     }
   }
