@@ -271,17 +271,27 @@ void FollowedPath::Build(const ArcLengthPath& arc, double sigma) {
     g[j + half] = half > 0 ? std::exp(-0.5 * x * x / (sigma * sigma)) : 1.0;
     gsum += g[j + half];
   }
+  // The path sampled once at every step of the window's reach (each arc-length look-up is a
+  // search: doing it per window tap made a 7 km path take seconds, found by the path fuzzer),
+  // then averaged. Open paths go on straight beyond their ends, so that the ends stay.
+  const int m = n + 2 * half;
+  std::vector<Eigen::Vector2d> pos(m);
+  std::vector<double> head(m);
+  for (int k = 0; k < m; ++k) {
+    const double at = (k - half) * step_;
+    PathSample p = arc.Sample(at);
+    if (!closed_ && (at < 0.0 || at > length_))
+      p.position += (at < 0.0 ? at : at - length_) * p.tangent;
+    pos[k] = p.position;
+    head[k] = p.heading;
+  }
+  for (double& w : g) w /= gsum;
   position_.assign(n, Eigen::Vector2d::Zero());
   heading_.assign(n, 0.0);
   for (int i = 0; i < n; ++i) {
-    for (int j = -half; j <= half; ++j) {
-      // Open paths go on straight beyond their ends, so that the ends stay where they are.
-      const double at = i * step_ + j * step_;
-      PathSample p = arc.Sample(at);
-      if (!closed_ && (at < 0.0 || at > length_))
-        p.position += (at < 0.0 ? at : at - length_) * p.tangent;
-      position_[i] += g[j + half] / gsum * p.position;
-      heading_[i] += g[j + half] / gsum * p.heading;
+    for (int j = 0; j <= 2 * half; ++j) {
+      position_[i] += g[j] * pos[i + j];
+      heading_[i] += g[j] * head[i + j];
     }
   }
 }
