@@ -67,6 +67,11 @@ def main():
             shutil.copytree(fixtures, work)
             before = set(os.listdir(work))
             env = dict(os.environ, XDG_STATE_HOME=os.path.join(tmp, "state"))
+            if "--screenshot" in args and "ASAN_OPTIONS" in env:
+                # Under scripts/sanitize.sh: Mesa's llvmpipe driver (dlopen'ed, unloaded at exit,
+                # so no suppression can name it) leaks at exit; the leak check is off for the rows
+                # that open a GL window, every other ASan and UBSan check stays on.
+                env["ASAN_OPTIONS"] += ":detect_leaks=0"
             p = subprocess.run(args, cwd=work, env=env, capture_output=True, timeout=300)
             err = p.stderr.decode("utf-8", "replace")
             problems = []
