@@ -6,6 +6,7 @@
 
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/exp_map.h"
+#include "stride/engine/message_text.h"
 
 namespace stride {
 
@@ -64,6 +65,11 @@ JointMap JointMap::Cmu() {
 bool LoadJointMap(const std::string& path, JointMap* map, std::string* error) {
   std::string text;
   if (!ReadFile(path, &text, error)) return false;
+  return ParseJointMap(text, path, map, error);
+}
+
+bool ParseJointMap(const std::string& text, const std::string& path, JointMap* map,
+                   std::string* error) {
   JointMap m = JointMap::Cmu();
   std::istringstream in(text);
   std::string line;
@@ -77,8 +83,8 @@ bool LoadJointMap(const std::string& path, JointMap* map, std::string* error) {
       return false;
     }
     if (JointIndex(stride_name) < 0) {
-      *error = path + ":" + std::to_string(n) + ": '" + stride_name +
-               "' is not one of the 23 Stride joints (CMU names, e.g. LeftUpLeg)";
+      *error = path + ":" + std::to_string(n) + ": " + Quoted(stride_name) +
+               " is not one of the 23 Stride joints (CMU names, e.g. LeftUpLeg)";
       return false;
     }
     m.source_of[stride_name] = source_name;

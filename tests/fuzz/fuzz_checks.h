@@ -105,6 +105,20 @@ inline bool CheckCsv(const std::string& text) {
   return true;
 }
 
+// Joint map (`--joint-map`): every pair it accepts names one of the 23 joints and a source name
+// without blanks.
+inline bool CheckJointMap(const std::string& text) {
+  JointMap map;
+  std::string err;
+  if (!ParseJointMap(text, "fuzz.map", &map, &err)) return NamesFile(err, "fuzz.map");
+  if (map.source_of.size() != static_cast<size_t>(kNumJoints)) return false;
+  for (const auto& [stride_name, source] : map.source_of) {
+    if (JointIndex(stride_name) < 0 || source.empty()) return false;
+    if (source.find_first_of(" \t\n") != std::string::npos) return false;
+  }
+  return true;
+}
+
 }  // namespace stride::fuzz
 
 #endif  // STRIDE_TESTS_FUZZ_FUZZ_CHECKS_H_

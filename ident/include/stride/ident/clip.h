@@ -22,6 +22,9 @@ struct JointMap {
 // Reads a joint map file: one "StrideName SourceName" pair per line, '#' starts a comment.
 // Unlisted joints keep their CMU name. Errors name the file and line.
 bool LoadJointMap(const std::string& path, JointMap* map, std::string* error);
+// The same from text already read; `path` names it in errors.
+bool ParseJointMap(const std::string& text, const std::string& path, JointMap* map,
+                   std::string* error);
 
 // What cleaning removed.
 struct CleanReport {
