@@ -7,6 +7,8 @@ add_library(engine STATIC
   src/model_file.cc
   src/atomic_file.cc
   src/message_text.cc
+  src/joint_map.cc
+  src/character.cc
   src/gait_inputs.cc
   src/bezier_path.cc
   src/synthesizer.cc

@@ -68,6 +68,10 @@ endif()
 # Exports re-imported by the Khronos validator, three.js and Blender (tools from scripts/setup.sh).
 add_test(NAME export_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export/export_test.sh $<TARGET_FILE:stride> ${PROJECT_SOURCE_DIR})
 
+# The walk retargeted onto rigs Blender makes headless (tests/retarget/retarget_test.sh).
+add_test(NAME retarget_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/retarget/retarget_test.sh $<TARGET_FILE:stride> ${PROJECT_SOURCE_DIR})
+set_tests_properties(retarget_test PROPERTIES TIMEOUT 600)
+
 # Synthesis and export benchmarks: build/tests/bench_synth
 if(benchmark_FOUND)
   add_executable(bench_synth bench/bench_synth.cc)

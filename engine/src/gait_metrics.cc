@@ -75,17 +75,21 @@ double Percentile(std::vector<double> v, double q) {
 
 FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames,
                                double fs) {
-  FootSkating out;
-  const int n = static_cast<int>(frames.size());
-  if (n < 3 || !(fs > 0)) return out;
   const double leg = LegLength(skeleton);
   const double scale = leg > 1e-6 ? kReferenceLegLength / leg : 1.0;
-  std::vector<Eigen::Vector3d> toe[2];
+  std::array<std::vector<Eigen::Vector3d>, 2> toe;
   WorldPose world;
   for (const Pose& p : frames) {
     ForwardKinematics(skeleton, p, &world);
     for (int f = 0; f < 2; ++f) toe[f].push_back(world.position[kToes[f]] * scale);
   }
+  return MeasureToeSkating(toe, fs);
+}
+
+FootSkating MeasureToeSkating(const std::array<std::vector<Eigen::Vector3d>, 2>& toe, double fs) {
+  FootSkating out;
+  const int n = static_cast<int>(std::min(toe[0].size(), toe[1].size()));
+  if (n < 3 || !(fs > 0)) return out;
   double per_foot[2] = {0.0, 0.0};
   for (int f = 0; f < 2; ++f) {
     std::vector<double> h(n);

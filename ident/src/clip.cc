@@ -56,43 +56,6 @@ bool IsZeroRow(const Eigen::Ref<const Eigen::RowVectorXd>& row) {
 
 }  // namespace
 
-JointMap JointMap::Cmu() {
-  JointMap m;
-  for (const char* name : kJointNames) m.source_of[name] = name;
-  return m;
-}
-
-bool LoadJointMap(const std::string& path, JointMap* map, std::string* error) {
-  std::string text;
-  if (!ReadFile(path, &text, error)) return false;
-  return ParseJointMap(text, path, map, error);
-}
-
-bool ParseJointMap(const std::string& text, const std::string& path, JointMap* map,
-                   std::string* error) {
-  JointMap m = JointMap::Cmu();
-  std::istringstream in(text);
-  std::string line;
-  for (int n = 1; std::getline(in, line); ++n) {
-    if (const size_t hash = line.find('#'); hash != std::string::npos) line.resize(hash);
-    std::istringstream ls(line);
-    std::string stride_name, source_name, extra;
-    if (!(ls >> stride_name)) continue;
-    if (!(ls >> source_name) || (ls >> extra)) {
-      *error = path + ":" + std::to_string(n) + ": expected 'StrideJoint SourceJoint'";
-      return false;
-    }
-    if (JointIndex(stride_name) < 0) {
-      *error = path + ":" + std::to_string(n) + ": " + Quoted(stride_name) +
-               " is not one of the 23 Stride joints (CMU names, e.g. LeftUpLeg)";
-      return false;
-    }
-    m.source_of[stride_name] = source_name;
-  }
-  *map = std::move(m);
-  return true;
-}
-
 std::string CleanReport::Describe() const {
   std::ostringstream s;
   s << tpose_frames << " T-pose frame(s), " << zero_frames << " all-zero frame(s) removed";

@@ -13,6 +13,7 @@
 #include "synth_command.h"
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/bezier_path.h"
+#include "stride/engine/character.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/mannequin.h"
 #include "stride/engine/model_file.h"
@@ -67,6 +68,66 @@ bool WriteJoints(const stride::AnimationClip& clip, const std::string& file, std
     o << (j ? ", " : "") << "\"" << stride::kJointNames[j] << "\": [";
     for (size_t k = 0; k < frames.size(); ++k) {
       const Eigen::Vector3d& p = world[k].position[j];
+      o << (k ? ", " : "") << "[" << p.x() << ", " << p.y() << ", " << p.z() << "]";
+    }
+    o << "]";
+  }
+  o << "}}\n";
+  return stride::WriteFileAtomic(file, o.str(), error);
+}
+
+// The same for a retargeted character: the world positions of its mapped bones (by name).
+bool WriteCharacterJoints(const stride::Character& c, const stride::AnimationClip& clip,
+                          const std::string& file, std::string* error) {
+  const int n = static_cast<int>(clip.frames.size());
+  std::vector<int> frames;
+  for (int k = 0; k < 7; ++k) frames.push_back(std::min(n - 1, k * (n - 1) / 6));
+  std::vector<std::vector<Eigen::Matrix4d>> world(frames.size());
+  stride::BonePose pose;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    stride::RetargetPose(c, clip.skeleton, clip.frames[frames[k]], &pose);
+    stride::CharacterWorld(c, pose, &world[k]);
+  }
+  std::ostringstream o;
+  o.precision(9);
+  o << "{\"fps\": " << clip.fps << ", \"frames\": [";
+  for (size_t k = 0; k < frames.size(); ++k) o << (k ? ", " : "") << frames[k];
+  o << "], \"times\": [";
+  for (size_t k = 0; k < frames.size(); ++k) o << (k ? ", " : "") << frames[k] / clip.fps;
+  o << "], \"stride_joints\": {";
+  bool first = true;
+  for (int j = 0; j < stride::kNumJoints; ++j) {
+    if (c.bone_of[j] < 0) continue;
+    o << (first ? "" : ", ") << "\"" << stride::kJointNames[j] << "\": \""
+      << c.bones[c.bone_of[j]].name << "\"";
+    first = false;
+  }
+  o << "}, \"joints\": {";
+  first = true;
+  for (int j = 0; j < stride::kNumJoints; ++j) {
+    const int b = c.bone_of[j];
+    if (b < 0) continue;
+    o << (first ? "" : ", ") << "\"" << c.bones[b].name << "\": [";
+    first = false;
+    for (size_t k = 0; k < frames.size(); ++k) {
+      const Eigen::Vector3d p = world[k][b].block<3, 1>(0, 3);
+      o << (k ? ", " : "") << "[" << p.x() << ", " << p.y() << ", " << p.z() << "]";
+    }
+    o << "]";
+  }
+  const stride::RigFeet feet = stride::MeasureRigFeet(c, clip);
+  o << "}, \"rig_feet\": {\"skating_cm_s\": " << feet.skating_cm_s
+    << ", \"deepest_m\": " << feet.deepest << ", \"mannequin_skating_cm_s\": "
+    << stride::MeasureFootSkating(clip.skeleton, clip.frames, clip.fps).mean << "}";
+  // The walk on the mannequin that was retargeted, at the same frames (engine FK).
+  o << ", \"mannequin_joints\": {";
+  std::vector<stride::WorldPose> man(frames.size());
+  for (size_t k = 0; k < frames.size(); ++k)
+    stride::ForwardKinematics(clip.skeleton, clip.frames[frames[k]], &man[k]);
+  for (int j = 0; j < stride::kNumJoints; ++j) {
+    o << (j ? ", " : "") << "\"" << stride::kJointNames[j] << "\": [";
+    for (size_t k = 0; k < frames.size(); ++k) {
+      const Eigen::Vector3d& p = man[k].position[j];
       o << (k ? ", " : "") << "[" << p.x() << ", " << p.y() << ", " << p.z() << "]";
     }
     o << "]";
@@ -131,6 +192,14 @@ CLI::App* AddSynth(CLI::App* app, SynthArgs* a) {
                   "also write joint world positions (engine FK) at 7 frame times, JSON (what the "
                   "re-import tests compare against)")
       ->type_name("FILE");
+  cmd->add_option("--character", a->character,
+                  "walk your own rigged humanoid (.glb/.gltf with a skin) instead of the "
+                  "mannequin: its meshes, materials and textures walk the path (.glb out)")
+      ->type_name("FILE");
+  cmd->add_option("--bone-map", a->bone_map,
+                  "with --character: 'StrideJoint BoneName' lines, for bone names none of the "
+                  "known schemes (Mixamo, Rigify, Unreal, CMU) match")
+      ->type_name("FILE");
   cmd->add_flag("--quiet", a->quiet, "no progress bar and no summary (errors are still printed)");
   cmd->add_flag("--report", a->report,
                 "cadence, ranges of motion, left/right phase, foot skating, ground penetration "
@@ -162,6 +231,28 @@ int RunSynth(const SynthArgs& a) {
   const bool bvh = EndsWith(out, ".bvh");
   if (!bvh && !EndsWith(out, ".glb") && !EndsWith(out, ".gltf"))
     return Usage("synth", out + ": the output must end in .glb, .gltf or .bvh");
+  stride::Character character;
+  const bool on_character = !a.character.empty();
+  if (!a.bone_map.empty() && !on_character) return Usage("synth", "--bone-map goes with --character");
+  if (on_character) {
+    if (!EndsWith(out, ".glb"))
+      return Usage("synth", out + ": a walk on your own character is written as .glb");
+    if (in_place) return Usage("synth", "--in-place with --character is not supported yet");
+    stride::JointMap map;
+    if (!a.bone_map.empty() && !stride::LoadJointMap(a.bone_map, &map, &error)) return Fail(error);
+    if (!stride::LoadCharacter(a.character, model.skeleton, model.toe_floor_height,
+                               a.bone_map.empty() ? nullptr : &map, &character, &error))
+      return Fail(error);
+    if (!quiet) {
+      std::fprintf(stderr,
+                   "stride: %s: %d of 23 joints mapped by the %s names (%zu bones; legs %.2f "
+                   "times the mannequin's)\n",
+                   a.character.c_str(), character.mapped(), character.scheme.c_str(),
+                   character.bones.size(), character.scale);
+    }
+    for (const std::string& n : character.notes)
+      std::cerr << "stride: " << a.character << ": " << n << "\n";
+  }
 
   ProgressBar bar(!quiet);
   stride::AnimationClip clip;
@@ -172,13 +263,14 @@ int RunSynth(const SynthArgs& a) {
     if (!path_arg.empty())
       std::cerr << "stride: --cycle walks a straight line; --path is not used\n";
     std::string note;
-    if (!stride::CycleClip(model, opts.speed, cycle, fps, opts.foot_lock, in_place, &clip, &note,
+    if (!stride::CycleClip(model, on_character ? opts.speed / character.scale : opts.speed, cycle,
+                           fps, opts.foot_lock, in_place, &clip, &note,
                            &seam))
       return Fail(note);
     if (!note.empty()) std::cerr << "stride: " << note << "\n";
     clip.generator = "Stride " STRIDE_VERSION;
   } else {
-    if (path_arg.empty()) return Fail("synth: --path FILE or --path preset:NAME is required");
+    if (path_arg.empty()) return Usage("synth", "--path FILE or --path preset:NAME is required");
     stride::BezierPath path;
     if (path_arg.rfind("preset:", 0) == 0) {
       if (!stride::PathPreset(path_arg.substr(7), &path)) {
@@ -188,6 +280,16 @@ int RunSynth(const SynthArgs& a) {
       }
     } else if (!stride::LoadPath(path_arg, &path, &error)) {
       return Fail(error);
+    }
+    if (on_character) {
+      // The walk is made at the mannequin's size on the path shrunk by the rig's leg ratio, then
+      // grown with the rig: its hips follow the path as drawn, with strides that fit its legs.
+      for (stride::PathPoint& p : path.points) {
+        p.anchor /= character.scale;
+        p.handle_in /= character.scale;
+        p.handle_out /= character.scale;
+      }
+      opts.speed /= character.scale;
     }
     if (!stride::SynthesizeWalk(model, path, opts, &walk, &error,
                                 [&](double f) { bar(0.5 * f, "synthesizing"); })) {
@@ -201,7 +303,9 @@ int RunSynth(const SynthArgs& a) {
     bar(0.75, "sampling");
   }
   bool ok;
-  if (bvh) {
+  if (on_character) {
+    ok = stride::ExportCharacterGltf(character, clip, out, &error);
+  } else if (bvh) {
     if (in_place) std::cerr << "stride: --in-place applies to glTF; the BVH keeps root motion\n";
     ok = stride::ExportBvh(clip, out, &error);
   } else {
@@ -213,7 +317,9 @@ int RunSynth(const SynthArgs& a) {
     return Fail("export failed: " + error);
   }
   bar(1.0, "written");
-  if (!joints_file.empty() && !WriteJoints(clip, joints_file, &error)) return Fail(error);
+  if (!joints_file.empty() && !(on_character ? WriteCharacterJoints(character, clip, joints_file, &error)
+                                              : WriteJoints(clip, joints_file, &error)))
+    return Fail(error);
   // Summary.
   const stride::FootSkating skating =
       stride::MeasureFootSkating(clip.skeleton, clip.frames, clip.fps);
@@ -234,5 +340,12 @@ int RunSynth(const SynthArgs& a) {
   }
   std::printf("  skating    %.1f cm/s (left %.1f, right %.1f; foot locking %s)\n", skating.mean,
               skating.left, skating.right, opts.foot_lock ? "on" : "off");
+  if (on_character) {
+    const stride::RigFeet feet = stride::MeasureRigFeet(character, clip);
+    std::printf("  character  %s: %d of 23 joints (%s names), legs %.2f x the mannequin's; its "
+                "feet skate %.1f cm/s, lowest %.1f mm below its floor\n",
+                a.character.c_str(), character.mapped(), character.scheme.c_str(),
+                character.scale, feet.skating_cm_s, -1000.0 * feet.deepest);
+  }
   return 0;
 }

@@ -8,7 +8,7 @@
 #include "stride/engine/synthesizer.h"
 
 struct SynthArgs {
-  std::string model_file, path_arg, out, mocap, joints_file;
+  std::string model_file, path_arg, out, mocap, joints_file, character, bone_map;
   double fps = 30.0, hour = 3600.0;
   stride::SynthOptions opts;
   bool quiet = false, report = false, in_place = false;

@@ -52,7 +52,9 @@ for (let k = 0; k < expected.times.length; ++k) {
   mixer.setTime(expected.times[k]);
   gltf.scene.updateMatrixWorld(true);
   for (const [name, positions] of Object.entries(expected.joints)) {
-    const node = gltf.scene.getObjectByName(name);
+    // three.js strips the characters of its binding syntax from node names (thigh.L -> thighL).
+    const node = gltf.scene.getObjectByName(name) ||
+                 gltf.scene.getObjectByName(THREE.PropertyBinding.sanitizeNodeName(name));
     if (!node) throw new Error(`joint ${name} missing`);
     node.getWorldPosition(v);
     const e = positions[k];

@@ -28,6 +28,9 @@ struct FootSkating {
 };
 FootSkating MeasureFootSkating(const Skeleton& skeleton, const std::vector<Pose>& frames,
                                double fs);
+// The same from toe trajectories (left, right) already scaled to the reference leg length: the
+// measure for any rig's toes.
+FootSkating MeasureToeSkating(const std::array<std::vector<Eigen::Vector3d>, 2>& toes, double fs);
 
 // Names of the ranges of motion measured (left and right averaged).
 inline constexpr std::array<const char*, 5> kRangeNames = {

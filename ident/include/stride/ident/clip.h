@@ -8,23 +8,11 @@
 #include <string>
 #include <vector>
 
+#include "stride/engine/joint_map.h"
 #include "stride/engine/skeleton.h"
 #include "stride/ident/bvh_import.h"
 
 namespace stride {
-
-// Source joint name for each of the 23 Stride joints. Default: the CMU names themselves.
-struct JointMap {
-  std::map<std::string, std::string> source_of;  // stride name -> name in the file
-  static JointMap Cmu();
-};
-
-// Reads a joint map file: one "StrideName SourceName" pair per line, '#' starts a comment.
-// Unlisted joints keep their CMU name. Errors name the file and line.
-bool LoadJointMap(const std::string& path, JointMap* map, std::string* error);
-// The same from text already read; `path` names it in errors.
-bool ParseJointMap(const std::string& text, const std::string& path, JointMap* map,
-                   std::string* error);
 
 // What cleaning removed.
 struct CleanReport {

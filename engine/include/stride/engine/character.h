@@ -1,0 +1,88 @@
+// A rigged humanoid of the user's (a .glb/.gltf with a skin) and the retargeting of Stride's walk
+// onto it. The bone map is resolved once when the rig loads (Stride joint -> bone, with a rest-pose
+// correction per joint); each frame is then a loop over that table:
+//   world rotation of bone b = (Stride joint's world rotation) * C_j * (bone's rest world rotation),
+// where C_j turns the bone's rest direction (towards the next mapped bone of its chain) onto the
+// mannequin's, so that T- and A-poses, bone rolls and axis conventions all line up; the Hips align
+// a frame (up and left), not just a direction. Unmapped bones (fingers, twist and helper bones)
+// keep their rest pose relative to their parent. The root motion scales with the leg length.
+#ifndef STRIDE_ENGINE_CHARACTER_H_
+#define STRIDE_ENGINE_CHARACTER_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "stride/engine/joint_map.h"
+#include "stride/engine/skeleton.h"
+
+namespace stride {
+
+struct AnimationClip;
+
+// One node of the rig: a skin joint or one of their ancestors, with its rest transform.
+struct CharacterBone {
+  std::string name;
+  int node = -1;    // glTF node index
+  int parent = -1;  // index in Character::bones, -1 for a root
+  bool joint = false;  // a joint of the skin
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  Eigen::Matrix4d rest_world = Eigen::Matrix4d::Identity();
+};
+
+struct Character {
+  std::string file;
+  std::vector<CharacterBone> bones;  // parents before children
+  std::string scheme;                // the naming scheme the bones were matched by
+  std::array<int, kNumJoints> bone_of;  // Stride joint -> index in bones, -1: not in the rig
+  std::array<Eigen::Quaterniond, kNumJoints> correction;  // C_j (world frame)
+  double scale = 1.0;     // the rig's leg length over the mannequin's
+  double toe_floor = 0.0;  // height of the rig's toe (or foot) bone above its soles at rest
+  double ankle_floor = 0.0;  // the same for the foot (ankle) bone: its floor at heel strike
+  double stride_toe_floor = 0.0;  // the mannequin's, for the walk
+  std::vector<std::string> notes;  // what the file holds that retargeting leaves as it is
+  int meshes = 0, materials = 0, images = 0;
+  int mapped() const;
+};
+
+// Loads a rig and maps it onto `skeleton` (the walk's): the bone map by `map` when given (its
+// names looked up among the nodes), otherwise by the naming schemes people have (Mixamo with or
+// without "mixamorig:", Blender's Rigify/metarig with or without "DEF-", Unreal's mannequin, CMU).
+// A file that is not a humanoid says which required bones it could not find.
+// `toe_floor`: the walk's planted toe height (Walk::toe_floor), which the rig's own replaces.
+bool LoadCharacter(const std::string& file, const Skeleton& skeleton, double toe_floor,
+                   const JointMap* map, Character* out, std::string* error);
+
+// Local transforms of every bone for one Stride pose (root position in metres on the mannequin).
+struct BonePose {
+  std::vector<Eigen::Vector3d> translation;
+  std::vector<Eigen::Quaterniond> rotation;
+  std::vector<Eigen::Vector3d> scale;
+};
+void RetargetPose(const Character& character, const Skeleton& skeleton, const Pose& pose,
+                  BonePose* out);
+// World matrices of every bone of a retargeted pose.
+void CharacterWorld(const Character& character, const BonePose& pose,
+                    std::vector<Eigen::Matrix4d>* world);
+
+// The rig's feet over a retargeted clip: foot skating by the independent measure of
+// gait_metrics.h on the rig's own toes (scaled to the reference leg), and how far the lowest toe
+// or ankle goes below its floor (metres; soles on the ground at y = 0).
+struct RigFeet {
+  double skating_cm_s = 0.0;
+  double deepest = 0.0;  // most negative height above the floor, 0 if never below
+};
+RigFeet MeasureRigFeet(const Character& character, const AnimationClip& clip);
+
+// Writes the rig with the clip retargeted onto it as an animation ("Stride walk"): every mesh,
+// material, texture and node of the input is kept. .glb only. Atomic.
+bool ExportCharacterGltf(const Character& character, const AnimationClip& clip,
+                         const std::string& filename, std::string* error);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_CHARACTER_H_

@@ -1,0 +1,636 @@
+#include "stride/engine/character.h"
+
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "stride/engine/atomic_file.h"
+#include "stride/engine/gait_metrics.h"
+#include "stride/engine/walk_export.h"
+
+namespace stride {
+
+namespace {
+
+// The rig's images are kept as they are: never decoded.
+bool KeepImage(tinygltf::Image*, const int, std::string*, std::string*, int, int,
+               const unsigned char*, int, void*) {
+  return true;
+}
+
+bool EndsWithNoCase(const std::string& s, const std::string& suffix) {
+  if (s.size() < suffix.size()) return false;
+  for (size_t i = 0; i < suffix.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + i])) !=
+        std::tolower(static_cast<unsigned char>(suffix[i])))
+      return false;
+  }
+  return true;
+}
+
+bool LoadGltf(const std::string& file, tinygltf::Model* model, std::string* error) {
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(KeepImage, nullptr);
+  std::string err, warn;
+  std::ifstream probe(file, std::ios::binary);
+  if (!probe) {
+    *error = file + ": cannot open: " + std::strerror(errno);
+    return false;
+  }
+  char magic[4] = {0, 0, 0, 0};
+  probe.read(magic, 4);
+  const bool binary = std::memcmp(magic, "glTF", 4) == 0;
+  const bool ok = binary ? loader.LoadBinaryFromFile(model, &err, &warn, file)
+                         : loader.LoadASCIIFromFile(model, &err, &warn, file);
+  if (!ok) {
+    *error = file + ": not a glTF file tinygltf can read (" + (err.empty() ? warn : err) + ")";
+    return false;
+  }
+  return true;
+}
+
+void Decompose(const Eigen::Matrix4d& m, Eigen::Vector3d* t, Eigen::Quaterniond* r,
+               Eigen::Vector3d* s) {
+  *t = m.block<3, 1>(0, 3);
+  Eigen::Matrix3d a = m.block<3, 3>(0, 0);
+  for (int c = 0; c < 3; ++c) {
+    (*s)[c] = a.col(c).norm();
+    if ((*s)[c] > 0) a.col(c) /= (*s)[c];
+  }
+  if (a.determinant() < 0) {  // a mirror: keep a rotation, put the sign in the scale
+    a.col(0) = -a.col(0);
+    (*s)[0] = -(*s)[0];
+  }
+  *r = Eigen::Quaterniond(a).normalized();
+}
+
+Eigen::Matrix4d Compose(const Eigen::Vector3d& t, const Eigen::Quaterniond& r,
+                        const Eigen::Vector3d& s) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.block<3, 3>(0, 0) = r.toRotationMatrix() * s.asDiagonal();
+  m.block<3, 1>(0, 3) = t;
+  return m;
+}
+
+Eigen::Quaterniond RotationOf(const Eigen::Matrix4d& m) {
+  Eigen::Vector3d t, s;
+  Eigen::Quaterniond r;
+  Decompose(m, &t, &r, &s);
+  return r;
+}
+
+// Bone names as people spell them, reduced to a key: lower case, no "prefix:" (mixamorig:), no
+// "DEF-", no separators (thigh.L, thigh_l and thigh l meet).
+std::string Key(std::string name) {
+  if (const size_t colon = name.rfind(':'); colon != std::string::npos) name.erase(0, colon + 1);
+  std::string lower;
+  for (char c : name) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower.rfind("def-", 0) == 0 || lower.rfind("def_", 0) == 0) lower.erase(0, 4);
+  std::string key;
+  for (char c : lower)
+    if (c != '.' && c != '_' && c != ' ' && c != '-') key += c;
+  return key;
+}
+
+struct Scheme {
+  const char* name;
+  std::array<const char*, kNumJoints> keys;  // per Stride joint; "" = the scheme has none
+};
+
+// In Stride's joint order: Hips, LeftUpLeg, LeftLeg, LeftFoot, LeftToeBase, RightUpLeg, RightLeg,
+// RightFoot, RightToeBase, LowerBack, Spine, Spine1, Neck, Neck1, Head, LeftShoulder, LeftArm,
+// LeftForeArm, LeftHand, RightShoulder, RightArm, RightForeArm, RightHand.
+const std::array<Scheme, 4>& Schemes() {
+  static const std::array<Scheme, 4> schemes = {{
+      {"CMU",
+       {"hips", "leftupleg", "leftleg", "leftfoot", "lefttoebase", "rightupleg", "rightleg",
+        "rightfoot", "righttoebase", "lowerback", "spine", "spine1", "neck", "neck1", "head",
+        "leftshoulder", "leftarm", "leftforearm", "lefthand", "rightshoulder", "rightarm",
+        "rightforearm", "righthand"}},
+      {"Mixamo",
+       {"hips", "leftupleg", "leftleg", "leftfoot", "lefttoebase", "rightupleg", "rightleg",
+        "rightfoot", "righttoebase", "spine", "spine1", "spine2", "neck", "", "head",
+        "leftshoulder", "leftarm", "leftforearm", "lefthand", "rightshoulder", "rightarm",
+        "rightforearm", "righthand"}},
+      {"Rigify",
+       {"spine", "thighl", "shinl", "footl", "toel", "thighr", "shinr", "footr", "toer",
+        "spine001", "spine002", "spine003", "spine004", "spine005", "spine006", "shoulderl",
+        "upperarml", "forearml", "handl", "shoulderr", "upperarmr", "forearmr", "handr"}},
+      {"Unreal",
+       {"pelvis", "thighl", "calfl", "footl", "balll", "thighr", "calfr", "footr", "ballr",
+        "spine01", "spine02", "spine03", "neck01", "", "head", "claviclel", "upperarml",
+        "lowerarml", "handl", "clavicler", "upperarmr", "lowerarmr", "handr"}},
+  }};
+  return schemes;
+}
+
+// Joints without which a walk cannot be shown on the rig.
+constexpr int kRequired[] = {0, 1, 2, 3, 5, 6, 7, 14, 16, 17, 20, 21};
+
+// The next joint of each joint's chain (the direction its rest correction aligns), -1 at an end.
+constexpr std::array<int, kNumJoints> kNext = {-1, 2,  3,  4,  -1, 6,  7,  8,  -1, 10, 11, 12,
+                                               13, 14, -1, 16, 17, 18, -1, 20, 21, 22, -1};
+
+}  // namespace
+
+int Character::mapped() const {
+  return static_cast<int>(std::count_if(bone_of.begin(), bone_of.end(), [](int b) { return b >= 0; }));
+}
+
+bool LoadCharacter(const std::string& file, const Skeleton& skeleton, double toe_floor,
+                   const JointMap* map, Character* out, std::string* error) {
+  tinygltf::Model m;
+  if (!LoadGltf(file, &m, error)) return false;
+  if (m.skins.empty()) {
+    *error = file + ": no skin (a rigged character has a skin: its joints and the meshes bound "
+                    "to them)";
+    return false;
+  }
+  Character c;
+  c.file = file;
+  c.stride_toe_floor = toe_floor;
+  if (m.skins.size() > 1)
+    c.notes.push_back(std::to_string(m.skins.size()) + " skins: the first one's joints are mapped");
+  if (!m.animations.empty())
+    c.notes.push_back(std::to_string(m.animations.size()) + " animation(s) kept beside the walk");
+  if (!m.cameras.empty()) c.notes.push_back(std::to_string(m.cameras.size()) + " camera(s) kept");
+  for (const tinygltf::Mesh& mesh : m.meshes) {
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      if (!p.targets.empty()) {
+        c.notes.push_back("morph targets kept (not animated by the walk)");
+        break;
+      }
+    }
+  }
+  if (!m.extensionsUsed.empty()) {
+    std::string list;
+    for (const std::string& e : m.extensionsUsed) list += (list.empty() ? "" : ", ") + e;
+    c.notes.push_back("extensions kept as they are: " + list);
+  }
+  c.meshes = static_cast<int>(m.meshes.size());
+  c.materials = static_cast<int>(m.materials.size());
+  c.images = static_cast<int>(m.images.size());
+  // The skin's joints and their ancestors, parents first.
+  const int n = static_cast<int>(m.nodes.size());
+  std::vector<int> parent(n, -1);
+  for (int i = 0; i < n; ++i) {
+    for (int ch : m.nodes[i].children) {
+      if (ch < 0 || ch >= n || parent[ch] >= 0) {
+        *error = file + ": node " + std::to_string(i) + " has a bad or second-parent child";
+        return false;
+      }
+      parent[ch] = i;
+    }
+  }
+  std::vector<char> keep(n, 0), joint(n, 0);
+  for (int j : m.skins[0].joints) {
+    if (j < 0 || j >= n) {
+      *error = file + ": skin 0 names node " + std::to_string(j) + ", which does not exist";
+      return false;
+    }
+    joint[j] = 1;
+    for (int k = j, guard = 0; k >= 0 && guard <= n; k = parent[k], ++guard) keep[k] = 1;
+  }
+  std::vector<int> bone_index(n, -1);
+  std::function<void(int, int)> visit = [&](int node, int depth) {
+    if (depth > n) return;
+    if (keep[node]) {
+      CharacterBone b;
+      b.name = m.nodes[node].name.empty() ? "node" + std::to_string(node) : m.nodes[node].name;
+      b.node = node;
+      b.parent = parent[node] >= 0 ? bone_index[parent[node]] : -1;
+      b.joint = joint[node] != 0;
+      const tinygltf::Node& nd = m.nodes[node];
+      if (nd.matrix.size() == 16) {
+        Eigen::Matrix4d mat;
+        for (int k = 0; k < 16; ++k) mat(k % 4, k / 4) = nd.matrix[k];
+        Decompose(mat, &b.translation, &b.rotation, &b.scale);
+      } else {
+        if (nd.translation.size() == 3)
+          b.translation = Eigen::Vector3d(nd.translation[0], nd.translation[1], nd.translation[2]);
+        if (nd.rotation.size() == 4)
+          b.rotation = Eigen::Quaterniond(nd.rotation[3], nd.rotation[0], nd.rotation[1],
+                                          nd.rotation[2]).normalized();
+        if (nd.scale.size() == 3) b.scale = Eigen::Vector3d(nd.scale[0], nd.scale[1], nd.scale[2]);
+      }
+      const Eigen::Matrix4d local = Compose(b.translation, b.rotation, b.scale);
+      b.rest_world = b.parent >= 0 ? Eigen::Matrix4d(c.bones[b.parent].rest_world * local) : local;
+      if (!b.rest_world.allFinite()) return;
+      bone_index[node] = static_cast<int>(c.bones.size());
+      c.bones.push_back(b);
+    }
+    for (int ch : m.nodes[node].children) visit(ch, depth + 1);
+  };
+  for (int i = 0; i < n; ++i)
+    if (parent[i] < 0) visit(i, 0);
+  // The bone map: the user's, or the naming scheme that finds the most joints.
+  c.bone_of.fill(-1);
+  std::vector<std::string> missing;
+  if (map != nullptr) {
+    c.scheme = "bone map";
+    for (int j = 0; j < kNumJoints; ++j) {
+      const auto it = map->source_of.find(kJointNames[j]);
+      if (it == map->source_of.end()) continue;
+      for (size_t b = 0; b < c.bones.size(); ++b)
+        if (c.bones[b].joint && c.bones[b].name == it->second) c.bone_of[j] = static_cast<int>(b);
+    }
+  } else {
+    std::map<std::string, int> by_key;
+    for (size_t b = 0; b < c.bones.size(); ++b)
+      if (c.bones[b].joint) by_key.emplace(Key(c.bones[b].name), static_cast<int>(b));
+    int best = -1;
+    for (const Scheme& s : Schemes()) {
+      std::array<int, kNumJoints> found;
+      found.fill(-1);
+      int count = 0;
+      for (int j = 0; j < kNumJoints; ++j) {
+        if (*s.keys[j] == '\0') continue;
+        const auto it = by_key.find(s.keys[j]);
+        if (it != by_key.end()) {
+          found[j] = it->second;
+          ++count;
+        }
+      }
+      if (count > best) {
+        best = count;
+        c.bone_of = found;
+        c.scheme = s.name;
+      }
+    }
+  }
+  for (int j : kRequired)
+    if (c.bone_of[j] < 0) missing.push_back(kJointNames[j]);
+  if (c.bone_of[9] < 0 && c.bone_of[10] < 0 && c.bone_of[11] < 0) missing.push_back("Spine");
+  if (!missing.empty()) {
+    std::string list;
+    for (const std::string& s : missing) list += (list.empty() ? "" : ", ") + s;
+    *error = file + ": not a humanoid Stride can map: no bone for " + list +
+             (map != nullptr ? " in the bone map"
+                             : " (tried the Mixamo, Rigify, Unreal and CMU names; give a bone "
+                               "map: lines 'StrideJoint BoneName')");
+    return false;
+  }
+  // Rest poses: the mannequin's (every rotation zero) and the rig's, in world space.
+  Pose rest;  // every rotation zero (Pose leaves them unset)
+  rest.local.fill(Eigen::Quaterniond::Identity());
+  rest.root = Eigen::Vector3d::Zero();
+  WorldPose sw;
+  ForwardKinematics(skeleton, rest, &sw);
+  auto rig_pos = [&](int j) -> Eigen::Vector3d {
+    return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3);
+  };
+  auto next_mapped = [&](int j) {
+    for (int k = kNext[j]; k >= 0; k = kNext[k])
+      if (c.bone_of[k] >= 0) return k;
+    return -1;
+  };
+  // The Hips: a frame, left (right hip to left hip) and up (towards the spine).
+  int spine = -1;
+  for (int k : {9, 10, 11, 12, 13, 14})
+    if (c.bone_of[k] >= 0 && (rig_pos(k) - rig_pos(0)).norm() > 1e-6) {
+      spine = k;
+      break;
+    }
+  auto frame = [](Eigen::Vector3d left, Eigen::Vector3d up) {
+    Eigen::Matrix3d f;
+    left.normalize();
+    up = (up - up.dot(left) * left).normalized();
+    f.col(0) = left;
+    f.col(1) = up;
+    f.col(2) = left.cross(up);
+    return f;
+  };
+  if (spine < 0) {
+    *error = file + ": the spine bones sit on the hips: no direction to align";
+    return false;
+  }
+  const Eigen::Matrix3d fs = frame(sw.position[1] - sw.position[5], sw.position[spine] - sw.position[0]);
+  const Eigen::Matrix3d fr = frame(rig_pos(1) - rig_pos(5), rig_pos(spine) - rig_pos(0));
+  c.correction.fill(Eigen::Quaterniond::Identity());
+  c.correction[0] = Eigen::Quaterniond(fs * fr.transpose()).normalized();
+  for (int j = 1; j < kNumJoints; ++j) {
+    if (c.bone_of[j] < 0) {
+      c.correction[j] = c.correction[kJointParents[j]];
+      continue;
+    }
+    const int k = next_mapped(j);
+    if (k < 0) {
+      c.correction[j] = c.correction[kJointParents[j]];
+      continue;
+    }
+    const Eigen::Vector3d ds = sw.position[k] - sw.position[j];
+    const Eigen::Vector3d dr = rig_pos(k) - rig_pos(j);
+    if (ds.norm() < 1e-9 || dr.norm() < 1e-9) {
+      c.correction[j] = c.correction[kJointParents[j]];
+      continue;
+    }
+    // The shortest arc from the rig's direction to the mannequin's, after the parent's correction
+    // (so that the twist about the bone follows the parent's alignment).
+    const Eigen::Vector3d dr_p = c.correction[kJointParents[j]] * dr;
+    c.correction[j] =
+        (Eigen::Quaterniond::FromTwoVectors(dr_p, ds) * c.correction[kJointParents[j]]).normalized();
+  }
+  // Scale: leg length (thigh + shank, both legs).
+  double rig_leg = 0.0, stride_leg = 0.0;
+  for (const int hip : {1, 5}) {
+    rig_leg += (rig_pos(hip + 1) - rig_pos(hip)).norm() + (rig_pos(hip + 2) - rig_pos(hip + 1)).norm();
+    stride_leg += skeleton.offsets[hip + 1].norm() + skeleton.offsets[hip + 2].norm();
+  }
+  if (!(rig_leg > 1e-6 && stride_leg > 1e-6)) {
+    *error = file + ": the legs have no length (thigh, shin and foot bones at one place)";
+    return false;
+  }
+  c.scale = rig_leg / stride_leg;
+  // The soles: the lowest point of the meshes at rest (POSITION min, in bind space), below the
+  // rig's toe (or foot) bones.
+  double lowest = 1e300;
+  for (const tinygltf::Mesh& mesh : m.meshes) {
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      const auto it = p.attributes.find("POSITION");
+      if (it == p.attributes.end() || it->second < 0 ||
+          it->second >= static_cast<int>(m.accessors.size()))
+        continue;
+      const tinygltf::Accessor& a = m.accessors[it->second];
+      if (a.minValues.size() == 3) lowest = std::min(lowest, a.minValues[1]);
+    }
+  }
+  const int toe_l = c.bone_of[4] >= 0 ? 4 : 3, toe_r = c.bone_of[8] >= 0 ? 8 : 7;
+  const double toe_y = 0.5 * (rig_pos(toe_l).y() + rig_pos(toe_r).y());
+  c.toe_floor = lowest < 1e299 ? std::max(0.0, toe_y - lowest) : 0.0;
+  const double ankle_y = 0.5 * (rig_pos(3).y() + rig_pos(7).y());
+  c.ankle_floor = lowest < 1e299 ? std::max(0.0, ankle_y - lowest) : ankle_y - toe_y;
+  if (lowest >= 1e299) c.notes.push_back("no mesh positions: the toe bones are put on the ground");
+  *out = std::move(c);
+  return true;
+}
+
+void RetargetPose(const Character& c, const Skeleton& skeleton, const Pose& pose, BonePose* out) {
+  WorldPose sw;
+  ForwardKinematics(skeleton, pose, &sw);
+  const size_t nb = c.bones.size();
+  out->translation.resize(nb);
+  out->rotation.resize(nb);
+  out->scale.resize(nb);
+  std::vector<int> joint_of(nb, -1);
+  for (int j = 0; j < kNumJoints; ++j)
+    if (c.bone_of[j] >= 0) joint_of[c.bone_of[j]] = j;
+  // The mannequin standing on the floor, toes at rest: its hips' height above its toe joints.
+  Pose rest;  // every rotation zero (Pose leaves them unset)
+  rest.local.fill(Eigen::Quaterniond::Identity());
+  rest.root = Eigen::Vector3d::Zero();
+  WorldPose rw;
+  ForwardKinematics(skeleton, rest, &rw);
+  const double stride_hips_over_toes = -0.5 * (rw.position[4].y() + rw.position[8].y());
+  const Eigen::Matrix4d hips_rest = c.bones[c.bone_of[0]].rest_world;
+  const int toe_l = c.bone_of[4] >= 0 ? 4 : 3, toe_r = c.bone_of[8] >= 0 ? 8 : 7;
+  const double rig_toe_y = 0.5 * (c.bones[c.bone_of[toe_l]].rest_world(1, 3) +
+                                  c.bones[c.bone_of[toe_r]].rest_world(1, 3));
+  const double rig_hips_over_toes = hips_rest(1, 3) - rig_toe_y;
+  std::vector<Eigen::Matrix4d> world(nb);
+  for (size_t i = 0; i < nb; ++i) {
+    const CharacterBone& b = c.bones[i];
+    Eigen::Vector3d t = b.translation;
+    Eigen::Quaterniond r = b.rotation;
+    const Eigen::Matrix4d parent_world =
+        b.parent >= 0 ? world[b.parent] : Eigen::Matrix4d(Eigen::Matrix4d::Identity());
+    const int j = joint_of[i];
+    if (j >= 0) {
+      const Eigen::Quaterniond rest_rot = RotationOf(b.rest_world);
+      const Eigen::Quaterniond target = sw.rotation[j] * c.correction[j] * rest_rot;
+      r = (RotationOf(parent_world).conjugate() * target).normalized();
+      if (j == 0) {
+        // Root motion scaled by the leg length; standing tall on the mannequin (toes at the walk's
+        // toe floor) is standing tall on the rig (its toes at their rest height above its soles).
+        const Eigen::Vector3d& p = pose.root;
+        const Eigen::Vector4d hips(
+            c.scale * p.x(),
+            c.toe_floor + rig_hips_over_toes +
+                c.scale * (p.y() - c.stride_toe_floor - stride_hips_over_toes),
+            c.scale * p.z(), 1.0);
+        t = (parent_world.inverse() * hips).head<3>();
+      }
+    }
+    out->translation[i] = t;
+    out->rotation[i] = r;
+    out->scale[i] = b.scale;
+    world[i] = parent_world * Compose(t, r, b.scale);
+  }
+  // The ground is the rig's own: the lowest foot touches the floor (its toe at the toe's rest
+  // height above the soles, or its ankle at the ankle's), as the mannequin's walk is grounded.
+  double clearance = 1e300;
+  for (const int foot : {3, 7}) {
+    const int toe = c.bone_of[foot + 1] >= 0 ? foot + 1 : foot;
+    clearance = std::min(clearance, world[c.bone_of[toe]](1, 3) - c.toe_floor);
+    if (toe != foot)
+      clearance = std::min(clearance, world[c.bone_of[foot]](1, 3) - c.ankle_floor);
+  }
+  const int h = c.bone_of[0];
+  const CharacterBone& hb = c.bones[h];
+  const Eigen::Matrix4d parent_world =
+      hb.parent >= 0 ? world[hb.parent] : Eigen::Matrix4d(Eigen::Matrix4d::Identity());
+  Eigen::Vector4d hips = world[h].col(3);
+  hips.y() -= clearance;
+  out->translation[h] = (parent_world.inverse() * hips).head<3>();
+}
+
+void CharacterWorld(const Character& c, const BonePose& pose, std::vector<Eigen::Matrix4d>* world) {
+  world->resize(c.bones.size());
+  for (size_t i = 0; i < c.bones.size(); ++i) {
+    const Eigen::Matrix4d local = Compose(pose.translation[i], pose.rotation[i], pose.scale[i]);
+    (*world)[i] = c.bones[i].parent >= 0 ? Eigen::Matrix4d((*world)[c.bones[i].parent] * local)
+                                         : local;
+  }
+}
+
+RigFeet MeasureRigFeet(const Character& c, const AnimationClip& clip) {
+  RigFeet out;
+  std::array<std::vector<Eigen::Vector3d>, 2> toes;
+  BonePose pose;
+  std::vector<Eigen::Matrix4d> world;
+  double rig_leg = 0.0;
+  // As LegLength: thigh, shank and foot (to the toe bone when the rig has one), both legs' mean.
+  for (const int hip : {1, 5}) {
+    for (const int k : {hip, hip + 1, hip + 2}) {
+      if (c.bone_of[k + 1] < 0) continue;
+      const Eigen::Vector3d a = c.bones[c.bone_of[k]].rest_world.block<3, 1>(0, 3);
+      const Eigen::Vector3d b = c.bones[c.bone_of[k + 1]].rest_world.block<3, 1>(0, 3);
+      rig_leg += 0.5 * (b - a).norm();
+    }
+  }
+  const double scale = rig_leg > 1e-6 ? kReferenceLegLength / rig_leg : 1.0;
+  for (const Pose& p : clip.frames) {
+    RetargetPose(c, clip.skeleton, p, &pose);
+    CharacterWorld(c, pose, &world);
+    for (int f = 0; f < 2; ++f) {
+      const int foot = f == 0 ? 3 : 7;
+      const int toe = c.bone_of[foot + 1] >= 0 ? foot + 1 : foot;
+      const Eigen::Vector3d t = world[c.bone_of[toe]].block<3, 1>(0, 3);
+      toes[f].push_back(t * scale);
+      out.deepest = std::min(out.deepest, t.y() - c.toe_floor);
+      if (toe != foot)
+        out.deepest = std::min(out.deepest, world[c.bone_of[foot]](1, 3) - c.ankle_floor);
+    }
+  }
+  out.skating_cm_s = MeasureToeSkating(toes, clip.fps).mean;
+  return out;
+}
+
+namespace {
+
+// Appends bytes to buffer 0 at a 4-byte boundary; returns their offset.
+size_t Append(tinygltf::Model* m, const void* data, size_t n) {
+  std::vector<unsigned char>& b = m->buffers[0].data;
+  while (b.size() % 4 != 0) b.push_back(0);
+  const size_t at = b.size();
+  b.insert(b.end(), static_cast<const unsigned char*>(data),
+           static_cast<const unsigned char*>(data) + n);
+  return at;
+}
+
+int AddView(tinygltf::Model* m, size_t offset, size_t length) {
+  tinygltf::BufferView v;
+  v.buffer = 0;
+  v.byteOffset = offset;
+  v.byteLength = length;
+  m->bufferViews.push_back(v);
+  return static_cast<int>(m->bufferViews.size()) - 1;
+}
+
+int AddFloats(tinygltf::Model* m, const std::vector<float>& values, int type, int components,
+              bool min_max) {
+  const size_t at = Append(m, values.data(), values.size() * sizeof(float));
+  tinygltf::Accessor a;
+  a.bufferView = AddView(m, at, values.size() * sizeof(float));
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.type = type;
+  a.count = values.size() / components;
+  if (min_max) {
+    a.minValues.assign(components, 1e300);
+    a.maxValues.assign(components, -1e300);
+    for (size_t i = 0; i < values.size(); ++i) {
+      a.minValues[i % components] = std::min<double>(a.minValues[i % components], values[i]);
+      a.maxValues[i % components] = std::max<double>(a.maxValues[i % components], values[i]);
+    }
+  }
+  m->accessors.push_back(a);
+  return static_cast<int>(m->accessors.size()) - 1;
+}
+
+}  // namespace
+
+bool ExportCharacterGltf(const Character& c, const AnimationClip& clip,
+                         const std::string& filename, std::string* error) {
+  if (!EndsWithNoCase(filename, ".glb")) {
+    *error = filename + ": a walk on your own character is written as .glb";
+    return false;
+  }
+  if (clip.frames.size() < 2 || !(clip.fps > 0)) {
+    *error = filename + ": the walk has no frames";
+    return false;
+  }
+  tinygltf::Model m;
+  if (!LoadGltf(c.file, &m, error)) return false;
+  // One buffer (the .glb's BIN chunk): other buffers, and images in files beside a .gltf, move in.
+  if (m.buffers.empty()) m.buffers.emplace_back();
+  for (size_t b = 1; b < m.buffers.size(); ++b) {
+    const size_t at = Append(&m, m.buffers[b].data.data(), m.buffers[b].data.size());
+    for (tinygltf::BufferView& v : m.bufferViews) {
+      if (v.buffer == static_cast<int>(b)) {
+        v.buffer = 0;
+        v.byteOffset += at;
+      }
+    }
+  }
+  m.buffers.resize(1);
+  m.buffers[0].uri.clear();
+  const std::string dir = c.file.find('/') == std::string::npos
+                              ? std::string(".")
+                              : c.file.substr(0, c.file.rfind('/'));
+  for (tinygltf::Image& img : m.images) {
+    if (img.uri.empty() || img.uri.rfind("data:", 0) == 0) continue;
+    std::string bytes;
+    std::string uri = img.uri;
+    for (size_t p; (p = uri.find("%20")) != std::string::npos;) uri.replace(p, 3, " ");
+    if (!ReadFile(dir + "/" + uri, &bytes, error)) return false;
+    img.bufferView = AddView(&m, Append(&m, bytes.data(), bytes.size()), bytes.size());
+    if (img.mimeType.empty())
+      img.mimeType = EndsWithNoCase(uri, ".png") ? "image/png" : "image/jpeg";
+    img.uri.clear();
+  }
+  // A skinned mesh's node under another node: parent transforms do not move skinned meshes, so
+  // it becomes a root of the scene (the picture is the same; the validator warns otherwise).
+  for (size_t i = 0; i < m.nodes.size(); ++i) {
+    if (m.nodes[i].skin < 0 || m.nodes[i].mesh < 0) continue;
+    for (tinygltf::Node& p : m.nodes) {
+      auto& ch = p.children;
+      const auto it = std::find(ch.begin(), ch.end(), static_cast<int>(i));
+      if (it == ch.end()) continue;
+      ch.erase(it);
+      for (tinygltf::Scene& scene : m.scenes) {
+        if (std::find(scene.nodes.begin(), scene.nodes.end(), static_cast<int>(i)) ==
+            scene.nodes.end())
+          scene.nodes.push_back(static_cast<int>(i));
+      }
+    }
+  }
+  // The walk: a rotation channel per mapped bone, the Hips' translation.
+  const int frames = static_cast<int>(clip.frames.size());
+  std::vector<float> times(frames);
+  for (int f = 0; f < frames; ++f) times[f] = static_cast<float>(f / clip.fps);
+  std::vector<std::vector<float>> rot(kNumJoints), hips;
+  std::vector<float> hips_t;
+  BonePose pose;
+  for (int f = 0; f < frames; ++f) {
+    RetargetPose(c, clip.skeleton, clip.frames[f], &pose);
+    for (int j = 0; j < kNumJoints; ++j) {
+      const int b = c.bone_of[j];
+      if (b < 0) continue;
+      const Eigen::Quaterniond& q = pose.rotation[b];
+      for (double v : {q.x(), q.y(), q.z(), q.w()}) rot[j].push_back(static_cast<float>(v));
+      if (j == 0)
+        for (int k = 0; k < 3; ++k) hips_t.push_back(static_cast<float>(pose.translation[b][k]));
+    }
+  }
+  tinygltf::Animation anim;
+  anim.name = "Stride walk";
+  const int input = AddFloats(&m, times, TINYGLTF_TYPE_SCALAR, 1, true);
+  auto channel = [&](int node, const char* path, int output) {
+    tinygltf::AnimationSampler s;
+    s.input = input;
+    s.output = output;
+    s.interpolation = "LINEAR";
+    anim.samplers.push_back(s);
+    tinygltf::AnimationChannel ch;
+    ch.sampler = static_cast<int>(anim.samplers.size()) - 1;
+    ch.target_node = node;
+    ch.target_path = path;
+    anim.channels.push_back(ch);
+  };
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int b = c.bone_of[j];
+    if (b < 0) continue;
+    channel(c.bones[b].node, "rotation", AddFloats(&m, rot[j], TINYGLTF_TYPE_VEC4, 4, false));
+    if (j == 0)
+      channel(c.bones[b].node, "translation", AddFloats(&m, hips_t, TINYGLTF_TYPE_VEC3, 3, false));
+  }
+  m.animations.push_back(anim);
+  m.buffers[0].uri.clear();
+  if (m.asset.generator.empty() || m.asset.generator.find("Stride") == std::string::npos)
+    m.asset.generator = clip.generator + " (retargeted onto " + m.asset.generator + ")";
+  tinygltf::TinyGLTF writer;
+  std::ostringstream out;
+  if (!writer.WriteGltfSceneToStream(&m, out, false, true)) {
+    *error = filename + ": tinygltf could not serialise the scene";
+    return false;
+  }
+  return WriteFileAtomic(filename, out.str(), error);
+}
+
+}  // namespace stride

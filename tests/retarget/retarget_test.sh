@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The walk on rigs no one here wrote: Blender's own human metarig (Rigify add-on) skinned with
+# Blender's automatic weights, exported to .glb headless, once in T-pose in metres and once in
+# A-pose with a centimetre armature. On each, `stride synth --character` must write a .glb the
+# Khronos validator passes (0 errors, 0 warnings), that three.js and Blender play with every mapped
+# bone where engine's FK of the retargeted rig puts it (1e-4 m), that keeps the input's meshes,
+# materials and images, whose limb segments point within 10 degrees (mean) of the walk on the
+# mannequin, and whose feet never go more than 1 cm below the ground.
+# usage: retarget_test.sh STRIDE_BINARY SOURCE_DIR
+set -u
+stride=$1
+src=$2
+here=$src/tests/retarget
+exp=$src/tests/export
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0
+fail=0
+run() {  # run NAME COMMAND...: must succeed; the last lines of its output are shown
+  local name=$1; shift
+  if "$@" >"$tmp/out" 2>&1; then pass=$((pass + 1)); grep -v "^$" "$tmp/out" | grep -iv "warning: \|dbus\|^Read prefs\|^Blender quit\|EGL\|^$" | tail -2 | sed "s/^/  /";
+  else fail=$((fail + 1)); echo "FAIL: $name"; tail -30 "$tmp/out"; fi
+}
+for tool in blender node python3; do
+  command -v $tool >/dev/null || { echo "FAIL: $tool is not installed (scripts/setup.sh installs it)"; exit 1; }
+done
+blend() { blender -b --factory-startup --python-exit-code 1 --python "$@"; }
+run "metarig T-pose" blend "$here/make_rig.py" -- "$tmp/t_rig.glb"
+run "metarig A-pose cm" blend "$here/make_rig.py" -- "$tmp/a_rig.glb" --a-pose --cm
+for rig in t_rig a_rig; do
+  run "synth on $rig" "$stride" synth --character "$tmp/$rig.glb" --path preset:s-curve \
+    --out "$tmp/$rig.walk.glb" --joints "$tmp/$rig.json"
+  run "validator $rig" node "$exp/validate.mjs" "$tmp/$rig.walk.glb"
+  run "three.js $rig" node "$exp/threejs_check.mjs" "$tmp/$rig.walk.glb" "$tmp/$rig.json"
+  run "blender $rig" blend "$exp/blender_check.py" -- "$tmp/$rig.walk.glb" "$tmp/$rig.json" 1e-4
+  run "directions $rig" python3 "$here/compare_directions.py" "$tmp/$rig.json" 10
+  run "content and feet $rig" python3 - "$tmp/$rig.glb" "$tmp/$rig.walk.glb" "$tmp/$rig.json" <<'PY'
+import json, struct, sys
+def gltf(path):
+    b = open(path, "rb").read()
+    n = struct.unpack("<I", b[12:16])[0]
+    return json.loads(b[20:20 + n])
+a, b = gltf(sys.argv[1]), gltf(sys.argv[2])
+for key in ("meshes", "materials", "images", "textures", "skins"):
+    na, nb = len(a.get(key, [])), len(b.get(key, []))
+    assert na == nb, f"{key}: {na} in the rig, {nb} in the walk"
+assert [m["name"] for m in a["meshes"]] == [m["name"] for m in b["meshes"]]
+assert any(x.get("name") == "Stride walk" for x in b["animations"])
+feet = json.load(open(sys.argv[3]))["rig_feet"]
+assert feet["deepest_m"] >= -0.01, feet
+print(f"meshes, materials, images kept; feet: lowest {-1000 * feet['deepest_m']:.1f} mm below the "
+      f"floor, skating {feet['skating_cm_s']:.1f} cm/s (mannequin {feet['mannequin_skating_cm_s']:.1f})")
+PY
+done
+# Not a humanoid: the required bones it could not find are named.
+run "a box" blend "$here/make_rig.py" -- "$tmp/box.glb" --not-human
+if "$stride" synth --character "$tmp/box.glb" --path preset:line --out "$tmp/x.glb" 2>"$tmp/err"; then
+  fail=$((fail + 1)); echo "FAIL: a rig without legs was accepted"
+elif grep -q "not a humanoid Stride can map: no bone for .*LeftUpLeg" "$tmp/err" && [ ! -e "$tmp/x.glb" ]; then
+  pass=$((pass + 1)); sed "s/^/  /" "$tmp/err"
+else fail=$((fail + 1)); echo "FAIL: no clear message"; cat "$tmp/err"; fi
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
