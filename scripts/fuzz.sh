@@ -4,7 +4,7 @@
 # findings to build-fuzz/findings/<target>/. Prints executions, coverage and findings per target.
 # Usage: scripts/fuzz.sh [--runs N] [--jobs J] [SECONDS_PER_TARGET] [TARGET...]
 #   SECONDS_PER_TARGET  default 60; with --runs N a target stops at N inputs or the time
-#   TARGET              bvh path model pack csv jointmap (default: all)
+#   TARGET              bvh path model pack csv jointmap character (default: all)
 #   --jobs J            targets run J at a time (default 1)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -21,7 +21,7 @@ done
 seconds=${1:-60}
 shift || true
 targets=("$@")
-[[ ${#targets[@]} -eq 0 ]] && targets=(bvh path model pack csv jointmap)
+[[ ${#targets[@]} -eq 0 ]] && targets=(bvh path model pack csv jointmap character)
 command -v clang++ >/dev/null || { echo "fuzz.sh: needs clang (apt-get install clang)" >&2; exit 2; }
 cmake -S "$here" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
   -DSTRIDE_BUILD_FUZZERS=ON -DSTRIDE_BUILD_VIEWER=OFF -DSTRIDE_BUILD_SLICOT_CHECK=OFF \

@@ -56,7 +56,7 @@ endif()
 
 # libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DSTRIDE_BUILD_FUZZERS=ON
 if(STRIDE_BUILD_FUZZERS)
-  foreach(f bvh_fuzzer model_fuzzer path_fuzzer pack_fuzzer csv_fuzzer jointmap_fuzzer)
+  foreach(f bvh_fuzzer model_fuzzer path_fuzzer pack_fuzzer csv_fuzzer jointmap_fuzzer character_fuzzer)
     add_executable(${f} fuzz/${f}.cc)
     target_link_libraries(${f} PRIVATE ident)
     target_include_directories(${f} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

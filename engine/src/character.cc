@@ -35,25 +35,40 @@ bool EndsWithNoCase(const std::string& s, const std::string& suffix) {
   return true;
 }
 
-bool LoadGltf(const std::string& file, tinygltf::Model* model, std::string* error) {
+// Reads glTF from bytes (binary .glb or JSON .gltf, told by the magic); external files are looked
+// up in base_dir. `name` names it in errors.
+bool ParseGltf(const std::string& bytes, const std::string& name, const std::string& base_dir,
+               tinygltf::Model* model, std::string* error) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(KeepImage, nullptr);
   std::string err, warn;
-  std::ifstream probe(file, std::ios::binary);
-  if (!probe) {
-    *error = file + ": cannot open: " + std::strerror(errno);
+  if (bytes.size() > 0xFFFFFFFFu) {
+    *error = name + ": larger than 4 GB";
     return false;
   }
-  char magic[4] = {0, 0, 0, 0};
-  probe.read(magic, 4);
-  const bool binary = std::memcmp(magic, "glTF", 4) == 0;
-  const bool ok = binary ? loader.LoadBinaryFromFile(model, &err, &warn, file)
-                         : loader.LoadASCIIFromFile(model, &err, &warn, file);
+  const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+  const auto n = static_cast<unsigned int>(bytes.size());
+  const bool ok =
+      binary ? loader.LoadBinaryFromMemory(model, &err, &warn,
+                                           reinterpret_cast<const unsigned char*>(bytes.data()), n,
+                                           base_dir)
+             : loader.LoadASCIIFromString(model, &err, &warn, bytes.data(), n, base_dir);
   if (!ok) {
-    *error = file + ": not a glTF file tinygltf can read (" + (err.empty() ? warn : err) + ")";
+    *error = name + ": not a glTF file tinygltf can read (" + (err.empty() ? warn : err) + ")";
     return false;
   }
   return true;
+}
+
+std::string DirOf(const std::string& file) {
+  const size_t slash = file.rfind('/');
+  return slash == std::string::npos ? std::string(".") : file.substr(0, slash);
+}
+
+bool LoadGltf(const std::string& file, tinygltf::Model* model, std::string* error) {
+  std::string bytes;
+  if (!ReadFile(file, &bytes, error)) return false;
+  return ParseGltf(bytes, file, DirOf(file), model, error);
 }
 
 void Decompose(const Eigen::Matrix4d& m, Eigen::Vector3d* t, Eigen::Quaterniond* r,
@@ -146,8 +161,16 @@ int Character::mapped() const {
 
 bool LoadCharacter(const std::string& file, const Skeleton& skeleton, double toe_floor,
                    const JointMap* map, Character* out, std::string* error) {
+  std::string bytes;
+  if (!ReadFile(file, &bytes, error)) return false;
+  return ParseCharacter(bytes, file, DirOf(file), skeleton, toe_floor, map, out, error);
+}
+
+bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
+                    const Skeleton& skeleton, double toe_floor, const JointMap* map, Character* out,
+                    std::string* error) {
   tinygltf::Model m;
-  if (!LoadGltf(file, &m, error)) return false;
+  if (!ParseGltf(bytes, file, base_dir, &m, error)) return false;
   if (m.skins.empty()) {
     *error = file + ": no skin (a rigged character has a skin: its joints and the meshes bound "
                     "to them)";
@@ -550,9 +573,7 @@ bool ExportCharacterGltf(const Character& c, const AnimationClip& clip,
   }
   m.buffers.resize(1);
   m.buffers[0].uri.clear();
-  const std::string dir = c.file.find('/') == std::string::npos
-                              ? std::string(".")
-                              : c.file.substr(0, c.file.rfind('/'));
+  const std::string dir = DirOf(c.file);
   for (tinygltf::Image& img : m.images) {
     if (img.uri.empty() || img.uri.rfind("data:", 0) == 0) continue;
     std::string bytes;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "stride/engine/bezier_path.h"
+#include "stride/engine/character.h"
 #include "stride/engine/model_file.h"
 #include "stride/ident/bvh_import.h"
 #include "stride/ident/clip.h"
@@ -116,6 +117,43 @@ inline bool CheckJointMap(const std::string& text) {
     if (JointIndex(stride_name) < 0 || source.empty()) return false;
     if (source.find_first_of(" \t\n") != std::string::npos) return false;
   }
+  return true;
+}
+
+// A rigged character (glTF): a rig it accepts maps the required joints onto its own bones, and
+// retargeting the standing pose onto it gives finite transforms.
+inline bool CheckCharacter(const std::string& bytes) {
+  static const Skeleton skeleton = [] {
+    Skeleton s;
+    // The mannequin's proportions, roughly (a T-pose in metres): enough to align a rig.
+    for (int j = 0; j < kNumJoints; ++j) s.offsets[j] = Eigen::Vector3d(0, 0.1, 0);
+    s.offsets[1] = Eigen::Vector3d(0.1, -0.05, 0);
+    s.offsets[5] = Eigen::Vector3d(-0.1, -0.05, 0);
+    for (int j : {2, 3, 6, 7}) s.offsets[j] = Eigen::Vector3d(0, -0.42, 0);
+    s.offsets[4] = s.offsets[8] = Eigen::Vector3d(0, -0.05, 0.12);
+    s.offsets[15] = Eigen::Vector3d(0.15, 0, 0);
+    s.offsets[19] = Eigen::Vector3d(-0.15, 0, 0);
+    for (int j : {16, 17, 18}) s.offsets[j] = Eigen::Vector3d(0.28, 0, 0);
+    for (int j : {20, 21, 22}) s.offsets[j] = Eigen::Vector3d(-0.28, 0, 0);
+    for (auto& e : s.end_offsets) e = Eigen::Vector3d(0, 0.05, 0);
+    return s;
+  }();
+  Character c;
+  std::string err;
+  if (!ParseCharacter(bytes, "fuzz.glb", "/nonexistent-fuzz-dir", skeleton, 0.02, nullptr, &c,
+                      &err))
+    return NamesFile(err, "fuzz.glb");
+  for (int j : {0, 1, 2, 3, 5, 6, 7})
+    if (c.bone_of[j] < 0 || c.bone_of[j] >= static_cast<int>(c.bones.size())) return false;
+  Pose stand;
+  stand.local.fill(Eigen::Quaterniond::Identity());
+  stand.root = Eigen::Vector3d(0, 0.9, 0);
+  BonePose pose;
+  RetargetPose(c, skeleton, stand, &pose);
+  std::vector<Eigen::Matrix4d> world;
+  CharacterWorld(c, pose, &world);
+  for (const Eigen::Matrix4d& w : world)
+    if (!w.allFinite()) return false;
   return true;
 }
 

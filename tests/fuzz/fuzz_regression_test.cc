@@ -16,7 +16,8 @@ namespace {
 const std::map<std::string, std::function<bool(const std::string&)>>& Checks() {
   static const std::map<std::string, std::function<bool(const std::string&)>> checks = {
       {"bvh", fuzz::CheckBvh},   {"model", fuzz::CheckModel}, {"path", fuzz::CheckPath},
-      {"pack", fuzz::CheckPack}, {"csv", fuzz::CheckCsv},     {"jointmap", fuzz::CheckJointMap}};
+      {"pack", fuzz::CheckPack}, {"csv", fuzz::CheckCsv},     {"jointmap", fuzz::CheckJointMap},
+      {"character", fuzz::CheckCharacter}};
   return checks;
 }
 
@@ -40,7 +41,7 @@ int RunAll(const std::string& set) {
 }
 
 TEST(FuzzRegression, EverySeedKeepsItsReadersPromises) {
-  EXPECT_GE(RunAll("corpus"), 12);  // at least two seeds per reader
+  EXPECT_GE(RunAll("corpus"), 14);  // at least two seeds per reader
   for (const auto& [reader, check] : Checks()) {
     EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(STRIDE_SOURCE_DIR) /
                                         "tests/fuzz/corpus" / reader))

@@ -57,6 +57,12 @@ struct Character {
 bool LoadCharacter(const std::string& file, const Skeleton& skeleton, double toe_floor,
                    const JointMap* map, Character* out, std::string* error);
 
+// The same from bytes already read (`file` names them; external buffers and images are looked up
+// in base_dir).
+bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
+                    const Skeleton& skeleton, double toe_floor, const JointMap* map, Character* out,
+                    std::string* error);
+
 // Local transforms of every bone for one Stride pose (root position in metres on the mannequin).
 struct BonePose {
   std::vector<Eigen::Vector3d> translation;
