@@ -160,12 +160,28 @@ bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale,
   return true;
 }
 
+double DetectUnitScale(const RawBvh& bvh, const JointMap& map, double preferred) {
+  double leg = 0.0;
+  for (const char* name : {"LeftLeg", "LeftFoot"}) {
+    const auto it = map.source_of.find(name);
+    const int j = it != map.source_of.end() ? bvh.Find(it->second) : -1;
+    if (j < 0) return preferred;
+    leg += bvh.joints[j].offset.norm();
+  }
+  for (const double s : {preferred, 0.01, 1.0, 0.0254, 0.001}) {
+    if (leg * s >= 0.5 && leg * s <= 1.3) return s;
+  }
+  return preferred;
+}
+
 bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,
               std::string* error) {
   RawBvh bvh;
   if (!LoadBvh(path, &bvh, error)) return false;
+  if (!(unit_scale > 0)) unit_scale = DetectUnitScale(bvh, map, kCmuUnitScale);
   Clip clip;
   if (!ClipFromBvh(bvh, map, unit_scale, path, &clip, error)) return false;
+  clip.unit_scale = unit_scale;
   // Name: file stem; subject: the part before the first '_'.
   const std::string stem = std::filesystem::path(path).stem().string();
   clip.name = stem;

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "stride/engine/walk_export.h"
 #include "test_data.h"
 
 namespace stride::viewer {
@@ -137,6 +138,35 @@ TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
   EXPECT_GT((a.root - b.root).norm(), 0.2);  // it walks
   EXPECT_FALSE(app.LoadClipFile("/nonexistent.bvh", &err));
   EXPECT_TRUE(app.has_clip);  // the previous clip stays
+}
+
+// Issue 12, bug 3: a BVH Stride exported (centimetres) loaded back as a clip was read in CMU's unit
+// and drawn five times too large, off the screen. The unit is read off the skeleton; the
+// Files panel can set it.
+TEST(ViewerApp, AStrideBvhLoadsBackAtItsSize) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.SetPath(p);
+  ASSERT_TRUE(app.walk_ok);
+  AnimationClip clip;
+  ASSERT_TRUE(SampleWalk(app.walk, 30.0, false, &clip, &err)) << err;
+  const std::string bvh = ::testing::TempDir() + "/stride_walk_back.bvh";
+  ASSERT_TRUE(ExportBvh(clip, bvh, &err)) << err;
+  ASSERT_TRUE(app.LoadClipFile(bvh, &err)) << err;
+  const double leg = LegLength(app.clip.skeleton), want = LegLength(app.model.skeleton);
+  EXPECT_NEAR(leg / want, 1.0, 0.01) << "unit " << app.clip.unit_scale;
+  EXPECT_NEAR(app.clip.unit_scale, 0.01, 1e-12);
+  Pose a;
+  app.time = 1.0;
+  ASSERT_TRUE(app.ClipPose(&a));
+  EXPECT_NEAR(a.root.y(), app.walk.keys[0].pose.root.y(), 0.15);  // hips at the walker's height
+  // A unit set in the panel is used as it is.
+  app.clip_unit_scale = 0.02f;
+  ASSERT_TRUE(app.LoadClipFile(bvh, &err)) << err;
+  EXPECT_NEAR(LegLength(app.clip.skeleton) / want, 2.0, 0.02);
 }
 
 // Issue 12, bug 1: a binary file typed into the BVH field put its raw bytes into the message, and

@@ -387,7 +387,10 @@ void App::Refit(double rate_hz, double cutoff_hz) {
 
 bool App::LoadClipFile(const std::string& file, std::string* error) {
   Clip c;
-  if (!LoadClip(file, JointMap::Cmu(), model.options.unit_scale, &c, error)) return false;
+  // The clip's unit: as set in the Files panel, or read off its skeleton (a CMU clip, a BVH that
+  // Stride or Blender wrote in centimetres or metres).
+  if (!LoadClip(file, JointMap::Cmu(), clip_unit_scale > 0 ? clip_unit_scale : 0.0, &c, error))
+    return false;
   if (c.frames.empty()) {
     *error = file + ": no frames";
     return false;

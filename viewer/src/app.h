@@ -165,6 +165,7 @@ struct App {
   void ScoreHeldOut(int subsystem);
   void Refit(double rate_hz, double cutoff_hz);
   bool LoadClipFile(const std::string& file, std::string* error);
+  float clip_unit_scale = 0.0f;  // metres per BVH unit of a loaded clip; 0: detected
   void Export();
   // Back to the start of the path, standing.
   void Restart();

@@ -376,11 +376,19 @@ void FilesPanel(App& app) {
   ImGui::SameLine();
   if (ImGui::Button("Load BVH")) {
     std::string err;
-    if (app.LoadClipFile(app.clip_input, &err))
-      app.Message(std::string("playing ") + app.clip_input + " beside the walk");
-    else
+    if (app.LoadClipFile(app.clip_input, &err)) {
+      char units[96];
+      std::snprintf(units, sizeof units, " (%.6g m per unit, %s)", app.clip.unit_scale,
+                    app.clip_unit_scale > 0 ? "as set" : "read off its skeleton");
+      app.Message(std::string("playing ") + app.clip_input + " beside the walk" + units);
+    } else {
       app.Message("clip not loaded: " + err);
+    }
   }
+  ImGui::SetNextItemWidth(90);
+  ImGui::InputFloat("clip: metres per unit (0 = detect)", &app.clip_unit_scale, 0.0f, 0.0f,
+                    "%.6f");
+  app.clip_unit_scale = std::clamp(app.clip_unit_scale, 0.0f, 10.0f);
   if (app.has_clip) {
     ImGui::SameLine();
     if (ImGui::Button("Hide clip")) app.has_clip = false;

@@ -29,6 +29,7 @@ struct Clip {
   Skeleton skeleton;      // metres
   std::vector<Pose> frames;
   CleanReport report;
+  double unit_scale = 0.0;  // metres per file unit, as read
   double duration() const { return frame_time * static_cast<double>(frames.size()); }
 };
 
@@ -41,6 +42,15 @@ bool ClipFromBvh(const RawBvh& bvh, const JointMap& map, double unit_scale,
                  const std::string& source, Clip* out, std::string* error);
 
 // Loads a BVH file and maps it (name and subject from the file name).
+// CMU's unit: metres per BVH length unit (1/0.45 inch), as ModelOptions::unit_scale.
+inline constexpr double kCmuUnitScale = 0.056444;
+
+// Metres per unit of a BVH whose unit is not known, from its skeleton: `preferred` when it makes a
+// human leg (thigh + shank between 0.5 and 1.3 m), otherwise the first of centimetres, metres,
+// inches and millimetres that does; `preferred` when none does (or the legs are not found).
+double DetectUnitScale(const RawBvh& bvh, const JointMap& map, double preferred);
+
+// `unit_scale` 0: detected (DetectUnitScale with CMU's unit preferred).
 bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,
               std::string* error);
 
