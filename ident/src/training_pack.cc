@@ -62,7 +62,9 @@ class Reader {
   }
   Eigen::MatrixXd Mat() {
     const uint32_t r = U32(), c = U32();
-    if (!ok || static_cast<uint64_t>(r) * c * 8 > b_.size() - pos_) {
+    // r * c * 8 can overflow 64 bits (found by pack_fuzzer): compare by division.
+    const uint64_t cells_left = (b_.size() - pos_) / 8;
+    if (!ok || (r != 0 && c > cells_left / r)) {
       ok = false;
       return {};
     }
