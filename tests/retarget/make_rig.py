@@ -45,14 +45,18 @@ if a_pose:
         # Lower the whole arm about the shoulder joint (the head of upper_arm), in the XZ plane.
         pivot = eb["upper_arm." + side].head.copy()
         a = math.radians(-40.0) * sign
-        for name in ("upper_arm", "forearm", "hand"):
-            b = eb[name + "." + side]
-            for attr in ("head", "tail"):
-                p = getattr(b, attr) - pivot
-                x = p.x * math.cos(a) - p.z * math.sin(a)
-                z = p.x * math.sin(a) + p.z * math.cos(a)
-                p.x, p.z = x, z
-                setattr(b, attr, p + pivot)
+
+        def turned(v):
+            p = v - pivot
+            x = p.x * math.cos(a) - p.z * math.sin(a)
+            z = p.x * math.sin(a) + p.z * math.cos(a)
+            p.x, p.z = x, z
+            return p + pivot
+        # New places from the old ones first: connected bones share a head and a tail.
+        names = [n + "." + side for n in ("upper_arm", "forearm", "hand")]
+        moved = {n: (turned(eb[n].head.copy()), turned(eb[n].tail.copy())) for n in names}
+        for n in names:
+            eb[n].head, eb[n].tail = moved[n]
     bpy.ops.object.mode_set(mode="OBJECT")
 # A body: one capsule per bone, joined into one mesh, skinned with automatic weights.
 parts = []

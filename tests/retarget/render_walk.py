@@ -1,6 +1,6 @@
 # Renders frames of a walk .glb (Blender workbench, side view following the hips) side by side
 # in one PNG, to look at a retargeted walk.
-# usage: blender -b --factory-startup --python render_walk.py -- WALK.glb OUT.png FRAME...
+# usage: blender -b --factory-startup --python render_walk.py -- WALK.glb OUT.png [--front] FRAME...
 import sys
 
 import numpy
@@ -10,6 +10,8 @@ numpy.bool = bool
 import bpy  # noqa: E402
 
 argv = sys.argv[sys.argv.index("--") + 1:]
+front = "--front" in argv
+argv = [a for a in argv if a != "--front"]
 path, out, frames = argv[0], argv[1], [int(f) for f in argv[2:]]
 for o in list(bpy.data.objects):
     bpy.data.objects.remove(o)
@@ -32,8 +34,12 @@ for i, f in enumerate(frames):
     bpy.context.view_layer.update()
     hips = arm.matrix_world @ arm.pose.bones[0].head
     # glTF +X (Blender +X) is the walker's left on a line along +Z (Blender -Y): look from +X.
-    cam.location = (hips.x + 6.0, hips.y, 1.0)
-    cam.rotation_euler = (1.5708, 0.0, 1.5708)
+    if front:  # from ahead of a walker going along glTF +Z (Blender -Y)
+        cam.location = (hips.x, hips.y - 6.0, 1.0)
+        cam.rotation_euler = (1.5708, 0.0, 0.0)
+    else:
+        cam.location = (hips.x + 6.0, hips.y, 1.0)
+        cam.rotation_euler = (1.5708, 0.0, 1.5708)
     scene.render.filepath = f"{out}.{i}.png"
     bpy.ops.render.render(write_still=True)
     tiles.append(scene.render.filepath)
