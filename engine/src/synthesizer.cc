@@ -234,6 +234,28 @@ void Walk::KeyBracket(double t, int* i, int* j, double* a) const {
   *a = std::clamp(f - *i, 0.0, 1.0);
 }
 
+double Walk::ArcAt(double t) const {
+  if (keys.empty()) return 0.0;
+  int i, j;
+  double a;
+  KeyBracket(t, &i, &j, &a);
+  return (1.0 - a) * keys[i].arc + a * keys[j].arc;
+}
+
+double Walk::TimeAtArc(double arc) const {
+  if (keys.empty()) return 0.0;
+  if (!(arc > keys.front().arc)) return keys.front().time;
+  // Keys' arcs never decrease: the first key at or past `arc`, then linear between it and the one
+  // before.
+  const auto it = std::lower_bound(keys.begin(), keys.end(), arc,
+                                   [](const WalkKey& k, double s) { return k.arc < s; });
+  if (it == keys.end()) return keys.back().time;
+  const WalkKey& b = *it;
+  const WalkKey& a = *(it - 1);
+  const double span = b.arc - a.arc;
+  return span > 0 ? a.time + (arc - a.arc) / span * (b.time - a.time) : b.time;
+}
+
 int Walk::FrameCount(double fps) const {
   if (!(fps > 0.0) || keys.empty()) return 0;
   return static_cast<int>(std::floor(duration * fps + 1e-9)) + 1;

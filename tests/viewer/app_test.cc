@@ -140,6 +140,36 @@ TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
   EXPECT_TRUE(app.has_clip);  // the previous clip stays
 }
 
+// Issue 12, bug 2: paused at t = 4 s on the line, the speed slider from 1.3 to 1.9 m/s moved the
+// hips 2.1 m (the new walk was shown at the same time, further along) and slid them there during
+// the cross-fade. The new walk goes on from the same place along the path.
+TEST(ViewerApp, ASpeedChangeKeepsTheCharacterWhereItIs) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.synth.speed = 1.3;
+  app.SetPath(p);
+  ASSERT_TRUE(app.walk_ok);
+  app.playing = false;
+  app.time = 4.0;
+  Pose before;
+  app.walk.Sample(app.time, &before);
+  app.synth.speed = 1.9;
+  app.Resynthesize();
+  ASSERT_TRUE(app.walk_ok);
+  EXPECT_LT(app.time, 4.0) << "the faster walk reaches the same place sooner";
+  Pose after;
+  app.walk.Sample(app.time, &after);  // the new walk itself, once the fade is over
+  EXPECT_LT((after.root - before.root).norm(), 0.1)
+      << "the hips moved from " << before.root.transpose() << " to " << after.root.transpose();
+  // The fade starts from the old walk where it was.
+  Pose shown;
+  ASSERT_TRUE(app.CurrentPose(&shown));
+  EXPECT_LT((shown.root - before.root).norm(), 1e-9);
+}
+
 // Issue 12, bug 3: a BVH Stride exported (centimetres) loaded back as a clip was read in CMU's unit
 // and drawn five times too large, off the screen. The unit is read off the skeleton; the
 // Files panel can set it.

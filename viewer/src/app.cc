@@ -171,6 +171,9 @@ void App::PathChanged() {
 
 void App::Resynthesize() {
   const auto t0 = Clock::now();
+  const bool had_walk = walk_ok;
+  const double old_time = time;
+  const double old_arc = walk_ok ? walk.ArcAt(time) : 0.0;
   if (walk_ok) {
     fade_from = walk;
     fade_offset = 0.0;
@@ -206,6 +209,13 @@ void App::Resynthesize() {
   }
   synth_us = Us(t0, Clock::now());
   if (walk_ok) time = std::min(time, walk.duration);
+  // The new walk goes on from where the character is along the path, not from the same time: at
+  // another speed the same time is elsewhere (1.3 to 1.9 m/s at t = 4 s moved the hips 2.1 m).
+  // The old walk fades out from where it was.
+  if (had_walk && walk_ok) {
+    time = std::min(walk.TimeAtArc(old_arc), walk.duration);
+    fade_offset = old_time - time;
+  }
 }
 
 void App::SetOrder(int s, int n) {

@@ -72,6 +72,11 @@ struct Walk {
   void SampleGround(double t, Eigen::Vector3d* ground, double* heading) const;
   // The walk's time span [0, duration] in `fps` frames: frame count of a sampled export.
   int FrameCount(double fps) const;
+  // Arc length walked at time t (between keys, linear), and the first time the walk has walked
+  // `arc` (the last key's time when it never does): a walk re-made at another speed goes on from
+  // the same place.
+  double ArcAt(double t) const;
+  double TimeAtArc(double arc) const;
 
  private:
   // The two keys around time t (clamped to the walk; NaN counts as 0) and the blend between them.
