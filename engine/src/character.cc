@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -390,6 +391,14 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
   const double ankle_y = 0.5 * (rig_pos(3).y() + rig_pos(7).y());
   c.ankle_floor = lowest < 1e299 ? std::max(0.0, ankle_y - lowest) : ankle_y - toe_y;
   if (lowest >= 1e299) c.notes.push_back("no mesh positions: the toe bones are put on the ground");
+  // What every frame's retargeting reads, once: the bone -> joint table, rest rotations without
+  // scale, and the hips' height above the toes at rest on the mannequin and on the rig.
+  c.joint_of.assign(c.bones.size(), -1);
+  for (int j = 0; j < kNumJoints; ++j)
+    if (c.bone_of[j] >= 0) c.joint_of[c.bone_of[j]] = j;
+  for (CharacterBone& b : c.bones) b.rest_world_rotation = RotationOf(b.rest_world);
+  c.stride_hips_over_toes = -0.5 * (sw.position[4].y() + sw.position[8].y());
+  c.rig_hips_over_toes = rig_pos(0).y() - toe_y;
   *out = std::move(c);
   return true;
 }
@@ -401,21 +410,6 @@ void RetargetPose(const Character& c, const Skeleton& skeleton, const Pose& pose
   out->translation.resize(nb);
   out->rotation.resize(nb);
   out->scale.resize(nb);
-  std::vector<int> joint_of(nb, -1);
-  for (int j = 0; j < kNumJoints; ++j)
-    if (c.bone_of[j] >= 0) joint_of[c.bone_of[j]] = j;
-  // The mannequin standing on the floor, toes at rest: its hips' height above its toe joints.
-  Pose rest;  // every rotation zero (Pose leaves them unset)
-  rest.local.fill(Eigen::Quaterniond::Identity());
-  rest.root = Eigen::Vector3d::Zero();
-  WorldPose rw;
-  ForwardKinematics(skeleton, rest, &rw);
-  const double stride_hips_over_toes = -0.5 * (rw.position[4].y() + rw.position[8].y());
-  const Eigen::Matrix4d hips_rest = c.bones[c.bone_of[0]].rest_world;
-  const int toe_l = c.bone_of[4] >= 0 ? 4 : 3, toe_r = c.bone_of[8] >= 0 ? 8 : 7;
-  const double rig_toe_y = 0.5 * (c.bones[c.bone_of[toe_l]].rest_world(1, 3) +
-                                  c.bones[c.bone_of[toe_r]].rest_world(1, 3));
-  const double rig_hips_over_toes = hips_rest(1, 3) - rig_toe_y;
   std::vector<Eigen::Matrix4d> world(nb);
   for (size_t i = 0; i < nb; ++i) {
     const CharacterBone& b = c.bones[i];
@@ -423,10 +417,9 @@ void RetargetPose(const Character& c, const Skeleton& skeleton, const Pose& pose
     Eigen::Quaterniond r = b.rotation;
     const Eigen::Matrix4d parent_world =
         b.parent >= 0 ? world[b.parent] : Eigen::Matrix4d(Eigen::Matrix4d::Identity());
-    const int j = joint_of[i];
+    const int j = c.joint_of[i];
     if (j >= 0) {
-      const Eigen::Quaterniond rest_rot = RotationOf(b.rest_world);
-      const Eigen::Quaterniond target = sw.rotation[j] * c.correction[j] * rest_rot;
+      const Eigen::Quaterniond target = sw.rotation[j] * c.correction[j] * b.rest_world_rotation;
       r = (RotationOf(parent_world).conjugate() * target).normalized();
       if (j == 0) {
         // Root motion scaled by the leg length; standing tall on the mannequin (toes at the walk's
@@ -434,8 +427,8 @@ void RetargetPose(const Character& c, const Skeleton& skeleton, const Pose& pose
         const Eigen::Vector3d& p = pose.root;
         const Eigen::Vector4d hips(
             c.scale * p.x(),
-            c.toe_floor + rig_hips_over_toes +
-                c.scale * (p.y() - c.stride_toe_floor - stride_hips_over_toes),
+            c.toe_floor + c.rig_hips_over_toes +
+                c.scale * (p.y() - c.stride_toe_floor - c.stride_hips_over_toes),
             c.scale * p.z(), 1.0);
         t = (parent_world.inverse() * hips).head<3>();
       }
@@ -605,6 +598,8 @@ bool ExportCharacterGltf(const Character& c, const AnimationClip& clip,
   const int frames = static_cast<int>(clip.frames.size());
   std::vector<float> times(frames);
   for (int f = 0; f < frames; ++f) times[f] = static_cast<float>(f / clip.fps);
+  for (int f = 1; f < frames; ++f)  // strictly increasing in float, as glTF wants (long walks)
+    if (!(times[f] > times[f - 1])) times[f] = std::nextafter(times[f - 1], 1e30f);
   std::vector<std::vector<float>> rot(kNumJoints), hips;
   std::vector<float> hips_t;
   BonePose pose;

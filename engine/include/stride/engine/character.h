@@ -32,6 +32,7 @@ struct CharacterBone {
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();
   Eigen::Matrix4d rest_world = Eigen::Matrix4d::Identity();
+  Eigen::Quaterniond rest_world_rotation = Eigen::Quaterniond::Identity();  // scale removed
 };
 
 struct Character {
@@ -39,11 +40,14 @@ struct Character {
   std::vector<CharacterBone> bones;  // parents before children
   std::string scheme;                // the naming scheme the bones were matched by
   std::array<int, kNumJoints> bone_of;  // Stride joint -> index in bones, -1: not in the rig
+  std::vector<int> joint_of;            // index in bones -> Stride joint, -1: not mapped
   std::array<Eigen::Quaterniond, kNumJoints> correction;  // C_j (world frame)
   double scale = 1.0;     // the rig's leg length over the mannequin's
   double toe_floor = 0.0;  // height of the rig's toe (or foot) bone above its soles at rest
   double ankle_floor = 0.0;  // the same for the foot (ankle) bone: its floor at heel strike
   double stride_toe_floor = 0.0;  // the mannequin's, for the walk
+  // Hips over the toes at rest (metres): the mannequin's, the rig's.
+  double stride_hips_over_toes = 0.0, rig_hips_over_toes = 0.0;
   std::vector<std::string> notes;  // what the file holds that retargeting leaves as it is
   int meshes = 0, materials = 0, images = 0;
   int mapped() const;
