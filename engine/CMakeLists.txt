@@ -8,6 +8,7 @@ add_library(engine STATIC
   src/atomic_file.cc
   src/message_text.cc
   src/joint_map.cc
+  src/foot_plant.cc
   src/character.cc
   src/gait_inputs.cc
   src/bezier_path.cc

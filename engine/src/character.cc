@@ -13,7 +13,9 @@
 #include <sstream>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/engine/foot_plant.h"
 #include "stride/engine/gait_metrics.h"
+#include "stride/engine/synthesizer.h"
 #include "stride/engine/walk_export.h"
 
 namespace stride {
@@ -126,23 +128,30 @@ struct Scheme {
 const std::array<Scheme, 4>& Schemes() {
   static const std::array<Scheme, 4> schemes = {{
       {"CMU",
-       {"hips", "leftupleg", "leftleg", "leftfoot", "lefttoebase", "rightupleg", "rightleg",
-        "rightfoot", "righttoebase", "lowerback", "spine", "spine1", "neck", "neck1", "head",
-        "leftshoulder", "leftarm", "leftforearm", "lefthand", "rightshoulder", "rightarm",
-        "rightforearm", "righthand"}},
-      {"Mixamo",
-       {"hips", "leftupleg", "leftleg", "leftfoot", "lefttoebase", "rightupleg", "rightleg",
-        "rightfoot", "righttoebase", "spine", "spine1", "spine2", "neck", "", "head",
-        "leftshoulder", "leftarm", "leftforearm", "lefthand", "rightshoulder", "rightarm",
-        "rightforearm", "righthand"}},
-      {"Rigify",
-       {"spine", "thighl", "shinl", "footl", "toel", "thighr", "shinr", "footr", "toer",
-        "spine001", "spine002", "spine003", "spine004", "spine005", "spine006", "shoulderl",
-        "upperarml", "forearml", "handl", "shoulderr", "upperarmr", "forearmr", "handr"}},
-      {"Unreal",
-       {"pelvis", "thighl", "calfl", "footl", "balll", "thighr", "calfr", "footr", "ballr",
-        "spine01", "spine02", "spine03", "neck01", "", "head", "claviclel", "upperarml",
-        "lowerarml", "handl", "clavicler", "upperarmr", "lowerarmr", "handr"}},
+       {"hips",     "leftupleg",     "leftleg",      "leftfoot",     "lefttoebase", "rightupleg",
+        "rightleg", "rightfoot",     "righttoebase", "lowerback",    "spine",       "spine1",
+        "neck",     "neck1",         "head",         "leftshoulder", "leftarm",     "leftforearm",
+        "lefthand", "rightshoulder", "rightarm",     "rightforearm", "righthand"}},
+      {"Mixamo", {"hips",         "leftupleg",
+                  "leftleg",      "leftfoot",
+                  "lefttoebase",  "rightupleg",
+                  "rightleg",     "rightfoot",
+                  "righttoebase", "spine",
+                  "spine1",       "spine2",
+                  "neck",         "",
+                  "head",         "leftshoulder",
+                  "leftarm",      "leftforearm",
+                  "lefthand",     "rightshoulder",
+                  "rightarm",     "rightforearm",
+                  "righthand"}},
+      {"Rigify", {"spine",    "thighl",    "shinl",     "footl",     "toel",      "thighr",
+                  "shinr",    "footr",     "toer",      "spine001",  "spine002",  "spine003",
+                  "spine004", "spine005",  "spine006",  "shoulderl", "upperarml", "forearml",
+                  "handl",    "shoulderr", "upperarmr", "forearmr",  "handr"}},
+      {"Unreal", {"pelvis", "thighl",    "calfl",     "footl",     "balll",     "thighr",
+                  "calfr",  "footr",     "ballr",     "spine01",   "spine02",   "spine03",
+                  "neck01", "",          "head",      "claviclel", "upperarml", "lowerarml",
+                  "handl",  "clavicler", "upperarmr", "lowerarmr", "handr"}},
   }};
   return schemes;
 }
@@ -157,24 +166,43 @@ constexpr std::array<int, kNumJoints> kNext = {-1, 2,  3,  4,  -1, 6,  7,  8,  -
 }  // namespace
 
 int Character::mapped() const {
-  return static_cast<int>(std::count_if(bone_of.begin(), bone_of.end(), [](int b) { return b >= 0; }));
+  return static_cast<int>(
+      std::count_if(bone_of.begin(), bone_of.end(), [](int b) { return b >= 0; }));
 }
 
-bool LoadCharacter(const std::string& file, const Skeleton& skeleton, double toe_floor,
-                   const JointMap* map, Character* out, std::string* error) {
+WalkBody::WalkBody() {
+  for (auto& o : skeleton.offsets) o.setZero();
+  for (auto& o : skeleton.end_offsets) o.setZero();
+  standing.local.fill(Eigen::Quaterniond::Identity());
+  standing.root.setZero();
+}
+
+WalkBody WalkBodyOf(const WalkModel& model) {
+  WalkBody body;
+  body.skeleton = model.skeleton;
+  body.toe_floor = model.toe_floor_height;
+  StandingPose(model, &body.standing);
+  body.standing.root.setZero();
+  return body;
+}
+
+bool LoadCharacter(const std::string& file, const WalkBody& body, const JointMap* map,
+                   Character* out, std::string* error) {
   std::string bytes;
   if (!ReadFile(file, &bytes, error)) return false;
-  return ParseCharacter(bytes, file, DirOf(file), skeleton, toe_floor, map, out, error);
+  return ParseCharacter(bytes, file, DirOf(file), body, map, out, error);
 }
 
 bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
-                    const Skeleton& skeleton, double toe_floor, const JointMap* map, Character* out,
-                    std::string* error) {
+                    const WalkBody& body, const JointMap* map, Character* out, std::string* error) {
+  const Skeleton& skeleton = body.skeleton;
+  const double toe_floor = body.toe_floor;
   tinygltf::Model m;
   if (!ParseGltf(bytes, file, base_dir, &m, error)) return false;
   if (m.skins.empty()) {
-    *error = file + ": no skin (a rigged character has a skin: its joints and the meshes bound "
-                    "to them)";
+    *error = file +
+             ": no skin (a rigged character has a skin: its joints and the meshes bound "
+             "to them)";
     return false;
   }
   Character c;
@@ -240,8 +268,9 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
         if (nd.translation.size() == 3)
           b.translation = Eigen::Vector3d(nd.translation[0], nd.translation[1], nd.translation[2]);
         if (nd.rotation.size() == 4)
-          b.rotation = Eigen::Quaterniond(nd.rotation[3], nd.rotation[0], nd.rotation[1],
-                                          nd.rotation[2]).normalized();
+          b.rotation =
+              Eigen::Quaterniond(nd.rotation[3], nd.rotation[0], nd.rotation[1], nd.rotation[2])
+                  .normalized();
         if (nd.scale.size() == 3) b.scale = Eigen::Vector3d(nd.scale[0], nd.scale[1], nd.scale[2]);
       }
       const Eigen::Matrix4d local = Compose(b.translation, b.rotation, b.scale);
@@ -305,8 +334,9 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
   Pose rest;  // every rotation zero (Pose leaves them unset)
   rest.local.fill(Eigen::Quaterniond::Identity());
   rest.root = Eigen::Vector3d::Zero();
-  WorldPose sw;
+  WorldPose sw, stand;
   ForwardKinematics(skeleton, rest, &sw);
+  ForwardKinematics(skeleton, body.standing, &stand);
   auto rig_pos = [&](int j) -> Eigen::Vector3d {
     return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3);
   };
@@ -335,7 +365,8 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
     *error = file + ": the spine bones sit on the hips: no direction to align";
     return false;
   }
-  const Eigen::Matrix3d fs = frame(sw.position[1] - sw.position[5], sw.position[spine] - sw.position[0]);
+  const Eigen::Matrix3d fs =
+      frame(sw.position[1] - sw.position[5], sw.position[spine] - sw.position[0]);
   const Eigen::Matrix3d fr = frame(rig_pos(1) - rig_pos(5), rig_pos(spine) - rig_pos(0));
   c.correction.fill(Eigen::Quaterniond::Identity());
   c.correction[0] = Eigen::Quaterniond(fs * fr.transpose()).normalized();
@@ -349,8 +380,21 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
       c.correction[j] = c.correction[kJointParents[j]];
       continue;
     }
-    const Eigen::Vector3d ds = sw.position[k] - sw.position[j];
+    Eigen::Vector3d ds = sw.position[k] - sw.position[j];
     const Eigen::Vector3d dr = rig_pos(k) - rig_pos(j);
+    if ((j == 3 || j == 7) && dr.norm() > 1e-9) {
+      // A foot: flat on the mannequin (its standing pose) is flat on the rig (its rest pose). The
+      // direction it is aligned to keeps the standing foot's heading and takes the rig's pitch,
+      // brought back into the foot's rest frame.
+      const Eigen::Vector3d s = stand.position[k] - stand.position[j];
+      const Eigen::Vector3d h(s.x(), 0.0, s.z());
+      if (h.norm() > 1e-9) {
+        const double pitch = std::atan2(dr.y(), std::hypot(dr.x(), dr.z()));
+        const Eigen::Vector3d flat =
+            h.normalized() * std::cos(pitch) + Eigen::Vector3d::UnitY() * std::sin(pitch);
+        ds = ds.norm() * (stand.rotation[j].conjugate() * flat);
+      }
+    }
     if (ds.norm() < 1e-9 || dr.norm() < 1e-9) {
       c.correction[j] = c.correction[kJointParents[j]];
       continue;
@@ -359,12 +403,14 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
     // (so that the twist about the bone follows the parent's alignment).
     const Eigen::Vector3d dr_p = c.correction[kJointParents[j]] * dr;
     c.correction[j] =
-        (Eigen::Quaterniond::FromTwoVectors(dr_p, ds) * c.correction[kJointParents[j]]).normalized();
+        (Eigen::Quaterniond::FromTwoVectors(dr_p, ds) * c.correction[kJointParents[j]])
+            .normalized();
   }
   // Scale: leg length (thigh + shank, both legs).
   double rig_leg = 0.0, stride_leg = 0.0;
   for (const int hip : {1, 5}) {
-    rig_leg += (rig_pos(hip + 1) - rig_pos(hip)).norm() + (rig_pos(hip + 2) - rig_pos(hip + 1)).norm();
+    rig_leg +=
+        (rig_pos(hip + 1) - rig_pos(hip)).norm() + (rig_pos(hip + 2) - rig_pos(hip + 1)).norm();
     stride_leg += skeleton.offsets[hip + 1].norm() + skeleton.offsets[hip + 2].norm();
   }
   if (!(rig_leg > 1e-6 && stride_leg > 1e-6)) {
@@ -444,8 +490,7 @@ void RetargetPose(const Character& c, const Skeleton& skeleton, const Pose& pose
   for (const int foot : {3, 7}) {
     const int toe = c.bone_of[foot + 1] >= 0 ? foot + 1 : foot;
     clearance = std::min(clearance, world[c.bone_of[toe]](1, 3) - c.toe_floor);
-    if (toe != foot)
-      clearance = std::min(clearance, world[c.bone_of[foot]](1, 3) - c.ankle_floor);
+    if (toe != foot) clearance = std::min(clearance, world[c.bone_of[foot]](1, 3) - c.ankle_floor);
   }
   const int h = c.bone_of[0];
   const CharacterBone& hb = c.bones[h];
@@ -460,15 +505,157 @@ void CharacterWorld(const Character& c, const BonePose& pose, std::vector<Eigen:
   world->resize(c.bones.size());
   for (size_t i = 0; i < c.bones.size(); ++i) {
     const Eigen::Matrix4d local = Compose(pose.translation[i], pose.rotation[i], pose.scale[i]);
-    (*world)[i] = c.bones[i].parent >= 0 ? Eigen::Matrix4d((*world)[c.bones[i].parent] * local)
-                                         : local;
+    (*world)[i] =
+        c.bones[i].parent >= 0 ? Eigen::Matrix4d((*world)[c.bones[i].parent] * local) : local;
   }
 }
 
-RigFeet MeasureRigFeet(const Character& c, const AnimationClip& clip) {
+namespace {
+
+// World matrices again from bone `from` on (bones are stored parents first, so a bone's subtree
+// follows it): only the bones under `from` change.
+void UpdateWorld(const Character& c, const BonePose& pose, int from,
+                 std::vector<Eigen::Matrix4d>* world, std::vector<char>* dirty) {
+  const int nb = static_cast<int>(c.bones.size());
+  dirty->assign(nb, 0);
+  (*dirty)[from] = 1;
+  for (int i = from; i < nb; ++i) {
+    const int p = c.bones[i].parent;
+    if (i != from && (p < 0 || !(*dirty)[p])) continue;
+    (*dirty)[i] = 1;
+    const Eigen::Matrix4d local = Compose(pose.translation[i], pose.rotation[i], pose.scale[i]);
+    (*world)[i] = p >= 0 ? Eigen::Matrix4d((*world)[p] * local) : local;
+  }
+}
+
+// Sets bone i's world rotation (its parent's world as it is now), then its subtree's worlds.
+void SetWorldRotation(const Character& c, int i, const Eigen::Quaterniond& q, BonePose* pose,
+                      std::vector<Eigen::Matrix4d>* world, std::vector<char>* dirty) {
+  const int p = c.bones[i].parent;
+  const Eigen::Quaterniond parent =
+      p >= 0 ? RotationOf((*world)[p]) : Eigen::Quaterniond::Identity();
+  pose->rotation[i] = (parent.conjugate() * q).normalized();
+  UpdateWorld(c, *pose, i, world, dirty);
+}
+
+Eigen::Vector3d PositionOf(const std::vector<Eigen::Matrix4d>& world, int b) {
+  return world[b].block<3, 1>(0, 3);
+}
+
+// Two-bone IK on one of the rig's legs (hip joint 1 or 5): the shin turns in the leg's bend plane
+// until the hip-to-ankle distance is the target's, then the thigh aims the leg at it; the foot
+// keeps its world rotation, so the toe lands on `toe_target`. Bones between the thigh, shin and
+// foot (twist bones) move with their parents.
+void SolveRigLeg(const Character& c, int hip_joint, const Eigen::Vector3d& toe_target,
+                 BonePose* pose, std::vector<Eigen::Matrix4d>* world, std::vector<char>* dirty) {
+  const int hb = c.bone_of[hip_joint], kb = c.bone_of[hip_joint + 1], fb = c.bone_of[hip_joint + 2];
+  const int tb = c.bone_of[hip_joint + 3] >= 0 ? c.bone_of[hip_joint + 3] : fb;
+  const Eigen::Vector3d a = PositionOf(*world, hb), b = PositionOf(*world, kb),
+                        f = PositionOf(*world, fb);
+  const Eigen::Vector3d target = toe_target - (PositionOf(*world, tb) - f);
+  const double lab = (b - a).norm(), lbf = (f - b).norm();
+  if (lab < 1e-9 || lbf < 1e-9) return;
+  const double lat =
+      std::clamp((target - a).norm(), std::abs(lab - lbf) + 1e-6, (lab + lbf) * (1.0 - 1e-6));
+  const Eigen::Quaterniond foot_world = RotationOf((*world)[fb]);
+  // The bend plane's normal; a straight leg bends its knee forward (the hips' left x up).
+  Eigen::Vector3d normal = (b - a).cross(f - b);
+  const Eigen::Vector3d left = PositionOf(*world, c.bone_of[1]) - PositionOf(*world, c.bone_of[5]);
+  const Eigen::Vector3d forward = left.cross(Eigen::Vector3d::UnitY()).normalized();
+  if (normal.norm() < 1e-6 * lab * lbf) normal = (f - a).cross(-forward);
+  if (normal.norm() < 1e-12) return;
+  normal.normalize();
+  // The shin's turn: the interior knee angle from the law of cosines.
+  auto interior = [](const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
+    return std::acos(std::clamp(u.normalized().dot(v.normalized()), -1.0, 1.0));
+  };
+  const double now = interior(a - b, f - b);
+  const double want =
+      std::acos(std::clamp((lab * lab + lbf * lbf - lat * lat) / (2.0 * lab * lbf), -1.0, 1.0));
+  // Turning the shin about `normal` by +x opens or closes the knee; take the sign that reaches
+  // the wanted distance.
+  Eigen::Quaterniond knee_turn(Eigen::AngleAxisd(now - want, normal));
+  const Eigen::Quaterniond other(Eigen::AngleAxisd(want - now, normal));
+  if (std::abs(((b + other * (f - b)) - a).norm() - lat) <
+      std::abs(((b + knee_turn * (f - b)) - a).norm() - lat))
+    knee_turn = other;
+  const Eigen::Vector3d f1 = b + knee_turn * (f - b);
+  const Eigen::Quaterniond aim = Eigen::Quaterniond::FromTwoVectors(f1 - a, target - a);
+  const Eigen::Quaterniond knee_world = aim * knee_turn * RotationOf((*world)[kb]);
+  SetWorldRotation(c, hb, aim * RotationOf((*world)[hb]), pose, world, dirty);
+  SetWorldRotation(c, kb, knee_world, pose, world, dirty);
+  SetWorldRotation(c, fb, foot_world, pose, world, dirty);
+}
+
+}  // namespace
+
+void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
+                  CharacterClip* out) {
+  out->fps = clip.fps;
+  out->generator = clip.generator;
+  out->locked_frames = 0;
+  const size_t n = clip.frames.size();
+  out->frames.resize(n);
+  std::vector<std::vector<Eigen::Matrix4d>> world(n);
+  for (size_t k = 0; k < n; ++k) {
+    RetargetPose(c, clip.skeleton, clip.frames[k], &out->frames[k]);
+    CharacterWorld(c, out->frames[k], &world[k]);
+  }
+  if (!foot_lock || n < 3 || !(clip.fps > 0)) return;
+  // The walk's speed on the rig: the hips' mean horizontal speed.
+  const int hips = c.bone_of[0];
+  double walked = 0.0;
+  for (size_t k = 1; k < n; ++k) {
+    const Eigen::Vector3d d = PositionOf(world[k], hips) - PositionOf(world[k - 1], hips);
+    walked += std::hypot(d.x(), d.z());
+  }
+  const double speed = walked / ((n - 1) / clip.fps);
+  std::array<std::vector<FootLock>, 2> locks;
+  for (int f = 0; f < 2; ++f) {
+    const int hip = f == 0 ? 1 : 5;
+    const int toe = c.bone_of[hip + 3] >= 0 ? hip + 3 : hip + 2;
+    std::vector<LegSample> legs(n);
+    for (size_t k = 0; k < n; ++k)
+      legs[k] = {PositionOf(world[k], c.bone_of[hip]), PositionOf(world[k], c.bone_of[hip + 2]),
+                 PositionOf(world[k], c.bone_of[toe])};
+    const auto rest = [&](int j) { return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3); };
+    const double leg_length =
+        (rest(hip + 1) - rest(hip)).norm() + (rest(hip + 2) - rest(hip + 1)).norm();
+    locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
+  }
+  std::vector<char> dirty;
+  for (size_t k = 0; k < n; ++k) {
+    bool locked = false;
+    for (int f = 0; f < 2; ++f) {
+      const FootLock& lock = locks[f][k];
+      if (!(lock.weight > 0)) continue;
+      locked = true;
+      const int hip = f == 0 ? 1 : 5;
+      BonePose& pose = out->frames[k];
+      const std::array<int, 3> chain = {c.bone_of[hip], c.bone_of[hip + 1], c.bone_of[hip + 2]};
+      std::array<Eigen::Quaterniond, 3> before;
+      for (int i = 0; i < 3; ++i) before[i] = pose.rotation[chain[i]];
+      // The toe is held on the plant, never lower than its floor, nor so low that the foot, at
+      // its present pitch, puts its ankle under the ankle's floor (heel strike, toe off).
+      const int toe = c.bone_of[hip + 3] >= 0 ? c.bone_of[hip + 3] : c.bone_of[hip + 2];
+      const double toe_over_ankle = world[k][toe](1, 3) - world[k][chain[2]](1, 3);
+      Eigen::Vector3d target = lock.target;
+      target.y() = std::max(
+          {target.y(), c.toe_floor, toe != chain[2] ? c.ankle_floor + toe_over_ankle : -1e300});
+      SolveRigLeg(c, hip, target, &pose, &world[k], &dirty);
+      if (lock.weight < 1.0) {  // a pose blend: the leg returns exactly to the walk at weight 0
+        for (int i = 0; i < 3; ++i)
+          pose.rotation[chain[i]] = before[i].slerp(lock.weight, pose.rotation[chain[i]]);
+        UpdateWorld(c, pose, chain[0], &world[k], &dirty);
+      }
+    }
+    if (locked) ++out->locked_frames;
+  }
+}
+
+RigFeet MeasureRigFeet(const Character& c, const CharacterClip& clip) {
   RigFeet out;
   std::array<std::vector<Eigen::Vector3d>, 2> toes;
-  BonePose pose;
   std::vector<Eigen::Matrix4d> world;
   double rig_leg = 0.0;
   // As LegLength: thigh, shank and foot (to the toe bone when the rig has one), both legs' mean.
@@ -481,8 +668,7 @@ RigFeet MeasureRigFeet(const Character& c, const AnimationClip& clip) {
     }
   }
   const double scale = rig_leg > 1e-6 ? kReferenceLegLength / rig_leg : 1.0;
-  for (const Pose& p : clip.frames) {
-    RetargetPose(c, clip.skeleton, p, &pose);
+  for (const BonePose& pose : clip.frames) {
     CharacterWorld(c, pose, &world);
     for (int f = 0; f < 2; ++f) {
       const int foot = f == 0 ? 3 : 7;
@@ -541,8 +727,8 @@ int AddFloats(tinygltf::Model* m, const std::vector<float>& values, int type, in
 
 }  // namespace
 
-bool ExportCharacterGltf(const Character& c, const AnimationClip& clip,
-                         const std::string& filename, std::string* error) {
+bool ExportCharacterGltf(const Character& c, const CharacterClip& clip, const std::string& filename,
+                         std::string* error) {
   if (!EndsWithNoCase(filename, ".glb")) {
     *error = filename + ": a walk on your own character is written as .glb";
     return false;
@@ -602,9 +788,8 @@ bool ExportCharacterGltf(const Character& c, const AnimationClip& clip,
     if (!(times[f] > times[f - 1])) times[f] = std::nextafter(times[f - 1], 1e30f);
   std::vector<std::vector<float>> rot(kNumJoints), hips;
   std::vector<float> hips_t;
-  BonePose pose;
   for (int f = 0; f < frames; ++f) {
-    RetargetPose(c, clip.skeleton, clip.frames[f], &pose);
+    const BonePose& pose = clip.frames[f];
     for (int j = 0; j < kNumJoints; ++j) {
       const int b = c.bone_of[j];
       if (b < 0) continue;

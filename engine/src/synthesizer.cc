@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "stride/engine/exp_map.h"
+#include "stride/engine/foot_plant.h"
 #include "stride/engine/gait_inputs.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/state_space_model.h"
@@ -69,75 +70,6 @@ struct Runner {
   // An output this far from the mean (radians, or metres for the oscillator) is a blow-up.
   static constexpr double kBlownUp = 100.0;
 };
-
-// Marks contacts of one foot on the keys and sets the plant of each contact interval.
-// A toe target the leg can reach at a key: hip, ankle and toe positions of the animated pose.
-struct LegAtKey {
-  Eigen::Vector3d hip, ankle, toe;
-};
-
-bool Reachable(const LegAtKey& leg, const Eigen::Vector3d& toe_target, double leg_length) {
-  return (toe_target - (leg.toe - leg.ankle) - leg.hip).norm() <= 1.0 * leg_length;
-}
-
-void FootLocks(std::vector<WalkKey>* keys, const std::vector<LegAtKey>& legs, double leg_length,
-               int foot, double dt, double speed, double toe_floor) {
-  std::vector<Eigen::Vector3d> toe(legs.size());
-  for (size_t k = 0; k < legs.size(); ++k) toe[k] = legs[k].toe;
-  const int n = static_cast<int>(keys->size());
-  std::vector<char> c(n, 0);
-  const double max_speed = std::max(0.3, 0.6 * speed);
-  for (int k = 0; k < n; ++k) {
-    const int a = std::max(0, k - 1), b = std::min(n - 1, k + 1);
-    const Eigen::Vector3d d = toe[b] - toe[a];
-    const double v = b > a ? std::hypot(d.x(), d.z()) / ((b - a) * dt) : 0.0;
-    c[k] = toe[k].y() < toe_floor + 0.04 && v < max_speed;
-  }
-  // Fill short gaps, then drop short contacts.
-  for (int k = 1; k + 2 < n; ++k) {
-    if (c[k - 1] && !c[k] && (c[k + 1] || c[k + 2])) c[k] = 1;
-  }
-  constexpr int kRamp = 3;
-  for (int k = 0; k < n;) {
-    if (!c[k]) {
-      ++k;
-      continue;
-    }
-    int e = k;
-    while (e + 1 < n && c[e + 1]) ++e;
-    if (e - k + 1 < 3) {
-      k = e + 1;
-      continue;
-    }
-    auto plant_of = [&](int a, int b) {
-      Eigen::Vector3d p = Eigen::Vector3d::Zero();
-      for (int i = a; i <= b; ++i) p += toe[i] / (b - a + 1);
-      p.y() = toe_floor;
-      return p;
-    };
-    Eigen::Vector3d plant = plant_of(k, e);
-    // Keep only the part of the contact where the leg can reach the plant.
-    const int k0 = k, e0 = e;
-    while (k <= e && !Reachable(legs[k], plant, leg_length)) ++k;
-    while (e >= k && !Reachable(legs[e], plant, leg_length)) --e;
-    if (e - k + 1 < 3) {
-      k = e0 + 1;
-      continue;
-    }
-    if (k != k0 || e != e0) plant = plant_of(k, e);
-    for (int i = std::max(0, k - kRamp); i <= std::min(n - 1, e + kRamp); ++i) {
-      const double w = i < k ? 1.0 - double(k - i) / (kRamp + 1)
-                             : (i > e ? 1.0 - double(i - e) / (kRamp + 1) : 1.0);
-      WalkKey& key = (*keys)[i];
-      if (i >= k && i <= e) key.contact[foot] = true;
-      if (w > key.lock_weight[foot]) {
-        key.lock_weight[foot] = w;
-        key.lock_target[foot] = plant;
-      }
-    }
-    k = e0 + 1;
-  }
-}
 
 }  // namespace
 
@@ -534,7 +466,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   }
   if (progress) progress(0.9);
   // Foot contacts and plants on the keys.
-  std::vector<LegAtKey> leg_keys[2];
+  std::vector<LegSample> leg_keys[2];
   for (int foot = 0; foot < 2; ++foot) leg_keys[foot].resize(w.keys.size());
   for (size_t k = 0; k < w.keys.size(); ++k) {
     ForwardKinematics(w.skeleton, w.keys[k].pose, &world);
@@ -547,7 +479,13 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     const int toe = kToes[foot];
     const double leg_length =
         w.skeleton.offsets[toe - 2].norm() + w.skeleton.offsets[toe - 1].norm();  // thigh + shank
-    FootLocks(&w.keys, leg_keys[foot], leg_length, foot, dt, w.speed, w.toe_floor);
+    const std::vector<FootLock> locks =
+        PlanFootLocks(leg_keys[foot], leg_length, dt, w.speed, w.toe_floor);
+    for (size_t k = 0; k < w.keys.size(); ++k) {
+      w.keys[k].contact[foot] = locks[k].contact;
+      w.keys[k].lock_weight[foot] = locks[k].weight;
+      w.keys[k].lock_target[foot] = locks[k].target;
+    }
   }
   if (progress) progress(1.0);
   *walk = std::move(w);

@@ -1,5 +1,7 @@
 // `stride synth`: walk a path with a model and export the walk (glTF or BVH); `--report` prints
 // the gait realism of synthesized walks beside the mocap's.
+#include "synth_command.h"
+
 #include <cctype>
 #include <cstdlib>
 #include <filesystem>
@@ -10,7 +12,6 @@
 #include <vector>
 
 #include "cli_util.h"
-#include "synth_command.h"
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/character.h"
@@ -77,17 +78,16 @@ bool WriteJoints(const stride::AnimationClip& clip, const std::string& file, std
 }
 
 // The same for a retargeted character: the world positions of its mapped bones (by name).
+// `clip` is the mannequin's walk, `rig` its retargeting.
 bool WriteCharacterJoints(const stride::Character& c, const stride::AnimationClip& clip,
-                          const std::string& file, std::string* error) {
+                          const stride::CharacterClip& rig, const std::string& file,
+                          std::string* error) {
   const int n = static_cast<int>(clip.frames.size());
   std::vector<int> frames;
   for (int k = 0; k < 7; ++k) frames.push_back(std::min(n - 1, k * (n - 1) / 6));
   std::vector<std::vector<Eigen::Matrix4d>> world(frames.size());
-  stride::BonePose pose;
-  for (size_t k = 0; k < frames.size(); ++k) {
-    stride::RetargetPose(c, clip.skeleton, clip.frames[frames[k]], &pose);
-    stride::CharacterWorld(c, pose, &world[k]);
-  }
+  for (size_t k = 0; k < frames.size(); ++k)
+    stride::CharacterWorld(c, rig.frames[frames[k]], &world[k]);
   std::ostringstream o;
   o.precision(9);
   o << "{\"fps\": " << clip.fps << ", \"frames\": [";
@@ -115,9 +115,13 @@ bool WriteCharacterJoints(const stride::Character& c, const stride::AnimationCli
     }
     o << "]";
   }
-  const stride::RigFeet feet = stride::MeasureRigFeet(c, clip);
+  const stride::RigFeet feet = stride::MeasureRigFeet(c, rig);
+  stride::CharacterClip unlocked;
+  stride::RetargetClip(c, clip, false, &unlocked);
   o << "}, \"rig_feet\": {\"skating_cm_s\": " << feet.skating_cm_s
-    << ", \"deepest_m\": " << feet.deepest << ", \"mannequin_skating_cm_s\": "
+    << ", \"deepest_m\": " << feet.deepest << ", \"locked_frames\": " << rig.locked_frames
+    << ", \"without_rig_ik_skating_cm_s\": " << stride::MeasureRigFeet(c, unlocked).skating_cm_s
+    << ", \"mannequin_skating_cm_s\": "
     << stride::MeasureFootSkating(clip.skeleton, clip.frames, clip.fps).mean << "}";
   // The walk on the mannequin that was retargeted, at the same frames (engine FK).
   o << ", \"mannequin_joints\": {";
@@ -168,26 +172,29 @@ CLI::App* AddSynth(CLI::App* app, SynthArgs* a) {
       ->type_name("FILE|preset:NAME");
   cmd->add_option("--out", a->out, ".glb, .gltf (+ .bin beside it) or .bvh; written atomically")
       ->type_name("FILE");
-  AddDouble(cmd, "--fps", &a->fps, [](double v) { return v >= 1 && v <= 240; },
-            "a rate between 1 and 240", "export rate (default 30)", "N");
-  AddDouble(cmd, "--speed", &a->opts.speed, [](double v) { return v > 0; },
-            "a positive speed in m/s",
-            "walking speed in m/s (default 1.3; clamped to the training range)", "V");
-  AddDouble(cmd, "--duration", &a->opts.duration,
-            [](double v) { return v > 0 && v <= 48 * 3600; },
-            "seconds, more than 0 and at most 48 hours",
-            "length of the walk in seconds: a closed path is walked round and round, an open "
-            "one ends standing at its end (default: the path once)",
-            "S");
-  cmd->add_flag_callback("--no-foot-lock", [a] { a->opts.foot_lock = false; },
-                         "no foot locking (planted feet may slide)");
+  AddDouble(
+      cmd, "--fps", &a->fps, [](double v) { return v >= 1 && v <= 240; },
+      "a rate between 1 and 240", "export rate (default 30)", "N");
+  AddDouble(
+      cmd, "--speed", &a->opts.speed, [](double v) { return v > 0; }, "a positive speed in m/s",
+      "walking speed in m/s (default 1.3; clamped to the training range)", "V");
+  AddDouble(
+      cmd, "--duration", &a->opts.duration, [](double v) { return v > 0 && v <= 48 * 3600; },
+      "seconds, more than 0 and at most 48 hours",
+      "length of the walk in seconds: a closed path is walked round and round, an open "
+      "one ends standing at its end (default: the path once)",
+      "S");
+  cmd->add_flag_callback(
+      "--no-foot-lock", [a] { a->opts.foot_lock = false; },
+      "no foot locking (planted feet may slide)");
   cmd->add_flag("--in-place", a->in_place,
                 "root motion on a separate 'Root' joint (glTF); the Hips keep only their motion "
                 "relative to it");
-  AddInt(cmd, "--cycle", &a->cycle, [](int v) { return v >= 1 && v <= 1000; },
-         "a number of strides between 1 and 1000",
-         "N strides of steady walking on a straight line as a seamless loop (first and last "
-         "pose equal; --path and --duration are not used)");
+  AddInt(
+      cmd, "--cycle", &a->cycle, [](int v) { return v >= 1 && v <= 1000; },
+      "a number of strides between 1 and 1000",
+      "N strides of steady walking on a straight line as a seamless loop (first and last "
+      "pose equal; --path and --duration are not used)");
   cmd->add_option("--joints", a->joints_file,
                   "also write joint world positions (engine FK) at 7 frame times, JSON (what the "
                   "re-import tests compare against)")
@@ -208,10 +215,11 @@ CLI::App* AddSynth(CLI::App* app, SynthArgs* a) {
                   "report: folder of the model's training clips (default ../shared/mocap/cmu or "
                   "$STRIDE_MOCAP)")
       ->type_name("DIR");
-  AddDouble(cmd, "--hour", &a->hour, [](double v) { return v >= 0; }, "seconds (0 or more)",
-            "report: also walk S seconds on the circle and report the amplitude drift (default "
-            "3600; 0 = skip)",
-            "S");
+  AddDouble(
+      cmd, "--hour", &a->hour, [](double v) { return v >= 0; }, "seconds (0 or more)",
+      "report: also walk S seconds on the circle and report the amplitude drift (default "
+      "3600; 0 = skip)",
+      "S");
   return cmd;
 }
 
@@ -233,14 +241,15 @@ int RunSynth(const SynthArgs& a) {
     return Usage("synth", out + ": the output must end in .glb, .gltf or .bvh");
   stride::Character character;
   const bool on_character = !a.character.empty();
-  if (!a.bone_map.empty() && !on_character) return Usage("synth", "--bone-map goes with --character");
+  if (!a.bone_map.empty() && !on_character)
+    return Usage("synth", "--bone-map goes with --character");
   if (on_character) {
     if (!EndsWith(out, ".glb"))
       return Usage("synth", out + ": a walk on your own character is written as .glb");
     if (in_place) return Usage("synth", "--in-place with --character is not supported yet");
     stride::JointMap map;
     if (!a.bone_map.empty() && !stride::LoadJointMap(a.bone_map, &map, &error)) return Fail(error);
-    if (!stride::LoadCharacter(a.character, model.skeleton, model.toe_floor_height,
+    if (!stride::LoadCharacter(a.character, stride::WalkBodyOf(model),
                                a.bone_map.empty() ? nullptr : &map, &character, &error))
       return Fail(error);
     if (!quiet) {
@@ -264,8 +273,7 @@ int RunSynth(const SynthArgs& a) {
       std::cerr << "stride: --cycle walks a straight line; --path is not used\n";
     std::string note;
     if (!stride::CycleClip(model, on_character ? opts.speed / character.scale : opts.speed, cycle,
-                           fps, opts.foot_lock, in_place, &clip, &note,
-                           &seam))
+                           fps, opts.foot_lock, in_place, &clip, &note, &seam))
       return Fail(note);
     if (!note.empty()) std::cerr << "stride: " << note << "\n";
     clip.generator = "Stride " STRIDE_VERSION;
@@ -276,7 +284,8 @@ int RunSynth(const SynthArgs& a) {
       if (!stride::PathPreset(path_arg.substr(7), &path)) {
         std::string names;
         for (const std::string& n : stride::PathPresetNames()) names += " " + n;
-        return Usage("synth", "unknown preset '" + path_arg.substr(7) + "' (presets:" + names + ")");
+        return Usage("synth",
+                     "unknown preset '" + path_arg.substr(7) + "' (presets:" + names + ")");
       }
     } else if (!stride::LoadPath(path_arg, &path, &error)) {
       return Fail(error);
@@ -303,8 +312,10 @@ int RunSynth(const SynthArgs& a) {
     bar(0.75, "sampling");
   }
   bool ok;
+  stride::CharacterClip rig;
   if (on_character) {
-    ok = stride::ExportCharacterGltf(character, clip, out, &error);
+    stride::RetargetClip(character, clip, opts.foot_lock, &rig);
+    ok = stride::ExportCharacterGltf(character, rig, out, &error);
   } else if (bvh) {
     if (in_place) std::cerr << "stride: --in-place applies to glTF; the BVH keeps root motion\n";
     ok = stride::ExportBvh(clip, out, &error);
@@ -317,8 +328,9 @@ int RunSynth(const SynthArgs& a) {
     return Fail("export failed: " + error);
   }
   bar(1.0, "written");
-  if (!joints_file.empty() && !(on_character ? WriteCharacterJoints(character, clip, joints_file, &error)
-                                              : WriteJoints(clip, joints_file, &error)))
+  if (!joints_file.empty() &&
+      !(on_character ? WriteCharacterJoints(character, clip, rig, joints_file, &error)
+                     : WriteJoints(clip, joints_file, &error)))
     return Fail(error);
   // Summary.
   const stride::FootSkating skating =
@@ -341,11 +353,12 @@ int RunSynth(const SynthArgs& a) {
   std::printf("  skating    %.1f cm/s (left %.1f, right %.1f; foot locking %s)\n", skating.mean,
               skating.left, skating.right, opts.foot_lock ? "on" : "off");
   if (on_character) {
-    const stride::RigFeet feet = stride::MeasureRigFeet(character, clip);
-    std::printf("  character  %s: %d of 23 joints (%s names), legs %.2f x the mannequin's; its "
-                "feet skate %.1f cm/s, lowest %.1f mm below its floor\n",
-                a.character.c_str(), character.mapped(), character.scheme.c_str(),
-                character.scale, feet.skating_cm_s, -1000.0 * feet.deepest);
+    const stride::RigFeet feet = stride::MeasureRigFeet(character, rig);
+    std::printf(
+        "  character  %s: %d of 23 joints (%s names), legs %.2f x the mannequin's; its "
+        "feet skate %.1f cm/s, lowest %.1f mm below its floor\n",
+        a.character.c_str(), character.mapped(), character.scheme.c_str(), character.scale,
+        feet.skating_cm_s, -1000.0 * feet.deepest);
   }
   return 0;
 }

@@ -1,7 +1,8 @@
-// What every reader promises for any input, checked by the libFuzzer targets (tests/fuzz/*_fuzzer.cc)
-// and, on the seed corpora and every past finding (tests/fuzz/regressions/), by fuzz_regression_test:
-// the input gives an object or an error naming the file, never an exception or a crash, and what is
-// accepted is consistent. Each returns false when a promise is broken.
+// What every reader promises for any input, checked by the libFuzzer targets
+// (tests/fuzz/*_fuzzer.cc) and, on the seed corpora and every past finding
+// (tests/fuzz/regressions/), by fuzz_regression_test: the input gives an object or an error naming
+// the file, never an exception or a crash, and what is accepted is consistent. Each returns false
+// when a promise is broken.
 #ifndef STRIDE_TESTS_FUZZ_FUZZ_CHECKS_H_
 #define STRIDE_TESTS_FUZZ_FUZZ_CHECKS_H_
 
@@ -86,7 +87,8 @@ inline bool CheckPack(const std::string& bytes) {
   return true;
 }
 
-// `stride sysid` CSV: an experiment it accepts has finite numbers and matching rows, and identifies.
+// `stride sysid` CSV: an experiment it accepts has finite numbers and matching rows, and
+// identifies.
 inline bool CheckCsv(const std::string& text) {
   Experiment e;
   std::vector<std::string> in, out;
@@ -138,10 +140,15 @@ inline bool CheckCharacter(const std::string& bytes) {
     for (auto& e : s.end_offsets) e = Eigen::Vector3d(0, 0.05, 0);
     return s;
   }();
+  static const WalkBody body = [] {
+    WalkBody b;
+    b.skeleton = skeleton;
+    b.toe_floor = 0.02;
+    return b;
+  }();
   Character c;
   std::string err;
-  if (!ParseCharacter(bytes, "fuzz.glb", "/nonexistent-fuzz-dir", skeleton, 0.02, nullptr, &c,
-                      &err))
+  if (!ParseCharacter(bytes, "fuzz.glb", "/nonexistent-fuzz-dir", body, nullptr, &c, &err))
     return NamesFile(err, "fuzz.glb");
   for (int j : {0, 1, 2, 3, 5, 6, 7})
     if (c.bone_of[j] < 0 || c.bone_of[j] >= static_cast<int>(c.bones.size())) return false;

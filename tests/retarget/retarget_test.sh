@@ -5,7 +5,8 @@
 # Khronos validator passes (0 errors, 0 warnings), that three.js and Blender play with every mapped
 # bone where engine's FK of the retargeted rig puts it (1e-4 m), that keeps the input's meshes,
 # materials and images, whose limb segments point within 10 degrees (mean) of the walk on the
-# mannequin, and whose feet never go more than 1 cm below the ground.
+# mannequin, whose feet skate no more than the mannequin's (the rig's own foot plants and IK) and
+# never go more than 1 cm below the ground.
 # usage: retarget_test.sh STRIDE_BINARY SOURCE_DIR
 set -u
 stride=$1
@@ -48,8 +49,13 @@ assert [m["name"] for m in a["meshes"]] == [m["name"] for m in b["meshes"]]
 assert any(x.get("name") == "Stride walk" for x in b["animations"])
 feet = json.load(open(sys.argv[3]))["rig_feet"]
 assert feet["deepest_m"] >= -0.01, feet
+# The rig's own foot plants: no more skating than the walk on the mannequin, and less than the
+# retargeted rotations alone leave.
+assert feet["skating_cm_s"] <= 1.1 * feet["mannequin_skating_cm_s"], feet
+assert feet["skating_cm_s"] < feet["without_rig_ik_skating_cm_s"], feet
 print(f"meshes, materials, images kept; feet: lowest {-1000 * feet['deepest_m']:.1f} mm below the "
-      f"floor, skating {feet['skating_cm_s']:.1f} cm/s (mannequin {feet['mannequin_skating_cm_s']:.1f})")
+      f"floor, skating {feet['skating_cm_s']:.1f} cm/s (without the rig's IK "
+      f"{feet['without_rig_ik_skating_cm_s']:.1f}, mannequin {feet['mannequin_skating_cm_s']:.1f})")
 PY
 done
 # Not a humanoid: the required bones it could not find are named.

@@ -1,7 +1,8 @@
 // A rigged humanoid of the user's (a .glb/.gltf with a skin) and the retargeting of Stride's walk
 // onto it. The bone map is resolved once when the rig loads (Stride joint -> bone, with a rest-pose
 // correction per joint); each frame is then a loop over that table:
-//   world rotation of bone b = (Stride joint's world rotation) * C_j * (bone's rest world rotation),
+//   world rotation of bone b = (Stride joint's world rotation) * C_j * (bone's rest world
+//   rotation),
 // where C_j turns the bone's rest direction (towards the next mapped bone of its chain) onto the
 // mannequin's, so that T- and A-poses, bone rolls and axis conventions all line up; the Hips align
 // a frame (up and left), not just a direction. Unmapped bones (fingers, twist and helper bones)
@@ -21,12 +22,13 @@
 namespace stride {
 
 struct AnimationClip;
+struct WalkModel;
 
 // One node of the rig: a skin joint or one of their ancestors, with its rest transform.
 struct CharacterBone {
   std::string name;
-  int node = -1;    // glTF node index
-  int parent = -1;  // index in Character::bones, -1 for a root
+  int node = -1;       // glTF node index
+  int parent = -1;     // index in Character::bones, -1 for a root
   bool joint = false;  // a joint of the skin
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
@@ -37,14 +39,14 @@ struct CharacterBone {
 
 struct Character {
   std::string file;
-  std::vector<CharacterBone> bones;  // parents before children
-  std::string scheme;                // the naming scheme the bones were matched by
+  std::vector<CharacterBone> bones;     // parents before children
+  std::string scheme;                   // the naming scheme the bones were matched by
   std::array<int, kNumJoints> bone_of;  // Stride joint -> index in bones, -1: not in the rig
   std::vector<int> joint_of;            // index in bones -> Stride joint, -1: not mapped
   std::array<Eigen::Quaterniond, kNumJoints> correction;  // C_j (world frame)
-  double scale = 1.0;     // the rig's leg length over the mannequin's
-  double toe_floor = 0.0;  // height of the rig's toe (or foot) bone above its soles at rest
-  double ankle_floor = 0.0;  // the same for the foot (ankle) bone: its floor at heel strike
+  double scale = 1.0;             // the rig's leg length over the mannequin's
+  double toe_floor = 0.0;         // height of the rig's toe (or foot) bone above its soles at rest
+  double ankle_floor = 0.0;       // the same for the foot (ankle) bone: its floor at heel strike
   double stride_toe_floor = 0.0;  // the mannequin's, for the walk
   // Hips over the toes at rest (metres): the mannequin's, the rig's.
   double stride_hips_over_toes = 0.0, rig_hips_over_toes = 0.0;
@@ -53,19 +55,28 @@ struct Character {
   int mapped() const;
 };
 
-// Loads a rig and maps it onto `skeleton` (the walk's): the bone map by `map` when given (its
-// names looked up among the nodes), otherwise by the naming schemes people have (Mixamo with or
-// without "mixamorig:", Blender's Rigify/metarig with or without "DEF-", Unreal's mannequin, CMU).
+// The body a rig is mapped from: the walk's skeleton, its planted toe height (Walk::toe_floor)
+// and its standing pose (where its feet are flat; the rig's feet are flat in its rest pose).
+struct WalkBody {
+  Skeleton skeleton;
+  double toe_floor = 0.03;
+  Pose standing;  // all joints set; by default every rotation zero
+  WalkBody();
+};
+// The body of a model's walks: its skeleton, planted toe height and standing (mean) pose.
+WalkBody WalkBodyOf(const WalkModel& model);
+
+// Loads a rig and maps it onto `body`: the bone map by `map` when given (its names looked up
+// among the nodes), otherwise by the naming schemes people have (Mixamo with or without
+// "mixamorig:", Blender's Rigify/metarig with or without "DEF-", Unreal's mannequin, CMU).
 // A file that is not a humanoid says which required bones it could not find.
-// `toe_floor`: the walk's planted toe height (Walk::toe_floor), which the rig's own replaces.
-bool LoadCharacter(const std::string& file, const Skeleton& skeleton, double toe_floor,
-                   const JointMap* map, Character* out, std::string* error);
+bool LoadCharacter(const std::string& file, const WalkBody& body, const JointMap* map,
+                   Character* out, std::string* error);
 
 // The same from bytes already read (`file` names them; external buffers and images are looked up
 // in base_dir).
 bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
-                    const Skeleton& skeleton, double toe_floor, const JointMap* map, Character* out,
-                    std::string* error);
+                    const WalkBody& body, const JointMap* map, Character* out, std::string* error);
 
 // Local transforms of every bone for one Stride pose (root position in metres on the mannequin).
 struct BonePose {
@@ -79,6 +90,19 @@ void RetargetPose(const Character& character, const Skeleton& skeleton, const Po
 void CharacterWorld(const Character& character, const BonePose& pose,
                     std::vector<Eigen::Matrix4d>* world);
 
+// A clip retargeted onto the rig frame by frame, then the rig's own feet planted: contacts are
+// detected on the rig's toes (foot_plant.h, lengths scaled to the rig) and each plant is held by
+// two-bone IK on the rig's thigh, shin and foot bones, blended in and out with the plant's
+// weight; the foot keeps its world orientation. `foot_lock` false: the retargeted poses only.
+struct CharacterClip {
+  double fps = 30.0;
+  std::vector<BonePose> frames;
+  int locked_frames = 0;  // frames with at least one foot held by the rig's IK
+  std::string generator = "Stride";
+};
+void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
+                  CharacterClip* out);
+
 // The rig's feet over a retargeted clip: foot skating by the independent measure of
 // gait_metrics.h on the rig's own toes (scaled to the reference leg), and how far the lowest toe
 // or ankle goes below its floor (metres; soles on the ground at y = 0).
@@ -86,11 +110,11 @@ struct RigFeet {
   double skating_cm_s = 0.0;
   double deepest = 0.0;  // most negative height above the floor, 0 if never below
 };
-RigFeet MeasureRigFeet(const Character& character, const AnimationClip& clip);
+RigFeet MeasureRigFeet(const Character& character, const CharacterClip& clip);
 
-// Writes the rig with the clip retargeted onto it as an animation ("Stride walk"): every mesh,
-// material, texture and node of the input is kept. .glb only. Atomic.
-bool ExportCharacterGltf(const Character& character, const AnimationClip& clip,
+// Writes the rig with the retargeted clip as an animation ("Stride walk"): every mesh, material,
+// texture and node of the input is kept. .glb only. Atomic.
+bool ExportCharacterGltf(const Character& character, const CharacterClip& clip,
                          const std::string& filename, std::string* error);
 
 }  // namespace stride

@@ -1,0 +1,37 @@
+// Foot plants from a foot's own trajectory: when a toe is down and slow it is in contact; each
+// contact becomes one plant (the toe's mean place there, on its floor), held where the leg can
+// reach it and ramped in and out over a few frames. The walk's synthesizer plans its mannequin's
+// plants with it, and retargeting plans a character's on the character's own legs.
+#ifndef STRIDE_ENGINE_FOOT_PLANT_H_
+#define STRIDE_ENGINE_FOOT_PLANT_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace stride {
+
+// One foot at one frame: hip, ankle and toe positions (world, metres; y up, floor at y = 0).
+struct LegSample {
+  Eigen::Vector3d hip, ankle, toe;
+};
+
+// One foot's lock at one frame: whether the toe is in contact, and how strongly (0..1) it is held
+// at `target` (its toe position).
+struct FootLock {
+  bool contact = false;
+  double weight = 0.0;
+  Eigen::Vector3d target = Eigen::Vector3d::Zero();
+};
+
+// A toe is in contact while it is within 4 cm (times `length_scale`) of `toe_floor` and slower
+// horizontally than max(0.3, 0.6 * speed) m/s (times `length_scale`); short gaps are filled and
+// contacts shorter than 3 frames dropped. A contact is kept only where the target is within
+// `leg_length` of the hip (ankle-to-toe offset allowed for). `dt`: seconds between samples;
+// `length_scale`: the body's size over the mannequin's (1 for the mannequin).
+std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
+                                    double dt, double speed, double toe_floor,
+                                    double length_scale = 1.0);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_FOOT_PLANT_H_

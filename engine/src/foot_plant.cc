@@ -1,0 +1,76 @@
+#include "stride/engine/foot_plant.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace stride {
+
+namespace {
+
+bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double leg_length) {
+  return (toe_target - (leg.toe - leg.ankle) - leg.hip).norm() <= leg_length;
+}
+
+}  // namespace
+
+std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
+                                    double dt, double speed, double toe_floor,
+                                    double length_scale) {
+  const int n = static_cast<int>(legs.size());
+  std::vector<FootLock> locks(n);
+  std::vector<char> c(n, 0);
+  const double max_speed = std::max(0.3 * length_scale, 0.6 * speed);
+  for (int k = 0; k < n; ++k) {
+    const int a = std::max(0, k - 1), b = std::min(n - 1, k + 1);
+    const Eigen::Vector3d d = legs[b].toe - legs[a].toe;
+    const double v = b > a ? std::hypot(d.x(), d.z()) / ((b - a) * dt) : 0.0;
+    c[k] = legs[k].toe.y() < toe_floor + 0.04 * length_scale && v < max_speed;
+  }
+  // Fill short gaps, then drop short contacts.
+  for (int k = 1; k + 2 < n; ++k) {
+    if (c[k - 1] && !c[k] && (c[k + 1] || c[k + 2])) c[k] = 1;
+  }
+  constexpr int kRamp = 3;
+  for (int k = 0; k < n;) {
+    if (!c[k]) {
+      ++k;
+      continue;
+    }
+    int e = k;
+    while (e + 1 < n && c[e + 1]) ++e;
+    if (e - k + 1 < 3) {
+      k = e + 1;
+      continue;
+    }
+    auto plant_of = [&](int a, int b) {
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      for (int i = a; i <= b; ++i) p += legs[i].toe / (b - a + 1);
+      p.y() = toe_floor;
+      return p;
+    };
+    Eigen::Vector3d plant = plant_of(k, e);
+    // Keep only the part of the contact where the leg can reach the plant.
+    const int k0 = k, e0 = e;
+    while (k <= e && !Reachable(legs[k], plant, leg_length)) ++k;
+    while (e >= k && !Reachable(legs[e], plant, leg_length)) --e;
+    if (e - k + 1 < 3) {
+      k = e0 + 1;
+      continue;
+    }
+    if (k != k0 || e != e0) plant = plant_of(k, e);
+    for (int i = std::max(0, k - kRamp); i <= std::min(n - 1, e + kRamp); ++i) {
+      const double w = i < k ? 1.0 - double(k - i) / (kRamp + 1)
+                             : (i > e ? 1.0 - double(i - e) / (kRamp + 1) : 1.0);
+      FootLock& lock = locks[i];
+      if (i >= k && i <= e) lock.contact = true;
+      if (w > lock.weight) {
+        lock.weight = w;
+        lock.target = plant;
+      }
+    }
+    k = e0 + 1;
+  }
+  return locks;
+}
+
+}  // namespace stride

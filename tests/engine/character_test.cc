@@ -1,0 +1,162 @@
+// Retargeting onto a rig, in process: Stride's own mannequin exported as a .glb is a rig with CMU
+// names, and the same rig with shins a third longer is one whose proportions differ, so the walk's
+// rotations alone leave its feet sliding and the rig's own foot plants must hold them.
+#include "stride/engine/character.h"
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include <cmath>
+
+#include "stride/engine/foot_plant.h"
+#include "stride/engine/gait_metrics.h"
+#include "stride/engine/mannequin.h"
+#include "stride/engine/walk_export.h"
+#include "test_data.h"
+
+namespace stride {
+namespace {
+
+const WalkModel& Model() { return testing::DefaultModel(); }
+
+std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
+
+AnimationClip SCurveClip() {
+  BezierPath p;
+  EXPECT_TRUE(PathPreset("s-curve", &p));
+  Walk w;
+  std::string err;
+  EXPECT_TRUE(SynthesizeWalk(Model(), p, SynthOptions(), &w, &err)) << err;
+  AnimationClip c;
+  EXPECT_TRUE(SampleWalk(w, 30.0, false, &c, &err)) << err;
+  return c;
+}
+
+// The mannequin as a rig file; `shin` scales the knee-to-ankle bones.
+std::string MannequinRig(const AnimationClip& clip, double shin, const std::string& name) {
+  const std::string file = Temp(name);
+  std::string err;
+  EXPECT_TRUE(ExportGltf(clip, BuildMannequin(clip.skeleton), file, &err)) << err;
+  if (shin == 1.0) return file;
+  tinygltf::TinyGLTF io;
+  tinygltf::Model m;
+  std::string warn;
+  EXPECT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, file)) << err;
+  int scaled = 0;
+  for (tinygltf::Node& n : m.nodes) {
+    if ((n.name == "LeftFoot" || n.name == "RightFoot") && n.translation.size() == 3) {
+      for (double& t : n.translation) t *= shin;
+      ++scaled;
+    }
+  }
+  EXPECT_EQ(scaled, 2);
+  EXPECT_TRUE(io.WriteGltfSceneToFile(&m, file, true, true, false, true));
+  return file;
+}
+
+TEST(Character, MannequinAsARigFollowsTheWalk) {
+  const AnimationClip clip = SCurveClip();
+  Character c;
+  std::string err;
+  ASSERT_TRUE(LoadCharacter(MannequinRig(clip, 1.0, "mannequin_rig.glb"), WalkBodyOf(Model()),
+                            nullptr, &c, &err))
+      << err;
+  EXPECT_EQ(c.scheme, "CMU");
+  EXPECT_EQ(c.mapped(), kNumJoints);
+  EXPECT_NEAR(c.scale, 1.0, 1e-6);
+  CharacterClip rig;
+  RetargetClip(c, clip, false, &rig);
+  ASSERT_EQ(rig.frames.size(), clip.frames.size());
+  // Same skeleton: hips, knees and ankles land where the mannequin's are, up to the ground.
+  std::vector<Eigen::Matrix4d> world;
+  double worst = 0.0;
+  for (size_t f = 0; f < clip.frames.size(); f += 7) {
+    WorldPose w;
+    ForwardKinematics(clip.skeleton, clip.frames[f], &w);
+    CharacterWorld(c, rig.frames[f], &world);
+    const double dy = world[c.bone_of[0]](1, 3) - w.position[0].y();
+    for (int j : {0, 1, 2, 3, 5, 6, 7}) {
+      Eigen::Vector3d d = world[c.bone_of[j]].block<3, 1>(0, 3) - w.position[j];
+      d.y() -= dy;
+      worst = std::max(worst, d.norm());
+    }
+  }
+  EXPECT_LT(worst, 1e-3);
+}
+
+TEST(Character, RigIkPlantsTheFeetOfLongerShins) {
+  const AnimationClip clip = SCurveClip();
+  Character c;
+  std::string err;
+  ASSERT_TRUE(LoadCharacter(MannequinRig(clip, 1.3, "long_shins.glb"), WalkBodyOf(Model()), nullptr,
+                            &c, &err))
+      << err;
+  EXPECT_GT(c.scale, 1.1);
+  CharacterClip locked, free;
+  RetargetClip(c, clip, true, &locked);
+  RetargetClip(c, clip, false, &free);
+  EXPECT_GT(locked.locked_frames, static_cast<int>(clip.frames.size()) / 2);
+  EXPECT_EQ(free.locked_frames, 0);
+  const RigFeet with_ik = MeasureRigFeet(c, locked), without = MeasureRigFeet(c, free);
+  const double mannequin = MeasureFootSkating(clip.skeleton, clip.frames, clip.fps).mean;
+  EXPECT_LT(with_ik.skating_cm_s, without.skating_cm_s);
+  EXPECT_LT(with_ik.skating_cm_s, 1.1 * mannequin)
+      << "rig " << with_ik.skating_cm_s << " cm/s, mannequin " << mannequin;
+  EXPECT_GT(with_ik.deepest, -0.01);
+  // The IK moves only the legs: the hips and arms are the walk's.
+  std::vector<Eigen::Matrix4d> a, b;
+  for (size_t f = 0; f < clip.frames.size(); f += 5) {
+    CharacterWorld(c, locked.frames[f], &a);
+    CharacterWorld(c, free.frames[f], &b);
+    for (int j : {0, 12, 18, 22})
+      EXPECT_LT((a[c.bone_of[j]] - b[c.bone_of[j]]).norm(), 1e-9) << kJointNames[j];
+  }
+}
+
+std::vector<LegSample> StepTrajectory(double floor, int stop_from, int stop_to) {
+  // A toe walking at 1 m/s (30 Hz), stopped on the floor for frames [stop_from, stop_to].
+  std::vector<LegSample> legs;
+  double x = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const bool stopped = k >= stop_from && k <= stop_to;
+    if (!stopped) x += 1.0 / 30.0;
+    LegSample s;
+    s.toe = Eigen::Vector3d(x, stopped ? floor : floor + 0.1, 0.0);
+    s.ankle = s.toe + Eigen::Vector3d(-0.1, 0.05, 0.0);
+    s.hip = s.toe + Eigen::Vector3d(-0.1, 0.8, 0.0);
+    legs.push_back(s);
+  }
+  return legs;
+}
+
+TEST(FootPlant, OneContactOnePlantRampedInAndOut) {
+  const std::vector<LegSample> legs = StepTrajectory(0.03, 10, 20);
+  const std::vector<FootLock> locks = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  for (int k = 0; k < 40; ++k) {
+    EXPECT_EQ(locks[k].contact, k >= 10 && k <= 20) << k;
+    if (k >= 10 && k <= 20) {
+      EXPECT_EQ(locks[k].weight, 1.0);
+      EXPECT_NEAR(locks[k].target.x(), legs[15].toe.x(), 1e-12);
+      EXPECT_EQ(locks[k].target.y(), 0.03);
+    }
+  }
+  EXPECT_GT(locks[8].weight, 0.0);
+  EXPECT_LT(locks[8].weight, locks[9].weight);
+  EXPECT_EQ(locks[5].weight, 0.0);
+  EXPECT_EQ(locks[30].weight, 0.0);
+}
+
+TEST(FootPlant, BandScalesWithTheBodyAndReachBounds) {
+  // A toe stopped 6 cm over its floor: out of the 4 cm band, inside it for a body twice as big.
+  std::vector<LegSample> legs = StepTrajectory(0.09, 10, 20);
+  const auto none = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0);
+  const auto big = PlanFootLocks(legs, 1.8, 1.0 / 30.0, 1.0, 0.03, 2.0);
+  EXPECT_FALSE(none[15].contact);
+  EXPECT_TRUE(big[15].contact);
+  // A leg too short to reach its plant keeps no lock.
+  const auto short_leg = PlanFootLocks(StepTrajectory(0.03, 10, 20), 0.2, 1.0 / 30.0, 1.0, 0.03);
+  for (const FootLock& l : short_leg) EXPECT_EQ(l.weight, 0.0);
+}
+
+}  // namespace
+}  // namespace stride
