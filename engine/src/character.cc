@@ -834,4 +834,100 @@ bool ExportCharacterGltf(const Character& c, const CharacterClip& clip, const st
   return WriteFileAtomic(filename, out.str(), error);
 }
 
+namespace {
+
+// The uniform scale of a world matrix (the cube root of its 3x3 part's determinant's size).
+double UniformScale(const Eigen::Matrix4d& m) {
+  return std::cbrt(std::abs(m.block<3, 3>(0, 0).determinant()));
+}
+
+std::string BvhName(const std::string& name) {
+  std::string out;
+  for (char ch : name)
+    out += std::isspace(static_cast<unsigned char>(ch)) || ch == '{' || ch == '}' ? '_' : ch;
+  return out.empty() ? std::string("bone") : out;
+}
+
+}  // namespace
+
+bool ExportCharacterBvh(const Character& c, const CharacterClip& clip, const std::string& filename,
+                        std::string* error) {
+  if (clip.frames.empty() || !(clip.fps > 0)) {
+    *error = filename + ": nothing to export (no frames or no frame rate)";
+    return false;
+  }
+  constexpr double kCm = 100.0;
+  const int nb = static_cast<int>(c.bones.size());
+  const int hips = c.bone_of[0];
+  std::vector<std::vector<int>> children(nb);
+  std::vector<char> under(nb, 0);  // the Hips and its subtree (bones are stored parents first)
+  under[hips] = 1;
+  for (int i = hips + 1; i < nb; ++i) {
+    const int p = c.bones[i].parent;
+    if (p >= 0 && under[p]) {
+      under[i] = 1;
+      children[p].push_back(i);
+    }
+  }
+  // Names unique in the file.
+  std::vector<std::string> names(nb);
+  std::set<std::string> used;
+  for (int i = 0; i < nb; ++i) {
+    if (!under[i]) continue;
+    std::string n = BvhName(c.bones[i].name);
+    for (int k = 2; used.count(n); ++k) n = BvhName(c.bones[i].name) + "_" + std::to_string(k);
+    used.insert(n);
+    names[i] = n;
+  }
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(6);
+  std::function<void(int, int)> write = [&](int b, int depth) {
+    const std::string pad(2 * depth, ' ');
+    const CharacterBone& bone = c.bones[b];
+    Eigen::Vector3d off = Eigen::Vector3d::Zero();
+    if (b != hips) off = UniformScale(c.bones[bone.parent].rest_world) * bone.translation * kCm;
+    o << pad << (b == hips ? "ROOT " : "JOINT ") << names[b] << "\n" << pad << "{\n";
+    o << pad << "  OFFSET " << off.x() << " " << off.y() << " " << off.z() << "\n";
+    o << pad << "  CHANNELS "
+      << (b == hips ? "6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
+                    : "3 Zrotation Yrotation Xrotation")
+      << "\n";
+    for (int ch : children[b]) write(ch, depth + 1);
+    if (children[b].empty()) {  // an end site along the bone's y (glTF bones' axis)
+      const double len = std::max(1.0, 0.5 * off.norm());
+      o << pad << "  End Site\n" << pad << "  {\n";
+      o << pad << "    OFFSET 0.000000 " << len << " 0.000000\n";
+      o << pad << "  }\n";
+    }
+    o << pad << "}\n";
+  };
+  o << "HIERARCHY\n";
+  write(hips, 0);
+  o << "MOTION\nFrames: " << clip.frames.size() << "\nFrame Time: ";
+  o.precision(9);
+  o << 1.0 / clip.fps << "\n";
+  o.precision(6);
+  std::vector<Eigen::Vector3d> prev(nb, Eigen::Vector3d::Zero());
+  std::vector<Eigen::Matrix4d> world;
+  std::vector<int> order;  // depth first, as the hierarchy lists them
+  std::function<void(int)> list = [&](int b) {
+    order.push_back(b);
+    for (int ch : children[b]) list(ch);
+  };
+  list(hips);
+  for (const BonePose& pose : clip.frames) {
+    CharacterWorld(c, pose, &world);
+    const Eigen::Vector3d r = world[hips].block<3, 1>(0, 3) * kCm;
+    o << r.x() << " " << r.y() << " " << r.z();
+    for (int b : order) {
+      const Eigen::Quaterniond q = b == hips ? RotationOf(world[hips]) : pose.rotation[b];
+      prev[b] = EulerZyx(q, prev[b]);
+      o << " " << prev[b].z() << " " << prev[b].y() << " " << prev[b].x();
+    }
+    o << "\n";
+  }
+  return WriteFileAtomic(filename, o.str(), error);
+}
+
 }  // namespace stride

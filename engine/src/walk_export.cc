@@ -312,7 +312,8 @@ std::string BaseName(const std::string& path) {
   return slash == std::string::npos ? path : path.substr(slash + 1);
 }
 
-// Euler angles (degrees) with R = Rz(z) Ry(y) Rx(x), the solution nearest `prev`.
+}  // namespace
+
 Eigen::Vector3d EulerZyx(const Eigen::Quaterniond& q, const Eigen::Vector3d& prev) {
   const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
   // y in [-90, 90] solution.
@@ -335,8 +336,6 @@ Eigen::Vector3d EulerZyx(const Eigen::Quaterniond& q, const Eigen::Vector3d& pre
   b = unwrap(b);
   return (a - prev).squaredNorm() <= (b - prev).squaredNorm() ? a : b;
 }
-
-}  // namespace
 
 bool SampleWalk(const Walk& walk, double fps, bool in_place, AnimationClip* clip,
                 std::string* error) {

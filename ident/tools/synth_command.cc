@@ -244,8 +244,8 @@ int RunSynth(const SynthArgs& a) {
   if (!a.bone_map.empty() && !on_character)
     return Usage("synth", "--bone-map goes with --character");
   if (on_character) {
-    if (!EndsWith(out, ".glb"))
-      return Usage("synth", out + ": a walk on your own character is written as .glb");
+    if (!EndsWith(out, ".glb") && !bvh)
+      return Usage("synth", out + ": a walk on your own character is written as .glb or .bvh");
     if (in_place) return Usage("synth", "--in-place with --character is not supported yet");
     stride::JointMap map;
     if (!a.bone_map.empty() && !stride::LoadJointMap(a.bone_map, &map, &error)) return Fail(error);
@@ -315,7 +315,8 @@ int RunSynth(const SynthArgs& a) {
   stride::CharacterClip rig;
   if (on_character) {
     stride::RetargetClip(character, clip, opts.foot_lock, &rig);
-    ok = stride::ExportCharacterGltf(character, rig, out, &error);
+    ok = bvh ? stride::ExportCharacterBvh(character, rig, out, &error)
+             : stride::ExportCharacterGltf(character, rig, out, &error);
   } else if (bvh) {
     if (in_place) std::cerr << "stride: --in-place applies to glTF; the BVH keeps root motion\n";
     ok = stride::ExportBvh(clip, out, &error);

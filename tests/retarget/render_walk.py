@@ -1,6 +1,7 @@
 # Renders frames of a walk .glb (Blender workbench, side view following the hips) side by side
-# in one PNG, to look at a retargeted walk.
-# usage: blender -b --factory-startup --python render_walk.py -- WALK.glb OUT.png [--front] FRAME...
+# in one PNG, to look at a retargeted walk. Exits 1 when a frame shows no figure (under 1 % of its
+# pixels differ from the background), so that a test can rely on the picture.
+# usage: blender -b --factory-startup --python-exit-code 1 --python render_walk.py -- WALK.glb OUT.png [--front] FRAME...
 import sys
 
 import numpy
@@ -49,6 +50,13 @@ big = bpy.data.images.new("strip", w * len(imgs), h)
 px = numpy.zeros((h, w * len(imgs), 4), dtype=numpy.float32)
 for i, im in enumerate(imgs):
     px[:, i * w:(i + 1) * w, :] = numpy.array(im.pixels[:], dtype=numpy.float32).reshape(h, w, 4)
+for i in range(len(imgs)):
+    tile = px[:, i * w:(i + 1) * w, :3]
+    background = numpy.median(tile.reshape(-1, 3), axis=0)
+    figure = (numpy.abs(tile - background).sum(axis=2) > 0.05).mean()
+    print(f"frame {frames[i]}: figure covers {100 * figure:.1f} % of the picture")
+    if figure < 0.01:
+        raise SystemExit(f"frame {frames[i]}: no figure in the picture")
 big.pixels = px.ravel()
 big.filepath_raw = out
 big.file_format = "PNG"

@@ -6,7 +6,8 @@
 # bone where engine's FK of the retargeted rig puts it (1e-4 m), that keeps the input's meshes,
 # materials and images, whose limb segments point within 10 degrees (mean) of the walk on the
 # mannequin, whose feet skate no more than the mannequin's (the rig's own foot plants and IK) and
-# never go more than 1 cm below the ground.
+# never go more than 1 cm below the ground; and a BVH in the rig's own skeleton that Blender plays
+# with every mapped bone where engine's FK puts it.
 # usage: retarget_test.sh STRIDE_BINARY SOURCE_DIR
 set -u
 stride=$1
@@ -35,6 +36,10 @@ for rig in t_rig a_rig; do
   run "three.js $rig" node "$exp/threejs_check.mjs" "$tmp/$rig.walk.glb" "$tmp/$rig.json"
   run "blender $rig" blend "$exp/blender_check.py" -- "$tmp/$rig.walk.glb" "$tmp/$rig.json" 1e-4
   run "directions $rig" python3 "$here/compare_directions.py" "$tmp/$rig.json" 10
+  # BVH in the rig's own skeleton: Blender puts every mapped bone where engine's FK does.
+  run "synth bvh on $rig" "$stride" synth --quiet --character "$tmp/$rig.glb" --path preset:s-curve \
+    --out "$tmp/$rig.walk.bvh" --joints "$tmp/$rig.bvh.json"
+  run "blender bvh $rig" blend "$exp/blender_check.py" -- "$tmp/$rig.walk.bvh" "$tmp/$rig.bvh.json" 1e-4
   run "content and feet $rig" python3 - "$tmp/$rig.glb" "$tmp/$rig.walk.glb" "$tmp/$rig.json" <<'PY'
 import json, struct, sys
 def gltf(path):
@@ -58,6 +63,10 @@ print(f"meshes, materials, images kept; feet: lowest {-1000 * feet['deepest_m']:
       f"{feet['without_rig_ik_skating_cm_s']:.1f}, mannequin {feet['mannequin_skating_cm_s']:.1f})")
 PY
 done
+# A picture of the character walking (side view, four frames of a stride), for the README:
+# STRIDE_CHARACTER_PICTURE_OUT=PATH keeps it.
+run "render t_rig" blend "$here/render_walk.py" -- "$tmp/t_rig.walk.glb" "$tmp/character.png" 90 98 106 114
+[ -n "${STRIDE_CHARACTER_PICTURE_OUT:-}" ] && cp "$tmp/character.png" "$STRIDE_CHARACTER_PICTURE_OUT"
 # Not a humanoid: the required bones it could not find are named.
 run "a box" blend "$here/make_rig.py" -- "$tmp/box.glb" --not-human
 if "$stride" synth --character "$tmp/box.glb" --path preset:line --out "$tmp/x.glb" 2>"$tmp/err"; then

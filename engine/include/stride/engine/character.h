@@ -117,6 +117,14 @@ RigFeet MeasureRigFeet(const Character& character, const CharacterClip& clip);
 bool ExportCharacterGltf(const Character& character, const CharacterClip& clip,
                          const std::string& filename, std::string* error);
 
+// Writes the retargeted walk as BVH in the rig's own skeleton: the Hips and every bone under it,
+// with the rig's bone names (blanks as '_'), offsets from its rest pose in centimetres (scales
+// above and along the chain applied, as uniform scales), and its bones' own local rotations, so
+// that each bone's world position is where the glTF export puts it. The Hips' channels carry its
+// world transform (whatever the rig has above it: an armature's scale, a root bone). Atomic.
+bool ExportCharacterBvh(const Character& character, const CharacterClip& clip,
+                        const std::string& filename, std::string* error);
+
 }  // namespace stride
 
 #endif  // STRIDE_ENGINE_CHARACTER_H_

@@ -30,6 +30,10 @@ struct AnimationClip {
   double duration() const { return frames.size() > 1 ? (frames.size() - 1) / fps : 0.0; }
 };
 
+// Euler angles (degrees, x y z) with R = Rz(z) Ry(y) Rx(x), as BVH's "Zrotation Yrotation
+// Xrotation" channels read them: of the two solutions, the one nearest `prev` (unwrapped by 360s).
+Eigen::Vector3d EulerZyx(const Eigen::Quaterniond& q, const Eigen::Vector3d& prev);
+
 // Samples `walk` at `fps` over its whole duration (foot locking as the walk says).
 bool SampleWalk(const Walk& walk, double fps, bool in_place, AnimationClip* clip,
                 std::string* error);
