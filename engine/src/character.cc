@@ -8,11 +8,13 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/engine/bezier_path.h"
 #include "stride/engine/foot_plant.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/synthesizer.h"
@@ -173,16 +175,41 @@ int Character::mapped() const {
 WalkBody::WalkBody() {
   for (auto& o : skeleton.offsets) o.setZero();
   for (auto& o : skeleton.end_offsets) o.setZero();
-  standing.local.fill(Eigen::Quaterniond::Identity());
-  standing.root.setZero();
+  flat_foot_pitch.fill(std::numeric_limits<double>::quiet_NaN());
 }
+
+namespace {
+
+// Pitch of a direction: radians above the horizontal.
+double PitchOf(const Eigen::Vector3d& d) { return std::atan2(d.y(), std::hypot(d.x(), d.z())); }
+
+}  // namespace
 
 WalkBody WalkBodyOf(const WalkModel& model) {
   WalkBody body;
   body.skeleton = model.skeleton;
   body.toe_floor = model.toe_floor_height;
-  StandingPose(model, &body.standing);
-  body.standing.root.setZero();
+  BezierPath path;
+  SynthOptions options;
+  options.speed = 1.3;
+  Walk walk;
+  std::string error;
+  if (!PathPreset("line", &path) || !SynthesizeWalk(model, path, options, &walk, &error))
+    return body;  // the rest pose stands in
+  std::array<std::vector<double>, 2> pitch;
+  Pose pose;
+  pose.local.fill(Eigen::Quaterniond::Identity());
+  WorldPose world;
+  for (const WalkKey& key : walk.keys) {
+    ForwardKinematics(walk.skeleton, key.pose, &world);
+    for (int f = 0; f < 2; ++f) {
+      const int foot = f == 0 ? 3 : 7;
+      if (key.lock_weight[f] >= 1.0)
+        pitch[f].push_back(PitchOf(world.position[foot + 1] - world.position[foot]));
+    }
+  }
+  for (int f = 0; f < 2; ++f)
+    if (pitch[f].size() >= 5) body.flat_foot_pitch[f] = Percentile(pitch[f], 0.5);
   return body;
 }
 
@@ -334,9 +361,8 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
   Pose rest;  // every rotation zero (Pose leaves them unset)
   rest.local.fill(Eigen::Quaterniond::Identity());
   rest.root = Eigen::Vector3d::Zero();
-  WorldPose sw, stand;
+  WorldPose sw;
   ForwardKinematics(skeleton, rest, &sw);
-  ForwardKinematics(skeleton, body.standing, &stand);
   auto rig_pos = [&](int j) -> Eigen::Vector3d {
     return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3);
   };
@@ -368,6 +394,13 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
   const Eigen::Matrix3d fs =
       frame(sw.position[1] - sw.position[5], sw.position[spine] - sw.position[0]);
   const Eigen::Matrix3d fr = frame(rig_pos(1) - rig_pos(5), rig_pos(spine) - rig_pos(0));
+  c.stride_flat_foot_pitch = body.flat_foot_pitch;
+  for (int f = 0; f < 2; ++f) {
+    const int foot = f == 0 ? 3 : 7;
+    const int toe = c.bone_of[foot + 1] >= 0 ? foot + 1 : -1;
+    c.rig_flat_foot_pitch[f] =
+        toe >= 0 ? PitchOf(rig_pos(toe) - rig_pos(foot)) : std::numeric_limits<double>::quiet_NaN();
+  }
   c.correction.fill(Eigen::Quaterniond::Identity());
   c.correction[0] = Eigen::Quaterniond(fs * fr.transpose()).normalized();
   for (int j = 1; j < kNumJoints; ++j) {
@@ -382,17 +415,18 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
     }
     Eigen::Vector3d ds = sw.position[k] - sw.position[j];
     const Eigen::Vector3d dr = rig_pos(k) - rig_pos(j);
-    if ((j == 3 || j == 7) && dr.norm() > 1e-9) {
-      // A foot: flat on the mannequin (its standing pose) is flat on the rig (its rest pose). The
-      // direction it is aligned to keeps the standing foot's heading and takes the rig's pitch,
-      // brought back into the foot's rest frame.
-      const Eigen::Vector3d s = stand.position[k] - stand.position[j];
-      const Eigen::Vector3d h(s.x(), 0.0, s.z());
-      if (h.norm() > 1e-9) {
-        const double pitch = std::atan2(dr.y(), std::hypot(dr.x(), dr.z()));
-        const Eigen::Vector3d flat =
-            h.normalized() * std::cos(pitch) + Eigen::Vector3d::UnitY() * std::sin(pitch);
-        ds = ds.norm() * (stand.rotation[j].conjugate() * flat);
+    if ((j == 3 || j == 7) && dr.norm() > 1e-9 && ds.norm() > 1e-9 &&
+        std::isfinite(body.flat_foot_pitch[j == 3 ? 0 : 1])) {
+      // A foot: flat on the mannequin is flat on the rig. F turns the mannequin's rest foot to
+      // its flat pitch (same heading); at F the rig's foot is to have its own rest pitch.
+      const Eigen::Vector3d h = Eigen::Vector3d(ds.x(), 0.0, ds.z()).normalized();
+      auto at_pitch = [&](double p) {
+        return h * std::cos(p) + Eigen::Vector3d::UnitY() * std::sin(p);
+      };
+      if (h.allFinite()) {
+        const Eigen::Quaterniond flat =
+            Eigen::Quaterniond::FromTwoVectors(ds, at_pitch(body.flat_foot_pitch[j == 3 ? 0 : 1]));
+        ds = ds.norm() * (flat.conjugate() * at_pitch(PitchOf(dr)));
       }
     }
     if (ds.norm() < 1e-9 || dr.norm() < 1e-9) {
@@ -596,6 +630,7 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
   out->locked_frames = 0;
   const size_t n = clip.frames.size();
   out->frames.resize(n);
+  out->lock_weight.assign(n, {0.0, 0.0});
   std::vector<std::vector<Eigen::Matrix4d>> world(n);
   for (size_t k = 0; k < n; ++k) {
     RetargetPose(c, clip.skeleton, clip.frames[k], &out->frames[k]);
@@ -628,6 +663,7 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
     bool locked = false;
     for (int f = 0; f < 2; ++f) {
       const FootLock& lock = locks[f][k];
+      out->lock_weight[k][f] = lock.weight;
       if (!(lock.weight > 0)) continue;
       locked = true;
       const int hip = f == 0 ? 1 : 5;

@@ -123,6 +123,11 @@ bool WriteCharacterJoints(const stride::Character& c, const stride::AnimationCli
     << ", \"without_rig_ik_skating_cm_s\": " << stride::MeasureRigFeet(c, unlocked).skating_cm_s
     << ", \"mannequin_skating_cm_s\": "
     << stride::MeasureFootSkating(clip.skeleton, clip.frames, clip.fps).mean << "}";
+  o << ", \"flat_foot_pitch_deg\": {\"mannequin\": ["
+    << c.stride_flat_foot_pitch[0] * 57.29577951308232 << ", "
+    << c.stride_flat_foot_pitch[1] * 57.29577951308232 << "], \"rig\": ["
+    << c.rig_flat_foot_pitch[0] * 57.29577951308232 << ", "
+    << c.rig_flat_foot_pitch[1] * 57.29577951308232 << "]}";
   // The walk on the mannequin that was retargeted, at the same frames (engine FK).
   o << ", \"mannequin_joints\": {";
   std::vector<stride::WorldPose> man(frames.size());

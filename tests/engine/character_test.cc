@@ -84,12 +84,26 @@ TEST(Character, MannequinAsARigFollowsTheWalk) {
   EXPECT_LT(worst, 1e-3);
 }
 
+TEST(Character, FlatFeetOfTheModelsWalk) {
+  const WalkBody body = WalkBodyOf(Model());
+  for (double p : body.flat_foot_pitch) {
+    EXPECT_TRUE(std::isfinite(p));
+    EXPECT_LT(p, 0.0);  // the toe below the ankle
+    EXPECT_GT(p, -0.7);
+  }
+  // The feet are alike when planted (the standing pose's differ by 6.5 degrees).
+  EXPECT_LT(std::abs(body.flat_foot_pitch[0] - body.flat_foot_pitch[1]), 0.09);
+}
+
 TEST(Character, RigIkPlantsTheFeetOfLongerShins) {
   const AnimationClip clip = SCurveClip();
   Character c;
   std::string err;
-  ASSERT_TRUE(LoadCharacter(MannequinRig(clip, 1.3, "long_shins.glb"), WalkBodyOf(Model()), nullptr,
-                            &c, &err))
+  // This rig's rest pose is the mannequin's, feet and all: the mannequin's rest stands for flat
+  // on both (NaN pitches), so that what is measured here is the rig's foot plants alone.
+  WalkBody body = WalkBodyOf(Model());
+  body.flat_foot_pitch.fill(std::nan(""));
+  ASSERT_TRUE(LoadCharacter(MannequinRig(clip, 1.3, "long_shins.glb"), body, nullptr, &c, &err))
       << err;
   EXPECT_GT(c.scale, 1.1);
   CharacterClip locked, free;
@@ -100,8 +114,26 @@ TEST(Character, RigIkPlantsTheFeetOfLongerShins) {
   const RigFeet with_ik = MeasureRigFeet(c, locked), without = MeasureRigFeet(c, free);
   const double mannequin = MeasureFootSkating(clip.skeleton, clip.frames, clip.fps).mean;
   EXPECT_LT(with_ik.skating_cm_s, without.skating_cm_s);
-  EXPECT_LT(with_ik.skating_cm_s, 1.1 * mannequin)
-      << "rig " << with_ik.skating_cm_s << " cm/s, mannequin " << mannequin;
+  EXPECT_LT(with_ik.skating_cm_s, 0.75 * without.skating_cm_s)
+      << "rig " << with_ik.skating_cm_s << " cm/s, without IK " << without.skating_cm_s
+      << ", mannequin " << mannequin;
+  // A held toe stays where it was planted (horizontally; it may roll up over the ball of the foot).
+  std::vector<Eigen::Matrix4d> now, before;
+  double drift = 0.0;
+  int held = 0;
+  for (size_t f = 1; f < clip.frames.size(); ++f) {
+    for (int foot = 0; foot < 2; ++foot) {
+      if (locked.lock_weight[f][foot] < 1.0 || locked.lock_weight[f - 1][foot] < 1.0) continue;
+      CharacterWorld(c, locked.frames[f], &now);
+      CharacterWorld(c, locked.frames[f - 1], &before);
+      const int toe = c.bone_of[foot == 0 ? 4 : 8];
+      const Eigen::Vector3d d = now[toe].block<3, 1>(0, 3) - before[toe].block<3, 1>(0, 3);
+      drift = std::max(drift, std::hypot(d.x(), d.z()));
+      ++held;
+    }
+  }
+  EXPECT_GT(held, 50);
+  EXPECT_LT(drift, 1e-3);
   EXPECT_GT(with_ik.deepest, -0.01);
   // The IK moves only the legs: the hips and arms are the walk's.
   std::vector<Eigen::Matrix4d> a, b;

@@ -50,20 +50,26 @@ struct Character {
   double stride_toe_floor = 0.0;  // the mannequin's, for the walk
   // Hips over the toes at rest (metres): the mannequin's, the rig's.
   double stride_hips_over_toes = 0.0, rig_hips_over_toes = 0.0;
+  // Each foot's pitch (ankle to toe, radians; left, right) when flat: the mannequin's (NaN when
+  // its rest pose stood in), the rig's (its rest pose).
+  std::array<double, 2> stride_flat_foot_pitch{}, rig_flat_foot_pitch{};
   std::vector<std::string> notes;  // what the file holds that retargeting leaves as it is
   int meshes = 0, materials = 0, images = 0;
   int mapped() const;
 };
 
 // The body a rig is mapped from: the walk's skeleton, its planted toe height (Walk::toe_floor)
-// and its standing pose (where its feet are flat; the rig's feet are flat in its rest pose).
+// and the pitch of each foot (ankle to toe, radians above the horizontal; left, right) when it is
+// flat on the floor. The rig's feet are flat in its rest pose, so that pitch on the mannequin is
+// its rest pitch on the rig. NaN: the mannequin's rest pose is taken as flat.
 struct WalkBody {
   Skeleton skeleton;
   double toe_floor = 0.03;
-  Pose standing;  // all joints set; by default every rotation zero
+  std::array<double, 2> flat_foot_pitch;
   WalkBody();
 };
-// The body of a model's walks: its skeleton, planted toe height and standing (mean) pose.
+// The body of a model's walks: its skeleton and planted toe height, and each foot's median pitch
+// while it is planted in a reference walk (the line preset at 1.3 m/s), where the sole is flat.
 WalkBody WalkBodyOf(const WalkModel& model);
 
 // Loads a rig and maps it onto `body`: the bone map by `map` when given (its names looked up
@@ -98,6 +104,7 @@ struct CharacterClip {
   double fps = 30.0;
   std::vector<BonePose> frames;
   int locked_frames = 0;  // frames with at least one foot held by the rig's IK
+  std::vector<std::array<double, 2>> lock_weight;  // per frame (left, right): 1 held, 0 free
   std::string generator = "Stride";
 };
 void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
