@@ -966,4 +966,246 @@ bool ExportCharacterBvh(const Character& c, const CharacterClip& clip, const std
   return WriteFileAtomic(filename, o.str(), error);
 }
 
+namespace {
+
+// Reads `components` numbers per element of accessor `index` as floats: float data, or integers
+// (normalized to 0..1 when the accessor says so, as weights may be). False on anything out of
+// bounds or of a kind this does not read.
+bool ReadAccessor(const tinygltf::Model& m, int index, int components, bool allow_integers,
+                  std::vector<float>* out, std::string* why) {
+  if (index < 0 || index >= static_cast<int>(m.accessors.size())) {
+    *why = "accessor " + std::to_string(index) + " does not exist";
+    return false;
+  }
+  const tinygltf::Accessor& a = m.accessors[index];
+  if (a.sparse.isSparse) {
+    *why = "sparse accessors are not read";
+    return false;
+  }
+  if (tinygltf::GetNumComponentsInType(a.type) != components) {
+    *why = "accessor " + std::to_string(index) + " has the wrong type";
+    return false;
+  }
+  if (a.bufferView < 0 || a.bufferView >= static_cast<int>(m.bufferViews.size())) {
+    *why = "accessor " + std::to_string(index) + " has no buffer view";
+    return false;
+  }
+  const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
+  if (v.buffer < 0 || v.buffer >= static_cast<int>(m.buffers.size())) {
+    *why = "buffer view " + std::to_string(a.bufferView) + " has no buffer";
+    return false;
+  }
+  const std::vector<unsigned char>& data = m.buffers[v.buffer].data;
+  const int size = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
+  if (size <= 0 || (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !allow_integers)) {
+    *why = "accessor " + std::to_string(index) + " is not float data";
+    return false;
+  }
+  const size_t element = static_cast<size_t>(size) * components;
+  const size_t stride = v.byteStride > 0 ? v.byteStride : element;
+  const size_t count = a.count;
+  const size_t start = v.byteOffset + a.byteOffset;
+  // The view inside its buffer, and the last element inside the view (no sums that overflow).
+  const bool view_ok = v.byteLength <= data.size() && v.byteOffset <= data.size() - v.byteLength;
+  const bool elements_ok =
+      count == 0 || (stride >= element && a.byteOffset <= v.byteLength &&
+                     element <= v.byteLength - a.byteOffset &&
+                     count - 1 <= (v.byteLength - a.byteOffset - element) / stride);
+  if (!view_ok || !elements_ok) {
+    *why = "accessor " + std::to_string(index) + " reaches past its buffer";
+    return false;
+  }
+  out->resize(count * components);
+  for (size_t i = 0; i < count; ++i) {
+    const unsigned char* e = data.data() + start + i * stride;
+    for (int k = 0; k < components; ++k) {
+      const unsigned char* c = e + static_cast<size_t>(k) * size;
+      float x = 0.0f;
+      switch (a.componentType) {
+        case TINYGLTF_COMPONENT_TYPE_FLOAT:
+          std::memcpy(&x, c, 4);
+          break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+          x = a.normalized ? c[0] / 255.0f : c[0];
+          break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+          uint16_t u;
+          std::memcpy(&u, c, 2);
+          x = a.normalized ? u / 65535.0f : u;
+          break;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+          uint32_t u;
+          std::memcpy(&u, c, 4);
+          x = static_cast<float>(u);
+          break;
+        }
+        default:
+          *why = "accessor " + std::to_string(index) + " has a component type this does not read";
+          return false;
+      }
+      (*out)[i * components + k] = x;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+bool LoadCharacterMesh(const Character& c, CharacterMesh* out, std::string* error) {
+  std::string bytes;
+  if (!ReadFile(c.file, &bytes, error)) return false;
+  return ParseCharacterMesh(bytes, DirOf(c.file), c, out, error);
+}
+
+bool ParseCharacterMesh(const std::string& bytes, const std::string& base_dir, const Character& c,
+                        CharacterMesh* out, std::string* error) {
+  tinygltf::Model m;
+  if (!ParseGltf(bytes, c.file, base_dir, &m, error)) return false;
+  if (m.skins.empty()) {
+    *error = c.file + ": no skin";
+    return false;
+  }
+  CharacterMesh mesh;
+  std::map<int, int> bone_of_node;
+  for (size_t b = 0; b < c.bones.size(); ++b) bone_of_node[c.bones[b].node] = static_cast<int>(b);
+  const tinygltf::Skin& skin = m.skins[0];
+  for (int node : skin.joints) {
+    const auto it = bone_of_node.find(node);
+    if (it == bone_of_node.end()) {
+      *error = c.file + ": skin 0 names node " + std::to_string(node) + ", not one of the rig's";
+      return false;
+    }
+    mesh.skin_bones.push_back(it->second);
+  }
+  const size_t joints = mesh.skin_bones.size();
+  mesh.inverse_bind.assign(joints, Eigen::Matrix4f::Identity());
+  std::string why;
+  if (skin.inverseBindMatrices >= 0) {
+    std::vector<float> ibm;
+    if (!ReadAccessor(m, skin.inverseBindMatrices, 16, false, &ibm, &why) ||
+        ibm.size() < 16 * joints) {
+      *error = c.file +
+               ": skin 0's inverse bind matrices: " + (why.empty() ? "fewer than its joints" : why);
+      return false;
+    }
+    for (size_t j = 0; j < joints; ++j)
+      for (int k = 0; k < 16; ++k) mesh.inverse_bind[j](k % 4, k / 4) = ibm[16 * j + k];
+  }
+  SkinnedMesh& g = mesh.geometry;
+  int other_skins = 0, skipped = 0, material = -1;
+  for (const tinygltf::Node& node : m.nodes) {
+    if (node.mesh < 0 || node.mesh >= static_cast<int>(m.meshes.size())) continue;
+    if (node.skin != 0) {
+      ++other_skins;
+      continue;
+    }
+    for (const tinygltf::Primitive& p : m.meshes[node.mesh].primitives) {
+      const auto pos = p.attributes.find("POSITION");
+      const auto jnt = p.attributes.find("JOINTS_0");
+      const auto wgt = p.attributes.find("WEIGHTS_0");
+      if (p.mode != TINYGLTF_MODE_TRIANGLES || pos == p.attributes.end() ||
+          jnt == p.attributes.end() || wgt == p.attributes.end()) {
+        ++skipped;
+        continue;
+      }
+      std::vector<float> P, N, J, W, I;
+      if (!ReadAccessor(m, pos->second, 3, false, &P, &why) ||
+          !ReadAccessor(m, jnt->second, 4, true, &J, &why) ||
+          !ReadAccessor(m, wgt->second, 4, true, &W, &why)) {
+        *error = c.file + ": mesh '" + m.meshes[node.mesh].name + "': " + why;
+        return false;
+      }
+      const size_t n = P.size() / 3;
+      if (J.size() / 4 != n || W.size() / 4 != n) {
+        *error = c.file + ": mesh '" + m.meshes[node.mesh].name +
+                 "': POSITION, JOINTS_0 and WEIGHTS_0 differ in length";
+        return false;
+      }
+      const auto nrm = p.attributes.find("NORMAL");
+      if (nrm != p.attributes.end() &&
+          (!ReadAccessor(m, nrm->second, 3, false, &N, &why) || N.size() != P.size()))
+        N.clear();
+      if (p.indices >= 0) {
+        if (!ReadAccessor(m, p.indices, 1, true, &I, &why)) {
+          *error = c.file + ": mesh '" + m.meshes[node.mesh].name + "' indices: " + why;
+          return false;
+        }
+      } else {
+        I.resize(n);
+        for (size_t i = 0; i < n; ++i) I[i] = static_cast<float>(i);
+      }
+      if (g.positions.size() + n > 0xFFFFFFFFu) {
+        *error = c.file + ": more vertices than one mesh can hold";
+        return false;
+      }
+      const uint32_t base = static_cast<uint32_t>(g.positions.size());
+      for (size_t i = 0; i < n; ++i) {
+        g.positions.emplace_back(P[3 * i], P[3 * i + 1], P[3 * i + 2]);
+        g.normals.push_back(N.empty() ? Eigen::Vector3f::Zero()
+                                      : Eigen::Vector3f(N[3 * i], N[3 * i + 1], N[3 * i + 2]));
+        std::array<uint16_t, 4> j{};
+        Eigen::Vector4f w;
+        for (int k = 0; k < 4; ++k) {
+          const float jk = J[4 * i + k];
+          const bool valid = jk >= 0 && jk < static_cast<float>(joints);
+          j[k] = valid ? static_cast<uint16_t>(jk) : 0;
+          w[k] = valid && std::isfinite(W[4 * i + k]) ? std::max(0.0f, W[4 * i + k]) : 0.0f;
+        }
+        const float sum = w.sum();
+        w = sum > 0 ? Eigen::Vector4f(w / sum) : Eigen::Vector4f(1, 0, 0, 0);
+        g.joints.push_back(j);
+        g.weights.push_back(w);
+      }
+      for (size_t t = 0; t + 2 < I.size(); t += 3) {
+        bool ok = true;
+        for (int k = 0; k < 3; ++k) ok = ok && I[t + k] >= 0 && I[t + k] < static_cast<float>(n);
+        if (!ok) continue;
+        for (int k = 0; k < 3; ++k) g.indices.push_back(base + static_cast<uint32_t>(I[t + k]));
+      }
+      if (N.empty()) {  // normals from the faces, where the file has none
+        for (size_t t = 0; t + 2 < I.size(); t += 3) {
+          const uint32_t a = base + static_cast<uint32_t>(I[t]),
+                         b = base + static_cast<uint32_t>(I[t + 1]),
+                         d = base + static_cast<uint32_t>(I[t + 2]);
+          if (a >= g.positions.size() || b >= g.positions.size() || d >= g.positions.size())
+            continue;
+          const Eigen::Vector3f f =
+              (g.positions[b] - g.positions[a]).cross(g.positions[d] - g.positions[a]);
+          for (uint32_t v : {a, b, d}) g.normals[v] += f;
+        }
+        for (size_t v = base; v < g.positions.size(); ++v) {
+          const float len = g.normals[v].norm();
+          g.normals[v] = len > 0 ? Eigen::Vector3f(g.normals[v] / len) : Eigen::Vector3f::UnitY();
+        }
+      }
+      if (material < 0) material = p.material;
+    }
+  }
+  if (g.indices.empty()) {
+    *error = c.file + ": no skinned triangles bound to skin 0 to draw";
+    return false;
+  }
+  if (material >= 0 && material < static_cast<int>(m.materials.size())) {
+    const std::vector<double>& f = m.materials[material].pbrMetallicRoughness.baseColorFactor;
+    if (f.size() >= 3) mesh.color = Eigen::Vector3f(f[0], f[1], f[2]).cwiseMax(0.0f).cwiseMin(1.0f);
+  }
+  if (!m.textures.empty())
+    mesh.notes.push_back("textures are not drawn in the viewer (exports keep them)");
+  if (other_skins > 0)
+    mesh.notes.push_back(std::to_string(other_skins) + " mesh(es) of other skins are not drawn");
+  if (skipped > 0)
+    mesh.notes.push_back(std::to_string(skipped) +
+                         " primitive(s) without triangles or skin weights are not drawn");
+  *out = std::move(mesh);
+  return true;
+}
+
+void CharacterSkinning(const CharacterMesh& mesh, const std::vector<Eigen::Matrix4d>& world,
+                       std::vector<Eigen::Matrix4f>* out) {
+  out->resize(mesh.skin_bones.size());
+  for (size_t j = 0; j < mesh.skin_bones.size(); ++j)
+    (*out)[j] = world[mesh.skin_bones[j]].cast<float>() * mesh.inverse_bind[j];
+}
+
 }  // namespace stride

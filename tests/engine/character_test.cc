@@ -84,6 +84,47 @@ TEST(Character, MannequinAsARigFollowsTheWalk) {
   EXPECT_LT(worst, 1e-3);
 }
 
+TEST(Character, MeshDrawsAsTheMannequins) {
+  const AnimationClip clip = SCurveClip();
+  Character c;
+  std::string err;
+  WalkBody body = WalkBodyOf(Model());
+  body.flat_foot_pitch.fill(std::nan(""));  // the rig's rest feet are the mannequin's
+  ASSERT_TRUE(LoadCharacter(MannequinRig(clip, 1.0, "mannequin_mesh.glb"), body, nullptr, &c, &err))
+      << err;
+  CharacterMesh mesh;
+  ASSERT_TRUE(LoadCharacterMesh(c, &mesh, &err)) << err;
+  const SkinnedMesh mannequin = BuildMannequin(clip.skeleton);
+  ASSERT_EQ(mesh.geometry.vertices(), mannequin.vertices());
+  ASSERT_EQ(mesh.geometry.triangles(), mannequin.triangles());
+  EXPECT_EQ(mesh.skin_bones.size(), static_cast<size_t>(kNumJoints));
+  // A frame of the walk skinned on the rig is the mannequin's (same skeleton), up to the ground.
+  const Pose& p = clip.frames[40];
+  CharacterClip rig;
+  RetargetClip(c, clip, false, &rig);
+  std::vector<Eigen::Matrix4d> world;
+  CharacterWorld(c, rig.frames[40], &world);
+  std::vector<Eigen::Matrix4f> skin;
+  CharacterSkinning(mesh, world, &skin);
+  WorldPose w;
+  ForwardKinematics(clip.skeleton, p, &w);
+  std::array<Eigen::Matrix4f, kNumJoints> ms;
+  SkinningMatrices(mannequin, w, &ms);
+  std::vector<Eigen::Vector3f> b(mannequin.vertices()), bn(mannequin.vertices());
+  ASSERT_TRUE(SkinVertices(mannequin, ms, &b, &bn));
+  const float dy = static_cast<float>(world[c.bone_of[0]](1, 3) - w.position[0].y());
+  double worst = 0.0;
+  for (int v = 0; v < mesh.geometry.vertices(); v += 17) {
+    Eigen::Vector4f q = Eigen::Vector4f::Zero();
+    for (int k = 0; k < 4; ++k)
+      q += mesh.geometry.weights[v][k] *
+           (skin[mesh.geometry.joints[v][k]] * mesh.geometry.positions[v].homogeneous());
+    worst = std::max(worst,
+                     static_cast<double>((q.head<3>() - b[v] - Eigen::Vector3f(0, dy, 0)).norm()));
+  }
+  EXPECT_LT(worst, 1e-4);
+}
+
 TEST(Character, FlatFeetOfTheModelsWalk) {
   const WalkBody body = WalkBodyOf(Model());
   for (double p : body.flat_foot_pitch) {

@@ -161,7 +161,24 @@ inline bool CheckCharacter(const std::string& bytes) {
   CharacterWorld(c, pose, &world);
   for (const Eigen::Matrix4d& w : world)
     if (!w.allFinite()) return false;
-  return true;
+  // The meshes for drawing: read, or an error naming the file; every index in range.
+  CharacterMesh mesh;
+  if (!ParseCharacterMesh(bytes, "/nonexistent-fuzz-dir", c, &mesh, &err))
+    return NamesFile(err, "fuzz.glb");
+  const SkinnedMesh& g = mesh.geometry;
+  if (g.normals.size() != g.positions.size() || g.joints.size() != g.positions.size() ||
+      g.weights.size() != g.positions.size() || mesh.inverse_bind.size() != mesh.skin_bones.size())
+    return false;
+  for (uint32_t i : g.indices)
+    if (i >= g.positions.size()) return false;
+  for (const auto& j : g.joints)
+    for (uint16_t k : j)
+      if (k >= mesh.skin_bones.size() && !mesh.skin_bones.empty()) return false;
+  for (int b : mesh.skin_bones)
+    if (b < 0 || b >= static_cast<int>(c.bones.size())) return false;
+  std::vector<Eigen::Matrix4f> skin;
+  CharacterSkinning(mesh, world, &skin);
+  return skin.size() == mesh.skin_bones.size();
 }
 
 }  // namespace stride::fuzz

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "stride/engine/joint_map.h"
+#include "stride/engine/mannequin.h"
 #include "stride/engine/skeleton.h"
 
 namespace stride {
@@ -123,6 +124,24 @@ RigFeet MeasureRigFeet(const Character& character, const CharacterClip& clip);
 // texture and node of the input is kept. .glb only. Atomic.
 bool ExportCharacterGltf(const Character& character, const CharacterClip& clip,
                          const std::string& filename, std::string* error);
+
+// The rig's skinned meshes, for drawing: every triangle primitive of the meshes bound to the
+// first skin, in bind space, merged into one. `geometry.joints` index `skin_bones` (its
+// `inverse_bind` is not used); skinning matrix i = world[skin_bones[i]] * inverse_bind[i].
+struct CharacterMesh {
+  SkinnedMesh geometry;
+  std::vector<int> skin_bones;                // per skin joint: its index in Character::bones
+  std::vector<Eigen::Matrix4f> inverse_bind;  // per skin joint
+  Eigen::Vector3f color = Eigen::Vector3f(0.8f, 0.8f, 0.8f);  // first material's base colour
+  std::vector<std::string> notes;  // what the drawing leaves out (textures, other skins, ...)
+};
+bool LoadCharacterMesh(const Character& character, CharacterMesh* out, std::string* error);
+// The same from the rig's bytes (base_dir: where a .gltf's external files are).
+bool ParseCharacterMesh(const std::string& bytes, const std::string& base_dir,
+                        const Character& character, CharacterMesh* out, std::string* error);
+// Skinning matrices of a retargeted pose (CharacterWorld's matrices).
+void CharacterSkinning(const CharacterMesh& mesh, const std::vector<Eigen::Matrix4d>& world,
+                       std::vector<Eigen::Matrix4f>* out);
 
 // Writes the retargeted walk as BVH in the rig's own skeleton: the Hips and every bone under it,
 // with the rig's bone names (blanks as '_'), offsets from its rest pose in centimetres (scales
