@@ -6,7 +6,7 @@ layout(location = 2) in ivec4 a_joints;
 layout(location = 3) in vec4 a_weights;
 
 uniform mat4 u_view_proj;
-uniform mat4 u_joints[24];
+uniform mat4 u_joints[128];  // the mannequin uses 23; a character up to 128 (kMaxDrawnJoints)
 
 out vec3 v_normal;
 out vec3 v_world;

@@ -28,8 +28,8 @@ void WaitForWorker(App* app) {
     app->worker.Poll();
   }
   app->worker.Poll();
-  if (app->worker.busy()) ADD_FAILURE() << "the worker's job '" << app->worker.label()
-                                        << "' did not end";
+  if (app->worker.busy())
+    ADD_FAILURE() << "the worker's job '" << app->worker.label() << "' did not end";
 }
 
 bool FinitePose(const App& app) {
@@ -368,6 +368,103 @@ TEST(ViewerApp, AutosaveExportAndState) {
   EXPECT_EQ(restored.points.size(), p.points.size());
   std::filesystem::remove(app.autosave_file);
   EXPECT_FALSE(app.RestoreAutosave(&restored));
+}
+
+// Issue 10: the user's own character in the viewer. A mannequin with shins a third longer (a rig
+// file written by the walk exporter) walks the drawn path at its own size, keeps the place along
+// the path when it is loaded, exports as itself, and a file that does not load leaves it.
+TEST(ViewerApp, WalksTheUsersOwnCharacter) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);  // the factorisations: the worker is free for the exports
+  const std::string dir = ::testing::TempDir() + "/stride_app_character";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  AnimationClip rig_clip;
+  rig_clip.skeleton = app.model.skeleton;
+  for (int j : {3, 7}) rig_clip.skeleton.offsets[j] *= 1.3;  // knee to ankle
+  Pose rest;
+  rest.local.fill(Eigen::Quaterniond::Identity());
+  rest.root = Eigen::Vector3d(0, 1, 0);
+  rig_clip.frames = {rest, rest};
+  const std::string rig = dir + "/long_shins.glb";
+  ASSERT_TRUE(ExportGltf(rig_clip, BuildMannequin(rig_clip.skeleton), rig, &err)) << err;
+
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.SetPath(p);
+  app.playing = false;
+  app.time = 3.0;
+  const double arc_before = app.walk.ArcAt(app.time) * app.BodyScale();
+  Pose pose;
+  ASSERT_TRUE(app.CurrentPose(&pose));
+  WorldPose mannequin;
+  app.DrawnJoints(pose, &mannequin);
+
+  ASSERT_TRUE(app.LoadCharacterFile(rig, &err)) << err;
+  EXPECT_TRUE(app.has_character);
+  EXPECT_TRUE(app.character_mesh_dirty);
+  EXPECT_GT(app.BodyScale(), 1.1);
+  EXPECT_EQ(app.character.mapped(), kNumJoints);
+  ASSERT_TRUE(app.walk_ok) << app.walk_error;
+  EXPECT_NEAR(app.walk.ArcAt(app.time) * app.BodyScale(), arc_before, 0.05)
+      << "the place along the path is kept";
+  ASSERT_TRUE(app.CurrentPose(&pose));
+  WorldPose drawn;
+  app.DrawnJoints(pose, &drawn);
+  // The hips go along the drawn path at the same place, standing taller.
+  const Eigen::Vector3d d = drawn.position[0] - mannequin.position[0];
+  EXPECT_LT(std::hypot(d.x(), d.z()), 0.1) << d.transpose();
+  EXPECT_GT(drawn.position[0].y(), mannequin.position[0].y() + 0.05);
+  std::vector<Eigen::Matrix4d> bones;
+  app.CharacterPose(pose, &bones);
+  EXPECT_LT((drawn.position[2] - bones[app.character.bone_of[2]].block<3, 1>(0, 3)).norm(), 1e-12);
+  std::vector<Eigen::Matrix4f> skin;
+  CharacterSkinning(app.character_mesh, bones, &skin);
+  EXPECT_EQ(skin.size(), app.character_mesh.skin_bones.size());
+  nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_EQ(s["character"]["mapped"], kNumJoints);
+  EXPECT_NEAR(s["joints"][0][1].get<double>(), drawn.position[0].y(), 1e-9);
+
+  // Exports: the character as .glb and .bvh; .gltf is refused with the reason.
+  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.glb", dir.c_str());
+  app.Export();
+  WaitForWorker(&app);
+  EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
+  Character back;
+  ASSERT_TRUE(LoadCharacter(dir + "/walk.glb", WalkBodyOf(app.model), nullptr, &back, &err)) << err;
+  EXPECT_NEAR(back.scale, app.BodyScale(), 1e-9);
+  app.export_format = 2;
+  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.bvh", dir.c_str());
+  app.Export();
+  WaitForWorker(&app);
+  EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
+  std::ifstream bvh(dir + "/walk.bvh");
+  std::string first;
+  std::getline(bvh, first);
+  EXPECT_EQ(first, "HIERARCHY");
+  app.export_format = 1;
+  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.gltf", dir.c_str());
+  app.Export();
+  EXPECT_NE(app.status.find(".glb or .bvh"), std::string::npos) << app.status;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/walk.gltf"));
+
+  // A file that is not a character leaves the one walking.
+  const double scale = app.BodyScale();
+  EXPECT_FALSE(app.LoadCharacterFile(kModel, &err));
+  EXPECT_NE(err.find(kModel), std::string::npos) << err;
+  EXPECT_TRUE(app.has_character);
+  EXPECT_EQ(app.BodyScale(), scale);
+  // Back to the mannequin, still at the same place.
+  const double arc_char = app.walk.ArcAt(app.time) * app.BodyScale();
+  app.UnloadCharacter();
+  EXPECT_FALSE(app.has_character);
+  EXPECT_EQ(app.BodyScale(), 1.0);
+  ASSERT_TRUE(app.walk_ok);
+  EXPECT_NEAR(app.walk.ArcAt(app.time), arc_char, 0.05);
+  s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_TRUE(s["character"].is_null());
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "stride/engine/character.h"
 #include "stride/engine/model_file.h"
 #include "stride/engine/synthesizer.h"
 
@@ -48,8 +49,16 @@ bool LoadJson(const std::string& f, json* j) {
   return !j->is_discarded();
 }
 
-// The mannequin's blue: clearly bluer than the grey ground, sky and path.
-bool MeshPixel(const unsigned char* p) { return p[2] > p[0] + 25 && p[2] > p[1] + 5; }
+// The mannequin's blue: clearly bluer than the grey ground, sky and path. A user's character is
+// drawn in its own base colour: a pixel of it is that colour lit (a multiple of it, within 22
+// levels) and not dark.
+Eigen::Vector3d g_character_color(-1, -1, -1);
+bool MeshPixel(const unsigned char* p) {
+  if (g_character_color.x() < 0) return p[2] > p[0] + 25 && p[2] > p[1] + 5;
+  const Eigen::Vector3d q(p[0], p[1], p[2]), c = 255.0 * g_character_color;
+  const double k = q.dot(c) / std::max(1e-9, c.dot(c));
+  return k > 0.55 && (q - k * c).norm() < 22.0;
+}
 
 struct Frame {
   json state;
@@ -104,6 +113,24 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
     o.start_arc = s["synth_start_arc"].get<double>();
     o.stand_at_ends = !s["synth_continued"].get<bool>();
   }
+  // A user's character: the walk is made on the path shrunk by its leg ratio (at speed / ratio)
+  // and retargeted onto it, as `stride synth --character` does.
+  stride::Character character;
+  const bool on_character = s.contains("character") && !s["character"].is_null();
+  if (on_character) {
+    if (!stride::LoadCharacter(s["character"]["file"].get<std::string>(), stride::WalkBodyOf(model),
+                               nullptr, &character, &err)) {
+      std::fprintf(stderr, "%s\n", err.c_str());
+      return false;
+    }
+    for (stride::PathPoint& p : path.points) {
+      p.anchor /= character.scale;
+      p.handle_in /= character.scale;
+      p.handle_out /= character.scale;
+    }
+    o.speed /= character.scale;
+    for (int k = 0; k < 3; ++k) g_character_color[k] = s["character"]["color"][k].get<double>();
+  }
   stride::Walk walk;
   if (!stride::SynthesizeWalk(model, path, o, &walk, &err)) {
     std::fprintf(stderr, "synthesis: %s\n", err.c_str());
@@ -120,6 +147,17 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
   walk.Sample(s["time"].get<double>(), &pose);
   stride::WorldPose world;
   stride::ForwardKinematics(walk.skeleton, pose, &world);
+  if (on_character) {  // the joints drawn are the rig's mapped bones (unmapped: the parent's)
+    stride::BonePose bones;
+    std::vector<Eigen::Matrix4d> bw;
+    stride::RetargetPose(character, walk.skeleton, pose, &bones);
+    stride::CharacterWorld(character, bones, &bw);
+    for (int j = 0; j < stride::kNumJoints; ++j) {
+      const int b = character.bone_of[j];
+      world.position[j] = b >= 0 ? Eigen::Vector3d(bw[b].block<3, 1>(0, 3))
+                                 : world.position[std::max(0, stride::kJointParents[j])];
+    }
+  }
   double worst = 0;
   for (int j = 0; j < stride::kNumJoints; ++j) {
     const json& dj = s["joints"][j];

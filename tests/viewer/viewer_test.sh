@@ -224,6 +224,46 @@ if kill -0 "$vpid" 2>/dev/null; then bad "closing the window did not quit"; else
   wait "$vpid"; rc=$?; vpid=""
   [ "$rc" = 0 ] && [ -s c.json ] && ok "closing the window quit cleanly" || bad "window close exit $rc"
 fi
+# --- Your own character (issue 10): Blender's own metarig, skinned by Blender, loaded from the
+# Files panel as a person does (open the panel, scroll to it, type the file, press the button),
+# then drawn where engine's retargeting puts its bones.
+if command -v blender >/dev/null &&
+   blender -b --factory-startup --python-exit-code 1 --python "$src/tests/retarget/make_rig.py" -- rig.glb >log_rig 2>&1; then
+  "$viewer" --no-autosave --path preset:line --dump-state s.json >log_ch 2>&1 &
+  vpid=$!
+  wid=$(timeout 20 xdotool search --sync --name '^Stride$' | head -1)
+  xdotool windowfocus --sync "$wid" 2>/dev/null
+  sleep 2
+  xdotool mousemove --window "$wid" 200 400
+  for _ in $(seq 30); do xdotool click 5; done  # scroll the panel to its end
+  sleep 0.5
+  dump
+  read -r x y < <(python3 "$here/project.py" s.json widget header:Files)
+  xdotool mousemove --window "$wid" "$x" "$y" click 1
+  sleep 0.3
+  for _ in $(seq 30); do xdotool click 5; done  # and again, with the panel open
+  sleep 0.5
+  dump
+  read -r x y < <(python3 "$here/project.py" s.json widget character_file)
+  xdotool mousemove --window "$wid" "$x" "$y" click 1
+  sleep 0.2
+  xdotool type --delay 20 "$tmp/rig.glb"
+  sleep 0.2
+  read -r x y < <(python3 "$here/project.py" s.json widget load_character)
+  xdotool mousemove --window "$wid" "$x" "$y" click 1
+  sleep 1.5
+  dump
+  said=$(q '[m for m in s["log"] if m.startswith("walking")][-1:]')
+  if [ "$(q 's["character"] and s["character"]["mapped"]')" = 23 ] && echo "$said" | grep -q "rig.glb"; then
+    ok "Files > Load character: $said"
+  else bad "load character from the Files panel: $(q 's["log"][-4:]')"; fi
+  # Walk for a second and look: the rig's mesh around its retargeted bones.
+  sleep 1
+  dump
+  "$check" pose s.json s.json.png && ok "the character's mesh around its bones as engine retargets them" || bad "character pose check"
+  cp s.json.png character.png
+  kill "$vpid" 2>/dev/null; wait "$vpid" 2>/dev/null; vpid=""
+else bad "Blender could not build the test rig"; tail -5 log_rig; fi
 # The screenshot for the README.
 [ -n "${STRIDE_SCREENSHOT_OUT:-}" ] && cp "$tmp/screenshot.png" "$STRIDE_SCREENSHOT_OUT"
 echo "$pass passed, $fail failed"

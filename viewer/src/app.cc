@@ -169,19 +169,91 @@ void App::PathChanged() {
   Autosave();
 }
 
+BezierPath App::SynthesisPath() const {
+  BezierPath p = path;
+  const double s = BodyScale();
+  if (s != 1.0) {
+    for (PathPoint& q : p.points) {
+      q.anchor /= s;
+      q.handle_in /= s;
+      q.handle_out /= s;
+    }
+  }
+  return p;
+}
+
+SynthOptions App::SynthesisOptions() const {
+  SynthOptions o = synth;
+  o.speed /= BodyScale();
+  return o;
+}
+
+bool App::LoadCharacterFile(const std::string& file, std::string* error) {
+  Character c;
+  CharacterMesh mesh;
+  if (!LoadCharacter(file, WalkBodyOf(model), nullptr, &c, error) ||
+      !LoadCharacterMesh(c, &mesh, error))
+    return false;
+  if (mesh.skin_bones.size() > static_cast<size_t>(kMaxDrawnJoints)) {
+    *error = file + ": " + std::to_string(mesh.skin_bones.size()) +
+             " skin joints; the viewer draws up to " + std::to_string(kMaxDrawnJoints) +
+             " (stride synth --character exports it)";
+    return false;
+  }
+  character = std::move(c);
+  character_mesh = std::move(mesh);
+  has_character = true;
+  character_mesh_dirty = true;
+  for (const std::string& n : character.notes) Message(file + ": " + n);
+  for (const std::string& n : character_mesh.notes) Message(file + ": " + n);
+  trail.clear();
+  Resynthesize();
+  return true;
+}
+
+void App::UnloadCharacter() {
+  if (!has_character) return;
+  has_character = false;
+  trail.clear();
+  Resynthesize();
+}
+
+void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) const {
+  BonePose bones;
+  RetargetPose(character, walk.skeleton, pose, &bones);
+  CharacterWorld(character, bones, world);
+}
+
+void App::DrawnJoints(const Pose& pose, WorldPose* world) const {
+  ForwardKinematics(walk.skeleton, pose, world);
+  if (!has_character) return;
+  std::vector<Eigen::Matrix4d> bones;
+  CharacterPose(pose, &bones);
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int b = character.bone_of[j];
+    world->position[j] = b >= 0 ? Eigen::Vector3d(bones[b].block<3, 1>(0, 3))
+                                : world->position[std::max(0, kJointParents[j])];
+  }
+}
+
 void App::Resynthesize() {
   const auto t0 = Clock::now();
   const bool had_walk = walk_ok;
   const double old_time = time;
-  const double old_arc = walk_ok ? walk.ArcAt(time) : 0.0;
-  if (walk_ok) {
+  // Arcs are kept at the drawn path's scale when the body (and so the walk's scale) changes.
+  const double rescale = walk_scale / BodyScale();
+  const double old_arc = walk_ok ? walk.ArcAt(time) * rescale : 0.0;
+  walk_start_arc *= rescale;
+  if (walk_ok && rescale == 1.0) {
     fade_from = walk;
     fade_offset = 0.0;
     fading = true;
     fade_elapsed = 0.0;
     fade_blend = 0.0;
   }
-  SynthOptions o = synth;
+  if (rescale != 1.0) fading = false;  // another body: no cross-fade between the two
+  walk_scale = BodyScale();
+  SynthOptions o = SynthesisOptions();
   if (path.closed) {
     // A minute of laps that never stops; near its end the next minute continues from where the
     // character is (see Update). The state dump's synth_* fields say which stretch is shown.
@@ -197,7 +269,7 @@ void App::Resynthesize() {
   }
   Walk w;
   std::string err;
-  if (SynthesizeWalk(model, path, o, &w, &err)) {
+  if (SynthesizeWalk(model, SynthesisPath(), o, &w, &err)) {
     walk = std::move(w);
     walk_ok = true;
     walk_error.clear();
@@ -422,10 +494,19 @@ void App::Export() {
   const double fps = export_fps;
   const double duration = export_duration;
   const bool in_place = export_in_place;
+  if (has_character && format == 1) {
+    Message("export: a walk on your own character is written as .glb or .bvh");
+    return;
+  }
+  if (has_character && in_place)
+    Message("export: in place is not supported on your own character yet; root motion kept");
   auto w = std::make_shared<Walk>(walk);
   auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
-  const BezierPath p = path;
-  const SynthOptions so = synth;
+  // The character as it is now (a later load does not change this export).
+  std::shared_ptr<const Character> ch =
+      has_character ? std::make_shared<Character>(character) : nullptr;
+  const BezierPath p = SynthesisPath();
+  const SynthOptions so = SynthesisOptions();
   const bool started = worker.Start("export " + file, [=](std::atomic<double>* progress) {
     std::string err;
     Walk walk_copy;
@@ -440,10 +521,15 @@ void App::Export() {
     *progress = 0.3;
     AnimationClip clip_out;
     clip_out.generator = "Stride " STRIDE_VERSION " viewer";
-    bool ok = SampleWalk(*src, fps, in_place && format != 2, &clip_out, &err);
+    bool ok = SampleWalk(*src, fps, in_place && format != 2 && !ch, &clip_out, &err);
     clip_out.generator = "Stride " STRIDE_VERSION " viewer";
     *progress = 0.6;
-    if (ok) {
+    if (ok && ch) {
+      CharacterClip rig;
+      RetargetClip(*ch, clip_out, so.foot_lock, &rig);
+      ok = format == 2 ? ExportCharacterBvh(*ch, rig, file, &err)
+                       : ExportCharacterGltf(*ch, rig, file, &err);
+    } else if (ok) {
       ok = format == 2 ? ExportBvh(clip_out, file, &err)
                        : ExportGltf(clip_out, BuildMannequin(clip_out.skeleton), file, &err);
     }
@@ -507,7 +593,8 @@ void App::Update(double dt) {
   }
   Pose p;
   if (CurrentPose(&p)) {
-    if (trail.empty() || (trail.back() - p.root).norm() > 0.02) trail.push_back(p.root);
+    const Eigen::Vector3d root = p.root * BodyScale();
+    if (trail.empty() || (trail.back() - root).norm() > 0.02) trail.push_back(root);
     if (trail.size() > 600) trail.erase(trail.begin());
   }
 }
@@ -558,9 +645,21 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   json joints = json::array();
   Pose p;
   if (has_drawn_pose) p = drawn_pose;
+  json character_json = nullptr;
+  if (has_character) {
+    character_json = {
+        {"file", character.file},
+        {"scheme", character.scheme},
+        {"mapped", character.mapped()},
+        {"bones", character.bones.size()},
+        {"skin_joints", character_mesh.skin_bones.size()},
+        {"triangles", character_mesh.geometry.triangles()},
+        {"scale", character.scale},
+        {"color", {character_mesh.color.x(), character_mesh.color.y(), character_mesh.color.z()}}};
+  }
   if (has_drawn_pose || CurrentPose(&p)) {
     WorldPose w;
-    ForwardKinematics(walk.skeleton, p, &w);
+    DrawnJoints(p, &w);
     for (int j = 0; j < kNumJoints; ++j)
       joints.push_back({w.position[j].x(), w.position[j].y(), w.position[j].z()});
   }
@@ -597,6 +696,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
               {"target", {camera.target.x, camera.target.y, camera.target.z}},
               {"follow", camera.follow}}},
             {"joints", joints},
+            {"character", character_json},
             {"widgets", widget_json},
             {"stats",
              {{"frame_ms", frame_ms},

@@ -13,6 +13,7 @@
 
 #include "camera.h"
 #include "stride/engine/bezier_path.h"
+#include "stride/engine/character.h"
 #include "stride/engine/mannequin.h"
 #include "stride/engine/synthesizer.h"
 #include "stride/engine/walk_model.h"
@@ -25,6 +26,8 @@ namespace stride::viewer {
 // Order changes up to this order re-identify on the UI thread (drawn in the same frame); larger
 // ones run on the worker thread.
 inline constexpr int kSyncOrderLimit = 30;
+// The most skin joints a character drawn in the viewer may have (shaders/skinned.vert's u_joints).
+inline constexpr int kMaxDrawnJoints = 128;
 
 enum class ShowMode { kMesh = 0, kSkeleton = 1, kBoth = 2 };
 
@@ -96,6 +99,29 @@ struct App {
   SkinnedMesh clip_mesh;
   bool clip_mesh_dirty = false;
   double clip_offset = 1.5;  // metres to the side
+
+  // The user's own character, drawn instead of the mannequin when loaded: the walk is made on the
+  // path shrunk by its leg ratio (and at speed / ratio), then retargeted and grown back, as
+  // `stride synth --character` does; exports write it (.glb or .bvh).
+  Character character;
+  bool has_character = false;
+  CharacterMesh character_mesh;
+  bool character_mesh_dirty = false;
+  char character_input[512] = "";
+  double walk_scale = 1.0;  // the body scale the current walk was made at
+  double BodyScale() const { return has_character ? character.scale : 1.0; }
+  // The path and options the walk is synthesized with (the drawn ones, shrunk by BodyScale()).
+  BezierPath SynthesisPath() const;
+  SynthOptions SynthesisOptions() const;
+  // Loads a rigged humanoid (.glb/.gltf): on failure the previous body stays and the error is
+  // returned. The place along the path is kept.
+  bool LoadCharacterFile(const std::string& file, std::string* error);
+  void UnloadCharacter();
+  // The character's bones' world matrices for a walk pose (CurrentPose's).
+  void CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) const;
+  // World positions of the 23 joints as drawn: the mannequin's, or the character's mapped bones
+  // (an unmapped joint at its parent's).
+  void DrawnJoints(const Pose& pose, WorldPose* world) const;
 
   // Model panel selections (plots).
   int plot_subsystem = 1, plot_clip = 0, plot_signal = 0;

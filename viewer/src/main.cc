@@ -121,8 +121,10 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   r.DrawSky();
   glm::vec3 shadow(0, 0, 0.0001f);
   stride::WorldPose world;
+  std::vector<Eigen::Matrix4d> bones;  // the character's, when one is shown
   if (have_pose) {
-    stride::ForwardKinematics(app.walk.skeleton, *pose, &world);
+    app.DrawnJoints(*pose, &world);
+    if (app.has_character) app.CharacterPose(*pose, &bones);
     shadow = glm::vec3(world.position[0].x(), world.position[0].z(), 0.35f);
   }
   r.DrawGround(vp, app.camera.Eye(), shadow);
@@ -161,12 +163,19 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   r.DrawLines(lines, vp, true);
   // Character.
   if (have_pose) {
-    std::array<Eigen::Matrix4f, kNumJoints> skin;
-    stride::SkinningMatrices(app.mesh, world, &skin);
     const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
-    if (mesh)
+    if (mesh && app.has_character) {
+      std::vector<Eigen::Matrix4f> skin;
+      stride::CharacterSkinning(app.character_mesh, bones, &skin);
+      const Eigen::Vector3f& c = app.character_mesh.color;
+      r.DrawSkinned(2, vp, app.camera.Eye(), skin.data(), static_cast<int>(skin.size()),
+                    glm::vec3(c.x(), c.y(), c.z()));
+    } else if (mesh) {
+      std::array<Eigen::Matrix4f, kNumJoints> skin;
+      stride::SkinningMatrices(app.mesh, world, &skin);
       r.DrawSkinned(0, vp, app.camera.Eye(), skin.data(), kNumJoints,
                     glm::vec3(0.42f, 0.58f, 0.88f));
+    }
     if (!mesh || app.show != stride::viewer::ShowMode::kMesh) {
       std::vector<ColorVertex> bones;
       for (int j = 1; j < kNumJoints; ++j) {
@@ -227,7 +236,7 @@ int main(int argc, char** argv) {
       std::getenv("STRIDE_MOCAP") ? std::getenv("STRIDE_MOCAP") : source + "/../shared/mocap/cmu";
   app.autosave_file = DefaultAutosave();
   app.echo_messages = true;
-  std::string path_arg, screenshot;
+  std::string path_arg, screenshot, character_file;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
   {
     using stride_cli::AddDouble;
@@ -245,6 +254,9 @@ int main(int argc, char** argv) {
     cli.add_option("--mocap", app.mocap_dir,
                    "training clips, for rate/cutoff refits (default ../shared/mocap/cmu)")
         ->type_name("DIR");
+    cli.add_option("--character", character_file,
+                   "walk your own rigged humanoid (.glb/.gltf) instead of the mannequin")
+        ->type_name("FILE");
     cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")
         ->type_name("DIR");
     cli.add_option_function<std::string>(
@@ -257,8 +269,8 @@ int main(int argc, char** argv) {
             [](std::string& v) {
               int w = 0, h = 0;
               char rest = 0;
-              return std::sscanf(v.c_str(), "%dx%d%c", &w, &h, &rest) == 2 && w >= 64 &&
-                             h >= 64 && w <= 8192 && h <= 8192
+              return std::sscanf(v.c_str(), "%dx%d%c", &w, &h, &rest) == 2 && w >= 64 && h >= 64 &&
+                             w <= 8192 && h <= 8192
                          ? std::string()
                          : "expects WxH, e.g. 1280x720 (64 to 8192 each), got '" + v + "'";
             },
@@ -267,8 +279,9 @@ int main(int argc, char** argv) {
     cli.add_option("--screenshot", screenshot,
                    "render --frames frames (1/60 s of walk each), write FILE (PNG), exit")
         ->type_name("FILE");
-    AddInt(&cli, "--frames", &frames, [](int v) { return v >= 1; }, "a number of frames >= 1",
-           "frames before the screenshot (default 60)");
+    AddInt(
+        &cli, "--frames", &frames, [](int v) { return v >= 1; }, "a number of frames >= 1",
+        "frames before the screenshot (default 60)");
     cli.add_option("--dump-state", app.dump_state_file,
                    "write the state JSON at exit; F2 writes it (and FILE.png) at once")
         ->type_name("FILE");
@@ -276,15 +289,17 @@ int main(int argc, char** argv) {
                    "where unsaved path edits are kept (default "
                    "$XDG_STATE_HOME/stride/autosave_path.json)")
         ->type_name("FILE");
-    cli.add_flag_callback("--no-autosave", [&app] { app.autosave_file.clear(); },
-                          "no autosave");
-    AddDouble(&cli, "--fixed-step", &app.fixed_step, [](double v) { return v > 0 && v <= 1; },
-              "seconds in (0, 1]", "advance S seconds of walk per frame (deterministic runs)",
-              "S");
-    AddInt(&cli, "--exit-after", &exit_after, [](int v) { return v >= 1; },
-           "a number of frames >= 1", "quit after N frames");
-    AddInt(&cli, "--msaa", &msaa, [](int v) { return v >= 0 && v <= 16; },
-           "0 to 16 samples", "multisampling (default 4; 0 = off)");
+    cli.add_flag_callback(
+        "--no-autosave", [&app] { app.autosave_file.clear(); }, "no autosave");
+    AddDouble(
+        &cli, "--fixed-step", &app.fixed_step, [](double v) { return v > 0 && v <= 1; },
+        "seconds in (0, 1]", "advance S seconds of walk per frame (deterministic runs)", "S");
+    AddInt(
+        &cli, "--exit-after", &exit_after, [](int v) { return v >= 1; }, "a number of frames >= 1",
+        "quit after N frames");
+    AddInt(
+        &cli, "--msaa", &msaa, [](int v) { return v >= 0 && v <= 16; }, "0 to 16 samples",
+        "multisampling (default 4; 0 = off)");
     try {
       cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -320,6 +335,14 @@ int main(int argc, char** argv) {
   }
   app.SetPath(start, false);
   app.FramePath();
+  if (!character_file.empty()) {
+    if (!app.LoadCharacterFile(character_file, &error)) {
+      std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
+      return 1;
+    }
+    std::snprintf(app.character_input, sizeof app.character_input, "%s", character_file.c_str());
+    app.Message("walking " + character_file);
+  }
 
   if (!glfwInit()) {
     std::fprintf(stderr,
@@ -398,6 +421,10 @@ int main(int argc, char** argv) {
       if (app.mesh_dirty) {
         renderer.SetMesh(0, app.mesh);
         app.mesh_dirty = false;
+      }
+      if (app.character_mesh_dirty) {
+        renderer.SetMesh(2, app.character_mesh.geometry);
+        app.character_mesh_dirty = false;
       }
       if (app.clip_mesh_dirty) {
         renderer.SetMesh(1, app.clip_mesh);
@@ -587,8 +614,8 @@ int main(int argc, char** argv) {
           std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - pose_start)
               .count();
       if (app.camera.follow && have_pose) {
-        const glm::vec3 goal(static_cast<float>(pose.root.x()), 0.9f,
-                             static_cast<float>(pose.root.z()));
+        const glm::vec3 goal(static_cast<float>(pose.root.x() * app.BodyScale()), 0.9f,
+                             static_cast<float>(pose.root.z() * app.BodyScale()));
         app.camera.target +=
             (goal - app.camera.target) * static_cast<float>(std::min(1.0, 4.0 * dt + 0.02));
       }

@@ -372,6 +372,29 @@ void FilesPanel(App& app) {
       app.Message("model not loaded (the previous one stays): " + err);
   }
   ImGui::SetNextItemWidth(220);
+  ImGui::InputText("##character", app.character_input, sizeof app.character_input);
+  Record(app, "character_file");
+  ImGui::SameLine();
+  if (ImGui::Button("Load character")) {
+    std::string err;
+    if (app.LoadCharacterFile(app.character_input, &err)) {
+      char what[160];
+      std::snprintf(what, sizeof what, " (%d of 23 joints by the %s names, legs %.2f x)",
+                    app.character.mapped(), app.character.scheme.c_str(), app.character.scale);
+      app.Message(std::string("walking ") + app.character_input + what);
+    } else {
+      app.Message("character not loaded: " + err);
+    }
+  }
+  Record(app, "load_character");
+  if (app.has_character) {
+    ImGui::SameLine();
+    if (ImGui::Button("Mannequin")) {
+      app.UnloadCharacter();
+      app.Message("walking the mannequin");
+    }
+  }
+  ImGui::SetNextItemWidth(220);
   ImGui::InputText("##clip", app.clip_input, sizeof app.clip_input);
   ImGui::SameLine();
   if (ImGui::Button("Load BVH")) {
@@ -386,8 +409,7 @@ void FilesPanel(App& app) {
     }
   }
   ImGui::SetNextItemWidth(90);
-  ImGui::InputFloat("clip: metres per unit (0 = detect)", &app.clip_unit_scale, 0.0f, 0.0f,
-                    "%.6f");
+  ImGui::InputFloat("clip: metres per unit (0 = detect)", &app.clip_unit_scale, 0.0f, 0.0f, "%.6f");
   app.clip_unit_scale = std::clamp(app.clip_unit_scale, 0.0f, 10.0f);
   if (app.has_clip) {
     ImGui::SameLine();

@@ -134,7 +134,7 @@ struct GpuMesh {
 
 struct Renderer::Impl {
   Program skinned, ground, color, sky;
-  GpuMesh meshes[2];
+  GpuMesh meshes[3];
   VertexArray ground_vao, color_vao, empty_vao;
   Buffer ground_vbo, color_vbo;
 };
@@ -184,7 +184,7 @@ bool Renderer::Init(const std::string& dir, std::vector<std::string>* errors) {
 bool Renderer::mesh_pass() const { return impl_->skinned.ok(); }
 
 void Renderer::SetMesh(int slot, const SkinnedMesh& mesh) {
-  GpuMesh& g = impl_->meshes[slot & 1];
+  GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 2)];
   struct Vertex {
     float p[3], n[3];
     int j[4];
@@ -260,7 +260,7 @@ void Renderer::DrawGround(const glm::mat4& vp, const glm::vec3& eye, const glm::
 
 void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
                            const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color) {
-  const GpuMesh& g = impl_->meshes[slot & 1];
+  const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 2)];
   if (!impl_->skinned.ok() || g.count == 0) return;
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
@@ -270,7 +270,7 @@ void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
   glDisable(GL_BLEND);
   glUseProgram(impl_->skinned.id());
   glUniformMatrix4fv(impl_->skinned.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
-  glUniformMatrix4fv(impl_->skinned.Uniform("u_joints[0]"), std::min(joint_count, 24), GL_FALSE,
+  glUniformMatrix4fv(impl_->skinned.Uniform("u_joints[0]"), std::min(joint_count, 128), GL_FALSE,
                      joints[0].data());
   glUniform3fv(impl_->skinned.Uniform("u_color"), 1, glm::value_ptr(color));
   glUniform3fv(impl_->skinned.Uniform("u_eye"), 1, glm::value_ptr(eye));

@@ -35,7 +35,8 @@ class Renderer {
   bool Init(const std::string& shader_dir, std::vector<std::string>* errors);
   bool mesh_pass() const;  // false: draw the skeleton instead of the mesh
 
-  // Uploads a skinned mesh into slot 0 (the walker) or 1 (a mocap clip played beside it).
+  // Uploads a skinned mesh into slot 0 (the mannequin), 1 (a mocap clip played beside it) or 2
+  // (the user's character). Joint indices address DrawSkinned's matrices (128 at most).
   void SetMesh(int slot, const SkinnedMesh& mesh);
 
   // Clears the window and sets the 3D view's rectangle (x, y from the bottom-left, pixels).
