@@ -165,6 +165,48 @@ constexpr int kRequired[] = {0, 1, 2, 3, 5, 6, 7, 14, 16, 17, 20, 21};
 constexpr std::array<int, kNumJoints> kNext = {-1, 2,  3,  4,  -1, 6,  7,  8,  -1, 10, 11, 12,
                                                13, 14, -1, 16, 17, 18, -1, 20, 21, 22, -1};
 
+// VRM's humanoid bone names, in Stride's joint order ("" = VRM has none).
+constexpr std::array<const char*, kNumJoints> kVrmBones = {
+    "hips",          "leftUpperLeg",  "leftLowerLeg", "leftFoot",  "leftToes",
+    "rightUpperLeg", "rightLowerLeg", "rightFoot",    "rightToes", "spine",
+    "chest",         "upperChest",    "neck",         "",          "head",
+    "leftShoulder",  "leftUpperArm",  "leftLowerArm", "leftHand",  "rightShoulder",
+    "rightUpperArm", "rightLowerArm", "rightHand"};
+
+const tinygltf::Value* Member(const tinygltf::Value& v, const char* key) {
+  if (!v.IsObject() || !v.Has(key)) return nullptr;
+  return &v.Get(key);
+}
+
+// The VRM humanoid's bones, node by VRM name: VRM 1.0 (VRMC_vrm: humanBones is an object of
+// {node}) or VRM 0.x (VRM: humanBones is an array of {bone, node}). Empty when the file has none.
+std::map<std::string, int> VrmHumanBones(const tinygltf::Model& m) {
+  std::map<std::string, int> out;
+  for (const char* ext : {"VRMC_vrm", "VRM"}) {
+    const auto it = m.extensions.find(ext);
+    if (it == m.extensions.end()) continue;
+    const tinygltf::Value* humanoid = Member(it->second, "humanoid");
+    const tinygltf::Value* bones = humanoid ? Member(*humanoid, "humanBones") : nullptr;
+    if (bones == nullptr) continue;
+    if (bones->IsObject()) {
+      for (const std::string& name : bones->Keys()) {
+        const tinygltf::Value* node = Member(bones->Get(name), "node");
+        if (node && node->IsNumber()) out[name] = node->GetNumberAsInt();
+      }
+    } else if (bones->IsArray()) {
+      for (size_t i = 0; i < bones->ArrayLen(); ++i) {
+        const tinygltf::Value& b = bones->Get(static_cast<int>(i));
+        const tinygltf::Value* name = Member(b, "bone");
+        const tinygltf::Value* node = Member(b, "node");
+        if (name && name->IsString() && node && node->IsNumber())
+          out[name->Get<std::string>()] = node->GetNumberAsInt();
+      }
+    }
+    if (!out.empty()) break;
+  }
+  return out;
+}
+
 }  // namespace
 
 int Character::mapped() const {
@@ -321,7 +363,20 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
       for (size_t b = 0; b < c.bones.size(); ++b)
         if (c.bones[b].joint && c.bones[b].name == it->second) c.bone_of[j] = static_cast<int>(b);
     }
-  } else {
+  }
+  // VRM's humanoid names its bones' nodes: used when the file has it and no map is given.
+  const std::map<std::string, int> vrm =
+      map == nullptr ? VrmHumanBones(m) : std::map<std::string, int>{};
+  if (!vrm.empty()) {
+    c.scheme = "VRM humanoid";
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (*kVrmBones[j] == '\0') continue;
+      const auto it = vrm.find(kVrmBones[j]);
+      if (it == vrm.end() || it->second < 0 || it->second >= n) continue;
+      const int b = bone_index[it->second];
+      if (b >= 0 && c.bones[b].joint) c.bone_of[j] = b;
+    }
+  } else if (map == nullptr) {
     std::map<std::string, int> by_key;
     for (size_t b = 0; b < c.bones.size(); ++b)
       if (c.bones[b].joint) by_key.emplace(Key(c.bones[b].name), static_cast<int>(b));
@@ -353,6 +408,7 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
     for (const std::string& s : missing) list += (list.empty() ? "" : ", ") + s;
     *error = file + ": not a humanoid Stride can map: no bone for " + list +
              (map != nullptr ? " in the bone map"
+              : !vrm.empty() ? " in its VRM humanoid"
                              : " (tried the Mixamo, Rigify, Unreal and CMU names; give a bone "
                                "map: lines 'StrideJoint BoneName')");
     return false;

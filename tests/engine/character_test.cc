@@ -125,6 +125,71 @@ TEST(Character, MeshDrawsAsTheMannequins) {
   EXPECT_LT(worst, 1e-4);
 }
 
+// A VRM avatar: its bones' names say nothing (J_Bip_...), its humanoid extension says which is
+// which, as VRM 1.0 (VRMC_vrm) or 0.x (VRM) writes it.
+std::string VrmRig(const AnimationClip& clip, bool vrm1, const std::string& name) {
+  const std::string file = MannequinRig(clip, 1.0, name);
+  tinygltf::TinyGLTF io;
+  tinygltf::Model m;
+  std::string err, warn;
+  EXPECT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, file)) << err;
+  const char* vrm_names[] = {
+      "hips",          "leftUpperLeg",  "leftLowerLeg", "leftFoot",  "leftToes",
+      "rightUpperLeg", "rightLowerLeg", "rightFoot",    "rightToes", "spine",
+      "chest",         "upperChest",    "neck",         "",          "head",
+      "leftShoulder",  "leftUpperArm",  "leftLowerArm", "leftHand",  "rightShoulder",
+      "rightUpperArm", "rightLowerArm", "rightHand"};
+  tinygltf::Value::Object by_name;
+  tinygltf::Value::Array list;
+  for (size_t i = 0; i < m.nodes.size(); ++i) {
+    const int j = JointIndex(m.nodes[i].name);
+    m.nodes[i].name = "J_Bip_" + std::to_string(i);
+    if (j < 0 || *vrm_names[j] == '\0') continue;
+    tinygltf::Value::Object bone;
+    bone["node"] = tinygltf::Value(static_cast<int>(i));
+    if (!vrm1) bone["bone"] = tinygltf::Value(std::string(vrm_names[j]));
+    by_name[vrm_names[j]] = tinygltf::Value(bone);
+    list.push_back(tinygltf::Value(bone));
+  }
+  tinygltf::Value::Object humanoid;
+  humanoid["humanBones"] = vrm1 ? tinygltf::Value(by_name) : tinygltf::Value(list);
+  tinygltf::Value::Object ext;
+  ext["humanoid"] = tinygltf::Value(humanoid);
+  const std::string ext_name = vrm1 ? "VRMC_vrm" : "VRM";
+  m.extensions[ext_name] = tinygltf::Value(ext);
+  m.extensionsUsed.push_back(ext_name);
+  EXPECT_TRUE(io.WriteGltfSceneToFile(&m, file, true, true, false, true));
+  return file;
+}
+
+TEST(Character, VrmHumanoidMapsTheBones) {
+  const AnimationClip clip = SCurveClip();
+  for (const bool vrm1 : {true, false}) {
+    Character c;
+    std::string err;
+    ASSERT_TRUE(LoadCharacter(VrmRig(clip, vrm1, vrm1 ? "vrm1.glb" : "vrm0.glb"),
+                              WalkBodyOf(Model()), nullptr, &c, &err))
+        << err;
+    EXPECT_EQ(c.scheme, "VRM humanoid");
+    EXPECT_EQ(c.mapped(), kNumJoints - 1);  // VRM has no second neck bone
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (j == 13) continue;
+      ASSERT_GE(c.bone_of[j], 0) << kJointNames[j];
+      EXPECT_EQ(c.bones[c.bone_of[j]].name.rfind("J_Bip_", 0), 0u);
+    }
+    // The same bones as by the CMU names of the plain rig: same walk.
+    CharacterClip rig;
+    RetargetClip(c, clip, false, &rig);
+    std::vector<Eigen::Matrix4d> world;
+    CharacterWorld(c, rig.frames[30], &world);
+    WorldPose w;
+    ForwardKinematics(clip.skeleton, clip.frames[30], &w);
+    const double dy = world[c.bone_of[0]](1, 3) - w.position[0].y();
+    const Eigen::Vector3d knee = world[c.bone_of[2]].block<3, 1>(0, 3) - Eigen::Vector3d(0, dy, 0);
+    EXPECT_LT((knee - w.position[2]).norm(), 1e-3);
+  }
+}
+
 TEST(Character, FlatFeetOfTheModelsWalk) {
   const WalkBody body = WalkBodyOf(Model());
   for (double p : body.flat_foot_pitch) {
