@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "gltf_write.h"
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/foot_plant.h"
@@ -679,6 +680,51 @@ void SolveRigLeg(const Character& c, int hip_joint, const Eigen::Vector3d& toe_t
 
 }  // namespace
 
+namespace {
+
+// Sets bone b's local translation and rotation so that its world matrix is `target` (its parent's
+// world as `world` has it); its own scale stays.
+void SetWorld(const Character& c, int b, const Eigen::Matrix4d& target,
+              const std::vector<Eigen::Matrix4d>& world, BonePose* pose) {
+  const int p = c.bones[b].parent;
+  const Eigen::Matrix4d local = p >= 0 ? Eigen::Matrix4d(world[p].inverse() * target) : target;
+  Eigen::Vector3d t, s;
+  Eigen::Quaterniond r;
+  Decompose(local, &t, &r, &s);
+  pose->translation[b] = t;
+  pose->rotation[b] = r;
+}
+
+// The clip's root motion out of the hips: onto the rig's root bone when it has one (the walk in
+// the world unchanged), else dropped (the rig walks on the spot).
+void MakeInPlace(const Character& c, const AnimationClip& clip, CharacterClip* out) {
+  const int hips = c.bone_of[0];
+  out->in_place = true;
+  out->root_bone = -1;
+  for (int b = c.bones[hips].parent; b >= 0; b = c.bones[b].parent)
+    if (c.bones[b].joint) out->root_bone = b;
+  const int root = out->root_bone;
+  std::vector<Eigen::Matrix4d> world;
+  for (size_t k = 0; k < out->frames.size() && k < clip.root_position.size(); ++k) {
+    BonePose& pose = out->frames[k];
+    CharacterWorld(c, pose, &world);
+    const Eigen::Matrix4d hips_world = world[hips];
+    Eigen::Matrix4d motion = Eigen::Matrix4d::Identity();  // the path's point and heading
+    motion.block<3, 3>(0, 0) =
+        Eigen::AngleAxisd(clip.root_heading[k], Eigen::Vector3d::UnitY()).toRotationMatrix();
+    motion.block<3, 1>(0, 3) = c.scale * clip.root_position[k];
+    if (root >= 0) {
+      SetWorld(c, root, motion * c.bones[root].rest_world, world, &pose);
+      CharacterWorld(c, pose, &world);
+      SetWorld(c, hips, hips_world, world, &pose);
+    } else {
+      SetWorld(c, hips, motion.inverse() * hips_world, world, &pose);
+    }
+  }
+}
+
+}  // namespace
+
 void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out) {
   out->fps = clip.fps;
@@ -743,6 +789,7 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
     }
     if (locked) ++out->locked_frames;
   }
+  if (clip.in_place()) MakeInPlace(c, clip, out);
 }
 
 RigFeet MeasureRigFeet(const Character& c, const CharacterClip& clip) {
@@ -821,8 +868,8 @@ int AddFloats(tinygltf::Model* m, const std::vector<float>& values, int type, in
 
 bool ExportCharacterGltf(const Character& c, const CharacterClip& clip, const std::string& filename,
                          std::string* error) {
-  if (!EndsWithNoCase(filename, ".glb")) {
-    *error = filename + ": a walk on your own character is written as .glb";
+  if (!EndsWithNoCase(filename, ".glb") && !EndsWithNoCase(filename, ".gltf")) {
+    *error = filename + ": a walk on your own character is written as .glb or .gltf";
     return false;
   }
   if (clip.frames.size() < 2 || !(clip.fps > 0)) {
@@ -906,6 +953,18 @@ bool ExportCharacterGltf(const Character& c, const CharacterClip& clip, const st
     ch.target_path = path;
     anim.channels.push_back(ch);
   };
+  if (clip.root_bone >= 0) {  // in place: the root motion on the rig's root bone
+    std::vector<float> rt, rr;
+    for (const BonePose& pose : clip.frames) {
+      const Eigen::Quaterniond& q = pose.rotation[clip.root_bone];
+      for (double v : {q.x(), q.y(), q.z(), q.w()}) rr.push_back(static_cast<float>(v));
+      for (int k = 0; k < 3; ++k)
+        rt.push_back(static_cast<float>(pose.translation[clip.root_bone][k]));
+    }
+    const int node = c.bones[clip.root_bone].node;
+    channel(node, "translation", AddFloats(&m, rt, TINYGLTF_TYPE_VEC3, 3, false));
+    channel(node, "rotation", AddFloats(&m, rr, TINYGLTF_TYPE_VEC4, 4, false));
+  }
   for (int j = 0; j < kNumJoints; ++j) {
     const int b = c.bone_of[j];
     if (b < 0) continue;
@@ -917,13 +976,7 @@ bool ExportCharacterGltf(const Character& c, const CharacterClip& clip, const st
   m.buffers[0].uri.clear();
   if (m.asset.generator.empty() || m.asset.generator.find("Stride") == std::string::npos)
     m.asset.generator = clip.generator + " (retargeted onto " + m.asset.generator + ")";
-  tinygltf::TinyGLTF writer;
-  std::ostringstream out;
-  if (!writer.WriteGltfSceneToStream(&m, out, false, true)) {
-    *error = filename + ": tinygltf could not serialise the scene";
-    return false;
-  }
-  return WriteFileAtomic(filename, out.str(), error);
+  return WriteGltfFile(&m, filename, error);
 }
 
 namespace {

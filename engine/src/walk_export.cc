@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "gltf_write.h"
 #include "stride/engine/atomic_file.h"
 #include "stride/engine/exp_map.h"
 
@@ -442,6 +443,16 @@ bool ExportGltf(const AnimationClip& clip, const SkinnedMesh& mesh, const std::s
   tinygltf::Model m;
   if (!BuildGltf(clip, mesh, &m, error)) {
     *error = filename + ": " + *error;
+    return false;
+  }
+  return WriteGltfFile(&m, filename, error);
+}
+
+bool WriteGltfFile(tinygltf::Model* model, const std::string& filename, std::string* error) {
+  tinygltf::Model& m = *model;
+  const bool binary = EndsWith(filename, ".glb");
+  if (!binary && !EndsWith(filename, ".gltf")) {
+    *error = filename + ": the file name must end in .glb or .gltf";
     return false;
   }
   tinygltf::TinyGLTF writer;

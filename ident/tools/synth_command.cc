@@ -78,10 +78,11 @@ bool WriteJoints(const stride::AnimationClip& clip, const std::string& file, std
 }
 
 // The same for a retargeted character: the world positions of its mapped bones (by name).
-// `clip` is the mannequin's walk, `rig` its retargeting.
+// `clip` is the mannequin's walk (in the world), `rig` its retargeting as exported (in place or
+// not), `rig_world` the same in the world (its feet are measured).
 bool WriteCharacterJoints(const stride::Character& c, const stride::AnimationClip& clip,
-                          const stride::CharacterClip& rig, const std::string& file,
-                          std::string* error) {
+                          const stride::CharacterClip& rig, const stride::CharacterClip& rig_world,
+                          const std::string& file, std::string* error) {
   const int n = static_cast<int>(clip.frames.size());
   std::vector<int> frames;
   for (int k = 0; k < 7; ++k) frames.push_back(std::min(n - 1, k * (n - 1) / 6));
@@ -115,7 +116,7 @@ bool WriteCharacterJoints(const stride::Character& c, const stride::AnimationCli
     }
     o << "]";
   }
-  const stride::RigFeet feet = stride::MeasureRigFeet(c, rig);
+  const stride::RigFeet feet = stride::MeasureRigFeet(c, rig_world);
   stride::CharacterClip unlocked;
   stride::RetargetClip(c, clip, false, &unlocked);
   o << "}, \"rig_feet\": {\"skating_cm_s\": " << feet.skating_cm_s
@@ -249,9 +250,6 @@ int RunSynth(const SynthArgs& a) {
   if (!a.bone_map.empty() && !on_character)
     return Usage("synth", "--bone-map goes with --character");
   if (on_character) {
-    if (!EndsWith(out, ".glb") && !bvh)
-      return Usage("synth", out + ": a walk on your own character is written as .glb or .bvh");
-    if (in_place) return Usage("synth", "--in-place with --character is not supported yet");
     stride::JointMap map;
     if (!a.bone_map.empty() && !stride::LoadJointMap(a.bone_map, &map, &error)) return Fail(error);
     if (!stride::LoadCharacter(a.character, stride::WalkBodyOf(model),
@@ -317,9 +315,27 @@ int RunSynth(const SynthArgs& a) {
     bar(0.75, "sampling");
   }
   bool ok;
-  stride::CharacterClip rig;
+  stride::CharacterClip rig, rig_world;
+  stride::AnimationClip world_clip = clip;  // the walk in the world (root motion in the hips)
+  world_clip.root_position.clear();
+  world_clip.root_heading.clear();
   if (on_character) {
-    stride::RetargetClip(character, clip, opts.foot_lock, &rig);
+    // In place (glTF only, as on the mannequin): the root motion goes onto the rig's root bone.
+    stride::RetargetClip(character, world_clip, opts.foot_lock, &rig_world);
+    if (in_place && !bvh) {
+      stride::RetargetClip(character, clip, opts.foot_lock, &rig);
+      if (!quiet)
+        std::cerr << "stride: in place: "
+                  << (rig.root_bone >= 0
+                          ? "the root motion is on the rig's root bone '" +
+                                character.bones[rig.root_bone].name + "'"
+                          : std::string("the rig has no root bone above its hips: it walks on the "
+                                        "spot (the root motion is not in the file)"))
+                  << "\n";
+    } else {
+      if (in_place) std::cerr << "stride: --in-place applies to glTF; the BVH keeps root motion\n";
+      rig = rig_world;
+    }
     ok = bvh ? stride::ExportCharacterBvh(character, rig, out, &error)
              : stride::ExportCharacterGltf(character, rig, out, &error);
   } else if (bvh) {
@@ -334,9 +350,9 @@ int RunSynth(const SynthArgs& a) {
     return Fail("export failed: " + error);
   }
   bar(1.0, "written");
-  if (!joints_file.empty() &&
-      !(on_character ? WriteCharacterJoints(character, clip, rig, joints_file, &error)
-                     : WriteJoints(clip, joints_file, &error)))
+  if (!joints_file.empty() && !(on_character ? WriteCharacterJoints(character, world_clip, rig,
+                                                                    rig_world, joints_file, &error)
+                                             : WriteJoints(clip, joints_file, &error)))
     return Fail(error);
   // Summary.
   const stride::FootSkating skating =
@@ -359,7 +375,7 @@ int RunSynth(const SynthArgs& a) {
   std::printf("  skating    %.1f cm/s (left %.1f, right %.1f; foot locking %s)\n", skating.mean,
               skating.left, skating.right, opts.foot_lock ? "on" : "off");
   if (on_character) {
-    const stride::RigFeet feet = stride::MeasureRigFeet(character, rig);
+    const stride::RigFeet feet = stride::MeasureRigFeet(character, rig_world);
     std::printf(
         "  character  %s: %d of 23 joints (%s names), legs %.2f x the mannequin's; its "
         "feet skate %.1f cm/s, lowest %.1f mm below its floor\n",

@@ -190,6 +190,58 @@ TEST(Character, VrmHumanoidMapsTheBones) {
   }
 }
 
+// In place: a rig with a root bone above its hips (here the mannequin exported in place, whose
+// "Root" joint carries the path) gets the root motion on it and walks the same in the world; a
+// rig without one walks on the spot.
+TEST(Character, InPlaceOnTheRootBoneOrOnTheSpot) {
+  BezierPath path;
+  ASSERT_TRUE(PathPreset("s-curve", &path));
+  Walk w;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), path, SynthOptions(), &w, &err)) << err;
+  AnimationClip in_place, world_clip;
+  ASSERT_TRUE(SampleWalk(w, 30.0, true, &in_place, &err)) << err;
+  ASSERT_TRUE(SampleWalk(w, 30.0, false, &world_clip, &err)) << err;
+  const std::string with_root = Temp("rig_with_root.glb");
+  ASSERT_TRUE(ExportGltf(in_place, BuildMannequin(in_place.skeleton), with_root, &err)) << err;
+  for (const bool has_root : {true, false}) {
+    Character c;
+    ASSERT_TRUE(LoadCharacter(has_root ? with_root : MannequinRig(world_clip, 1.0, "no_root.glb"),
+                              WalkBodyOf(Model()), nullptr, &c, &err))
+        << err;
+    CharacterClip a, b;
+    RetargetClip(c, in_place, true, &a);
+    RetargetClip(c, world_clip, true, &b);
+    EXPECT_TRUE(a.in_place);
+    EXPECT_FALSE(b.in_place);
+    ASSERT_EQ(a.root_bone >= 0, has_root);
+    if (has_root) {
+      EXPECT_EQ(c.bones[a.root_bone].name, "Root");
+    }
+    std::vector<Eigen::Matrix4d> wa, wb;
+    CharacterWorld(c, b.frames[0], &wb);
+    const Eigen::Vector3d start = wb[c.bone_of[0]].block<3, 1>(0, 3);
+    double same = 0.0, spot = 0.0, walked = 0.0;
+    for (size_t f = 0; f < a.frames.size(); f += 9) {
+      CharacterWorld(c, a.frames[f], &wa);
+      CharacterWorld(c, b.frames[f], &wb);
+      for (size_t i = 0; i < wa.size();
+           ++i)  // every bone but the root bone, which carries the path
+        if (static_cast<int>(i) != a.root_bone) same = std::max(same, (wa[i] - wb[i]).norm());
+      const Eigen::Vector3d h = wa[c.bone_of[0]].block<3, 1>(0, 3);
+      spot = std::max(spot, std::hypot(h.x(), h.z()));
+      const Eigen::Vector3d g = wb[c.bone_of[0]].block<3, 1>(0, 3) - start;
+      walked = std::max(walked, std::hypot(g.x(), g.z()));
+    }
+    if (has_root) {
+      EXPECT_LT(same, 1e-9) << "the root motion on the root bone: the same walk in the world";
+    } else {
+      EXPECT_LT(spot, 0.3) << "on the spot";
+      EXPECT_GT(walked, 3.0);
+    }
+  }
+}
+
 TEST(Character, FlatFeetOfTheModelsWalk) {
   const WalkBody body = WalkBodyOf(Model());
   for (double p : body.flat_foot_pitch) {

@@ -63,6 +63,24 @@ print(f"meshes, materials, images kept; feet: lowest {-1000 * feet['deepest_m']:
       f"{feet['without_rig_ik_skating_cm_s']:.1f}, mannequin {feet['mannequin_skating_cm_s']:.1f})")
 PY
 done
+# In place (no root bone on the metarig: it walks on the spot), and .gltf + .bin: valid, and
+# three.js plays them where engine's FK puts the bones.
+run "synth in place" "$stride" synth --quiet --character "$tmp/t_rig.glb" --path preset:s-curve --in-place \
+  --out "$tmp/t_rig.ip.glb" --joints "$tmp/t_rig.ip.json"
+run "validator in place" node "$exp/validate.mjs" "$tmp/t_rig.ip.glb"
+run "three.js in place" node "$exp/threejs_check.mjs" "$tmp/t_rig.ip.glb" "$tmp/t_rig.ip.json"
+run "on the spot" python3 - "$tmp/t_rig.ip.json" <<'PY'
+import json, math, sys
+j = json.load(open(sys.argv[1]))
+hips = j["joints"][j["stride_joints"]["Hips"]]
+far = max(math.hypot(p[0], p[2]) for p in hips)
+assert far < 0.3, f"the hips go {far:.2f} m from the spot"
+print(f"in place: the hips stay within {100 * far:.0f} cm of the spot")
+PY
+run "synth gltf" "$stride" synth --quiet --character "$tmp/a_rig.glb" --path preset:line \
+  --out "$tmp/a_rig.walk.gltf" --joints "$tmp/a_rig.gltf.json"
+run "validator gltf" node "$exp/validate.mjs" "$tmp/a_rig.walk.gltf"
+run "three.js gltf" node "$exp/threejs_check.mjs" "$tmp/a_rig.walk.gltf" "$tmp/a_rig.gltf.json"
 # A picture of the character walking (side view, four frames of a stride), for the README:
 # STRIDE_CHARACTER_PICTURE_OUT=PATH keeps it.
 run "render t_rig" blend "$here/render_walk.py" -- "$tmp/t_rig.walk.glb" "$tmp/character.png" 90 98 106 114

@@ -372,7 +372,8 @@ TEST(ViewerApp, AutosaveExportAndState) {
 
 // Issue 10: the user's own character in the viewer. A mannequin with shins a third longer (a rig
 // file written by the walk exporter) walks the drawn path at its own size, keeps the place along
-// the path when it is loaded, exports as itself, and a file that does not load leaves it.
+// the path when it is loaded, exports as itself (.glb, .gltf, .bvh), and a file that does not load
+// leaves it.
 TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   App app;
   std::string err;
@@ -447,8 +448,11 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   app.export_format = 1;
   std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.gltf", dir.c_str());
   app.Export();
-  EXPECT_NE(app.status.find(".glb or .bvh"), std::string::npos) << app.status;
-  EXPECT_FALSE(std::filesystem::exists(dir + "/walk.gltf"));
+  WaitForWorker(&app);
+  EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/walk.bin"));
+  ASSERT_TRUE(LoadCharacter(dir + "/walk.gltf", WalkBodyOf(app.model), nullptr, &back, &err))
+      << err;
 
   // A file that is not a character leaves the one walking.
   const double scale = app.BodyScale();

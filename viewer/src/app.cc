@@ -494,10 +494,6 @@ void App::Export() {
   const double fps = export_fps;
   const double duration = export_duration;
   const bool in_place = export_in_place;
-  if (has_character && format == 1) {
-    Message("export: a walk on your own character is written as .glb or .bvh");
-    return;
-  }
   if (has_character && in_place)
     Message("export: in place is not supported on your own character yet; root motion kept");
   auto w = std::make_shared<Walk>(walk);

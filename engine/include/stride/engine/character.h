@@ -107,6 +107,11 @@ struct CharacterClip {
   int locked_frames = 0;  // frames with at least one foot held by the rig's IK
   std::vector<std::array<double, 2>> lock_weight;  // per frame (left, right): 1 held, 0 free
   std::string generator = "Stride";
+  // In place (the clip was sampled in place): the root motion (the path's point, scaled to the
+  // rig, and heading) is on `root_bone`, the topmost skin joint above the hips (a game rig's
+  // "root"), and the rig moves as it walks; a rig without one walks on the spot (root_bone -1).
+  bool in_place = false;
+  int root_bone = -1;
 };
 void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out);
