@@ -179,6 +179,14 @@ const tinygltf::Value* Member(const tinygltf::Value& v, const char* key) {
   return &v.Get(key);
 }
 
+// A node index from JSON: a whole number that an int holds, else -1 (tinygltf's GetNumberAsInt
+// converts any double, which is undefined past int's range).
+int NodeIndex(const tinygltf::Value& v) {
+  if (!v.IsNumber()) return -1;
+  const double d = v.GetNumberAsDouble();
+  return d >= 0 && d < 2147483647.0 && d == std::floor(d) ? static_cast<int>(d) : -1;
+}
+
 // The VRM humanoid's bones, node by VRM name: VRM 1.0 (VRMC_vrm: humanBones is an object of
 // {node}) or VRM 0.x (VRM: humanBones is an array of {bone, node}). Empty when the file has none.
 std::map<std::string, int> VrmHumanBones(const tinygltf::Model& m) {
@@ -192,15 +200,15 @@ std::map<std::string, int> VrmHumanBones(const tinygltf::Model& m) {
     if (bones->IsObject()) {
       for (const std::string& name : bones->Keys()) {
         const tinygltf::Value* node = Member(bones->Get(name), "node");
-        if (node && node->IsNumber()) out[name] = node->GetNumberAsInt();
+        if (node && NodeIndex(*node) >= 0) out[name] = NodeIndex(*node);
       }
     } else if (bones->IsArray()) {
       for (size_t i = 0; i < bones->ArrayLen(); ++i) {
         const tinygltf::Value& b = bones->Get(static_cast<int>(i));
         const tinygltf::Value* name = Member(b, "bone");
         const tinygltf::Value* node = Member(b, "node");
-        if (name && name->IsString() && node && node->IsNumber())
-          out[name->Get<std::string>()] = node->GetNumberAsInt();
+        if (name && name->IsString() && node && NodeIndex(*node) >= 0)
+          out[name->Get<std::string>()] = NodeIndex(*node);
       }
     }
     if (!out.empty()) break;
