@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -264,103 +265,17 @@ WalkBody WalkBodyOf(const WalkModel& model) {
   return body;
 }
 
-bool LoadCharacter(const std::string& file, const WalkBody& body, const JointMap* map,
-                   Character* out, std::string* error) {
-  std::string bytes;
-  if (!ReadFile(file, &bytes, error)) return false;
-  return ParseCharacter(bytes, file, DirOf(file), body, map, out, error);
-}
+namespace {
 
-bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
-                    const WalkBody& body, const JointMap* map, Character* out, std::string* error) {
+// Maps a rig's bones (parents first, rest transforms set) onto the walk's body: the bone map, the
+// rest corrections, the scale and the floors. `vrm`: a VRM humanoid's bones (VRM name -> index in
+// c->bones), empty without one; `lowest`: the height of the rig's soles at rest (1e300: none).
+bool MapCharacter(Character* out, const std::map<std::string, int>& vrm, double lowest,
+                  const WalkBody& body, const JointMap* map, std::string* error) {
+  Character& c = *out;
+  const std::string& file = c.file;
   const Skeleton& skeleton = body.skeleton;
-  const double toe_floor = body.toe_floor;
-  tinygltf::Model m;
-  if (!ParseGltf(bytes, file, base_dir, &m, error)) return false;
-  if (m.skins.empty()) {
-    *error = file +
-             ": no skin (a rigged character has a skin: its joints and the meshes bound "
-             "to them)";
-    return false;
-  }
-  Character c;
-  c.file = file;
-  c.stride_toe_floor = toe_floor;
-  if (m.skins.size() > 1)
-    c.notes.push_back(std::to_string(m.skins.size()) + " skins: the first one's joints are mapped");
-  if (!m.animations.empty())
-    c.notes.push_back(std::to_string(m.animations.size()) + " animation(s) kept beside the walk");
-  if (!m.cameras.empty()) c.notes.push_back(std::to_string(m.cameras.size()) + " camera(s) kept");
-  for (const tinygltf::Mesh& mesh : m.meshes) {
-    for (const tinygltf::Primitive& p : mesh.primitives) {
-      if (!p.targets.empty()) {
-        c.notes.push_back("morph targets kept (not animated by the walk)");
-        break;
-      }
-    }
-  }
-  if (!m.extensionsUsed.empty()) {
-    std::string list;
-    for (const std::string& e : m.extensionsUsed) list += (list.empty() ? "" : ", ") + e;
-    c.notes.push_back("extensions kept as they are: " + list);
-  }
-  c.meshes = static_cast<int>(m.meshes.size());
-  c.materials = static_cast<int>(m.materials.size());
-  c.images = static_cast<int>(m.images.size());
-  // The skin's joints and their ancestors, parents first.
-  const int n = static_cast<int>(m.nodes.size());
-  std::vector<int> parent(n, -1);
-  for (int i = 0; i < n; ++i) {
-    for (int ch : m.nodes[i].children) {
-      if (ch < 0 || ch >= n || parent[ch] >= 0) {
-        *error = file + ": node " + std::to_string(i) + " has a bad or second-parent child";
-        return false;
-      }
-      parent[ch] = i;
-    }
-  }
-  std::vector<char> keep(n, 0), joint(n, 0);
-  for (int j : m.skins[0].joints) {
-    if (j < 0 || j >= n) {
-      *error = file + ": skin 0 names node " + std::to_string(j) + ", which does not exist";
-      return false;
-    }
-    joint[j] = 1;
-    for (int k = j, guard = 0; k >= 0 && guard <= n; k = parent[k], ++guard) keep[k] = 1;
-  }
-  std::vector<int> bone_index(n, -1);
-  std::function<void(int, int)> visit = [&](int node, int depth) {
-    if (depth > n) return;
-    if (keep[node]) {
-      CharacterBone b;
-      b.name = m.nodes[node].name.empty() ? "node" + std::to_string(node) : m.nodes[node].name;
-      b.node = node;
-      b.parent = parent[node] >= 0 ? bone_index[parent[node]] : -1;
-      b.joint = joint[node] != 0;
-      const tinygltf::Node& nd = m.nodes[node];
-      if (nd.matrix.size() == 16) {
-        Eigen::Matrix4d mat;
-        for (int k = 0; k < 16; ++k) mat(k % 4, k / 4) = nd.matrix[k];
-        Decompose(mat, &b.translation, &b.rotation, &b.scale);
-      } else {
-        if (nd.translation.size() == 3)
-          b.translation = Eigen::Vector3d(nd.translation[0], nd.translation[1], nd.translation[2]);
-        if (nd.rotation.size() == 4)
-          b.rotation =
-              Eigen::Quaterniond(nd.rotation[3], nd.rotation[0], nd.rotation[1], nd.rotation[2])
-                  .normalized();
-        if (nd.scale.size() == 3) b.scale = Eigen::Vector3d(nd.scale[0], nd.scale[1], nd.scale[2]);
-      }
-      const Eigen::Matrix4d local = Compose(b.translation, b.rotation, b.scale);
-      b.rest_world = b.parent >= 0 ? Eigen::Matrix4d(c.bones[b.parent].rest_world * local) : local;
-      if (!b.rest_world.allFinite()) return;
-      bone_index[node] = static_cast<int>(c.bones.size());
-      c.bones.push_back(b);
-    }
-    for (int ch : m.nodes[node].children) visit(ch, depth + 1);
-  };
-  for (int i = 0; i < n; ++i)
-    if (parent[i] < 0) visit(i, 0);
+  c.stride_toe_floor = body.toe_floor;
   // The bone map: the user's, or the naming scheme that finds the most joints.
   c.bone_of.fill(-1);
   std::vector<std::string> missing;
@@ -373,17 +288,13 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
         if (c.bones[b].joint && c.bones[b].name == it->second) c.bone_of[j] = static_cast<int>(b);
     }
   }
-  // VRM's humanoid names its bones' nodes: used when the file has it and no map is given.
-  const std::map<std::string, int> vrm =
-      map == nullptr ? VrmHumanBones(m) : std::map<std::string, int>{};
-  if (!vrm.empty()) {
+  // VRM's humanoid names its bones: used when the file has it and no map is given.
+  if (!vrm.empty() && map == nullptr) {
     c.scheme = "VRM humanoid";
     for (int j = 0; j < kNumJoints; ++j) {
       if (*kVrmBones[j] == '\0') continue;
       const auto it = vrm.find(kVrmBones[j]);
-      if (it == vrm.end() || it->second < 0 || it->second >= n) continue;
-      const int b = bone_index[it->second];
-      if (b >= 0 && c.bones[b].joint) c.bone_of[j] = b;
+      if (it != vrm.end()) c.bone_of[j] = it->second;
     }
   } else if (map == nullptr) {
     std::map<std::string, int> by_key;
@@ -517,19 +428,7 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
     return false;
   }
   c.scale = rig_leg / stride_leg;
-  // The soles: the lowest point of the meshes at rest (POSITION min, in bind space), below the
-  // rig's toe (or foot) bones.
-  double lowest = 1e300;
-  for (const tinygltf::Mesh& mesh : m.meshes) {
-    for (const tinygltf::Primitive& p : mesh.primitives) {
-      const auto it = p.attributes.find("POSITION");
-      if (it == p.attributes.end() || it->second < 0 ||
-          it->second >= static_cast<int>(m.accessors.size()))
-        continue;
-      const tinygltf::Accessor& a = m.accessors[it->second];
-      if (a.minValues.size() == 3) lowest = std::min(lowest, a.minValues[1]);
-    }
-  }
+  // The soles: `lowest` (the meshes' lowest point at rest), below the rig's toe (or foot) bones.
   const int toe_l = c.bone_of[4] >= 0 ? 4 : 3, toe_r = c.bone_of[8] >= 0 ? 8 : 7;
   const double toe_y = 0.5 * (rig_pos(toe_l).y() + rig_pos(toe_r).y());
   c.toe_floor = lowest < 1e299 ? std::max(0.0, toe_y - lowest) : 0.0;
@@ -544,6 +443,180 @@ bool ParseCharacter(const std::string& bytes, const std::string& file, const std
   for (CharacterBone& b : c.bones) b.rest_world_rotation = RotationOf(b.rest_world);
   c.stride_hips_over_toes = -0.5 * (sw.position[4].y() + sw.position[8].y());
   c.rig_hips_over_toes = rig_pos(0).y() - toe_y;
+  return true;
+}
+
+}  // namespace
+
+bool CharacterFromBones(const std::string& file, std::vector<CharacterBone> bones, double unit,
+                        const WalkBody& body, const JointMap* map, Character* out,
+                        std::string* error) {
+  if (bones.empty()) {
+    *error = file + ": no bones";
+    return false;
+  }
+  auto build = [&](double u, Character* c) {
+    c->file = file;
+    c->gltf = false;
+    c->bones = bones;
+    for (size_t i = 0; i < c->bones.size(); ++i) {
+      CharacterBone& b = c->bones[i];
+      if (b.parent >= static_cast<int>(i)) {
+        *error = file + ": bone '" + b.name + "' comes before its parent";
+        return false;
+      }
+      b.joint = true;
+      b.translation *= u;
+      const Eigen::Matrix4d local = Compose(b.translation, b.rotation, b.scale);
+      b.rest_world = b.parent >= 0 ? Eigen::Matrix4d(c->bones[b.parent].rest_world * local) : local;
+      if (!b.rest_world.allFinite()) {
+        *error = file + ": bone '" + b.name + "' has no finite rest transform";
+        return false;
+      }
+    }
+    c->notes.push_back("no meshes: the walk is written as BVH");
+    return MapCharacter(c, {}, 1e300, body, map, error);
+  };
+  Character c;
+  if (!build(unit > 0 ? unit : 1.0, &c)) return false;
+  if (!(unit > 0)) {  // the unit that makes a human leg (thigh + shank, 0.5 to 1.3 m)
+    double rig_leg = 0.0;
+    for (const int hip : {1, 5}) {
+      const auto at = [&](int j) { return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3); };
+      rig_leg += 0.5 * ((at(hip + 1) - at(hip)).norm() + (at(hip + 2) - at(hip + 1)).norm());
+    }
+    for (const double u : {1.0, 0.01, 0.0254 / 0.45, 0.0254, 0.001}) {
+      if (rig_leg * u >= 0.5 && rig_leg * u <= 1.3) {
+        if (u != 1.0) {
+          Character scaled;
+          if (!build(u, &scaled)) return false;
+          c = std::move(scaled);
+        }
+        char note[96];
+        std::snprintf(note, sizeof note, "%.6g m per unit, read off its legs", u);
+        c.notes.push_back(note);
+        break;
+      }
+    }
+  }
+  *out = std::move(c);
+  return true;
+}
+
+bool LoadCharacter(const std::string& file, const WalkBody& body, const JointMap* map,
+                   Character* out, std::string* error) {
+  std::string bytes;
+  if (!ReadFile(file, &bytes, error)) return false;
+  return ParseCharacter(bytes, file, DirOf(file), body, map, out, error);
+}
+
+bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
+                    const WalkBody& body, const JointMap* map, Character* out, std::string* error) {
+  tinygltf::Model m;
+  if (!ParseGltf(bytes, file, base_dir, &m, error)) return false;
+  if (m.skins.empty()) {
+    *error = file +
+             ": no skin (a rigged character has a skin: its joints and the meshes bound "
+             "to them)";
+    return false;
+  }
+  Character c;
+  c.file = file;
+  if (m.skins.size() > 1)
+    c.notes.push_back(std::to_string(m.skins.size()) + " skins: the first one's joints are mapped");
+  if (!m.animations.empty())
+    c.notes.push_back(std::to_string(m.animations.size()) + " animation(s) kept beside the walk");
+  if (!m.cameras.empty()) c.notes.push_back(std::to_string(m.cameras.size()) + " camera(s) kept");
+  for (const tinygltf::Mesh& mesh : m.meshes) {
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      if (!p.targets.empty()) {
+        c.notes.push_back("morph targets kept (not animated by the walk)");
+        break;
+      }
+    }
+  }
+  if (!m.extensionsUsed.empty()) {
+    std::string list;
+    for (const std::string& e : m.extensionsUsed) list += (list.empty() ? "" : ", ") + e;
+    c.notes.push_back("extensions kept as they are: " + list);
+  }
+  c.meshes = static_cast<int>(m.meshes.size());
+  c.materials = static_cast<int>(m.materials.size());
+  c.images = static_cast<int>(m.images.size());
+  // The skin's joints and their ancestors, parents first.
+  const int n = static_cast<int>(m.nodes.size());
+  std::vector<int> parent(n, -1);
+  for (int i = 0; i < n; ++i) {
+    for (int ch : m.nodes[i].children) {
+      if (ch < 0 || ch >= n || parent[ch] >= 0) {
+        *error = file + ": node " + std::to_string(i) + " has a bad or second-parent child";
+        return false;
+      }
+      parent[ch] = i;
+    }
+  }
+  std::vector<char> keep(n, 0), joint(n, 0);
+  for (int j : m.skins[0].joints) {
+    if (j < 0 || j >= n) {
+      *error = file + ": skin 0 names node " + std::to_string(j) + ", which does not exist";
+      return false;
+    }
+    joint[j] = 1;
+    for (int k = j, guard = 0; k >= 0 && guard <= n; k = parent[k], ++guard) keep[k] = 1;
+  }
+  std::vector<int> bone_index(n, -1);
+  std::function<void(int, int)> visit = [&](int node, int depth) {
+    if (depth > n) return;
+    if (keep[node]) {
+      CharacterBone b;
+      b.name = m.nodes[node].name.empty() ? "node" + std::to_string(node) : m.nodes[node].name;
+      b.node = node;
+      b.parent = parent[node] >= 0 ? bone_index[parent[node]] : -1;
+      b.joint = joint[node] != 0;
+      const tinygltf::Node& nd = m.nodes[node];
+      if (nd.matrix.size() == 16) {
+        Eigen::Matrix4d mat;
+        for (int k = 0; k < 16; ++k) mat(k % 4, k / 4) = nd.matrix[k];
+        Decompose(mat, &b.translation, &b.rotation, &b.scale);
+      } else {
+        if (nd.translation.size() == 3)
+          b.translation = Eigen::Vector3d(nd.translation[0], nd.translation[1], nd.translation[2]);
+        if (nd.rotation.size() == 4)
+          b.rotation =
+              Eigen::Quaterniond(nd.rotation[3], nd.rotation[0], nd.rotation[1], nd.rotation[2])
+                  .normalized();
+        if (nd.scale.size() == 3) b.scale = Eigen::Vector3d(nd.scale[0], nd.scale[1], nd.scale[2]);
+      }
+      const Eigen::Matrix4d local = Compose(b.translation, b.rotation, b.scale);
+      b.rest_world = b.parent >= 0 ? Eigen::Matrix4d(c.bones[b.parent].rest_world * local) : local;
+      if (!b.rest_world.allFinite()) return;
+      bone_index[node] = static_cast<int>(c.bones.size());
+      c.bones.push_back(b);
+    }
+    for (int ch : m.nodes[node].children) visit(ch, depth + 1);
+  };
+  for (int i = 0; i < n; ++i)
+    if (parent[i] < 0) visit(i, 0);
+  // A VRM humanoid's bones, by index among the rig's; the soles (the lowest point of the meshes
+  // at rest: POSITION min, in bind space).
+  std::map<std::string, int> vrm;
+  for (const auto& [name, node] : VrmHumanBones(m)) {
+    if (node < 0 || node >= n) continue;
+    const int b = bone_index[node];
+    if (b >= 0 && c.bones[b].joint) vrm[name] = b;
+  }
+  double lowest = 1e300;
+  for (const tinygltf::Mesh& mesh : m.meshes) {
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      const auto it = p.attributes.find("POSITION");
+      if (it == p.attributes.end() || it->second < 0 ||
+          it->second >= static_cast<int>(m.accessors.size()))
+        continue;
+      const tinygltf::Accessor& a = m.accessors[it->second];
+      if (a.minValues.size() == 3) lowest = std::min(lowest, a.minValues[1]);
+    }
+  }
+  if (!MapCharacter(&c, vrm, lowest, body, map, error)) return false;
   *out = std::move(c);
   return true;
 }
@@ -878,6 +951,10 @@ bool ExportCharacterGltf(const Character& c, const CharacterClip& clip, const st
                          std::string* error) {
   if (!EndsWithNoCase(filename, ".glb") && !EndsWithNoCase(filename, ".gltf")) {
     *error = filename + ": a walk on your own character is written as .glb or .gltf";
+    return false;
+  }
+  if (!c.gltf) {
+    *error = filename + ": " + c.file + " has bones only (no meshes): write the walk as .bvh";
     return false;
   }
   if (clip.frames.size() < 2 || !(clip.fps > 0)) {

@@ -190,4 +190,19 @@ bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, C
   return true;
 }
 
+bool LoadBvhCharacter(const std::string& path, const WalkBody& body, const JointMap* map,
+                      double unit_scale, Character* out, std::string* error) {
+  RawBvh bvh;
+  if (!LoadBvh(path, &bvh, error)) return false;
+  std::vector<CharacterBone> bones;
+  for (const RawBvhJoint& j : bvh.joints) {
+    CharacterBone b;
+    b.name = j.name;
+    b.parent = j.parent;
+    b.translation = j.offset;
+    bones.push_back(b);
+  }
+  return CharacterFromBones(path, std::move(bones), unit_scale, body, map, out, error);
+}
+
 }  // namespace stride

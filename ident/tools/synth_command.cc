@@ -252,9 +252,17 @@ int RunSynth(const SynthArgs& a) {
   if (on_character) {
     stride::JointMap map;
     if (!a.bone_map.empty() && !stride::LoadJointMap(a.bone_map, &map, &error)) return Fail(error);
-    if (!stride::LoadCharacter(a.character, stride::WalkBodyOf(model),
-                               a.bone_map.empty() ? nullptr : &map, &character, &error))
+    const stride::JointMap* bone_map = a.bone_map.empty() ? nullptr : &map;
+    if (EndsWith(a.character, ".bvh")) {  // a skeleton only: the walk in that skeleton, as BVH
+      if (!bvh)
+        return Usage("synth", a.character + " has bones only (no meshes): write the walk as .bvh");
+      if (!stride::LoadBvhCharacter(a.character, stride::WalkBodyOf(model), bone_map, 0.0,
+                                    &character, &error))
+        return Fail(error);
+    } else if (!stride::LoadCharacter(a.character, stride::WalkBodyOf(model), bone_map, &character,
+                                      &error)) {
       return Fail(error);
+    }
     if (!quiet) {
       std::fprintf(stderr,
                    "stride: %s: %d of 23 joints mapped by the %s names (%zu bones; legs %.2f "

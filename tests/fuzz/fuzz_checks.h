@@ -26,12 +26,56 @@ inline bool NamesFile(const std::string& err, const std::string& file) {
   return err.rfind(file, 0) == 0;
 }
 
+// The body rigs are mapped onto: the mannequin's proportions, roughly (a T-pose in metres), enough
+// to align a rig.
+inline const WalkBody& FuzzBody() {
+  static const Skeleton skeleton = [] {
+    Skeleton s;
+    for (int j = 0; j < kNumJoints; ++j) s.offsets[j] = Eigen::Vector3d(0, 0.1, 0);
+    s.offsets[1] = Eigen::Vector3d(0.1, -0.05, 0);
+    s.offsets[5] = Eigen::Vector3d(-0.1, -0.05, 0);
+    for (int j : {2, 3, 6, 7}) s.offsets[j] = Eigen::Vector3d(0, -0.42, 0);
+    s.offsets[4] = s.offsets[8] = Eigen::Vector3d(0, -0.05, 0.12);
+    s.offsets[15] = Eigen::Vector3d(0.15, 0, 0);
+    s.offsets[19] = Eigen::Vector3d(-0.15, 0, 0);
+    for (int j : {16, 17, 18}) s.offsets[j] = Eigen::Vector3d(0.28, 0, 0);
+    for (int j : {20, 21, 22}) s.offsets[j] = Eigen::Vector3d(-0.28, 0, 0);
+    for (auto& e : s.end_offsets) e = Eigen::Vector3d(0, 0.05, 0);
+    return s;
+  }();
+  static const WalkBody body = [] {
+    WalkBody b;
+    b.skeleton = skeleton;
+    b.toe_floor = 0.02;
+    return b;
+  }();
+  return body;
+}
+
 // BVH: parse, then map onto Stride's joints as `stride fit` does.
 inline bool CheckBvh(const std::string& text) {
   RawBvh bvh;
   std::string err;
   if (!ParseBvh(text, "fuzz.bvh", &bvh, &err)) return NamesFile(err, "fuzz.bvh");
   if (!bvh.Validate()) return false;
+  // As a character's skeleton (stride synth --character FILE.bvh): mapped, or an error naming it.
+  std::vector<CharacterBone> bones;
+  for (const RawBvhJoint& j : bvh.joints) {
+    CharacterBone b;
+    b.name = j.name;
+    b.parent = j.parent;
+    b.translation = j.offset;
+    bones.push_back(b);
+  }
+  Character character;
+  if (!CharacterFromBones("fuzz.bvh", bones, 0.0, FuzzBody(), nullptr, &character, &err)) {
+    if (!NamesFile(err, "fuzz.bvh")) return false;
+  } else {
+    for (int j : {0, 1, 2, 3, 5, 6, 7})
+      if (character.bone_of[j] < 0 || character.bone_of[j] >= static_cast<int>(bones.size()))
+        return false;
+  }
+  err.clear();
   Clip clip;
   err.clear();
   if (!ClipFromBvh(bvh, JointMap::Cmu(), 0.056444, "fuzz.bvh", &clip, &err))
@@ -125,27 +169,8 @@ inline bool CheckJointMap(const std::string& text) {
 // A rigged character (glTF): a rig it accepts maps the required joints onto its own bones, and
 // retargeting the standing pose onto it gives finite transforms.
 inline bool CheckCharacter(const std::string& bytes) {
-  static const Skeleton skeleton = [] {
-    Skeleton s;
-    // The mannequin's proportions, roughly (a T-pose in metres): enough to align a rig.
-    for (int j = 0; j < kNumJoints; ++j) s.offsets[j] = Eigen::Vector3d(0, 0.1, 0);
-    s.offsets[1] = Eigen::Vector3d(0.1, -0.05, 0);
-    s.offsets[5] = Eigen::Vector3d(-0.1, -0.05, 0);
-    for (int j : {2, 3, 6, 7}) s.offsets[j] = Eigen::Vector3d(0, -0.42, 0);
-    s.offsets[4] = s.offsets[8] = Eigen::Vector3d(0, -0.05, 0.12);
-    s.offsets[15] = Eigen::Vector3d(0.15, 0, 0);
-    s.offsets[19] = Eigen::Vector3d(-0.15, 0, 0);
-    for (int j : {16, 17, 18}) s.offsets[j] = Eigen::Vector3d(0.28, 0, 0);
-    for (int j : {20, 21, 22}) s.offsets[j] = Eigen::Vector3d(-0.28, 0, 0);
-    for (auto& e : s.end_offsets) e = Eigen::Vector3d(0, 0.05, 0);
-    return s;
-  }();
-  static const WalkBody body = [] {
-    WalkBody b;
-    b.skeleton = skeleton;
-    b.toe_floor = 0.02;
-    return b;
-  }();
+  const WalkBody& body = FuzzBody();
+  const Skeleton& skeleton = body.skeleton;
   Character c;
   std::string err;
   if (!ParseCharacter(bytes, "fuzz.glb", "/nonexistent-fuzz-dir", body, nullptr, &c, &err))

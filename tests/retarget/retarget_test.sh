@@ -7,7 +7,8 @@
 # materials and images, whose limb segments point within 10 degrees (mean) of the walk on the
 # mannequin, whose feet skate no more than the mannequin's (the rig's own foot plants and IK) and
 # never go more than 1 cm below the ground; and a BVH in the rig's own skeleton that Blender plays
-# with every mapped bone where engine's FK puts it.
+# with every mapped bone where engine's FK puts it; in place and .gltf; a BVH skeleton as the
+# character.
 # usage: retarget_test.sh STRIDE_BINARY SOURCE_DIR
 set -u
 stride=$1
@@ -81,6 +82,13 @@ run "synth gltf" "$stride" synth --quiet --character "$tmp/a_rig.glb" --path pre
   --out "$tmp/a_rig.walk.gltf" --joints "$tmp/a_rig.gltf.json"
 run "validator gltf" node "$exp/validate.mjs" "$tmp/a_rig.walk.gltf"
 run "three.js gltf" node "$exp/threejs_check.mjs" "$tmp/a_rig.walk.gltf" "$tmp/a_rig.gltf.json"
+# A BVH skeleton as the character (Stride's own BVH, in centimetres: its unit read off the legs):
+# the walk in that skeleton, played by Blender where engine's FK puts it, limbs as on the mannequin.
+run "a bvh skeleton" "$stride" synth --quiet --path preset:line --out "$tmp/skeleton.bvh"
+run "synth on a bvh skeleton" "$stride" synth --quiet --character "$tmp/skeleton.bvh" --path preset:s-curve \
+  --out "$tmp/on_skeleton.bvh" --joints "$tmp/on_skeleton.json"
+run "blender on a bvh skeleton" blend "$exp/blender_check.py" -- "$tmp/on_skeleton.bvh" "$tmp/on_skeleton.json" 1e-4
+run "directions on a bvh skeleton" python3 "$here/compare_directions.py" "$tmp/on_skeleton.json" 10
 # A picture of the character walking (side view, four frames of a stride), for the README:
 # STRIDE_CHARACTER_PICTURE_OUT=PATH keeps it.
 run "render t_rig" blend "$here/render_walk.py" -- "$tmp/t_rig.walk.glb" "$tmp/character.png" 90 98 106 114

@@ -54,6 +54,7 @@ struct Character {
   // Each foot's pitch (ankle to toe, radians; left, right) when flat: the mannequin's (NaN when
   // its rest pose stood in), the rig's (its rest pose).
   std::array<double, 2> stride_flat_foot_pitch{}, rig_flat_foot_pitch{};
+  bool gltf = true;  // read from glTF (meshes to export); false: bones only (BVH export only)
   std::vector<std::string> notes;  // what the file holds that retargeting leaves as it is
   int meshes = 0, materials = 0, images = 0;
   int mapped() const;
@@ -84,6 +85,15 @@ bool LoadCharacter(const std::string& file, const WalkBody& body, const JointMap
 // in base_dir).
 bool ParseCharacter(const std::string& bytes, const std::string& file, const std::string& base_dir,
                     const WalkBody& body, const JointMap* map, Character* out, std::string* error);
+
+// A rig given as bones only (a BVH's skeleton, say: names, parents first, rest translations and
+// rotations; `joint` and the rest matrices are filled here), mapped as a glTF rig is. `unit`:
+// metres per unit of the translations, 0 to read it off the legs (metres, centimetres, CMU's
+// unit, inches or millimetres: the first that makes a human leg). No meshes: the toe bones stand
+// on the ground; such a character is exported as BVH only.
+bool CharacterFromBones(const std::string& file, std::vector<CharacterBone> bones, double unit,
+                        const WalkBody& body, const JointMap* map, Character* out,
+                        std::string* error);
 
 // Local transforms of every bone for one Stride pose (root position in metres on the mannequin).
 struct BonePose {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "stride/engine/character.h"
 #include "stride/engine/joint_map.h"
 #include "stride/engine/skeleton.h"
 #include "stride/ident/bvh_import.h"
@@ -53,6 +54,12 @@ double DetectUnitScale(const RawBvh& bvh, const JointMap& map, double preferred)
 // `unit_scale` 0: detected (DetectUnitScale with CMU's unit preferred).
 bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,
               std::string* error);
+
+// A BVH file's skeleton as a character to retarget onto (the walk exported as BVH in that
+// skeleton): its joints as bones at their rest offsets; `unit_scale` metres per unit, 0 to read it
+// off the legs. Errors name the file (and line, for a file that does not parse).
+bool LoadBvhCharacter(const std::string& path, const WalkBody& body, const JointMap* map,
+                      double unit_scale, Character* out, std::string* error);
 
 }  // namespace stride
 
