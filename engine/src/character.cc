@@ -839,7 +839,23 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
     const auto rest = [&](int j) { return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3); };
     const double leg_length =
         (rest(hip + 1) - rest(hip)).norm() + (rest(hip + 2) - rest(hip + 1)).norm();
-    locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
+    if (clip.loop && n > 3) {
+      // A loop: planned over three laps end to end (each moved on by the loop's advance), the
+      // middle one kept, so that a plant across the seam is one plant and the loop stays closed.
+      const size_t period = n - 1;
+      const Eigen::Vector3d advance = PositionOf(world[n - 1], hips) - PositionOf(world[0], hips);
+      std::vector<LegSample> laps(3 * period + 1);
+      for (size_t i = 0; i < laps.size(); ++i) {
+        const Eigen::Vector3d shift = (static_cast<double>(i / period) - 1.0) * advance;
+        const LegSample& l = legs[i % period];
+        laps[i] = {l.hip + shift, l.ankle + shift, l.toe + shift};
+      }
+      const std::vector<FootLock> all =
+          PlanFootLocks(laps, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
+      locks[f].assign(all.begin() + period, all.begin() + 2 * period + 1);
+    } else {
+      locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
+    }
   }
   std::vector<char> dirty;
   for (size_t k = 0; k < n; ++k) {

@@ -425,6 +425,7 @@ bool CycleClip(const WalkModel& model, double speed, int strides, double fps, bo
   c.frames[nf].local = c.frames[0].local;
   c.frames[nf].root = c.frames[0].root + advance;
   if (in_place) c.root_heading[nf] = c.root_heading[0];
+  c.loop = true;
   for (const std::string& m : walk.messages)
     if (m.rfind("speed", 0) == 0) *error = m;  // the clamp; the line is long enough by design
   *clip = std::move(c);

@@ -242,6 +242,27 @@ TEST(Character, InPlaceOnTheRootBoneOrOnTheSpot) {
   }
 }
 
+// A loop (--cycle) stays closed on the rig: its foot plants are planned across the seam.
+TEST(Character, ALoopStaysClosedWithTheRigsFootPlants) {
+  const AnimationClip clip = SCurveClip();
+  Character c;
+  std::string err;
+  ASSERT_TRUE(LoadCharacter(MannequinRig(clip, 1.3, "loop_rig.glb"), WalkBodyOf(Model()), nullptr,
+                            &c, &err))
+      << err;
+  AnimationClip loop;
+  ASSERT_TRUE(CycleClip(Model(), 1.3 / c.scale, 2, 30.0, true, false, &loop, &err)) << err;
+  ASSERT_TRUE(loop.loop);
+  CharacterClip rig;
+  RetargetClip(c, loop, true, &rig);
+  EXPECT_GT(rig.locked_frames, 10);
+  double seam = 0.0;
+  for (size_t b = 0; b < c.bones.size(); ++b)
+    seam = std::max(seam,
+                    rig.frames.front().rotation[b].angularDistance(rig.frames.back().rotation[b]));
+  EXPECT_LT(seam, 1e-6) << "radians, first against last frame";
+}
+
 TEST(Character, FlatFeetOfTheModelsWalk) {
   const WalkBody body = WalkBodyOf(Model());
   for (double p : body.flat_foot_pitch) {

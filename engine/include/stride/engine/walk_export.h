@@ -26,6 +26,8 @@ struct AnimationClip {
   std::vector<double> root_heading;
   std::vector<Eigen::Vector3d> path;  // the walked path on the ground, for a line primitive
   std::string generator = "Stride";
+  // A loop (CycleClip): the last frame is the first one, moved on by the loop's advance.
+  bool loop = false;
   bool in_place() const { return !root_position.empty(); }
   double duration() const { return frames.size() > 1 ? (frames.size() - 1) / fps : 0.0; }
 };
