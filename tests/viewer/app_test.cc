@@ -471,5 +471,36 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   EXPECT_TRUE(s["character"].is_null());
 }
 
+// Issue 12, bug 8: the start-up message "restored the unsaved path" was overwritten at once by
+// "order sliders ready"; Clear left the old pelvis trail on the ground.
+TEST(ViewerApp, MessagesStayTogetherAndClearTakesTheTrail) {
+  App app;
+  app.Message("restored the unsaved path (3 points)");
+  app.Message("order sliders ready");
+  EXPECT_NE(app.status.find("restored the unsaved path"), std::string::npos) << app.status;
+  EXPECT_NE(app.status.find("order sliders ready"), std::string::npos) << app.status;
+  EXPECT_LT(app.status.find("restored"), app.status.find("order sliders")) << "newest last";
+  for (const char* m : {"a", "b", "c"}) app.Message(m);
+  EXPECT_EQ(app.status, "a  |  b  |  c") << "three at most";
+  EXPECT_EQ(app.log.size(), 5u) << "the log keeps them all";
+  std::this_thread::sleep_for(std::chrono::milliseconds(4200));
+  app.Message("later");
+  EXPECT_EQ(app.status, "later") << "older than a few seconds: gone from the status line";
+
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.SetPath(p);
+  for (int i = 0; i < 60; ++i) app.Update(1.0 / 30.0);
+  ASSERT_GT(app.trail.size(), 5u);
+  app.ClearPath();
+  EXPECT_TRUE(app.path.points.empty());
+  EXPECT_TRUE(app.trail.empty());
+  app.Undo();  // and the path comes back with Undo
+  EXPECT_EQ(app.path.points.size(), p.points.size());
+  WaitForWorker(&app);
+}
+
 }  // namespace
 }  // namespace stride::viewer

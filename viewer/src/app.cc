@@ -64,9 +64,20 @@ std::string ValidUtf8(const std::string& s) {
 void App::Message(const std::string& raw) {
   const std::string m = ValidUtf8(raw);
   if (echo_messages) std::fprintf(stderr, "stride-viewer: %s\n", m.c_str());
-  status = m;
   log.push_back(m);
   if (log.size() > 200) log.erase(log.begin());
+  const auto now = std::chrono::steady_clock::now();
+  recent.emplace_back(m, now);
+  while (recent.size() > 3 ||
+         (recent.size() > 1 && now - recent.front().second > std::chrono::seconds(4)))
+    recent.erase(recent.begin());
+  status.clear();
+  for (const auto& r : recent) status += (status.empty() ? "" : "  |  ") + r.first;
+}
+
+void App::ClearPath() {
+  SetPath(BezierPath());
+  trail.clear();
 }
 
 int MaxOrder(const App& app, int s) {

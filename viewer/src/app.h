@@ -161,7 +161,13 @@ struct App {
   // A problem the person must see even after later messages (a bad autosave moved aside): shown
   // before the status in the status line until the next path edit.
   std::string warning;
+  // The status line shows the messages of the last few seconds together (at most three, newest
+  // last), so that one does not hide another that came just before it ("restored the unsaved
+  // path", then "order sliders ready"); every message stays in `log` (the Messages panel).
   void Message(const std::string& m);
+  std::vector<std::pair<std::string, std::chrono::steady_clock::time_point>> recent;
+  // Clear: an empty path, and the pelvis trail of the old one goes with it.
+  void ClearPath();
 
   Worker worker;
   std::map<std::string, WidgetRect> widgets;  // filled by the panels each frame

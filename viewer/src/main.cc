@@ -153,14 +153,20 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
                                : glm::vec4(0.9f, 0.3f, 0.05f, 1.0f)});
     }
   }
+  // The path, its handles and anchors lie on the ground: drawn over it without the depth test (no
+  // dashes where the line and the ground meet in depth far away), and before the character, which
+  // then hides what is behind it.
+  r.DrawLines(lines, vp, false);
+  r.DrawPoints(points, vp, 8.0f);
   if (app.show_trail) {
+    std::vector<ColorVertex> trail;
     for (size_t i = 1; i < app.trail.size(); ++i) {
       const glm::vec4 c(0.15f, 0.55f, 0.35f, 0.3f + 0.7f * i / app.trail.size());
-      lines.push_back({ToGlm(app.trail[i - 1]), c});
-      lines.push_back({ToGlm(app.trail[i]), c});
+      trail.push_back({ToGlm(app.trail[i - 1]), c});
+      trail.push_back({ToGlm(app.trail[i]), c});
     }
+    r.DrawLines(trail, vp, true);
   }
-  r.DrawLines(lines, vp, true);
   // Character.
   if (have_pose) {
     const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
@@ -217,7 +223,6 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     }
     if (app.show != stride::viewer::ShowMode::kMesh || !r.mesh_pass()) r.DrawLines(bones, vp, true);
   }
-  r.DrawPoints(points, vp, 8.0f);
   r.EndScene(w, h);
 }
 

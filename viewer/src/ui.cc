@@ -116,7 +116,7 @@ void PathPanel(App& app) {
   }
   Record(app, "closed");
   ImGui::SameLine();
-  if (ImGui::Button("Clear")) app.SetPath(BezierPath());
+  if (ImGui::Button("Clear")) app.ClearPath();
   Record(app, "clear");
   ImGui::SameLine();
   ImGui::BeginDisabled(app.undo.empty());
@@ -170,7 +170,11 @@ void PathPanel(App& app) {
       app.Message("open failed: " + err);
     }
   }
-  if (!app.walk_ok) ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "%s", app.walk_error.c_str());
+  if (!app.walk_ok) {  // wrapped: a long message is read whole at any panel width
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1, 0.6f, 0.3f, 1));
+    ImGui::TextWrapped("%s", app.walk_error.c_str());
+    ImGui::PopStyleColor();
+  }
 }
 
 void PlaybackPanel(App& app) {
@@ -194,8 +198,7 @@ void PlaybackPanel(App& app) {
   float rate = static_cast<float>(app.rate);
   if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) app.rate = rate;
   float speed = static_cast<float>(app.synth.speed);
-  if (ImGui::SliderFloat("walking speed (m/s)", &speed,
-                         static_cast<float>(app.model.cadence.min_speed),
+  if (ImGui::SliderFloat("speed m/s", &speed, static_cast<float>(app.model.cadence.min_speed),
                          static_cast<float>(app.model.cadence.max_speed), "%.2f")) {
     app.synth.speed = speed;
     app.Resynthesize();
@@ -249,18 +252,18 @@ void ModelDetailsPanel(App& app) {
       std::clamp(app.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
   Subsystem& s = app.model.subsystems[ps];
   ImGui::Separator();
-  ImGui::Text("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
-              s.suggested_order);
+  ImGui::TextWrapped("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
+                     s.suggested_order);
   const auto fit = s.held_out.find("fit_measured");
   if (fit != s.held_out.end()) {
-    ImGui::Text("held out (measured inputs): fit %.1f %% (B=0 %.1f %%)", fit->second,
-                s.held_out["fit_b0_measured"]);
+    ImGui::TextWrapped("held out (measured inputs): fit %.1f %% (B=0 %.1f %%)", fit->second,
+                       s.held_out["fit_b0_measured"]);
     const auto err = s.held_out.find("angle_err_measured_deg");
     if (err != s.held_out.end())
-      ImGui::Text("joint error %.1f deg (mean pose %.1f deg)", err->second,
-                  s.held_out["mean_pose_err_deg"]);
+      ImGui::TextWrapped("joint error %.1f deg (mean pose %.1f deg)", err->second,
+                         s.held_out["mean_pose_err_deg"]);
     const auto cerr = s.held_out.find("angle_err_cascade_deg");
-    if (cerr != s.held_out.end()) ImGui::Text("in the cascade: %.1f deg", cerr->second);
+    if (cerr != s.held_out.end()) ImGui::TextWrapped("in the cascade: %.1f deg", cerr->second);
   } else {
     ImGui::TextDisabled("held out: not scored at this order yet");
   }
@@ -417,6 +420,15 @@ void FilesPanel(App& app) {
   }
 }
 
+// The last messages, newest first (the status line shows the latest few).
+void MessagesPanel(App& app) {
+  const bool open = ImGui::CollapsingHeader("Messages");
+  Record(app, "header:Messages");
+  if (!open) return;
+  const int n = static_cast<int>(app.log.size());
+  for (int i = n - 1; i >= std::max(0, n - 20); --i) ImGui::TextWrapped("%s", app.log[i].c_str());
+}
+
 void ExportPanel(App& app) {
   const bool open = ImGui::CollapsingHeader("Export", ImGuiTreeNodeFlags_DefaultOpen);
   Record(app, "header:Export");
@@ -464,6 +476,7 @@ void DrawPanels(App& app, int width, int height) {
   DisplayPanel(app);
   ModelDetailsPanel(app);
   FilesPanel(app);
+  MessagesPanel(app);
   ImGui::End();
   // Status line.
   ImGui::SetNextWindowPos(ImVec2(0, std::max(0.0f, height - kStatusHeight)), ImGuiCond_Always);
