@@ -70,7 +70,11 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
 
 void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A,
                                const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
-                               Eigen::MatrixXd* D, double relative_ridge) {
+                               Eigen::MatrixXd* D, double relative_ridge,
+                               const std::function<void(double)>& progress) {
+  const auto report = [&progress](double fraction) {
+    if (progress) progress(fraction);
+  };
   const int n = static_cast<int>(A.rows()), m = mo.m, p = mo.p, lags = mo.lags, w = lags + 1;
   if (mo.empty() || A.cols() != n || C.cols() != n || C.rows() != p) {
     throw std::invalid_argument("BdLeastSquaresFromMoments: expected square A and C with " +
@@ -83,13 +87,16 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   ca[0] = C;
   for (int k = 1; k < lags; ++k) ca[k] = ca[k - 1] * A;
   std::vector<Eigen::MatrixXd> mkl(lags * lags);
-  for (int k = 0; k < lags; ++k)
+  for (int k = 0; k < lags; ++k) {
+    report(0.2 * k / lags);
     for (int l = 0; l < lags; ++l) mkl[k * lags + l] = ca[k].transpose() * ca[l];
+  }
   const int nb = n * m, nd = p * m, shared = nb + nd;
   // Shared block [vec(B); vec(D)] of the normal equations and its right-hand side.
   Eigen::MatrixXd s = Eigen::MatrixXd::Zero(shared, shared);
   Eigen::VectorXd r = Eigen::VectorXd::Zero(shared);
   for (int k = 0; k < lags; ++k) {
+    report(0.2 + 0.3 * k / lags);
     for (int l = 0; l < lags; ++l) {
       const Eigen::MatrixXd& ruu = mo.ruu[at(k, l)];
       const Eigen::MatrixXd& mm = mkl[k * lags + l];
@@ -113,6 +120,7 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   std::vector<Eigen::VectorXd> rx;
   double diag_sum = s.diagonal().sum();
   for (const Experiment& h : mo.heads) {
+    report(0.5 + 0.2 * x_sh.size() / std::max<size_t>(1, mo.heads.size()));
     const int t_count = static_cast<int>(h.y.rows());
     Eigen::MatrixXd xs = Eigen::MatrixXd::Zero(n, shared), zz = Eigen::MatrixXd::Zero(n, n);
     Eigen::VectorXd rr = Eigen::VectorXd::Zero(n);
@@ -135,6 +143,7 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   const double ridge = relative_ridge * std::max(diag_sum / q, 1e-300);
   s.diagonal().array() += ridge;
   for (size_t e = 0; e < z.size(); ++e) {
+    report(0.7 + 0.25 * e / z.size());
     z[e].diagonal().array() += ridge;
     const Eigen::LDLT<Eigen::MatrixXd> ze(z[e]);
     const Eigen::MatrixXd zx = ze.solve(x_sh[e]);  // Z^-1 X^T (n x shared)
@@ -144,6 +153,7 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   const Eigen::VectorXd theta = s.ldlt().solve(r);
   *B = theta.head(nb).reshaped(n, m);
   *D = theta.tail(nd).reshaped(p, m);
+  report(1.0);
 }
 
 }  // namespace stride

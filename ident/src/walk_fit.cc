@@ -274,11 +274,17 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   return ident;
 }
 
-void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
+void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
+                   const std::function<void(double)>& progress) {
+  const auto report = [&progress](double fraction) {
+    if (progress) progress(fraction);
+  };
+  report(0.0);
   Subsystem& sub = ident->subsystem;
   const MoespFactorisation& f = ident->factorisation;
   const bool eq9 = options.bd_method == "eq9";
   StateSpaceModel model = ModelFromFactorisation(f, n, eq9);
+  report(0.3);
   // Stability: driven models inside max_pole_radius; the oscillator's gait harmonics sustained.
   std::vector<double> sustain;
   if (sub.kind == SubsystemKind::kOscillator) {
@@ -286,10 +292,11 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
       sustain.push_back(h * ident->stride_angle);
   }
   sub.radius_before = Stabilise(&model, options.max_pole_radius, sustain);
+  report(0.4);
   if (!eq9 && f.m > 0) {
     if (!ident->bd_moments.empty()) {
       BdLeastSquaresFromMoments(ident->bd_moments, model.A, model.C, &model.B, &model.D,
-                                options.bd_ridge);
+                                options.bd_ridge, [&report](double f) { report(0.4 + 0.5 * f); });
     } else {
       BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D, nullptr,
                      options.bd_ridge);
@@ -307,7 +314,10 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
   state.Reset(model);
   Eigen::VectorXd yhat(p);
   std::vector<Eigen::VectorXd> starts;
+  report(0.9);
+  const double experiments = static_cast<double>(ident->experiments.size());
   for (const Experiment& e : ident->experiments) {
+    report(0.9 + 0.09 * static_cast<double>(starts.size()) / std::max(1.0, experiments));
     const int t_count = static_cast<int>(e.y.rows());
     state.x = InitialState(model, e);
     starts.push_back(state.x);
@@ -362,6 +372,7 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n) {
   // Back from unit-variance signals to physical units.
   ToPhysicalUnits(ident->scaling, &model);
   sub.model = model;
+  report(1.0);
 }
 
 WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,

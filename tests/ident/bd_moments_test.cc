@@ -31,6 +31,25 @@ TEST(BdMoments, MatchTheExactLeastSquaresForShortImpulseResponses) {
   }
 }
 
+// Issue 12, bug 5: a large order's B and D take seconds; the viewer's progress bar hears how far
+// they are (it sat at 0 % for the whole of a 14 s order change).
+TEST(BdMoments, ProgressGoesFromZeroToOneInSteps) {
+  StateSpaceModel truth = testing::RandomStableSystem(6, 3, 4, 7u);
+  truth.A *= 0.5 / SpectralRadius(truth.A);
+  const std::vector<Experiment> exps = testing::SimulatedExperiments(truth, 4, 150, 0.05, 7u);
+  const BdMoments mo = BdMomentsOf(exps, BdLags(0.5));
+  std::vector<double> heard;
+  Eigen::MatrixXd b, d, b_quiet, d_quiet;
+  BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b, &d, 1e-14,
+                            [&heard](double f) { heard.push_back(f); });
+  BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b_quiet, &d_quiet);
+  ASSERT_GE(heard.size(), 10u);
+  EXPECT_EQ(heard.front(), 0.0);
+  EXPECT_EQ(heard.back(), 1.0);
+  for (size_t i = 1; i < heard.size(); ++i) EXPECT_GE(heard[i], heard[i - 1]) << i;
+  EXPECT_EQ((b - b_quiet).norm(), 0.0) << "listening changes nothing";
+}
+
 TEST(BdMoments, LagsFollowTheRadiusAndBadInputIsRefused) {
   EXPECT_EQ(BdLags(0.5), 27);
   EXPECT_EQ(BdLags(0.99), 0);  // too slow: the exact pass is used

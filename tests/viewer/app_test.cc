@@ -502,5 +502,38 @@ TEST(ViewerApp, MessagesStayTogetherAndClearTakesTheTrail) {
   WaitForWorker(&app);
 }
 
+// Issue 12, bug 6: a slider moved while the worker runs a long order change was disabled and its
+// drag cut short. Now a released slider's order waits for the worker (the latest per subsystem)
+// and is applied when it is free.
+TEST(ViewerApp, OrderRequestsWaitForTheWorkerLatestWins) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  ASSERT_TRUE(app.idents_ready);
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.SetPath(p);
+  const int left = 1, right = 2;
+  ASSERT_EQ(app.model.subsystems[left].name, "left_leg");
+  ASSERT_EQ(app.model.subsystems[right].name, "right_leg");
+  const int top = MaxOrder(app, left);  // seconds on the worker
+  app.RequestOrder(left, top);
+  ASSERT_TRUE(app.worker.busy());
+  app.RequestOrder(right, 12);
+  app.RequestOrder(right, 14);  // the latest wins
+  EXPECT_EQ(app.queued_orders.size(), 1u);
+  EXPECT_EQ(app.queued_orders[right], 14);
+  EXPECT_NE(app.status.find("queued"), std::string::npos) << app.status;
+  const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_EQ(s["queued_orders"]["right_leg"], 14);
+  WaitForWorker(&app);
+  app.Update(0.0);  // the worker is free: the queue is applied
+  EXPECT_TRUE(app.queued_orders.empty());
+  EXPECT_EQ(app.model.subsystems[left].order(), top);
+  EXPECT_EQ(app.model.subsystems[right].order(), 14);
+  EXPECT_TRUE(app.walk_ok);
+}
+
 }  // namespace
 }  // namespace stride::viewer

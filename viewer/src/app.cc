@@ -332,16 +332,27 @@ void App::SetOrder(int s, int n) {
   // Large orders take up to seconds: on the worker thread, while the UI keeps drawing.
   auto ident = std::make_shared<SubsystemIdent>(idents[s]);
   const ModelOptions options = model.options;
-  const bool started = worker.Start("order " + std::to_string(n) + " for " + ident->subsystem.name,
-                                    [ident, options, n, t0, apply](std::atomic<double>* p) {
-                                      IdentifyOrder(ident.get(), options, n);
-                                      *p = 1.0;
-                                      const double ms = Us(t0, Clock::now()) / 1000.0;
-                                      return std::function<void()>([ident, ms, apply]() mutable {
-                                        apply(std::move(*ident), ms);
-                                      });
-                                    });
+  const bool started =
+      worker.Start("order " + std::to_string(n) + " for " + ident->subsystem.name,
+                   [ident, options, n, t0, apply](std::atomic<double>* p) {
+                     IdentifyOrder(ident.get(), options, n, [p](double f) { *p = f; });
+                     *p = 1.0;
+                     const double ms = Us(t0, Clock::now()) / 1000.0;
+                     return std::function<void()>(
+                         [ident, ms, apply]() mutable { apply(std::move(*ident), ms); });
+                   });
   if (!started) Message("busy: " + worker.label() + " (order change not applied)");
+}
+
+void App::RequestOrder(int s, int n) {
+  if (worker.busy()) {
+    queued_orders[s] = n;
+    if (s >= 0 && s < static_cast<int>(model.subsystems.size()))
+      Message("order " + std::to_string(n) + " for " + model.subsystems[s].name +
+              ": queued behind " + worker.label());
+    return;
+  }
+  SetOrder(s, n);
 }
 
 void App::SetAlpha(int s, int alpha) {
@@ -564,6 +575,12 @@ void App::Update(double dt) {
   worker.Poll();
   const std::string err = worker.TakeError();
   if (!err.empty()) Message("failed: " + err);
+  // Queued order changes, the oldest subsystem first, once the worker is free.
+  while (!worker.busy() && !queued_orders.empty()) {
+    const auto [s, n] = *queued_orders.begin();
+    queued_orders.erase(queued_orders.begin());
+    SetOrder(s, n);
+  }
   if (!walk_ok) return;
   const double step = fixed_step > 0 ? fixed_step : dt;
   if (playing) {
@@ -652,6 +669,10 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   json joints = json::array();
   Pose p;
   if (has_drawn_pose) p = drawn_pose;
+  json queued_json = json::object();
+  for (const auto& [sub, n] : queued_orders)
+    if (sub >= 0 && sub < static_cast<int>(model.subsystems.size()))
+      queued_json[model.subsystems[sub].name] = n;
   json character_json = nullptr;
   if (has_character) {
     character_json = {
@@ -684,6 +705,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"synth_start_arc", walk_start_arc},
             {"synth_continued", continued},
             {"foot_lock", synth.foot_lock},
+            {"queued_orders", queued_json},
             {"export",
              {{"file", std::string(export_file)},
               {"format", export_format},

@@ -189,6 +189,11 @@ struct App {
   void Resynthesize();
   // Order slider moved: re-identify that subsystem from the stored factorisation (no new LQ).
   void SetOrder(int subsystem, int order);
+  // An order slider released (or a typed order entered): applied at once, or, while the worker is
+  // busy, queued (the latest request per subsystem) and applied when it is free (Update).
+  void RequestOrder(int subsystem, int order);
+  std::map<int, int> queued_orders;  // subsystem -> order waiting for the worker
+  std::map<int, int> order_edit;     // subsystem -> the slider's value while it is being moved
   // Heavier changes on the worker thread: alpha of one subsystem (from the pack), rate or cutoff
   // (from the clips).
   void SetAlpha(int subsystem, int alpha);

@@ -219,16 +219,31 @@ void ModelPanel(App& app) {
   } else if (!app.idents_ready) {
     ImGui::TextDisabled("preparing factorisations...");
   }
-  ImGui::BeginDisabled(!app.idents_ready || app.worker.busy());
+  // The sliders stay live while the worker runs: a change applies when the slider is released
+  // (or a typed order is entered), queued behind the worker's job if it is busy.
+  ImGui::BeginDisabled(!app.idents_ready);
   for (int i = 0; i < static_cast<int>(app.model.subsystems.size()); ++i) {
     Subsystem& s = app.model.subsystems[i];
-    int n = s.order();
+    const auto editing = app.order_edit.find(i);
+    const auto queued = app.queued_orders.find(i);
+    int n = editing != app.order_edit.end()     ? editing->second
+            : queued != app.queued_orders.end() ? queued->second
+                                                : s.order();
     ImGui::SetNextItemWidth(160);
     char label[64];
     std::snprintf(label, sizeof label, "%s##order", s.name.c_str());
     ImGui::PushID(i);
-    if (ImGui::SliderInt(label, &n, 1, MaxOrder(app, i), "order %d")) {
-      if (n != s.order()) app.SetOrder(i, n);
+    if (ImGui::SliderInt(label, &n, 1, MaxOrder(app, i), "order %d")) app.order_edit[i] = n;
+    if (ImGui::IsItemDeactivated()) {
+      const auto it = app.order_edit.find(i);
+      if (it != app.order_edit.end()) {
+        if (it->second != s.order()) {
+          app.RequestOrder(i, it->second);
+        } else {
+          app.queued_orders.erase(i);  // back to the order it has: nothing to wait for
+        }
+        app.order_edit.erase(it);
+      }
     }
     Record(app, "order:" + s.name);
     ImGui::SameLine();

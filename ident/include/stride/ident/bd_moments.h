@@ -8,6 +8,7 @@
 #define STRIDE_IDENT_BD_MOMENTS_H_
 
 #include <Eigen/Core>
+#include <functional>
 #include <vector>
 
 #include "stride/ident/po_moesp.h"
@@ -40,9 +41,11 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags);
 // equations with the impulse response cut after `lags` steps (A's spectral radius must be within
 // the radius the lags were chosen for), with the same ridge as BdLeastSquares. Throws
 // std::invalid_argument on sizes that do not match.
+// `progress`, when given, hears the fraction done (0..1): at a large order this takes seconds.
 void BdLeastSquaresFromMoments(const BdMoments& moments, const Eigen::Ref<const Eigen::MatrixXd>& A,
                                const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
-                               Eigen::MatrixXd* D, double relative_ridge = 1e-14);
+                               Eigen::MatrixXd* D, double relative_ridge = 1e-14,
+                               const std::function<void(double)>& progress = nullptr);
 
 }  // namespace stride
 

@@ -64,8 +64,10 @@ struct SubsystemIdent {
 SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& options,
                                 const std::string& name, int alpha);
 // Identifies order n from a prepared subsystem (no new factorisation): A, C, B, D, stabilising,
-// means and warm-up priors. Throws std::invalid_argument when n is out of range.
-void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n);
+// means and warm-up priors. Throws std::invalid_argument when n is out of range. `progress`, when
+// given, hears the fraction done (0..1) as it goes (a large order takes seconds).
+void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
+                   const std::function<void(double)>& progress = nullptr);
 
 // Fits every subsystem on all clips, and when opts.held_out runs leave-one-subject-out folds and
 // stores their figures in each subsystem's held_out map. `held_out` (optional) receives them.
