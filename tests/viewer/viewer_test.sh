@@ -166,6 +166,28 @@ diff = sum(1 for y in range(int(v[1]), int(v[3]) - 2) for x in range(int(v[0]) +
 print("  pixels changed in the 3D view:", diff)
 sys.exit(0 if diff > 30 else 1)
 PY
+# Issue 12, bugs 5 and 6: left_leg dragged to its top order (seconds on the worker): the progress
+# bar moves; right_leg clicked meanwhile is queued, not lost, and applied when the worker is free.
+top=$(q 's["max_orders"]["left_leg"]')
+read -r x y < <(python3 "$here/project.py" s.json slider order:left_leg "$(q 's["orders"]["left_leg"]')" 1 "$top" 160)
+read -r x2 y2 < <(python3 "$here/project.py" s.json slider order:left_leg "$top" 1 "$top" 160)
+xdotool mousemove --window "$wid" "$x" "$y" mousedown 1
+for f in 0.25 0.5 0.75 1.0; do
+  xdotool mousemove --window "$wid" "$(python3 -c "print(int($x + $f * ($x2 + 20 - $x)))")" "$y"
+  sleep 0.15
+done
+xdotool mouseup 1
+sleep 0.2
+read -r x y < <(python3 "$here/project.py" s.json slider order:right_leg 12 1 "$(q 's["max_orders"]["right_leg"]')" 160)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.2
+dump
+busy=$(q 's["worker"]["busy"]'); queued=$(q 's["queued_orders"].get("right_leg")'); progress=$(q '"%.2f" % s["worker"]["progress"]')
+for _ in $(seq 120); do dump >/dev/null; [ "$(q 's["worker"]["busy"]')" = False ] && [ "$(q 'len(s["queued_orders"])')" = 0 ] && break; sleep 0.5; done
+got="left_leg $(q 's["orders"]["left_leg"]'), right_leg $(q 's["orders"]["right_leg"]')"
+[ "$busy" = True ] && [ "$queued" = 12 ] && [ "$got" = "left_leg $top, right_leg 12" ] &&
+  ok "a drag to left_leg's top order ($top) on the worker (progress $progress when looked at), right_leg 12 queued meanwhile: $got" ||
+  bad "long order change: busy=$busy queued=$queued progress=$progress, then $got (wanted left_leg $top, right_leg 12)"
 # Undo the order? Undo the drag: Ctrl+Z.
 xdotool key ctrl+z
 sleep 0.4

@@ -706,6 +706,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"synth_continued", continued},
             {"foot_lock", synth.foot_lock},
             {"queued_orders", queued_json},
+            {"worker",
+             {{"busy", worker.busy()}, {"label", worker.label()}, {"progress", worker.progress()}}},
             {"export",
              {{"file", std::string(export_file)},
               {"format", export_format},
