@@ -535,5 +535,53 @@ TEST(ViewerApp, OrderRequestsWaitForTheWorkerLatestWins) {
   EXPECT_TRUE(app.walk_ok);
 }
 
+// Issue 12, bug 9: orders that break the walk said nothing (the oscillator at 20 folded the legs).
+// The walk's own checks say so, "Reset orders" brings the model's back with no warning left, and
+// "Suggested orders" sets each subsystem's suggested order. A walk whose feet never plant is named.
+TEST(ViewerApp, OrdersThatBreakTheWalkAreNamedAndReset) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);
+  ASSERT_TRUE(app.idents_ready);
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  app.SetPath(p);
+  EXPECT_TRUE(app.walk_warnings.empty()) << app.walk_warnings.front();
+  std::map<std::string, int> before;
+  for (const Subsystem& s : app.model.subsystems) before[s.name] = s.order();
+  for (int s = 0; s < static_cast<int>(app.model.subsystems.size()); ++s) app.SetOrder(s, 1);
+  ASSERT_TRUE(app.walk_ok);
+  // (Every order at 1 still walks with this model: its phase inputs carry the gait.)
+  for (const std::string& w : app.walk_warnings) std::printf("  all orders 1: %s\n", w.c_str());
+  app.ResetOrders();
+  WaitForWorker(&app);
+  app.Update(0.0);
+  for (const Subsystem& s : app.model.subsystems) EXPECT_EQ(s.order(), before[s.name]) << s.name;
+  EXPECT_TRUE(app.walk_warnings.empty());
+  const int osc = static_cast<int>(app.model.subsystems.size()) - 1;
+  ASSERT_EQ(app.model.subsystems[osc].name, "oscillator");
+  app.SetOrder(osc, 20);
+  ASSERT_FALSE(app.walk_warnings.empty()) << "the oscillator at 20";
+  for (const std::string& w : app.walk_warnings) std::printf("  oscillator 20: %s\n", w.c_str());
+  const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_EQ(s["walk_warnings"].size(), app.walk_warnings.size());
+  // A walk whose feet never plant: stepping stopped.
+  Walk glide = app.walk;
+  for (WalkKey& k : app.walk.keys) k.contact = {false, false};
+  app.CheckWalk();
+  ASSERT_FALSE(app.walk_warnings.empty());
+  EXPECT_NE(app.walk_warnings.front().find("stepping stopped"), std::string::npos)
+      << app.walk_warnings.front();
+  app.walk = glide;
+  app.SuggestedOrders();
+  WaitForWorker(&app);
+  app.Update(0.0);
+  for (const Subsystem& sub : app.model.subsystems)
+    if (sub.suggested_order >= 1) {
+      EXPECT_EQ(sub.order(), sub.suggested_order) << sub.name;
+    }
+}
+
 }  // namespace
 }  // namespace stride::viewer

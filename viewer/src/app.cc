@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/engine/gait_inputs.h"
 #include "stride/engine/model_file.h"
 #include "stride/engine/walk_export.h"
 #include "stride/ident/evaluate.h"
@@ -299,6 +300,7 @@ void App::Resynthesize() {
     time = std::min(walk.TimeAtArc(old_arc), walk.duration);
     fade_offset = old_time - time;
   }
+  CheckWalk();
 }
 
 void App::SetOrder(int s, int n) {
@@ -353,6 +355,80 @@ void App::RequestOrder(int s, int n) {
     return;
   }
   SetOrder(s, n);
+}
+
+void App::ResetOrders() {
+  for (int s = 0; s < static_cast<int>(model.subsystems.size()); ++s) {
+    const auto it = original_orders.find(model.subsystems[s].name);
+    if (it != original_orders.end() && it->second != model.subsystems[s].order())
+      RequestOrder(s, it->second);
+  }
+}
+
+void App::SuggestedOrders() {
+  for (int s = 0; s < static_cast<int>(model.subsystems.size()); ++s) {
+    const int n = model.subsystems[s].suggested_order;
+    if (n >= 1 && n <= MaxOrder(*this, s) && n != model.subsystems[s].order()) RequestOrder(s, n);
+  }
+}
+
+void App::CheckWalk() {
+  walk_warnings.clear();
+  if (!walk_ok || walk.keys.size() < 8) return;
+  // The walking part (past the blends from and to standing).
+  double walking_s = 0.0, height_sum = 0.0;
+  int walking = 0;
+  std::array<int, 2> onsets{0, 0};
+  double worst_turn = 0.0;
+  int worst_joint = -1;
+  Pose stand;
+  StandingPose(model, &stand);
+  for (size_t k = 1; k < walk.keys.size(); ++k) {
+    const WalkKey& key = walk.keys[k];
+    if (key.walk_weight < 0.99) continue;
+    ++walking;
+    walking_s += walk.step_seconds;
+    height_sum += key.pose.root.y();
+    for (int f = 0; f < 2; ++f)
+      if (key.contact[f] && !walk.keys[k - 1].contact[f]) ++onsets[f];
+    for (int j = 1; j < kNumJoints; ++j) {
+      const double turn = key.pose.local[j].angularDistance(stand.local[j]);
+      if (turn > worst_turn) {
+        worst_turn = turn;
+        worst_joint = j;
+      }
+    }
+  }
+  if (walking < 8 || walking_s < 1.0) return;
+  const double expected = walk.stride_hz * walking_s;  // strides, so steps per foot
+  for (int f = 0; f < 2; ++f) {
+    if (onsets[f] < 0.5 * expected) {
+      char m[200];
+      std::snprintf(
+          m, sizeof m,
+          "stepping stopped: the %s foot plants %d times in %.1f s of walking (about %.0f "
+          "expected); the figure glides",
+          f == 0 ? "left" : "right", onsets[f], walking_s, expected);
+      walk_warnings.push_back(m);
+      break;
+    }
+  }
+  const double h0 = NominalPelvisHeight(model), h = height_sum / walking;
+  if (h < 0.9 * h0) {
+    char m[160];
+    std::snprintf(m, sizeof m,
+                  "the pelvis walks at %.0f cm, %.0f cm in the training clips: the legs fold",
+                  100 * h, 100 * h0);
+    walk_warnings.push_back(m);
+  }
+  // (The default model's walks turn a joint at most about 40 degrees from the mean pose.)
+  constexpr double kFarTurn = 75.0 * 3.14159265358979 / 180.0;
+  if (worst_turn > kFarTurn && worst_joint > 0) {
+    char m[160];
+    std::snprintf(m, sizeof m, "%s turns %.0f degrees from its mean pose (far outside the clips)",
+                  kJointNames[worst_joint], worst_turn * 180.0 / 3.14159265358979);
+    walk_warnings.push_back(m);
+  }
 }
 
 void App::SetAlpha(int s, int alpha) {
@@ -706,6 +782,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"synth_continued", continued},
             {"foot_lock", synth.foot_lock},
             {"queued_orders", queued_json},
+            {"walk_warnings", walk_warnings},
             {"worker",
              {{"busy", worker.busy()}, {"label", worker.label()}, {"progress", worker.progress()}}},
             {"export",

@@ -192,6 +192,14 @@ struct App {
   // An order slider released (or a typed order entered): applied at once, or, while the worker is
   // busy, queued (the latest request per subsystem) and applied when it is free (Update).
   void RequestOrder(int subsystem, int order);
+  // Every subsystem back to the model file's orders / to the orders its singular values suggest.
+  void ResetOrders();
+  void SuggestedOrders();
+  // The walk's own checks after each synthesis (issue 12, bug 9): stepping stopped, the pelvis far
+  // below its height in the training clips, a joint turned far from its mean pose. Shown under
+  // the order sliders; empty when the walk looks like walking.
+  std::vector<std::string> walk_warnings;
+  void CheckWalk();
   std::map<int, int> queued_orders;  // subsystem -> order waiting for the worker
   std::map<int, int> order_edit;     // subsystem -> the slider's value while it is being moved
   // Heavier changes on the worker thread: alpha of one subsystem (from the pack), rate or cutoff

@@ -254,7 +254,17 @@ void ModelPanel(App& app) {
     }
     ImGui::PopID();
   }
+  if (ImGui::Button("Reset orders")) app.ResetOrders();
+  Record(app, "reset_orders");
+  ImGui::SameLine();
+  if (ImGui::Button("Suggested orders")) app.SuggestedOrders();
+  Record(app, "suggested_orders");
   ImGui::EndDisabled();
+  for (const std::string& w : app.walk_warnings) {
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.55f, 0.3f, 1.0f));
+    ImGui::TextWrapped("%s", w.c_str());
+    ImGui::PopStyleColor();
+  }
   ImGui::TextDisabled("the dot picks the subsystem shown under 'Model details'");
 }
 
