@@ -806,6 +806,37 @@ void MakeInPlace(const Character& c, const AnimationClip& clip, CharacterClip* o
 
 }  // namespace
 
+void HoldRigFeet(const Character& c, const std::array<double, 2>& weight,
+                 const std::array<Eigen::Vector3d, 2>& toe_target, BonePose* pose,
+                 std::vector<Eigen::Matrix4d>* world) {
+  std::vector<Eigen::Matrix4d> own;
+  if (world == nullptr) {
+    CharacterWorld(c, *pose, &own);
+    world = &own;
+  }
+  std::vector<char> dirty;
+  for (int f = 0; f < 2; ++f) {
+    if (!(weight[f] > 0)) continue;
+    const int hip = f == 0 ? 1 : 5;
+    const std::array<int, 3> chain = {c.bone_of[hip], c.bone_of[hip + 1], c.bone_of[hip + 2]};
+    std::array<Eigen::Quaterniond, 3> before;
+    for (int i = 0; i < 3; ++i) before[i] = pose->rotation[chain[i]];
+    // The toe is held on the plant, never lower than its floor, nor so low that the foot, at its
+    // present pitch, puts its ankle under the ankle's floor (heel strike, toe off).
+    const int toe = c.bone_of[hip + 3] >= 0 ? c.bone_of[hip + 3] : c.bone_of[hip + 2];
+    const double toe_over_ankle = (*world)[toe](1, 3) - (*world)[chain[2]](1, 3);
+    Eigen::Vector3d target = toe_target[f];
+    target.y() = std::max(
+        {target.y(), c.toe_floor, toe != chain[2] ? c.ankle_floor + toe_over_ankle : -1e300});
+    SolveRigLeg(c, hip, target, pose, world, &dirty);
+    if (weight[f] < 1.0) {  // a pose blend: the leg returns exactly to the walk at weight 0
+      for (int i = 0; i < 3; ++i)
+        pose->rotation[chain[i]] = before[i].slerp(weight[f], pose->rotation[chain[i]]);
+      UpdateWorld(c, *pose, chain[0], world, &dirty);
+    }
+  }
+}
+
 void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out) {
   out->fps = clip.fps;
@@ -857,34 +888,11 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
       locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
     }
   }
-  std::vector<char> dirty;
   for (size_t k = 0; k < n; ++k) {
-    bool locked = false;
-    for (int f = 0; f < 2; ++f) {
-      const FootLock& lock = locks[f][k];
-      out->lock_weight[k][f] = lock.weight;
-      if (!(lock.weight > 0)) continue;
-      locked = true;
-      const int hip = f == 0 ? 1 : 5;
-      BonePose& pose = out->frames[k];
-      const std::array<int, 3> chain = {c.bone_of[hip], c.bone_of[hip + 1], c.bone_of[hip + 2]};
-      std::array<Eigen::Quaterniond, 3> before;
-      for (int i = 0; i < 3; ++i) before[i] = pose.rotation[chain[i]];
-      // The toe is held on the plant, never lower than its floor, nor so low that the foot, at
-      // its present pitch, puts its ankle under the ankle's floor (heel strike, toe off).
-      const int toe = c.bone_of[hip + 3] >= 0 ? c.bone_of[hip + 3] : c.bone_of[hip + 2];
-      const double toe_over_ankle = world[k][toe](1, 3) - world[k][chain[2]](1, 3);
-      Eigen::Vector3d target = lock.target;
-      target.y() = std::max(
-          {target.y(), c.toe_floor, toe != chain[2] ? c.ankle_floor + toe_over_ankle : -1e300});
-      SolveRigLeg(c, hip, target, &pose, &world[k], &dirty);
-      if (lock.weight < 1.0) {  // a pose blend: the leg returns exactly to the walk at weight 0
-        for (int i = 0; i < 3; ++i)
-          pose.rotation[chain[i]] = before[i].slerp(lock.weight, pose.rotation[chain[i]]);
-        UpdateWorld(c, pose, chain[0], &world[k], &dirty);
-      }
-    }
-    if (locked) ++out->locked_frames;
+    const std::array<double, 2> weight = {locks[0][k].weight, locks[1][k].weight};
+    out->lock_weight[k] = weight;
+    HoldRigFeet(c, weight, {locks[0][k].target, locks[1][k].target}, &out->frames[k], &world[k]);
+    if (weight[0] > 0 || weight[1] > 0) ++out->locked_frames;
   }
   if (clip.in_place()) MakeInPlace(c, clip, out);
 }

@@ -213,28 +213,41 @@ void Walk::SampleGround(double t, Eigen::Vector3d* ground, double* heading) cons
   *heading = (1 - a) * keys[i].heading + a * keys[j].heading;
 }
 
-void Walk::Sample(double t, Pose* pose) const {
-  SampleUnlocked(t, pose);
+void Walk::SampleLocks(double t, std::array<double, 2>* weight,
+                       std::array<Eigen::Vector3d, 2>* target) const {
+  *weight = {0.0, 0.0};
+  *target = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   if (!foot_lock || keys.empty()) return;
   int i, j;
   double a;
   KeyBracket(t, &i, &j, &a);
+  const WalkKey& ki = keys[i];
+  const WalkKey& kj = keys[j];
+  for (int foot = 0; foot < 2; ++foot) {
+    (*weight)[foot] = (1 - a) * ki.lock_weight[foot] + a * kj.lock_weight[foot];
+    if (ki.lock_weight[foot] > 0 && kj.lock_weight[foot] > 0) {
+      (*target)[foot] = (1 - a) * ki.lock_target[foot] + a * kj.lock_target[foot];
+    } else {
+      (*target)[foot] = ki.lock_weight[foot] > 0 ? ki.lock_target[foot] : kj.lock_target[foot];
+    }
+  }
+}
+
+void Walk::Sample(double t, Pose* pose) const {
+  SampleUnlocked(t, pose);
+  if (!foot_lock || keys.empty()) return;
+  std::array<double, 2> weight;
+  std::array<Eigen::Vector3d, 2> target;
+  SampleLocks(t, &weight, &target);
   WorldPose world;
   ForwardKinematics(skeleton, *pose, &world);
   for (int foot = 0; foot < 2; ++foot) {
     const int toe = kToes[foot];
-    const WalkKey& ki = keys[i];
-    const WalkKey& kj = keys[j];
-    const double w = (1 - a) * ki.lock_weight[foot] + a * kj.lock_weight[foot];
+    const double w = weight[foot];
     if (w > 0.0) {
       // Lock: the leg solved onto the plant, blended in by the lock's weight (a pose blend, so
       // that the leg returns exactly to the animation as the weight falls to 0).
-      Eigen::Vector3d plant;
-      if (ki.lock_weight[foot] > 0 && kj.lock_weight[foot] > 0) {
-        plant = (1 - a) * ki.lock_target[foot] + a * kj.lock_target[foot];
-      } else {
-        plant = ki.lock_weight[foot] > 0 ? ki.lock_target[foot] : kj.lock_target[foot];
-      }
+      Eigen::Vector3d plant = target[foot];
       plant.y() = std::max(plant.y(), toe_floor);
       Pose solved = *pose;
       WorldPose solved_world = world;

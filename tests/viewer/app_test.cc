@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "stride/engine/gait_metrics.h"
 #include "stride/engine/walk_export.h"
 #include "test_data.h"
 
@@ -424,6 +425,33 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   std::vector<Eigen::Matrix4f> skin;
   CharacterSkinning(app.character_mesh, bones, &skin);
   EXPECT_EQ(skin.size(), app.character_mesh.skin_bones.size());
+  // Live, the rig's feet are held by its own IK on the walk's plants: they skate less than the
+  // retargeted rotations alone leave them (the measure of DESIGN.md section 4 on its toes).
+  {
+    std::array<std::vector<Eigen::Vector3d>, 2> held, free;
+    const double keep = app.time;
+    for (double t = 0.0; t < app.walk.duration; t += 1.0 / 30.0) {
+      app.time = t;
+      Pose q;
+      app.walk.Sample(t, &q);
+      std::vector<Eigen::Matrix4d> with_ik, without;
+      app.CharacterPose(q, &with_ik);
+      BonePose bp;
+      RetargetPose(app.character, app.walk.skeleton, q, &bp);
+      CharacterWorld(app.character, bp, &without);
+      for (int f = 0; f < 2; ++f) {
+        const int toe = app.character.bone_of[f == 0 ? 4 : 8];
+        held[f].push_back(with_ik[toe].block<3, 1>(0, 3) /
+                          app.BodyScale());  // at the mannequin's size
+        free[f].push_back(without[toe].block<3, 1>(0, 3) /
+                          app.BodyScale());  // at the mannequin's size
+      }
+    }
+    app.time = keep;
+    const double a = MeasureToeSkating(held, 30.0).mean, b = MeasureToeSkating(free, 30.0).mean;
+    std::printf("  live rig skating: %.1f cm/s with its IK, %.1f without\n", a, b);
+    EXPECT_LT(a, 0.8 * b);
+  }
   nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
   EXPECT_EQ(s["character"]["mapped"], kNumJoints);
   EXPECT_NEAR(s["joints"][0][1].get<double>(), drawn.position[0].y(), 1e-9);
@@ -480,9 +508,12 @@ TEST(ViewerApp, MessagesStayTogetherAndClearTakesTheTrail) {
   EXPECT_NE(app.status.find("restored the unsaved path"), std::string::npos) << app.status;
   EXPECT_NE(app.status.find("order sliders ready"), std::string::npos) << app.status;
   EXPECT_LT(app.status.find("restored"), app.status.find("order sliders")) << "newest last";
+  app.Message("c");
+  app.Message("c");  // the same again: one line
+  EXPECT_EQ(app.status.find("c  |  c"), std::string::npos) << app.status;
   for (const char* m : {"a", "b", "c"}) app.Message(m);
   EXPECT_EQ(app.status, "a  |  b  |  c") << "three at most";
-  EXPECT_EQ(app.log.size(), 5u) << "the log keeps them all";
+  EXPECT_EQ(app.log.size(), 7u) << "the log keeps them all";
   std::this_thread::sleep_for(std::chrono::milliseconds(4200));
   app.Message("later");
   EXPECT_EQ(app.status, "later") << "older than a few seconds: gone from the status line";

@@ -152,6 +152,13 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
     std::vector<Eigen::Matrix4d> bw;
     stride::RetargetPose(character, walk.skeleton, pose, &bones);
     stride::CharacterWorld(character, bones, &bw);
+    // Its feet held by its own leg IK on the walk's plants, grown with the rig (not mid-fade:
+    // checked above).
+    std::array<double, 2> weight;
+    std::array<Eigen::Vector3d, 2> target;
+    walk.SampleLocks(s["time"].get<double>(), &weight, &target);
+    for (auto& t : target) t *= character.scale;
+    stride::HoldRigFeet(character, weight, target, &bones, &bw);
     for (int j = 0; j < stride::kNumJoints; ++j) {
       const int b = character.bone_of[j];
       world.position[j] = b >= 0 ? Eigen::Vector3d(bw[b].block<3, 1>(0, 3))

@@ -195,13 +195,19 @@ dump
 got=$(q '"%.2f,%.2f" % tuple(s["path"]["control_points"][1])')
 python3 -c "import sys; a,b=map(float,'$got'.split(',')); sys.exit(0 if abs(a)<0.08 and abs(b-3)<0.08 else 1)" &&
   ok "Ctrl+Z undid the drag ($got)" || bad "undo: point 1 at $got"
-# Export from the UI.
+# Export from the UI (the panel scrolled until the button shows, as a person would).
+for _ in $(seq 10); do
+  [ "$(q 'int(s["widgets"]["export"][3] < s["window"]["height"] - 40)')" = 1 ] && break
+  xdotool mousemove --window "$wid" 200 400 click 5
+  sleep 0.3
+  dump
+done
 read -r x y < <(python3 "$here/project.py" s.json widget export)
 xdotool mousemove --window "$wid" "$x" "$y" click 1
 for _ in $(seq 100); do [ -s walk.glb ] && break; sleep 0.1; done
 sleep 0.5
 dump
-if [ -s walk.glb ] && q 's["status"]' | grep -q "exported" && node "$src/tests/export/validate.mjs" walk.glb >val 2>&1; then
+if [ -s walk.glb ] && q '"\n".join(s["log"][-6:])' | grep -q "exported" && node "$src/tests/export/validate.mjs" walk.glb >val 2>&1; then
   ok "Export button wrote walk.glb: $(cat val)"
 else bad "export from the UI"; q 's["status"]'; cat val 2>/dev/null; fi
 python3 -c "import json,sys; p=json.load(open('$tmp/autosave.json')); sys.exit(0 if len(p['points'])==3 else 1)" &&

@@ -68,6 +68,8 @@ void App::Message(const std::string& raw) {
   log.push_back(m);
   if (log.size() > 200) log.erase(log.begin());
   const auto now = std::chrono::steady_clock::now();
+  if (!recent.empty() && recent.back().first == m)  // the same again: one line, refreshed
+    recent.pop_back();
   recent.emplace_back(m, now);
   while (recent.size() > 3 ||
          (recent.size() > 1 && now - recent.front().second > std::chrono::seconds(4)))
@@ -234,6 +236,17 @@ void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) c
   BonePose bones;
   RetargetPose(character, walk.skeleton, pose, &bones);
   CharacterWorld(character, bones, world);
+  // The rig's own feet held by its leg IK on the walk's plants (grown with the rig), the new
+  // walk's only, faded in with it.
+  if (!walk_ok) return;
+  std::array<double, 2> weight;
+  std::array<Eigen::Vector3d, 2> target;
+  walk.SampleLocks(time, &weight, &target);
+  for (int f = 0; f < 2; ++f) {
+    weight[f] *= fading ? fade_blend : 1.0;
+    target[f] *= character.scale;
+  }
+  HoldRigFeet(character, weight, target, &bones, world);
 }
 
 void App::DrawnJoints(const Pose& pose, WorldPose* world) const {

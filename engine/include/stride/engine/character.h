@@ -126,6 +126,14 @@ struct CharacterClip {
 void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out);
 
+// Holds the rig's feet (left, right) on toe targets by its leg IK, each blended in by its weight
+// (0: as posed, 1: on the target), as RetargetClip does with the plants it finds; `world`, when
+// given, is the pose's CharacterWorld and is kept up to date. The viewer holds the live rig's
+// feet on the walk's own plants with it.
+void HoldRigFeet(const Character& character, const std::array<double, 2>& weight,
+                 const std::array<Eigen::Vector3d, 2>& toe_target, BonePose* pose,
+                 std::vector<Eigen::Matrix4d>* world = nullptr);
+
 // The rig's feet over a retargeted clip: foot skating by the independent measure of
 // gait_metrics.h on the rig's own toes (scaled to the reference leg), and how far the lowest toe
 // or ankle goes below its floor (metres; soles on the ground at y = 0).

@@ -77,6 +77,9 @@ struct Walk {
   // the same place.
   double ArcAt(double t) const;
   double TimeAtArc(double arc) const;
+  // The foot locks at time t (left, right), as Sample blends them: weight 0..1 and planted toe.
+  void SampleLocks(double t, std::array<double, 2>* weight,
+                   std::array<Eigen::Vector3d, 2>* target) const;
 
  private:
   // The two keys around time t (clamped to the walk; NaN counts as 0) and the blend between them.
