@@ -99,6 +99,20 @@ want = [(0, 0), (0, 3), (2, 5)]
 sys.exit(0 if len(pts) == 3 and all(abs(a - c) < 0.06 and abs(b - d) < 0.06 for (a, b), (c, d) in zip(pts, want)) else 1)
 PY
 "$check" path s.json s.json.png >/dev/null && ok "the anchors are drawn where they are" || bad "anchor pixels"
+# Issue 12, bug 7: a click in the frame the pointer comes into the view from the panel (a fast
+# move and click) was dropped. It adds a point; Ctrl+Z takes it back.
+xdotool mousemove --window "$wid" 200 300
+sleep 0.5
+read -r x y < <(python3 "$here/project.py" s.json ground -3 1)  # away from every point and handle
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.4
+dump
+if [ "$(q 'len(s["path"]["control_points"])')" = 4 ]; then
+  ok "a move from the panel and a click at once add a point"
+  xdotool key ctrl+z
+  sleep 0.4
+  dump
+else bad "a fast move-and-click from the panel: $(q 'len(s["path"]["control_points"])') points (wanted 4)"; fi
 [ "$(q 's["walk_ok"]')" = True ] && ok "the walk follows the new path" || bad "no walk on the new path"
 # Walk for two seconds, then pause again (mid-stride: what the order change will alter).
 xdotool key space

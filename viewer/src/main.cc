@@ -484,9 +484,12 @@ int main(int argc, char** argv) {
       const bool left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
       const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
       const bool middle = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_MIDDLE) == GLFW_PRESS;
-      // Over the panels: ImGui's flag is a frame old, so also test where the panels are (a move
-      // and a click within one frame must not reach the ground).
-      const bool over_ui = io.WantCaptureMouse || px < view.x || py >= view.y + view.h;
+      // Over the panels: where they are, now (ImGui's WantCaptureMouse is a frame old: a move
+      // from the panel into the view and a click within one frame must reach the ground, and one
+      // the other way must not), or an ImGui item held (a slider dragged out over the view) or a
+      // popup open (a combo's list may hang over the view).
+      const bool over_ui = px < view.x || py >= view.y + view.h || ImGui::IsAnyItemActive() ||
+                           ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId);
       auto pick = [&](int* point, Drag::Kind* kind) {
         float best = 12.0f * static_cast<float>(sx);
         *point = -1;
