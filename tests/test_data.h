@@ -10,6 +10,7 @@
 #include <string>
 
 #include "stride/engine/model_file.h"
+#include "stride/engine/walk_export.h"
 
 namespace stride::testing {
 
@@ -33,6 +34,18 @@ inline const WalkModel& DefaultModel() {
   }();
   if (!error.empty()) ADD_FAILURE() << error;
   return model;
+}
+
+// The bundled model's walk along a path preset, sampled at 30 fps (a failure fails the caller).
+inline AnimationClip PresetClip(const std::string& preset, bool in_place = false) {
+  BezierPath p;
+  EXPECT_TRUE(PathPreset(preset, &p)) << preset;
+  Walk w;
+  std::string err;
+  EXPECT_TRUE(SynthesizeWalk(DefaultModel(), p, SynthOptions(), &w, &err)) << err;
+  AnimationClip c;
+  EXPECT_TRUE(SampleWalk(w, 30.0, in_place, &c, &err)) << err;
+  return c;
 }
 
 }  // namespace stride::testing

@@ -190,10 +190,7 @@ bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, C
   return true;
 }
 
-bool LoadBvhCharacter(const std::string& path, const WalkBody& body, const JointMap* map,
-                      double unit_scale, Character* out, std::string* error) {
-  RawBvh bvh;
-  if (!LoadBvh(path, &bvh, error)) return false;
+std::vector<CharacterBone> BvhBones(const RawBvh& bvh) {
   std::vector<CharacterBone> bones;
   for (const RawBvhJoint& j : bvh.joints) {
     CharacterBone b;
@@ -202,7 +199,14 @@ bool LoadBvhCharacter(const std::string& path, const WalkBody& body, const Joint
     b.translation = j.offset;
     bones.push_back(b);
   }
-  return CharacterFromBones(path, std::move(bones), unit_scale, body, map, out, error);
+  return bones;
+}
+
+bool LoadBvhCharacter(const std::string& path, const WalkBody& body, const JointMap* map,
+                      double unit_scale, Character* out, std::string* error) {
+  RawBvh bvh;
+  if (!LoadBvh(path, &bvh, error)) return false;
+  return CharacterFromBones(path, BvhBones(bvh), unit_scale, body, map, out, error);
 }
 
 }  // namespace stride

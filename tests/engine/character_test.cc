@@ -21,16 +21,7 @@ const WalkModel& Model() { return testing::DefaultModel(); }
 
 std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
 
-AnimationClip SCurveClip() {
-  BezierPath p;
-  EXPECT_TRUE(PathPreset("s-curve", &p));
-  Walk w;
-  std::string err;
-  EXPECT_TRUE(SynthesizeWalk(Model(), p, SynthOptions(), &w, &err)) << err;
-  AnimationClip c;
-  EXPECT_TRUE(SampleWalk(w, 30.0, false, &c, &err)) << err;
-  return c;
-}
+AnimationClip SCurveClip() { return testing::PresetClip("s-curve"); }
 
 // The mannequin as a rig file; `shin` scales the knee-to-ankle bones.
 std::string MannequinRig(const AnimationClip& clip, double shin, const std::string& name) {

@@ -17,16 +17,7 @@ namespace {
 
 const WalkModel& Model() { return testing::DefaultModel(); }
 
-AnimationClip SCurveClip(bool in_place) {
-  BezierPath p;
-  EXPECT_TRUE(PathPreset("s-curve", &p));
-  Walk w;
-  std::string err;
-  EXPECT_TRUE(SynthesizeWalk(Model(), p, SynthOptions(), &w, &err)) << err;
-  AnimationClip c;
-  EXPECT_TRUE(SampleWalk(w, 30.0, in_place, &c, &err)) << err;
-  return c;
-}
+AnimationClip SCurveClip(bool in_place) { return testing::PresetClip("s-curve", in_place); }
 
 std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
 

@@ -59,14 +59,7 @@ inline bool CheckBvh(const std::string& text) {
   if (!ParseBvh(text, "fuzz.bvh", &bvh, &err)) return NamesFile(err, "fuzz.bvh");
   if (!bvh.Validate()) return false;
   // As a character's skeleton (stride synth --character FILE.bvh): mapped, or an error naming it.
-  std::vector<CharacterBone> bones;
-  for (const RawBvhJoint& j : bvh.joints) {
-    CharacterBone b;
-    b.name = j.name;
-    b.parent = j.parent;
-    b.translation = j.offset;
-    bones.push_back(b);
-  }
+  const std::vector<CharacterBone> bones = BvhBones(bvh);
   Character character;
   if (!CharacterFromBones("fuzz.bvh", bones, 0.0, FuzzBody(), nullptr, &character, &err)) {
     if (!NamesFile(err, "fuzz.bvh")) return false;

@@ -249,10 +249,12 @@ void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) c
   HoldRigFeet(character, weight, target, &bones, world);
 }
 
-void App::DrawnJoints(const Pose& pose, WorldPose* world) const {
+void App::DrawnJoints(const Pose& pose, WorldPose* world,
+                      std::vector<Eigen::Matrix4d>* bones_out) const {
   ForwardKinematics(walk.skeleton, pose, world);
   if (!has_character) return;
-  std::vector<Eigen::Matrix4d> bones;
+  std::vector<Eigen::Matrix4d> own;
+  std::vector<Eigen::Matrix4d>& bones = bones_out != nullptr ? *bones_out : own;
   CharacterPose(pose, &bones);
   for (int j = 0; j < kNumJoints; ++j) {
     const int b = character.bone_of[j];

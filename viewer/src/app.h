@@ -121,7 +121,10 @@ struct App {
   void CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) const;
   // World positions of the 23 joints as drawn: the mannequin's, or the character's mapped bones
   // (an unmapped joint at its parent's).
-  void DrawnJoints(const Pose& pose, WorldPose* world) const;
+  // `bones`, when given, receives the character's bone matrices (CharacterPose's), so that a
+  // frame retargets once.
+  void DrawnJoints(const Pose& pose, WorldPose* world,
+                   std::vector<Eigen::Matrix4d>* bones = nullptr) const;
 
   // Model panel selections (plots).
   int plot_subsystem = 1, plot_clip = 0, plot_signal = 0;

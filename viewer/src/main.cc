@@ -123,8 +123,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   stride::WorldPose world;
   std::vector<Eigen::Matrix4d> bones;  // the character's, when one is shown
   if (have_pose) {
-    app.DrawnJoints(*pose, &world);
-    if (app.has_character) app.CharacterPose(*pose, &bones);
+    app.DrawnJoints(*pose, &world, &bones);  // the character's bones too, retargeted once
     shadow = glm::vec3(world.position[0].x(), world.position[0].z(), 0.35f);
   }
   r.DrawGround(vp, app.camera.Eye(), shadow);

@@ -58,6 +58,8 @@ bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, C
 // A BVH file's skeleton as a character to retarget onto (the walk exported as BVH in that
 // skeleton): its joints as bones at their rest offsets; `unit_scale` metres per unit, 0 to read it
 // off the legs. Errors name the file (and line, for a file that does not parse).
+// A BVH's joints as a character's bones (names, parents, rest offsets in file units).
+std::vector<CharacterBone> BvhBones(const RawBvh& bvh);
 bool LoadBvhCharacter(const std::string& path, const WalkBody& body, const JointMap* map,
                       double unit_scale, Character* out, std::string* error);
 
