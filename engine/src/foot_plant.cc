@@ -49,15 +49,28 @@ std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double l
       return p;
     };
     Eigen::Vector3d plant = plant_of(k, e);
-    // Keep only the part of the contact where the leg can reach the plant.
-    const int k0 = k, e0 = e;
-    while (k <= e && !Reachable(legs[k], plant, leg_length)) ++k;
-    while (e >= k && !Reachable(legs[e], plant, leg_length)) --e;
+    // Keep only the part of the contact where the leg can reach the plant at its start and end.
+    // The plant of a shortened contact moves, so again while its ends do not reach their own
+    // plant; a contact that would shrink under 3 frames that way keeps its first trim.
+    const int e0 = e;
+    auto trim = [&](int* s0, int* s1, const Eigen::Vector3d& p) {
+      while (*s0 <= *s1 && !Reachable(legs[*s0], p, leg_length)) ++*s0;
+      while (*s1 >= *s0 && !Reachable(legs[*s1], p, leg_length)) --*s1;
+    };
+    trim(&k, &e, plant);
     if (e - k + 1 < 3) {
       k = e0 + 1;
       continue;
     }
-    if (k != k0 || e != e0) plant = plant_of(k, e);
+    plant = plant_of(k, e);
+    for (int pass = 0; pass < 8; ++pass) {
+      int k1 = k, e1 = e;
+      trim(&k1, &e1, plant);
+      if ((k1 == k && e1 == e) || e1 - k1 + 1 < 3) break;
+      k = k1;
+      e = e1;
+      plant = plant_of(k, e);
+    }
     for (int i = std::max(0, k - kRamp); i <= std::min(n - 1, e + kRamp); ++i) {
       const double w = i < k ? 1.0 - double(k - i) / (kRamp + 1)
                              : (i > e ? 1.0 - double(i - e) / (kRamp + 1) : 1.0);

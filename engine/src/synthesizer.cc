@@ -1,6 +1,7 @@
 #include "stride/engine/synthesizer.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 
@@ -77,7 +78,7 @@ double FollowSigma(const WalkModel& model, double speed) {
   return 0.5 * speed * std::sqrt(std::log(2.0)) / (kTwoPi * model.options.path_cutoff_hz);
 }
 
-void StandingPose(const WalkModel& model, Pose* pose) {
+void MeanPose(const WalkModel& model, Pose* pose) {
   for (auto& q : pose->local) q.setIdentity();
   pose->root.setZero();
   for (const Subsystem& s : model.subsystems) {
@@ -86,6 +87,77 @@ void StandingPose(const WalkModel& model, Pose* pose) {
       if (s.output_mean.size() < static_cast<Eigen::Index>(3 * (j + 1))) continue;
       pose->local[s.joints[j]] = QuatFromExpMap(s.output_mean.segment<3>(3 * j));
     }
+  }
+}
+
+void StandingPose(const WalkModel& model, Pose* pose) {
+  // The mean pose of a walk is not a stance: its knees keep the cycle's average bend (about 20
+  // degrees) and its feet sit behind the hips. Quiet standing has the ankles under the hips and
+  // the knees nearly straight, so each leg is solved onto that, its foot keeping the mean pose's
+  // orientation (which is what the walk's grounding takes as a foot flat on the floor).
+  MeanPose(model, pose);
+  pose->root = Eigen::Vector3d(0.0, NominalPelvisHeight(model), 0.0);
+  const Skeleton& skeleton = model.skeleton;
+  // The pelvis level from side to side (its mean keeps a little roll, one hip lower).
+  {
+    const Eigen::Vector3d lateral = pose->local[0] * Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d level(lateral.x(), 0.0, lateral.z());
+    if (level.norm() > 1e-6)
+      pose->local[0] =
+          (Eigen::Quaterniond::FromTwoVectors(lateral, level) * pose->local[0]).normalized();
+  }
+  WorldPose world;
+  ForwardKinematics(skeleton, *pose, &world);
+  // The mean feet are pitched a little differently (a few degrees): both are turned about the
+  // heading's lateral axis to the same ankle-over-toe height, their mean, so that the legs stand
+  // alike.
+  double ankle_over_toe = 0.0;
+  for (int toe : kToes)
+    ankle_over_toe += 0.5 * (world.position[toe - 1].y() - world.position[toe].y());
+  for (int toe : kToes) {
+    const int foot = toe - 1, knee = toe - 2;
+    const Eigen::Vector3d v = world.position[toe] - world.position[foot];
+    const double rho = std::hypot(v.y(), v.z()), alpha = std::atan2(v.z(), v.y());
+    if (!(rho > ankle_over_toe) || ankle_over_toe < 0.0) continue;
+    // Turning v about x by phi puts its height at rho cos(phi + alpha); the turn nearest 0.
+    const double base = std::acos(-ankle_over_toe / rho);
+    double phi = base - alpha;
+    for (double c : {-base - alpha, base - alpha + 2.0 * kPi, base - alpha - 2.0 * kPi,
+                     -base - alpha + 2.0 * kPi, -base - alpha - 2.0 * kPi})
+      if (std::abs(c) < std::abs(phi)) phi = c;
+    const Eigen::Quaterniond turned =
+        Eigen::Quaterniond(Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitX())) * world.rotation[foot];
+    pose->local[foot] = (world.rotation[knee].conjugate() * turned).normalized();
+  }
+  ForwardKinematics(skeleton, *pose, &world);
+  constexpr double kKneeBend = 4.0 * kPi / 180.0;  // quiet standing keeps the knee a little soft
+  std::array<Eigen::Vector3d, 2> ankle_target;
+  double lift = 1e300;  // how far the pelvis rises: the shorter leg reaches the floor with its
+                        // knee so bent, the other bends a little more
+  for (int foot = 0; foot < 2; ++foot) {
+    const int toe = kToes[foot], ankle = toe - 1, knee = toe - 2, hip = toe - 3;
+    const double thigh = skeleton.offsets[knee].norm(), shank = skeleton.offsets[ankle].norm();
+    const double reach =
+        std::sqrt(thigh * thigh + shank * shank + 2.0 * thigh * shank * std::cos(kKneeBend));
+    const Eigen::Vector3d& h = world.position[hip];
+    Eigen::Vector3d a = world.position[ankle];
+    a.z() = h.z();  // under the hip, at the mean pose's width
+    const double dx = a.x() - h.x();
+    const double drop = std::sqrt(std::max(0.0, reach * reach - dx * dx));
+    // The ankle of a flat foot: as high above the floor as it is above its toe.
+    const double ankle_height =
+        model.toe_floor_height + world.position[ankle].y() - world.position[toe].y();
+    lift = std::min(lift, ankle_height + drop - h.y());
+    ankle_target[foot] = a;
+  }
+  if (!std::isfinite(lift)) return;
+  pose->root.y() += lift;
+  ForwardKinematics(skeleton, *pose, &world);
+  for (int foot = 0; foot < 2; ++foot) {
+    const int toe = kToes[foot], ankle = toe - 1;
+    Eigen::Vector3d target = ankle_target[foot] + world.position[toe] - world.position[ankle];
+    target.y() = model.toe_floor_height;
+    SolveLegIk(skeleton, toe, target, pose, &world, true);
   }
 }
 
@@ -137,7 +209,10 @@ bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& 
   if (!keep_knee_side && want_dist > soft)
     goal = soft + (reach - soft) * (1.0 - std::exp(-(want_dist - soft) / (reach - soft)));
   // dist falls from reach to its minimum on either side of straight.
-  const bool backward = keep_knee_side && straight > 0.0;  // the pose's knee is bent backwards
+  // The pose's knee is bent backwards: further than a knee's own hyperextension (a few degrees),
+  // so that a nearly straight leg does not flip sides from one frame to the next.
+  constexpr double kHyperextension = 10.0 * kPi / 180.0;
+  const bool backward = keep_knee_side && straight > kHyperextension;
   double x0 = straight, x1 = backward ? straight - kPi : straight + kPi;
   for (int it = 0; it < 50; ++it) {
     const double xm = 0.5 * (x0 + x1);
@@ -444,11 +519,13 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   // the feet touches the floor: its toe at the toe's planted height, or its ankle (heel strike)
   // at the ankle's. The models' own pelvis bob and leg lengths need not agree exactly, and a
   // constant offset left both feet in the air for part of every stride.
-  // The ankle's floor: its height above the toe's in the standing pose (foot flat), above the
+  // The ankle's floor: its height above the toe's in the mean pose (foot flat), above the
   // toe's floor.
   WorldPose world;
-  standing.root = Eigen::Vector3d(0.0, h0, 0.0);
-  ForwardKinematics(w.skeleton, standing, &world);
+  Pose mean;
+  MeanPose(model, &mean);
+  mean.root = Eigen::Vector3d(0.0, h0, 0.0);
+  ForwardKinematics(w.skeleton, mean, &world);
   double ankle_floor = 1e300;
   for (int foot = 0; foot < 2; ++foot) {
     ankle_floor = std::min(ankle_floor, w.toe_floor + world.position[kToes[foot] - 1].y() -

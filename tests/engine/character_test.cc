@@ -360,5 +360,30 @@ TEST(FootPlant, BandScalesWithTheBodyAndReachBounds) {
   for (const FootLock& l : short_leg) EXPECT_EQ(l.weight, 0.0);
 }
 
+TEST(FootPlant, EveryHeldFrameReachesItsPlant) {
+  // A toe down for frames [5, 30] and creeping forward (0.3 m/s) while the hip walks over it at
+  // 1.5 m/s: the leg reaches the toe's mean place only in the middle of the contact. Trimming the
+  // contact moves its plant, so the frames kept are trimmed again until each reaches its plant.
+  std::vector<LegSample> legs;
+  for (int k = 0; k < 36; ++k) {
+    const bool down = k >= 5 && k <= 30;
+    LegSample s;
+    s.toe = Eigen::Vector3d(0.01 * k, down ? 0.03 : 0.2, 0.0);
+    s.ankle = s.toe + Eigen::Vector3d(-0.1, 0.05, 0.0);
+    s.hip = Eigen::Vector3d(-0.35 + 0.05 * k, 0.75, 0.0);
+    legs.push_back(s);
+  }
+  const double leg = 0.8;
+  const std::vector<FootLock> locks = PlanFootLocks(legs, leg, 1.0 / 30.0, 1.0, 0.03);
+  int held = 0;
+  for (size_t k = 0; k < legs.size(); ++k) {
+    if (locks[k].weight < 1.0) continue;
+    ++held;
+    const Eigen::Vector3d ankle = locks[k].target - (legs[k].toe - legs[k].ankle);
+    EXPECT_LE((ankle - legs[k].hip).norm(), leg) << "frame " << k;
+  }
+  EXPECT_GE(held, 3);
+}
+
 }  // namespace
 }  // namespace stride

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -56,6 +57,52 @@ TEST(Synthesizer, EveryPresetGivesFinitePosesAndAnOpenPathEndsStandingAtItsEnd) 
   const WalkKey& a = line.keys[line.steps() / 2 - 10];
   const WalkKey& b = line.keys[line.steps() / 2 + 10];
   EXPECT_NEAR((b.arc - a.arc) / (b.time - a.time), 1.3, 1e-6);
+}
+
+// The knee's bend (degrees from straight) and how far the ankle is ahead of the hip along +z.
+void LegShape(const WorldPose& world, int toe, double* knee_deg, double* ankle_ahead) {
+  const Eigen::Vector3d hip = world.position[toe - 3], knee = world.position[toe - 2],
+                        ankle = world.position[toe - 1];
+  *knee_deg =
+      57.29578 *
+      std::acos(std::clamp((knee - hip).normalized().dot((ankle - knee).normalized()), -1.0, 1.0));
+  *ankle_ahead = ankle.z() - hip.z();
+}
+
+TEST(Synthesizer, AWalkEndsStandingUprightNotCrouched) {
+  // The walk's mean pose keeps the cycle's average knee bend, its feet behind the hips.
+  Pose mean;
+  MeanPose(Model(), &mean);
+  mean.root = Eigen::Vector3d(0.0, 1.0, 0.0);
+  WorldPose world;
+  ForwardKinematics(Model().skeleton, mean, &world);
+  double mean_knee, ahead;
+  LegShape(world, kLeftToeJoint, &mean_knee, &ahead);
+  EXPECT_GT(mean_knee, 12.0);
+  // The standing pose: knees nearly straight, ankles under the hips, toes on the toe floor.
+  Pose stand;
+  StandingPose(Model(), &stand);
+  ForwardKinematics(Model().skeleton, stand, &world);
+  double knee;
+  for (int toe : {kLeftToeJoint, kRightToeJoint}) {
+    LegShape(world, toe, &knee, &ahead);
+    EXPECT_LT(knee, 8.0) << kJointNames[toe];
+    EXPECT_LT(std::abs(ahead), 0.01) << kJointNames[toe];
+    EXPECT_NEAR(world.position[toe].y(), Model().toe_floor_height, 1e-3) << kJointNames[toe];
+  }
+  // At the end of a walk the figure stands so, its feet held on their last plants: the ankles
+  // under the hips, both toes down. (The plants' soft IK, which keeps a leg out of the
+  // singular straight zone, leaves the knees bent some 17 degrees.)
+  const Walk line = Synth("line", 1.3, 0.0);
+  Pose end;
+  line.Sample(line.duration, &end);
+  ForwardKinematics(line.skeleton, end, &world);
+  for (int toe : {kLeftToeJoint, kRightToeJoint}) {
+    LegShape(world, toe, &knee, &ahead);
+    EXPECT_LT(knee, 20.0) << kJointNames[toe];
+    EXPECT_LT(std::abs(ahead), 0.04) << kJointNames[toe];
+    EXPECT_NEAR(world.position[toe].y(), line.toe_floor, 0.012) << kJointNames[toe];
+  }
 }
 
 TEST(Synthesizer, CadenceFollowsTheModelsRelationAndSpeedIsClamped) {
@@ -148,9 +195,9 @@ TEST(Synthesizer, ABlowUpIsResetCountedAndReported) {
   // The untouched chains walk as before (spine: same inputs, same model).
   const int spine_joint = Model().Find("spine")->joints[0];
   for (int k = 0; k < w.steps(); k += 7) {
-    EXPECT_LT(healthy.keys[k].pose.local[spine_joint].angularDistance(
-                  w.keys[k].pose.local[spine_joint]),
-              1e-9);
+    EXPECT_LT(
+        healthy.keys[k].pose.local[spine_joint].angularDistance(w.keys[k].pose.local[spine_joint]),
+        1e-9);
   }
 }
 

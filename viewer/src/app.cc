@@ -396,8 +396,8 @@ void App::CheckWalk() {
   std::array<int, 2> onsets{0, 0};
   double worst_turn = 0.0;
   int worst_joint = -1;
-  Pose stand;
-  StandingPose(model, &stand);
+  Pose stand;  // the joints' mean: how far a walk strays from what the model was fitted on
+  MeanPose(model, &stand);
   for (size_t k = 1; k < walk.keys.size(); ++k) {
     const WalkKey& key = walk.keys[k];
     if (key.walk_weight < 0.99) continue;

@@ -101,14 +101,20 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
 // Two-bone IK on one leg (hip, knee, ankle joints given by the chain of the toe joint): moves the
 // hip and knee so that the toe joint reaches `toe_target` while the foot keeps its world
 // orientation. `world` must be FK of `pose`; it is updated. The knee turns about its flexion axis
-// and bends forward, or, with `keep_knee_side`, to the side it is bent already (a small
-// correction of a pose that overextends the knee stays close to it). Near full reach the leg
+// and bends forward, or, with `keep_knee_side`, to the side it is bent already when that is
+// backwards by more than 10 degrees (a small correction of a pose that overextends the knee stays
+// close to it; a nearly straight one bends forward). Near full reach the leg
 // eases toward the target (soft IK) rather than snapping straight. Returns false when the toe
 // ends more than 0.1 mm from the target (out of reach, or in that soft zone).
 bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& toe_target,
                 Pose* pose, WorldPose* world, bool keep_knee_side = false);
 
-// Standing pose of a model: the mean pose of every chain, pelvis upright in the heading frame.
+// The mean pose of a model: every chain's mean output, pelvis in the heading frame; root at 0.
+void MeanPose(const WalkModel& model, Pose* pose);
+
+// Quiet standing for a model's skeleton: the mean pose with each leg solved so that its ankle
+// is under its hip and its knee nearly straight (4 degrees), the feet flat (their mean-pose
+// orientation) with the toes on the model's toe floor; `root` is the pelvis at that height.
 void StandingPose(const WalkModel& model, Pose* pose);
 
 }  // namespace stride
