@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "stride/engine/exp_map.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/walk_export.h"
 #include "test_data.h"
@@ -139,6 +140,66 @@ TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
   EXPECT_GT((a.root - b.root).norm(), 0.2);  // it walks
   EXPECT_FALSE(app.LoadClipFile("/nonexistent.bvh", &err));
   EXPECT_TRUE(app.has_clip);  // the previous clip stays
+}
+
+// Issue 12, bug 4: the clip played at its own recorded place (often off-screen) and jumped back
+// every loop. It is now a ghost of the walker: beside it, heading with it, its strides matched to
+// the walker's so that the left feet land together, with no jump as its loops go round.
+TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
+  STRIDE_REQUIRE_MOCAP();
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  BezierPath circle;
+  ASSERT_TRUE(PathPreset("circle", &circle));
+  app.SetPath(circle, false);
+  ASSERT_TRUE(app.walk_ok);
+  ASSERT_TRUE(app.LoadClipFile(testing::MocapDir() + "/07_01.bvh", &err)) << err;
+  ASSERT_GE(app.clip_onsets.size(), 2u);  // 2.6 s: one whole stride between two onsets
+  ASSERT_GE(app.walk_onsets.size(), 10u);
+  // Where a toe is planted: low (4 cm over the clip's lowest toe) on its floor.
+  std::vector<double> heights;
+  WorldPose w;
+  for (const Pose& f : app.clip.frames) {
+    ForwardKinematics(app.clip.skeleton, f, &w);
+    heights.push_back(w.position[kLeftToeJoint].y());
+  }
+  const double floor = Percentile(heights, 0.05);
+  Pose walker, ghost, previous;
+  int walking = 0, together = 0;
+  double worst_gap = 0.0, worst_step = 0.0;
+  for (double t = 2.0; t < 40.0; t += 1.0 / 30.0) {
+    app.time = t;
+    ASSERT_TRUE(app.CurrentPose(&walker));
+    ASSERT_TRUE(app.ClipPose(&ghost));
+    if (t > 2.0) worst_step = std::max(worst_step, (ghost.root - previous.root).norm());
+    previous = ghost;
+    Eigen::Vector3d ground;
+    double heading;
+    app.walk.SampleGround(t, &ground, &heading);
+    const Eigen::Vector3d beside = QuatFromYaw(heading) * Eigen::Vector3d(app.clip_offset, 0, 0);
+    const Eigen::Vector3d d = ghost.root - walker.root - beside;
+    worst_gap = std::max(worst_gap, std::hypot(d.x(), d.z()));
+    // In step: while the walker's left foot is planted, so (mostly) is the clip's.
+    std::array<double, 2> lock;
+    std::array<Eigen::Vector3d, 2> plant;
+    app.walk.SampleLocks(t, &lock, &plant);
+    if (lock[0] < 1.0) continue;
+    ++walking;
+    ForwardKinematics(app.clip.skeleton, ghost, &w);
+    if (w.position[kLeftToeJoint].y() < floor + 0.04) ++together;
+  }
+  EXPECT_LT(worst_gap, 0.35) << "the ghost strays from beside the walker";
+  EXPECT_LT(worst_step, 0.12) << "the ghost jumps";
+  EXPECT_GT(walking, 100);
+  EXPECT_GT(together, 0.8 * walking) << together << " of " << walking;
+  // Off: the clip at its own place, as recorded.
+  app.clip_aligned = false;
+  app.time = 3.0;
+  ASSERT_TRUE(app.ClipPose(&ghost));
+  const double tau = std::fmod(3.0, app.clip.duration());
+  const Pose& recorded = app.clip.frames[static_cast<size_t>(tau / app.clip.frame_time)];
+  EXPECT_NEAR(ghost.root.z(), recorded.root.z(), 0.05);
 }
 
 // Issue 12, bug 2: paused at t = 4 s on the line, the speed slider from 1.3 to 1.9 m/s moved the

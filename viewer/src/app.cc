@@ -7,7 +7,10 @@
 #include <nlohmann/json.hpp>
 
 #include "stride/engine/atomic_file.h"
+#include "stride/engine/exp_map.h"
+#include "stride/engine/foot_plant.h"
 #include "stride/engine/gait_inputs.h"
+#include "stride/engine/gait_metrics.h"
 #include "stride/engine/model_file.h"
 #include "stride/engine/walk_export.h"
 #include "stride/ident/evaluate.h"
@@ -300,6 +303,7 @@ void App::Resynthesize() {
     walk = std::move(w);
     walk_ok = true;
     walk_error.clear();
+    FindWalkOnsets();
     for (const std::string& m : walk.messages) Message(m);
   } else {
     walk_ok = false;
@@ -594,7 +598,111 @@ bool App::LoadClipFile(const std::string& file, std::string* error) {
   has_clip = true;
   clip_mesh = BuildMannequin(clip.skeleton);
   clip_mesh_dirty = true;
+  PrepareClipGhost();
   return true;
+}
+
+namespace {
+
+// Times of a foot's contact onsets: where it starts to be planted.
+std::vector<double> Onsets(const std::vector<FootLock>& locks, double dt) {
+  std::vector<double> out;
+  for (size_t k = 1; k < locks.size(); ++k)
+    if (locks[k].contact && !locks[k - 1].contact) out.push_back(k * dt);
+  return out;
+}
+
+// Piecewise-linear through (i, times[i]), extrapolated with `period` outside: the stride index at
+// time t (its inverse is Stride).
+double StrideAt(const std::vector<double>& times, double period, double t) {
+  if (times.empty()) return t / period;
+  if (t < times.front()) return (t - times.front()) / period;
+  if (t >= times.back()) return (times.size() - 1) + (t - times.back()) / period;
+  const size_t j = std::upper_bound(times.begin(), times.end(), t) - times.begin() - 1;
+  return j + (t - times[j]) / std::max(times[j + 1] - times[j], 1e-9);
+}
+
+}  // namespace
+
+void App::PrepareClipGhost() {
+  const size_t n = clip.frames.size();
+  const double dt = clip.frame_time > 0 ? clip.frame_time : 1.0 / 120.0;
+  // Left-foot contacts by the planner the walk uses, on the clip's own toes and floor.
+  std::vector<LegSample> legs(n);
+  std::vector<double> toe_heights(n);
+  WorldPose world;
+  double walked = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    ForwardKinematics(clip.skeleton, clip.frames[k], &world);
+    legs[k] = {world.position[kLeftToeJoint - 3], world.position[kLeftToeJoint - 1],
+               world.position[kLeftToeJoint]};
+    toe_heights[k] = legs[k].toe.y();
+    if (k > 0) {
+      const Eigen::Vector3d d = clip.frames[k].root - clip.frames[k - 1].root;
+      walked += std::hypot(d.x(), d.z());
+    }
+  }
+  const double speed = n > 1 ? walked / ((n - 1) * dt) : 0.0;
+  const double floor = n > 0 ? Percentile(toe_heights, 0.05) : 0.0;
+  const double leg = clip.skeleton.offsets[kLeftToeJoint - 2].norm() +
+                     clip.skeleton.offsets[kLeftToeJoint - 1].norm();
+  clip_onsets = Onsets(PlanFootLocks(legs, 1.05 * leg, dt, speed, floor), dt);
+  // The ground track: the pelvis averaged over one of its strides (which cancels the sway), and
+  // the heading of its direction of travel.
+  double stride = 1.1;
+  if (clip_onsets.size() >= 2)
+    stride = (clip_onsets.back() - clip_onsets.front()) / (clip_onsets.size() - 1);
+  const int half = std::max(1, static_cast<int>(std::lround(0.5 * stride / dt)));
+  clip_ground.assign(n, Eigen::Vector2d::Zero());
+  for (size_t k = 0; k < n; ++k) {
+    const int r = std::min({half, static_cast<int>(k), static_cast<int>(n - 1 - k)});
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    for (int i = -r; i <= r; ++i) {
+      const Eigen::Vector3d& p = clip.frames[k + i].root;
+      sum += Eigen::Vector2d(p.x(), p.z());
+    }
+    clip_ground[k] = sum / (2 * r + 1);
+  }
+  clip_heading.assign(n, 0.0);
+  const int lag = std::max(1, static_cast<int>(std::lround(0.25 / dt)));
+  double heading = 0.0;
+  size_t first_moving = n;
+  for (size_t k = 0; k < n; ++k) {
+    const size_t a = k >= static_cast<size_t>(lag) ? k - lag : 0, b = std::min(n - 1, k + lag);
+    const Eigen::Vector2d d = clip_ground[b] - clip_ground[a];
+    if (d.norm() > 0.05 * (b - a) * dt) {  // moving at 5 cm/s or more: it heads where it goes
+      heading = std::atan2(d.x(), d.y());
+      first_moving = std::min(first_moving, k);
+    }
+    clip_heading[k] = heading;
+  }
+  // Frames before it first moved take its first heading.
+  for (size_t k = 0; k < first_moving && first_moving < n; ++k)
+    clip_heading[k] = clip_heading[first_moving];
+}
+
+void App::FindWalkOnsets() {
+  walk_onsets.clear();
+  for (size_t k = 1; k < walk.keys.size(); ++k)
+    if (walk.keys[k].contact[0] && !walk.keys[k - 1].contact[0])
+      walk_onsets.push_back(walk.keys[k].time);
+}
+
+double App::ClipTime(double t) const {
+  const double length = clip.duration();
+  if (!(length > 0)) return 0.0;
+  if (!clip_aligned || clip_onsets.size() < 2 || !walk_ok) {
+    const double r = std::fmod(t, length);
+    return r < 0 ? r + length : r;
+  }
+  // The walker's stride index now, and the same stride fraction in one of the clip's strides.
+  const double period = walk.stride_hz > 0 ? 1.0 / walk.stride_hz : 1.0;
+  const double s = StrideAt(walk_onsets, period, t);
+  const double strides = static_cast<double>(clip_onsets.size() - 1);
+  double sigma = std::fmod(s, strides);
+  if (sigma < 0) sigma += strides;
+  const size_t i = std::min(static_cast<size_t>(sigma), clip_onsets.size() - 2);
+  return clip_onsets[i] + (sigma - i) * (clip_onsets[i + 1] - clip_onsets[i]);
 }
 
 void App::Export() {
@@ -728,13 +836,29 @@ bool App::CurrentPose(Pose* pose) const {
 }
 
 bool App::ClipPose(Pose* pose) const {
-  if (!has_clip) return false;
-  const double period = clip.frames.size() * clip.frame_time;
-  double t = std::fmod(time, period);
-  const int i = std::clamp(static_cast<int>(t / clip.frame_time), 0,
-                           static_cast<int>(clip.frames.size()) - 1);
-  *pose = clip.frames[i];
-  pose->root.x() += clip_offset;
+  if (!has_clip || clip.frames.empty()) return false;
+  const double tau = ClipTime(time);
+  const int last = static_cast<int>(clip.frames.size()) - 1;
+  const double f = clip.frame_time > 0 ? tau / clip.frame_time : 0.0;
+  const int i = std::clamp(static_cast<int>(std::floor(f)), 0, last), j = std::min(i + 1, last);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  for (int k = 0; k < kNumJoints; ++k)
+    pose->local[k] = clip.frames[i].local[k].slerp(a, clip.frames[j].local[k]);
+  pose->root = (1 - a) * clip.frames[i].root + a * clip.frames[j].root;
+  if (!clip_aligned || !walk_ok || clip_ground.size() != clip.frames.size()) {
+    pose->root.x() += clip_offset;
+    return true;
+  }
+  // From the clip's ground frame (its track and heading) to the walker's, beside it.
+  const Eigen::Vector2d g = (1 - a) * clip_ground[i] + a * clip_ground[j];
+  const Eigen::Quaterniond from = QuatFromYaw(-clip_heading[i]);
+  Eigen::Vector3d ground;
+  double heading = 0.0;
+  walk.SampleGround(time, &ground, &heading);
+  const Eigen::Quaterniond to = QuatFromYaw(heading);
+  const Eigen::Vector3d relative = from * (pose->root - Eigen::Vector3d(g.x(), 0.0, g.y()));
+  pose->root = BodyScale() * ground + to * (relative + Eigen::Vector3d(clip_offset, 0.0, 0.0));
+  pose->local[0] = (to * from * pose->local[0]).normalized();
   return true;
 }
 
@@ -776,6 +900,15 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
         {"scale", character.scale},
         {"color", {character_mesh.color.x(), character_mesh.color.y(), character_mesh.color.z()}}};
   }
+  json clip_json = nullptr;
+  Pose clip_pose;
+  if (ClipPose(&clip_pose)) {
+    clip_json = {{"name", clip.name},
+                 {"aligned", clip_aligned},
+                 {"offset", clip_offset},
+                 {"time", ClipTime(time)},
+                 {"root", {clip_pose.root.x(), clip_pose.root.y(), clip_pose.root.z()}}};
+  }
   if (has_drawn_pose || CurrentPose(&p)) {
     WorldPose w;
     DrawnJoints(p, &w);
@@ -784,6 +917,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   }
   json j = {{"path", {{"control_points", cps}, {"handles", handles}, {"closed", path.closed}}},
             {"orders", orders},
+            {"clip", clip_json},
             {"alphas", alphas},
             {"max_orders", max_orders},
             {"frame", frame},

@@ -98,7 +98,20 @@ struct App {
   bool has_clip = false;
   SkinnedMesh clip_mesh;
   bool clip_mesh_dirty = false;
-  double clip_offset = 1.5;  // metres to the side
+  // Issue 12, bug 4: the clip is drawn as a ghost of the walker, beside it (clip_offset metres to
+  // its left; 0: over it), heading where it heads, and phase-matched: each of the walker's strides
+  // (left-foot contact to the next) plays one of the clip's strides, so that their feet land
+  // together. Off: the clip at its own recorded place, clip_offset to the side along +x.
+  bool clip_aligned = true;
+  float clip_offset = 1.0f;
+  // The clip's own ground track (its pelvis averaged over one stride) and heading per frame, and
+  // its left foot's contact onsets (seconds); the walk's left-foot onsets (seconds).
+  std::vector<Eigen::Vector2d> clip_ground;
+  std::vector<double> clip_heading, clip_onsets, walk_onsets;
+  // The clip's time shown with walk time t (aligned: the stride-matched time).
+  double ClipTime(double t) const;
+  void PrepareClipGhost();
+  void FindWalkOnsets();
 
   // The user's own character, drawn instead of the mannequin when loaded: the walk is made on the
   // path shrunk by its leg ratio (and at speed / ratio), then retargeted and grown back, as

@@ -240,7 +240,7 @@ int main(int argc, char** argv) {
       std::getenv("STRIDE_MOCAP") ? std::getenv("STRIDE_MOCAP") : source + "/../shared/mocap/cmu";
   app.autosave_file = DefaultAutosave();
   app.echo_messages = true;
-  std::string path_arg, screenshot, character_file;
+  std::string path_arg, screenshot, character_file, clip_file;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
   {
     using stride_cli::AddDouble;
@@ -260,6 +260,9 @@ int main(int argc, char** argv) {
         ->type_name("DIR");
     cli.add_option("--character", character_file,
                    "walk your own rigged humanoid (.glb/.gltf) instead of the mannequin")
+        ->type_name("FILE");
+    cli.add_option("--clip", clip_file,
+                   "play this mocap clip (BVH) beside the walker, stride-matched to it")
         ->type_name("FILE");
     cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")
         ->type_name("DIR");
@@ -346,6 +349,14 @@ int main(int argc, char** argv) {
     }
     std::snprintf(app.character_input, sizeof app.character_input, "%s", character_file.c_str());
     app.Message("walking " + character_file);
+  }
+  if (!clip_file.empty()) {
+    if (!app.LoadClipFile(clip_file, &error)) {
+      std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
+      return 1;
+    }
+    std::snprintf(app.clip_input, sizeof app.clip_input, "%s", clip_file.c_str());
+    app.Message("playing " + clip_file + " beside the walker");
   }
 
   if (!glfwInit()) {
