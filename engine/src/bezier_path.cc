@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 
-#include "stride/engine/atomic_file.h"
 #include "json_error.h"
+#include "stride/engine/atomic_file.h"
 
 namespace stride {
 
@@ -65,6 +66,75 @@ void BezierPath::Segment(int i, Eigen::Vector2d p[4]) const {
   p[1] = a.handle_out;
   p[2] = b.handle_in;
   p[3] = b.anchor;
+}
+
+namespace {
+
+Eigen::Vector2d CubicAt(const Eigen::Vector2d p[4], double t) {
+  const double u = 1.0 - t;
+  return u * u * u * p[0] + 3.0 * u * u * t * p[1] + 3.0 * u * t * t * p[2] + t * t * t * p[3];
+}
+
+}  // namespace
+
+bool NearestOnPath(const BezierPath& path, const Eigen::Vector2d& x, int* segment, double* t,
+                   double* distance) {
+  const int n = path.segments();
+  if (n <= 0) return false;
+  double best = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector2d p[4];
+    path.Segment(i, p);
+    constexpr int kSamples = 64;
+    int k_best = -1;
+    double d_best = std::numeric_limits<double>::infinity();
+    for (int k = 0; k <= kSamples; ++k) {
+      const double d = (CubicAt(p, double(k) / kSamples) - x).norm();
+      if (d < d_best) {
+        d_best = d;
+        k_best = k;
+      }
+    }
+    // Refined by halving the step around the best sample.
+    double tt = double(k_best) / kSamples;
+    for (double h = 0.5 / kSamples; h > 1e-7; h *= 0.5) {
+      for (double c : {tt - h, tt + h}) {
+        if (c < 0.0 || c > 1.0) continue;
+        const double d = (CubicAt(p, c) - x).norm();
+        if (d < d_best) {
+          d_best = d;
+          tt = c;
+        }
+      }
+    }
+    if (d_best < best) {
+      best = d_best;
+      *segment = i;
+      *t = tt;
+    }
+  }
+  *distance = best;
+  return std::isfinite(best);
+}
+
+int InsertPoint(BezierPath* path, int segment, double t) {
+  if (segment < 0 || segment >= path->segments() || !(t > 0.0 && t < 1.0)) return -1;
+  Eigen::Vector2d p[4];
+  path->Segment(segment, p);
+  const auto lerp = [t](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return ((1.0 - t) * a + t * b).eval();
+  };
+  const Eigen::Vector2d q0 = lerp(p[0], p[1]), q1 = lerp(p[1], p[2]), q2 = lerp(p[2], p[3]);
+  const Eigen::Vector2d r0 = lerp(q0, q1), r1 = lerp(q1, q2);
+  const int n = static_cast<int>(path->points.size());
+  path->points[segment].handle_out = q0;
+  path->points[(segment + 1) % n].handle_in = q2;
+  PathPoint inserted;
+  inserted.anchor = lerp(r0, r1);
+  inserted.handle_in = r0;
+  inserted.handle_out = r1;
+  path->points.insert(path->points.begin() + segment + 1, inserted);
+  return segment + 1;
 }
 
 bool ValidatePath(const BezierPath& path, std::string* why) {

@@ -83,6 +83,41 @@ TEST(BezierPath, ClosedPathsWrapAndTheHeadingKeepsTurning) {
   EXPECT_NEAR(l.Sample(-5).position.y(), 0.0, 1e-9);
 }
 
+TEST(BezierPath, APointInsertedOnASegmentKeepsTheShape) {
+  for (const char* name : {"s-curve", "circle"}) {
+    BezierPath p;
+    ASSERT_TRUE(PathPreset(name, &p));
+    ArcLengthPath before;
+    std::string err;
+    ASSERT_TRUE(before.Build(p, &err)) << err;
+    // The point nearest to one on the path is that point.
+    const Eigen::Vector2d on = before.Sample(0.37 * before.length()).position;
+    int segment = -1;
+    double t = 0.0, distance = 1.0;
+    ASSERT_TRUE(NearestOnPath(p, on, &segment, &t, &distance));
+    EXPECT_LT(distance, 1e-4) << name;  // the arc-length table is a fine polyline
+    BezierPath q = p;
+    const int at = InsertPoint(&q, segment, t);
+    ASSERT_EQ(at, segment + 1) << name;
+    EXPECT_EQ(q.points.size(), p.points.size() + 1);
+    EXPECT_LT((q.points[at].anchor - on).norm(), 1e-4) << name;
+    ArcLengthPath after;
+    ASSERT_TRUE(after.Build(q, &err)) << err;
+    EXPECT_NEAR(after.length(), before.length(), 1e-3 * before.length()) << name;
+    for (double f = 0.0; f <= 1.0; f += 0.05) {
+      const Eigen::Vector2d x = after.Sample(f * after.length()).position;
+      double d;
+      ASSERT_TRUE(NearestOnPath(p, x, &segment, &t, &d));
+      EXPECT_LT(d, 2e-3) << name << " at " << f;
+    }
+  }
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("line", &p));
+  EXPECT_EQ(InsertPoint(&p, 5, 0.5), -1);
+  EXPECT_EQ(InsertPoint(&p, 0, 1.0), -1);
+  EXPECT_EQ(p.points.size(), 2u);
+}
+
 TEST(BezierPath, DegeneratePathsGetClearErrors) {
   ArcLengthPath a;
   std::string why;

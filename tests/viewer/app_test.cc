@@ -202,6 +202,89 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
   EXPECT_NEAR(ghost.root.z(), recorded.root.z(), 0.05);
 }
 
+// Issue 12, what people looked for: camera presets, frame stepping, a point inserted on the path
+// or typed in, footprints, F2's default file.
+TEST(ViewerApp, CameraPresetsFrameSteppingPointEditsAndFootprints) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  BezierPath s_curve;
+  ASSERT_TRUE(PathPreset("s-curve", &s_curve));
+  app.SetPath(s_curve, false);
+  ASSERT_TRUE(app.walk_ok);
+  app.time = 4.0;
+  Pose p;
+  ASSERT_TRUE(app.CurrentPose(&p));
+  Eigen::Vector3d ground;
+  double heading;
+  app.walk.SampleGround(app.time, &ground, &heading);
+  const Eigen::Vector3d forward(std::sin(heading), 0, std::cos(heading)),
+      left(forward.z(), 0, -forward.x());
+  auto eye_direction = [&] {
+    const glm::vec3 d = app.camera.Eye() - app.camera.target;
+    return Eigen::Vector3d(d.x, d.y, d.z).normalized();
+  };
+  app.SetCameraView(App::CameraView::kSide);
+  EXPECT_GT(eye_direction().dot(left), 0.95);  // from the walker's left, level
+  EXPECT_NEAR(app.camera.target.x, p.root.x(), 1e-3);
+  EXPECT_TRUE(app.camera.follow);
+  app.SetCameraView(App::CameraView::kFront);
+  EXPECT_GT(eye_direction().dot(forward), 0.95);
+  app.SetCameraView(App::CameraView::kTop);
+  EXPECT_GT(eye_direction().y(), 0.99);
+  // Frame stepping pauses and moves one frame of 1/30 s, never past the walk's ends.
+  app.playing = true;
+  app.StepFrame(1);
+  EXPECT_FALSE(app.playing);
+  EXPECT_NEAR(app.time, 4.0 + 1.0 / 30.0, 1e-12);
+  app.StepFrame(-2);
+  EXPECT_NEAR(app.time, 4.0 - 1.0 / 30.0, 1e-12);
+  app.time = 0.0;
+  app.StepFrame(-1);
+  EXPECT_EQ(app.time, 0.0);
+  // A point inserted where the path passes (the shape kept), not where it does not.
+  ArcLengthPath arc;
+  ASSERT_TRUE(arc.Build(app.path, &err)) << err;
+  const Eigen::Vector2d on = arc.Sample(0.4 * arc.length()).position;
+  const size_t n = app.path.points.size();
+  EXPECT_FALSE(app.InsertPointAt(on + Eigen::Vector2d(3.0, 0.0), 0.2));
+  EXPECT_EQ(app.path.points.size(), n);
+  ASSERT_TRUE(app.InsertPointAt(on + Eigen::Vector2d(0.05, 0.0), 0.2));
+  ASSERT_EQ(app.path.points.size(), n + 1);
+  ASSERT_GE(app.selected, 1);
+  EXPECT_LT((app.path.points[app.selected].anchor - on).norm(), 0.06);
+  EXPECT_FALSE(app.undo.empty());
+  ArcLengthPath after;
+  ASSERT_TRUE(after.Build(app.path, &err)) << err;
+  EXPECT_NEAR(after.length(), arc.length(), 1e-3 * arc.length());
+  // A point moved to typed coordinates, its handles with it.
+  const PathPoint before = app.path.points[0];
+  app.MoveAnchor(0, Eigen::Vector2d(1.0, -2.0));
+  EXPECT_EQ(app.path.points[0].anchor, Eigen::Vector2d(1.0, -2.0));
+  EXPECT_LT(((app.path.points[0].handle_out - app.path.points[0].anchor) -
+             (before.handle_out - before.anchor))
+                .norm(),
+            1e-12);
+  app.MoveAnchor(0, Eigen::Vector2d(std::nan(""), 0.0));  // ignored
+  EXPECT_EQ(app.path.points[0].anchor, Eigen::Vector2d(1.0, -2.0));
+  // Footprints: one per step, alternating mostly, on the floor, a stride apart per foot.
+  ASSERT_TRUE(app.walk_ok);
+  const double steps = 2.0 * app.walk.stride_hz * app.walk.duration;
+  EXPECT_GT(app.footprints.size(), 0.6 * steps);
+  EXPECT_LT(app.footprints.size(), 1.3 * steps + 4);
+  int alternating = 0;
+  for (size_t i = 1; i < app.footprints.size(); ++i) {
+    alternating += app.footprints[i].foot != app.footprints[i - 1].foot;
+    EXPECT_NEAR(app.footprints[i].at.y(), app.walk.toe_floor, 1e-9);
+    EXPECT_GE(app.footprints[i].time, app.footprints[i - 1].time);
+  }
+  EXPECT_GT(alternating, 0.8 * (app.footprints.size() - 1));
+  // F2's file: --dump-state's, else one in the working directory.
+  EXPECT_EQ(app.DumpFile(), "stride_state.json");
+  app.dump_state_file = "/tmp/x.json";
+  EXPECT_EQ(app.DumpFile(), "/tmp/x.json");
+}
+
 // Issue 12, bug 2: paused at t = 4 s on the line, the speed slider from 1.3 to 1.9 m/s moved the
 // hips 2.1 m (the new walk was shown at the same time, further along) and slid them there during
 // the cross-fade. The new walk goes on from the same place along the path.

@@ -306,6 +306,91 @@ if command -v blender >/dev/null &&
   cp s.json.png character.png
   kill "$vpid" 2>/dev/null; wait "$vpid" 2>/dev/null; vpid=""
 else bad "Blender could not build the test rig"; tail -5 log_rig; fi
+# --- Issue 12, what a first hour looked for: F2 without --dump-state (a default file, named in
+# the status line), camera keys, frame steps, Shift+click inserting a point on the path, and the
+# mocap clip walking beside the walker.
+mkdir -p first && cd first
+clip_args=()
+clip=$src/../shared/mocap/cmu/07_05.bvh
+[ -s "$clip" ] && clip_args=(--clip "$clip")
+"$viewer" --no-autosave --path preset:line "${clip_args[@]}" >log_f 2>&1 &
+vpid=$!
+wid=$(timeout 20 xdotool search --sync --name '^Stride$' | head -1)
+xdotool windowfocus --sync "$wid" 2>/dev/null
+sleep 2
+xdotool mousemove --window "$wid" 900 300
+sleep 3   # a few steps along the line
+xdotool key space  # pause
+sleep 0.3
+dumpf() {
+  rm -f stride_state.json stride_state.json.png
+  xdotool key F2
+  for _ in $(seq 200); do [ -s stride_state.json ] && [ -s stride_state.json.png ] && break; sleep 0.05; done
+  sleep 0.2
+}
+qf() { python3 -c "import json,math,sys; s=json.load(open('stride_state.json')); print($1)"; }
+dumpf
+if [ -s stride_state.json ] && [ -s stride_state.json.png ] && grep -q "state written to stride_state.json" log_f; then
+  ok "F2 without --dump-state: $(grep -o 'state written to stride_state.json.*' log_f | tail -1)"
+else bad "F2 without --dump-state"; ls; tail -3 log_f; fi
+t0=$(qf 's["time"]')
+xdotool key period
+sleep 0.2
+xdotool key period
+sleep 0.4
+dumpf
+stepped=$(qf '"%.4f" % (s["time"] - '"$t0"')')
+[ "$(qf 's["playing"]')" = False ] && python3 -c "import sys; sys.exit(0 if abs($stepped - 2/30) < 1e-4 else 1)" &&
+  ok "'.' twice stepped two frames ($stepped s)" || bad "frame steps: $stepped s (wanted 0.0667)"
+xdotool key 1
+sleep 0.6
+dumpf
+side=$(qf '"%.3f" % (math.cos(s["camera"]["pitch"]) * (math.sin(s["camera"]["yaw"]) * math.cos(s["heading"]) - math.cos(s["camera"]["yaw"]) * math.sin(s["heading"])))')
+python3 -c "import sys; sys.exit(0 if $side > 0.95 else 1)" && [ "$(qf 's["camera"]["follow"]')" = True ] &&
+  ok "key 1: the camera looks from the walker's left ($side) and follows" || bad "side camera: $side"
+xdotool key 3
+sleep 0.6
+dumpf
+read -r x y < <(python3 "$here/project.py" stride_state.json ground 0 6.5)
+xdotool mousemove --window "$wid" "$x" "$y" keydown shift click 1 keyup shift
+sleep 0.5
+dumpf
+got=$(qf '" ".join("%.2f,%.2f" % tuple(p) for p in s["path"]["control_points"])')
+python3 - "$got" <<'PY' && ok "Shift+click on the path inserted a point there ($got)" || bad "insert point: $got"
+import sys
+pts = [tuple(map(float, p.split(","))) for p in sys.argv[1].split()]
+sys.exit(0 if len(pts) == 3 and abs(pts[1][0]) < 0.05 and abs(pts[1][1] - 6.5) < 0.15 else 1)
+PY
+if [ ${#clip_args[@]} -gt 0 ]; then
+  gap=$(qf '"%.2f" % math.hypot(s["clip"]["root"][0] - s["joints"][0][0] - s["clip"]["offset"] * math.cos(s["heading"]), s["clip"]["root"][2] - s["joints"][0][2] + s["clip"]["offset"] * math.sin(s["heading"]))')
+  python3 -c "import sys; sys.exit(0 if $gap < 0.4 else 1)" && [ "$(qf 's["footprints"] > 2')" = True ] &&
+    ok "the clip walks beside the walker ($gap m from its place), footprints drawn ($(qf 's["footprints"]'))" || bad "clip beside the walker: $gap m"
+fi
+# Display > Screenshot and Record frames (the panel scrolled to them, as a person would).
+xdotool mousemove --window "$wid" 200 400
+for _ in $(seq 30); do xdotool click 5; done
+sleep 0.4
+dumpf
+read -r x y < <(python3 "$here/project.py" stride_state.json widget header:Display)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.3
+for _ in $(seq 30); do xdotool click 5; done
+sleep 0.4
+dumpf
+read -r x y < <(python3 "$here/project.py" stride_state.json widget screenshot)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.5
+read -r x y < <(python3 "$here/project.py" stride_state.json widget record)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 1
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.5
+frames=$(ls stride_frames 2>/dev/null | wc -l)
+[ -s stride_screenshot_1.png ] && [ "$frames" -ge 3 ] && [ -s stride_frames/frame_00000.png ] &&
+  ok "Display > Screenshot wrote stride_screenshot_1.png; Record frames wrote $frames frames" ||
+  bad "screenshot / record from the UI: $(ls)"
+kill "$vpid" 2>/dev/null; wait "$vpid" 2>/dev/null; vpid=""
+cd "$tmp"
 # The screenshot for the README.
 [ -n "${STRIDE_SCREENSHOT_OUT:-}" ] && cp "$tmp/screenshot.png" "$STRIDE_SCREENSHOT_OUT"
 echo "$pass passed, $fail failed"

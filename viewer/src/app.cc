@@ -683,9 +683,85 @@ void App::PrepareClipGhost() {
 
 void App::FindWalkOnsets() {
   walk_onsets.clear();
-  for (size_t k = 1; k < walk.keys.size(); ++k)
-    if (walk.keys[k].contact[0] && !walk.keys[k - 1].contact[0])
-      walk_onsets.push_back(walk.keys[k].time);
+  footprints.clear();
+  for (size_t k = 1; k < walk.keys.size(); ++k) {
+    const WalkKey& key = walk.keys[k];
+    const WalkKey& before = walk.keys[k - 1];
+    if (key.contact[0] && !before.contact[0]) walk_onsets.push_back(key.time);
+    for (int f = 0; f < 2; ++f) {
+      // A plant: fully held, at a place other than the last print of that foot.
+      if (key.lock_weight[f] < 1.0) continue;
+      const Eigen::Vector3d at = BodyScale() * key.lock_target[f];
+      bool same = false;
+      for (auto it = footprints.rbegin(); it != footprints.rend(); ++it) {
+        if (it->foot != f) continue;
+        same = (it->at - at).norm() < 1e-6;
+        break;
+      }
+      if (!same) footprints.push_back({at, f, key.time});
+    }
+  }
+}
+
+void App::SetCameraView(CameraView view) {
+  Pose p;
+  double heading = 0.0;
+  Eigen::Vector3d root(0.0, 0.9, 0.0);
+  if (CurrentPose(&p)) {
+    Eigen::Vector3d ground;
+    walk.SampleGround(time, &ground, &heading);
+    root = BodyScale() * p.root;
+  }
+  camera.target = glm::vec3(static_cast<float>(root.x()), static_cast<float>(0.9 * BodyScale()),
+                            static_cast<float>(root.z()));
+  camera.distance = static_cast<float>(4.5 * BodyScale());
+  // The eye is at target + distance * (cos(pitch) sin(yaw), sin(pitch), cos(pitch) cos(yaw)).
+  switch (view) {
+    case CameraView::kSide:  // the walker's left, (cos h, 0, -sin h)
+      camera.yaw = static_cast<float>(std::atan2(std::cos(heading), -std::sin(heading)));
+      camera.pitch = 0.12f;
+      break;
+    case CameraView::kFront:  // ahead of it, (sin h, 0, cos h)
+      camera.yaw = static_cast<float>(heading);
+      camera.pitch = 0.12f;
+      break;
+    case CameraView::kTop:  // above, walking up the screen
+      camera.yaw = static_cast<float>(heading + 3.14159265358979);
+      camera.pitch = 1.5f;
+      camera.distance = static_cast<float>(7.0 * BodyScale());
+      break;
+  }
+  camera.follow = true;
+}
+
+void App::StepFrame(int frames) {
+  playing = false;
+  const double end = walk_ok ? walk.duration : 0.0;
+  time = std::clamp(time + frames / 30.0, 0.0, end);
+}
+
+bool App::InsertPointAt(const Eigen::Vector2d& ground, double tolerance) {
+  int segment = -1;
+  double t = 0.0, distance = 0.0;
+  if (!NearestOnPath(path, ground, &segment, &t, &distance) || distance > tolerance) return false;
+  BezierPath p = path;
+  const int at = InsertPoint(&p, segment, std::clamp(t, 0.02, 0.98));
+  if (at < 0) return false;
+  SetPath(p);
+  selected = at;
+  Message("point inserted on the path");
+  return true;
+}
+
+void App::MoveAnchor(int i, const Eigen::Vector2d& to) {
+  if (i < 0 || i >= static_cast<int>(path.points.size()) || !to.allFinite()) return;
+  BezierPath p = path;
+  PathPoint& q = p.points[i];
+  const Eigen::Vector2d d = to - q.anchor;
+  q.anchor += d;
+  q.handle_in += d;
+  q.handle_out += d;
+  SetPath(p);
 }
 
 double App::ClipTime(double t) const {
@@ -900,6 +976,13 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
         {"scale", character.scale},
         {"color", {character_mesh.color.x(), character_mesh.color.y(), character_mesh.color.z()}}};
   }
+  double heading = 0.0;
+  int prints = 0;
+  if (walk_ok) {
+    Eigen::Vector3d ground;
+    walk.SampleGround(time, &ground, &heading);
+    for (const Footprint& f : footprints) prints += f.time <= time;
+  }
   json clip_json = nullptr;
   Pose clip_pose;
   if (ClipPose(&clip_pose)) {
@@ -923,6 +1006,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"frame", frame},
             {"time", time},
             {"playing", playing},
+            {"heading", heading},
+            {"footprints", show_footprints ? prints : 0},
             {"fading", fading},
             {"fade_blend", fade_blend},
             {"speed", synth.speed},

@@ -99,11 +99,14 @@ struct App {
   SkinnedMesh clip_mesh;
   bool clip_mesh_dirty = false;
   // Issue 12, bug 4: the clip is drawn as a ghost of the walker, beside it (clip_offset metres to
-  // its left; 0: over it), heading where it heads, and phase-matched: each of the walker's strides
+  // its left: by default a metre to its right, behind it in the side view from its left; 0: over
+  // it), heading where it heads, and phase-matched: each of the walker's strides
   // (left-foot contact to the next) plays one of the clip's strides, so that their feet land
   // together. Off: the clip at its own recorded place, clip_offset to the side along +x.
   bool clip_aligned = true;
-  float clip_offset = 1.0f;
+  std::vector<std::string> mocap_clips;  // the .bvh files in mocap_dir (the Files panel's list)
+  std::string mocap_clips_dir;           // the folder they were listed from
+  float clip_offset = -1.0f;
   // The clip's own ground track (its pelvis averaged over one stride) and heading per frame, and
   // its left foot's contact onsets (seconds); the walk's left-foot onsets (seconds).
   std::vector<Eigen::Vector2d> clip_ground;
@@ -111,7 +114,41 @@ struct App {
   // The clip's time shown with walk time t (aligned: the stride-matched time).
   double ClipTime(double t) const;
   void PrepareClipGhost();
+  // After each synthesis: the walk's left-foot onsets and its footprints.
   void FindWalkOnsets();
+
+  // Footprints: where each foot was planted (the walk's plants, scaled to the body), from when.
+  struct Footprint {
+    Eigen::Vector3d at = Eigen::Vector3d::Zero();
+    int foot = 0;
+    double time = 0.0;
+  };
+  std::vector<Footprint> footprints;
+  bool show_footprints = true;
+
+  // Camera presets around the walker where it is now (its heading): from its left side, from
+  // ahead, from above; each follows it.
+  enum class CameraView { kSide, kFront, kTop };
+  void SetCameraView(CameraView view);
+  // Pauses and steps playback by `frames` frames of 1/30 s (negative: back).
+  void StepFrame(int frames);
+  // Inserts an anchor on the path where it passes within `tolerance` metres of `ground`
+  // (splitting that segment, the shape kept) and selects it; false when the path is not there.
+  bool InsertPointAt(const Eigen::Vector2d& ground, double tolerance);
+  // Moves anchor i (and its handles with it) to `to`.
+  void MoveAnchor(int i, const Eigen::Vector2d& to);
+  // Where F2 writes the state (and its picture, FILE.png): --dump-state's file, or
+  // stride_state.json in the working directory.
+  std::string DumpFile() const {
+    return dump_state_file.empty() ? "stride_state.json" : dump_state_file;
+  }
+  // Screenshot and recording requests from the panels, served by main after the frame is drawn:
+  // one PNG (stride_screenshot_N.png), or every frame into record_dir (frame_00000.png ...).
+  bool screenshot_request = false;
+  int screenshots_taken = 0;
+  bool recording = false;
+  long recorded_frames = 0;
+  char record_dir[512] = "stride_frames";
 
   // The user's own character, drawn instead of the mannequin when loaded: the walk is made on the
   // path shrunk by its leg ratio (and at speed / ratio), then retargeted and grown back, as

@@ -29,13 +29,12 @@ using stride::viewer::App;
 using stride::viewer::ColorVertex;
 
 constexpr const char* kControls =
-    "controls: left click ground = add point, drag point/handle (Alt: corner), right click point "
-    "=\n"
-    "  delete, right drag = orbit, middle or Shift+right drag = pan, wheel = zoom, Space = "
-    "play/pause,\n"
-    "  F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo, Delete = delete selected point, Ctrl+S = "
-    "save\n"
-    "  the path, F2 = dump state, Ctrl+Q = quit";
+    "controls: left click ground = add point (Shift+click on the path = insert one there), drag\n"
+    "  point/handle (Alt: corner), right click point = delete, right drag = orbit, middle or\n"
+    "  Shift+right drag = pan, wheel = zoom, Space = play/pause, , and . = step a frame,\n"
+    "  1/2/3 = camera from the side/front/above, F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo,\n"
+    "  Delete = delete selected point, Ctrl+S = save the path, F2 = dump state (to --dump-state's\n"
+    "  file or stride_state.json), Ctrl+Q = quit";
 
 struct Input {
   double scroll = 0.0;
@@ -134,6 +133,63 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   for (size_t i = 1; i < poly.size(); ++i) {
     lines.push_back({glm::vec3(poly[i - 1].x(), 0.01f, poly[i - 1].y()), path_color});
     lines.push_back({glm::vec3(poly[i].x(), 0.01f, poly[i].y()), path_color});
+  }
+  // Its direction: an arrowhead every metre and a ring where it starts.
+  {
+    double walked = 0.0, next = 0.5;
+    for (size_t i = 1; i < poly.size(); ++i) {
+      const Eigen::Vector2d d = poly[i] - poly[i - 1];
+      const double len = d.norm();
+      if (len < 1e-9) continue;
+      const Eigen::Vector2d t = d / len, n(-t.y(), t.x());
+      while (walked + len >= next) {
+        const Eigen::Vector2d at = poly[i - 1] + (next - walked) * t;
+        for (double side : {-1.0, 1.0}) {
+          const Eigen::Vector2d arm = at - 0.22 * t + side * 0.12 * n;
+          lines.push_back({glm::vec3(at.x(), 0.01f, at.y()), path_color});
+          lines.push_back({glm::vec3(arm.x(), 0.01f, arm.y()), path_color});
+        }
+        next += 1.0;
+      }
+      walked += len;
+    }
+    if (!poly.empty()) {
+      const glm::vec4 start_color(0.2f, 0.75f, 0.3f, 1.0f);
+      constexpr int kRing = 24;
+      for (int k = 0; k < kRing; ++k) {
+        const double a0 = 6.2831853 * k / kRing, a1 = 6.2831853 * (k + 1) / kRing;
+        lines.push_back(
+            {glm::vec3(poly[0].x() + 0.25 * std::cos(a0), 0.01f, poly[0].y() + 0.25 * std::sin(a0)),
+             start_color});
+        lines.push_back(
+            {glm::vec3(poly[0].x() + 0.25 * std::cos(a1), 0.01f, poly[0].y() + 0.25 * std::sin(a1)),
+             start_color});
+      }
+    }
+  }
+  // Footprints where the feet have planted so far: a sole's outline along the walk's heading.
+  if (app.show_footprints && app.walk_ok) {
+    for (const App::Footprint& fp : app.footprints) {
+      if (fp.time > app.time) break;
+      Eigen::Vector3d ground;
+      double heading = 0.0;
+      app.walk.SampleGround(fp.time, &ground, &heading);
+      const Eigen::Vector2d f(std::sin(heading), std::cos(heading)), l(f.y(), -f.x());
+      const double s = app.BodyScale();
+      const Eigen::Vector2d c(fp.at.x(), fp.at.z());
+      // The toe is planted: the sole reaches back from it.
+      const Eigen::Vector2d corners[4] = {
+          c + s * (0.03 * f + 0.045 * l), c + s * (0.03 * f - 0.045 * l),
+          c + s * (-0.22 * f - 0.04 * l), c + s * (-0.22 * f + 0.04 * l)};
+      const glm::vec4 col =
+          fp.foot == 0 ? glm::vec4(0.2f, 0.3f, 0.6f, 0.8f) : glm::vec4(0.55f, 0.3f, 0.15f, 0.8f);
+      for (int k = 0; k < 4; ++k) {
+        const Eigen::Vector2d& a = corners[k];
+        const Eigen::Vector2d& b = corners[(k + 1) % 4];
+        lines.push_back({glm::vec3(a.x(), 0.008f, a.y()), col});
+        lines.push_back({glm::vec3(b.x(), 0.008f, b.y()), col});
+      }
+    }
   }
   std::vector<ColorVertex> points;
   if (app.show_handles) {
@@ -478,6 +534,14 @@ int main(int argc, char** argv) {
       }
       if (pressed(GLFW_KEY_SPACE) && !typing) app.playing = !app.playing;
       if (pressed(GLFW_KEY_F) && !typing && !ctrl) app.camera.follow = !app.camera.follow;
+      // (Each key is polled every frame, typing or not: a sticky key press typed into a text
+      // field must be consumed there, not act when the field is left.)
+      const bool view_keys = !typing && !ctrl;
+      if (pressed(GLFW_KEY_1) && view_keys) app.SetCameraView(App::CameraView::kSide);
+      if (pressed(GLFW_KEY_2) && view_keys) app.SetCameraView(App::CameraView::kFront);
+      if (pressed(GLFW_KEY_3) && view_keys) app.SetCameraView(App::CameraView::kTop);
+      if (pressed(GLFW_KEY_PERIOD) && view_keys) app.StepFrame(1);
+      if (pressed(GLFW_KEY_COMMA) && view_keys) app.StepFrame(-1);
       if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing &&
           app.selected >= 0) {
         stride::BezierPath p = app.path;
@@ -533,7 +597,13 @@ int main(int argc, char** argv) {
           app.redo.clear();
         } else {
           Eigen::Vector2d hit;
-          if (GroundHit(vp, px, py, view, &hit)) {
+          // Shift+click on the path inserts a point there (within about 15 pixels).
+          const double metres_per_pixel =
+              2.0 * app.camera.distance * std::tan(0.5 * app.camera.fov_y) / std::max(view.h, 1);
+          if (shift && GroundHit(vp, px, py, view, &hit) &&
+              app.InsertPointAt(hit, 15.0 * metres_per_pixel)) {
+            // inserted and selected
+          } else if (GroundHit(vp, px, py, view, &hit)) {
             stride::BezierPath p = app.path;
             stride::PathPoint np;
             np.anchor = np.handle_in = np.handle_out = hit;
@@ -650,13 +720,38 @@ int main(int argc, char** argv) {
                              .count();
         app.reident_pending = false;
       }
-      if (dump_now && !app.dump_state_file.empty()) {
+      if (dump_now) {
         std::string err;
-        if (!app.DumpState(app.dump_state_file, vp, fb_w, fb_h, &err) ||
-            !WritePng(renderer, app.dump_state_file + ".png", fb_w, fb_h, &err))
+        const std::string file = app.DumpFile();
+        if (!app.DumpState(file, vp, fb_w, fb_h, &err) ||
+            !WritePng(renderer, file + ".png", fb_w, fb_h, &err))
           app.Message("dump failed: " + err);
         else
-          app.Message("state written to " + app.dump_state_file);
+          app.Message("state written to " + file + " (and " + file + ".png)");
+      }
+      if (app.screenshot_request) {
+        app.screenshot_request = false;
+        std::string err;
+        std::string file;
+        do {  // the next free name
+          file = "stride_screenshot_" + std::to_string(++app.screenshots_taken) + ".png";
+        } while (std::filesystem::exists(file) && app.screenshots_taken < 100000);
+        app.Message(WritePng(renderer, file, fb_w, fb_h, &err) ? "screenshot written to " + file
+                                                               : "screenshot failed: " + err);
+      }
+      if (app.recording) {
+        std::string err;
+        char name[64];
+        std::snprintf(name, sizeof name, "/frame_%05ld.png", app.recorded_frames);
+        std::error_code ec;
+        std::filesystem::create_directories(app.record_dir, ec);
+        if (ec || !WritePng(renderer, app.record_dir + std::string(name), fb_w, fb_h, &err)) {
+          app.recording = false;
+          app.Message("recording stopped: " +
+                      (ec ? std::string(app.record_dir) + ": " + ec.message() : err));
+        } else {
+          ++app.recorded_frames;
+        }
       }
       if (!screenshot.empty() && app.frame >= frames) {
         std::string err;

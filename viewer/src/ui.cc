@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 namespace stride::viewer {
 
@@ -105,8 +106,9 @@ void PathPanel(App& app) {
   Record(app, "header:Path");
   if (!open) return;
   ImGui::TextWrapped(
-      "Click the ground to add a point; drag points and handles (Alt: break the handle into a "
-      "corner); right-click or Delete removes the selected point.");
+      "Click the ground to add a point (Shift+click on the path: insert one there); drag points "
+      "and handles (Alt: break the handle into a corner); right-click or Delete removes the "
+      "selected point. Arrows show the way, a green ring the start.");
   ImGui::Text("%zu points, %s", app.path.points.size(), app.path.closed ? "closed" : "open");
   bool closed = app.path.closed;
   if (ImGui::Checkbox("closed", &closed)) {
@@ -137,6 +139,19 @@ void PathPanel(App& app) {
     app.SetPath(p);
   }
   ImGui::EndDisabled();
+  if (app.selected >= 0 && app.selected < static_cast<int>(app.path.points.size())) {
+    // The selected point's place, typed in metres (applied on Enter or when the field is left).
+    const Eigen::Vector2d& a = app.path.points[app.selected].anchor;
+    float xz[2] = {static_cast<float>(a.x()), static_cast<float>(a.y())};
+    ImGui::SetNextItemWidth(200);
+    ImGui::InputFloat2("point x, z (m)", xz, "%.3f");
+    Record(app, "point_xz");
+    if (ImGui::IsItemDeactivatedAfterEdit())
+      app.MoveAnchor(
+          app.selected,
+          Eigen::Vector2d(std::clamp<double>(xz[0], -kMaxPathCoordinate, kMaxPathCoordinate),
+                          std::clamp<double>(xz[1], -kMaxPathCoordinate, kMaxPathCoordinate)));
+  }
   const auto& names = PathPresetNames();
   std::vector<const char*> items;
   for (const std::string& n : names) items.push_back(n.c_str());
@@ -187,6 +202,28 @@ void PlaybackPanel(App& app) {
   if (ImGui::Button("Restart")) app.Restart();
   ImGui::SameLine();
   ImGui::Checkbox("loop", &app.loop);
+  ImGui::SameLine();
+  if (ImGui::Button("<")) app.StepFrame(-1);
+  Record(app, "frame_back");
+  ImGui::SameLine();
+  if (ImGui::Button(">")) app.StepFrame(1);
+  Record(app, "frame_forward");
+  ImGui::SameLine();
+  ImGui::TextDisabled("frame (, .)");
+  ImGui::Text("camera:");
+  ImGui::SameLine();
+  if (ImGui::Button("side")) app.SetCameraView(App::CameraView::kSide);
+  Record(app, "camera_side");
+  ImGui::SameLine();
+  if (ImGui::Button("front")) app.SetCameraView(App::CameraView::kFront);
+  Record(app, "camera_front");
+  ImGui::SameLine();
+  if (ImGui::Button("top")) app.SetCameraView(App::CameraView::kTop);
+  Record(app, "camera_top");
+  ImGui::SameLine();
+  ImGui::Checkbox("follow", &app.camera.follow);
+  ImGui::SameLine();
+  ImGui::TextDisabled("(1 2 3 F)");
   float t = static_cast<float>(app.time);
   const float d = app.walk_ok ? static_cast<float>(app.walk.duration) : 0.0f;
   if (ImGui::SliderFloat("time (s)", &t, 0.0f, std::max(d, 0.01f), "%.2f")) {
@@ -376,6 +413,26 @@ void DisplayPanel(App& app) {
   ImGui::SameLine();
   ImGui::Checkbox("follow camera", &app.camera.follow);
   Record(app, "follow");
+  ImGui::Checkbox("footprints", &app.show_footprints);
+  Record(app, "footprints");
+  ImGui::SameLine();
+  if (ImGui::Button("Screenshot")) app.screenshot_request = true;
+  Record(app, "screenshot");
+  ImGui::SameLine();
+  if (ImGui::Button(app.recording ? "Stop recording" : "Record frames")) {
+    app.recording = !app.recording;
+    if (app.recording) {
+      app.recorded_frames = 0;
+      app.Message(std::string("recording every frame to ") + app.record_dir + "/frame_NNNNN.png");
+    } else {
+      app.Message(std::to_string(app.recorded_frames) + " frames in " + app.record_dir +
+                  "; a video: ffmpeg -framerate 60 -i " + app.record_dir +
+                  "/frame_%05d.png -pix_fmt yuv420p walk.mp4");
+    }
+  }
+  Record(app, "record");
+  ImGui::SetNextItemWidth(200);
+  ImGui::InputText("frames folder", app.record_dir, sizeof app.record_dir);
   ImGui::Text("%.1f fps, %.2f ms/frame; pose %.0f us; last synthesis %.1f ms",
               app.frame_ms > 0 ? 1000.0 / app.frame_ms : 0.0, app.frame_ms, app.pose_us,
               app.synth_us / 1000.0);
@@ -422,6 +479,31 @@ void FilesPanel(App& app) {
       app.Message("walking the mannequin");
     }
   }
+  // The clips in the mocap folder, to pick from (or a path typed below).
+  std::vector<std::string>& clips = app.mocap_clips;
+  if (app.mocap_clips_dir != app.mocap_dir) {
+    app.mocap_clips_dir = app.mocap_dir;
+    clips.clear();
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(app.mocap_dir, ec))
+      if (e.path().extension() == ".bvh") clips.push_back(e.path().filename().string());
+    std::sort(clips.begin(), clips.end());
+  }
+  ImGui::SetNextItemWidth(220);
+  if (ImGui::BeginCombo("##cliplist",
+                        clips.empty() ? "(no .bvh in the mocap folder)" : "mocap clips ...")) {
+    for (const std::string& c : clips) {
+      if (!ImGui::Selectable(c.c_str())) continue;
+      std::snprintf(app.clip_input, sizeof app.clip_input, "%s/%s", app.mocap_dir.c_str(),
+                    c.c_str());
+      std::string err;
+      app.Message(app.LoadClipFile(app.clip_input, &err)
+                      ? std::string("playing ") + c + " beside the walker"
+                      : "clip not loaded: " + err);
+    }
+    ImGui::EndCombo();
+  }
+  Record(app, "clip_list");
   ImGui::SetNextItemWidth(220);
   ImGui::InputText("##clip", app.clip_input, sizeof app.clip_input);
   ImGui::SameLine();

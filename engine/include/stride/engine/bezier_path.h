@@ -45,6 +45,16 @@ BezierPath SmoothPathThrough(const std::vector<Eigen::Vector2d>& anchors, bool c
 // Recomputes the handles of point i from its neighbours (as SmoothPathThrough does).
 void AutoHandles(BezierPath* path, int i);
 
+// The point of the path nearest to `x`: its segment, parameter in [0, 1] and distance (each
+// segment sampled at 64 points, then refined). False for a path without segments.
+bool NearestOnPath(const BezierPath& path, const Eigen::Vector2d& x, int* segment, double* t,
+                   double* distance);
+
+// Inserts an anchor on segment `segment` at parameter t in (0, 1), splitting its cubic (de
+// Casteljau) so that the path keeps its shape; returns the new point's index (-1 when segment or
+// t is out of range).
+int InsertPoint(BezierPath* path, int segment, double t);
+
 // Names of the presets: line, circle, s-curve, figure-eight.
 const std::vector<std::string>& PathPresetNames();
 // A preset by name; false if there is no such preset.
