@@ -162,7 +162,7 @@ void StandingPose(const WalkModel& model, Pose* pose) {
 }
 
 bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& toe_target,
-                Pose* pose, WorldPose* world, bool keep_knee_side) {
+                Pose* pose, WorldPose* world, bool keep_knee_side, double soft_from) {
   const int foot = kJointParents[toe_joint];
   const int knee = kJointParents[foot];
   const int hip = kJointParents[knee];
@@ -203,7 +203,7 @@ bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& 
       }
     }
   }
-  const double soft = 0.97 * reach;
+  const double soft = std::clamp(soft_from, 0.5, 0.9999) * reach;
   double goal = std::min(want_dist, reach);
   // (Small corrections of the animated pose keep its reach: no easing there.)
   if (!keep_knee_side && want_dist > soft)
@@ -314,6 +314,10 @@ void Walk::Sample(double t, Pose* pose) const {
   std::array<double, 2> weight;
   std::array<Eigen::Vector3d, 2> target;
   SampleLocks(t, &weight, &target);
+  int ki, kj;
+  double a;
+  KeyBracket(t, &ki, &kj, &a);
+  const double walk_weight = (1 - a) * keys[ki].walk_weight + a * keys[kj].walk_weight;
   WorldPose world;
   ForwardKinematics(skeleton, *pose, &world);
   for (int foot = 0; foot < 2; ++foot) {
@@ -326,7 +330,11 @@ void Walk::Sample(double t, Pose* pose) const {
       plant.y() = std::max(plant.y(), toe_floor);
       Pose solved = *pose;
       WorldPose solved_world = world;
-      SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false);
+      // Walking, the easing starts at 97 % of the reach (a stepping leg never snaps straight);
+      // standing (the walk weight falling to 0 at a path's end), at 99.9 %, so that a standing
+      // leg, nearly straight and still, is held as it stands, not eased into a crouch.
+      SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false,
+                 0.97 + 0.029 * (1.0 - walk_weight));
       for (int joint = toe - 3; joint <= toe - 1; ++joint)
         pose->local[joint] = pose->local[joint].slerp(w, solved.local[joint]);
       ForwardKinematics(skeleton, *pose, &world);

@@ -90,18 +90,18 @@ TEST(Synthesizer, AWalkEndsStandingUprightNotCrouched) {
     EXPECT_LT(std::abs(ahead), 0.01) << kJointNames[toe];
     EXPECT_NEAR(world.position[toe].y(), Model().toe_floor_height, 1e-3) << kJointNames[toe];
   }
-  // At the end of a walk the figure stands so, its feet held on their last plants: the ankles
-  // under the hips, both toes down. (The plants' soft IK, which keeps a leg out of the
-  // singular straight zone, leaves the knees bent some 17 degrees.)
+  // At the end of a walk the figure stands so, its feet held on their last plants: knees nearly
+  // straight (the plants' soft IK, which keeps a stepping leg out of the singular straight zone,
+  // eased them to 17 degrees before it let a standing leg be), ankles under the hips, toes down.
   const Walk line = Synth("line", 1.3, 0.0);
   Pose end;
   line.Sample(line.duration, &end);
   ForwardKinematics(line.skeleton, end, &world);
   for (int toe : {kLeftToeJoint, kRightToeJoint}) {
     LegShape(world, toe, &knee, &ahead);
-    EXPECT_LT(knee, 20.0) << kJointNames[toe];
+    EXPECT_LT(knee, 9.0) << kJointNames[toe];
     EXPECT_LT(std::abs(ahead), 0.04) << kJointNames[toe];
-    EXPECT_NEAR(world.position[toe].y(), line.toe_floor, 0.012) << kJointNames[toe];
+    EXPECT_NEAR(world.position[toe].y(), line.toe_floor, 0.005) << kJointNames[toe];
   }
 }
 

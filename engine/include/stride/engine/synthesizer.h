@@ -106,8 +106,9 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
 // close to it; a nearly straight one bends forward). Near full reach the leg
 // eases toward the target (soft IK) rather than snapping straight. Returns false when the toe
 // ends more than 0.1 mm from the target (out of reach, or in that soft zone).
+// `soft_from`: the fraction of the reach where the easing starts (0.97 for a stepping leg).
 bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& toe_target,
-                Pose* pose, WorldPose* world, bool keep_knee_side = false);
+                Pose* pose, WorldPose* world, bool keep_knee_side = false, double soft_from = 0.97);
 
 // The mean pose of a model: every chain's mean output, pelvis in the heading frame; root at 0.
 void MeanPose(const WalkModel& model, Pose* pose);
