@@ -155,7 +155,7 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
   app.SetPath(circle, false);
   ASSERT_TRUE(app.walk_ok);
   ASSERT_TRUE(app.LoadClipFile(testing::MocapDir() + "/07_01.bvh", &err)) << err;
-  ASSERT_GE(app.clip_onsets.size(), 2u);  // 2.6 s: one whole stride between two onsets
+  ASSERT_GE(app.ghost.onsets.size(), 2u);  // 2.6 s: one whole stride between two onsets
   ASSERT_GE(app.walk_onsets.size(), 10u);
   // Where a toe is planted: low (4 cm over the clip's lowest toe) on its floor.
   std::vector<double> heights;
@@ -177,7 +177,7 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
     Eigen::Vector3d ground;
     double heading;
     app.walk.SampleGround(t, &ground, &heading);
-    const Eigen::Vector3d beside = QuatFromYaw(heading) * Eigen::Vector3d(app.clip_offset, 0, 0);
+    const Eigen::Vector3d beside = QuatFromYaw(heading) * Eigen::Vector3d(app.ghost.offset, 0, 0);
     const Eigen::Vector3d d = ghost.root - walker.root - beside;
     worst_gap = std::max(worst_gap, std::hypot(d.x(), d.z()));
     // In step: while the walker's left foot is planted, so (mostly) is the clip's.
@@ -194,7 +194,7 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
   EXPECT_GT(walking, 100);
   EXPECT_GT(together, 0.8 * walking) << together << " of " << walking;
   // Off: the clip at its own place, as recorded.
-  app.clip_aligned = false;
+  app.ghost.aligned = false;
   app.time = 3.0;
   ASSERT_TRUE(app.ClipPose(&ghost));
   const double tau = std::fmod(3.0, app.clip.duration());

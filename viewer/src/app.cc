@@ -646,14 +646,14 @@ void App::PrepareClipGhost() {
   const double floor = n > 0 ? Percentile(toe_heights, 0.05) : 0.0;
   const double leg = clip.skeleton.offsets[kLeftToeJoint - 2].norm() +
                      clip.skeleton.offsets[kLeftToeJoint - 1].norm();
-  clip_onsets = Onsets(PlanFootLocks(legs, 1.05 * leg, dt, speed, floor), dt);
+  ghost.onsets = Onsets(PlanFootLocks(legs, 1.05 * leg, dt, speed, floor), dt);
   // The ground track: the pelvis averaged over one of its strides (which cancels the sway), and
   // the heading of its direction of travel.
   double stride = 1.1;
-  if (clip_onsets.size() >= 2)
-    stride = (clip_onsets.back() - clip_onsets.front()) / (clip_onsets.size() - 1);
+  if (ghost.onsets.size() >= 2)
+    stride = (ghost.onsets.back() - ghost.onsets.front()) / (ghost.onsets.size() - 1);
   const int half = std::max(1, static_cast<int>(std::lround(0.5 * stride / dt)));
-  clip_ground.assign(n, Eigen::Vector2d::Zero());
+  ghost.ground.assign(n, Eigen::Vector2d::Zero());
   for (size_t k = 0; k < n; ++k) {
     const int r = std::min({half, static_cast<int>(k), static_cast<int>(n - 1 - k)});
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
@@ -661,24 +661,24 @@ void App::PrepareClipGhost() {
       const Eigen::Vector3d& p = clip.frames[k + i].root;
       sum += Eigen::Vector2d(p.x(), p.z());
     }
-    clip_ground[k] = sum / (2 * r + 1);
+    ghost.ground[k] = sum / (2 * r + 1);
   }
-  clip_heading.assign(n, 0.0);
+  ghost.heading.assign(n, 0.0);
   const int lag = std::max(1, static_cast<int>(std::lround(0.25 / dt)));
   double heading = 0.0;
   size_t first_moving = n;
   for (size_t k = 0; k < n; ++k) {
     const size_t a = k >= static_cast<size_t>(lag) ? k - lag : 0, b = std::min(n - 1, k + lag);
-    const Eigen::Vector2d d = clip_ground[b] - clip_ground[a];
+    const Eigen::Vector2d d = ghost.ground[b] - ghost.ground[a];
     if (d.norm() > 0.05 * (b - a) * dt) {  // moving at 5 cm/s or more: it heads where it goes
       heading = std::atan2(d.x(), d.y());
       first_moving = std::min(first_moving, k);
     }
-    clip_heading[k] = heading;
+    ghost.heading[k] = heading;
   }
   // Frames before it first moved take its first heading.
   for (size_t k = 0; k < first_moving && first_moving < n; ++k)
-    clip_heading[k] = clip_heading[first_moving];
+    ghost.heading[k] = ghost.heading[first_moving];
 }
 
 void App::FindWalkOnsets() {
@@ -767,18 +767,18 @@ void App::MoveAnchor(int i, const Eigen::Vector2d& to) {
 double App::ClipTime(double t) const {
   const double length = clip.duration();
   if (!(length > 0)) return 0.0;
-  if (!clip_aligned || clip_onsets.size() < 2 || !walk_ok) {
+  if (!ghost.aligned || ghost.onsets.size() < 2 || !walk_ok) {
     const double r = std::fmod(t, length);
     return r < 0 ? r + length : r;
   }
   // The walker's stride index now, and the same stride fraction in one of the clip's strides.
   const double period = walk.stride_hz > 0 ? 1.0 / walk.stride_hz : 1.0;
   const double s = StrideAt(walk_onsets, period, t);
-  const double strides = static_cast<double>(clip_onsets.size() - 1);
+  const double strides = static_cast<double>(ghost.onsets.size() - 1);
   double sigma = std::fmod(s, strides);
   if (sigma < 0) sigma += strides;
-  const size_t i = std::min(static_cast<size_t>(sigma), clip_onsets.size() - 2);
-  return clip_onsets[i] + (sigma - i) * (clip_onsets[i + 1] - clip_onsets[i]);
+  const size_t i = std::min(static_cast<size_t>(sigma), ghost.onsets.size() - 2);
+  return ghost.onsets[i] + (sigma - i) * (ghost.onsets[i + 1] - ghost.onsets[i]);
 }
 
 void App::Export() {
@@ -921,19 +921,19 @@ bool App::ClipPose(Pose* pose) const {
   for (int k = 0; k < kNumJoints; ++k)
     pose->local[k] = clip.frames[i].local[k].slerp(a, clip.frames[j].local[k]);
   pose->root = (1 - a) * clip.frames[i].root + a * clip.frames[j].root;
-  if (!clip_aligned || !walk_ok || clip_ground.size() != clip.frames.size()) {
-    pose->root.x() += clip_offset;
+  if (!ghost.aligned || !walk_ok || ghost.ground.size() != clip.frames.size()) {
+    pose->root.x() += ghost.offset;
     return true;
   }
   // From the clip's ground frame (its track and heading) to the walker's, beside it.
-  const Eigen::Vector2d g = (1 - a) * clip_ground[i] + a * clip_ground[j];
-  const Eigen::Quaterniond from = QuatFromYaw(-clip_heading[i]);
+  const Eigen::Vector2d g = (1 - a) * ghost.ground[i] + a * ghost.ground[j];
+  const Eigen::Quaterniond from = QuatFromYaw(-ghost.heading[i]);
   Eigen::Vector3d ground;
   double heading = 0.0;
   walk.SampleGround(time, &ground, &heading);
   const Eigen::Quaterniond to = QuatFromYaw(heading);
   const Eigen::Vector3d relative = from * (pose->root - Eigen::Vector3d(g.x(), 0.0, g.y()));
-  pose->root = BodyScale() * ground + to * (relative + Eigen::Vector3d(clip_offset, 0.0, 0.0));
+  pose->root = BodyScale() * ground + to * (relative + Eigen::Vector3d(ghost.offset, 0.0, 0.0));
   pose->local[0] = (to * from * pose->local[0]).normalized();
   return true;
 }
@@ -987,8 +987,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   Pose clip_pose;
   if (ClipPose(&clip_pose)) {
     clip_json = {{"name", clip.name},
-                 {"aligned", clip_aligned},
-                 {"offset", clip_offset},
+                 {"aligned", ghost.aligned},
+                 {"offset", ghost.offset},
                  {"time", ClipTime(time)},
                  {"root", {clip_pose.root.x(), clip_pose.root.y(), clip_pose.root.z()}}};
   }

@@ -98,19 +98,22 @@ struct App {
   bool has_clip = false;
   SkinnedMesh clip_mesh;
   bool clip_mesh_dirty = false;
-  // Issue 12, bug 4: the clip is drawn as a ghost of the walker, beside it (clip_offset metres to
-  // its left: by default a metre to its right, behind it in the side view from its left; 0: over
-  // it), heading where it heads, and phase-matched: each of the walker's strides
-  // (left-foot contact to the next) plays one of the clip's strides, so that their feet land
-  // together. Off: the clip at its own recorded place, clip_offset to the side along +x.
-  bool clip_aligned = true;
+  // Issue 12, bug 4: the clip is drawn as a ghost of the walker, beside it (`offset` metres to its
+  // left: by default a metre to its right, behind it in the side view from its left; 0: over it),
+  // heading where it heads, and phase-matched: each of the walker's strides (left-foot contact to
+  // the next) plays one of the clip's strides, so that their feet land together. Not `aligned`:
+  // the clip at its own recorded place, `offset` to the side along +x.
+  struct ClipGhost {
+    bool aligned = true;
+    float offset = -1.0f;
+    // The clip's own ground track (its pelvis averaged over one stride) and heading per frame, and
+    // its left foot's contact onsets (seconds).
+    std::vector<Eigen::Vector2d> ground;
+    std::vector<double> heading, onsets;
+  } ghost;
+  std::vector<double> walk_onsets;       // the walk's left-foot contact onsets (seconds)
   std::vector<std::string> mocap_clips;  // the .bvh files in mocap_dir (the Files panel's list)
   std::string mocap_clips_dir;           // the folder they were listed from
-  float clip_offset = -1.0f;
-  // The clip's own ground track (its pelvis averaged over one stride) and heading per frame, and
-  // its left foot's contact onsets (seconds); the walk's left-foot onsets (seconds).
-  std::vector<Eigen::Vector2d> clip_ground;
-  std::vector<double> clip_heading, clip_onsets, walk_onsets;
   // The clip's time shown with walk time t (aligned: the stride-matched time).
   double ClipTime(double t) const;
   void PrepareClipGhost();

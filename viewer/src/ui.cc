@@ -524,10 +524,10 @@ void FilesPanel(App& app) {
   if (app.has_clip) {
     ImGui::SameLine();
     if (ImGui::Button("Hide clip")) app.has_clip = false;
-    ImGui::Checkbox("clip with the walker (stride-matched)", &app.clip_aligned);
+    ImGui::Checkbox("clip with the walker (stride-matched)", &app.ghost.aligned);
     ImGui::SetNextItemWidth(140);
-    ImGui::SliderFloat("clip beside (m, 0 = over)", &app.clip_offset, -3.0f, 3.0f, "%.2f");
-    app.clip_offset = std::clamp(app.clip_offset, -10.0f, 10.0f);
+    ImGui::SliderFloat("clip beside (m, 0 = over)", &app.ghost.offset, -3.0f, 3.0f, "%.2f");
+    app.ghost.offset = std::clamp(app.ghost.offset, -10.0f, 10.0f);
   }
 }
 
