@@ -612,8 +612,8 @@ std::vector<double> Onsets(const std::vector<FootLock>& locks, double dt) {
   return out;
 }
 
-// Piecewise-linear through (i, times[i]), extrapolated with `period` outside: the stride index at
-// time t (its inverse is Stride).
+// The stride index at time t: piecewise-linear through (i, times[i]), extrapolated with `period`
+// outside.
 double StrideAt(const std::vector<double>& times, double period, double t) {
   if (times.empty()) return t / period;
   if (t < times.front()) return (t - times.front()) / period;
