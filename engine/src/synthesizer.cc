@@ -18,6 +18,7 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kToes[2] = {kLeftToeJoint, kRightToeJoint};
+constexpr int kHeadJoint = 14;  // kJointNames[14], "Head"
 
 double SmoothStep(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -107,6 +108,19 @@ void StandingPose(const WalkModel& model, Pose* pose) {
           (Eigen::Quaterniond::FromTwoVectors(lateral, level) * pose->local[0]).normalized();
   }
   WorldPose world;
+  // The trunk upright: the walk's mean leans it (the legs then stood under a body leaning back);
+  // the pelvis turns about its level lateral axis until the head is over the hips.
+  {
+    ForwardKinematics(skeleton, *pose, &world);
+    const Eigen::Vector3d lateral = pose->local[0] * Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d axis = Eigen::Vector3d(lateral.x(), 0.0, lateral.z()).normalized();
+    const Eigen::Vector3d forward = axis.cross(Eigen::Vector3d::UnitY());
+    const Eigen::Vector3d trunk = world.position[kHeadJoint] - world.position[0];
+    const double lean = std::atan2(trunk.dot(forward), trunk.y());
+    if (std::isfinite(lean) && axis.allFinite())
+      pose->local[0] =
+          (Eigen::Quaterniond(Eigen::AngleAxisd(-lean, axis)) * pose->local[0]).normalized();
+  }
   ForwardKinematics(skeleton, *pose, &world);
   // The mean feet are pitched a little differently (a few degrees): both are turned about the
   // heading's lateral axis to the same ankle-over-toe height, their mean, so that the legs stand

@@ -90,6 +90,10 @@ TEST(Synthesizer, AWalkEndsStandingUprightNotCrouched) {
     EXPECT_LT(std::abs(ahead), 0.01) << kJointNames[toe];
     EXPECT_NEAR(world.position[toe].y(), Model().toe_floor_height, 1e-3) << kJointNames[toe];
   }
+  // Upright: the head over the hips (the mean leans the trunk).
+  const double lean =
+      world.position[14].z() - world.position[0].z();  // joint 14 is the head; the walk is along +z
+  EXPECT_LT(std::abs(lean), 0.01);
   // At the end of a walk the figure stands so, its feet held on their last plants: knees nearly
   // straight (the plants' soft IK, which keeps a stepping leg out of the singular straight zone,
   // eased them to 17 degrees before it let a standing leg be), ankles under the hips, toes down.
