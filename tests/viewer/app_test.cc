@@ -285,6 +285,49 @@ TEST(ViewerApp, CameraPresetsFrameSteppingPointEditsAndFootprints) {
   EXPECT_EQ(app.DumpFile(), "/tmp/x.json");
 }
 
+// Issue 11: a drag re-synthesizes the walk at every move but writes the autosave once, when it
+// ends (it wrote and fsynced it at every mouse move).
+TEST(ViewerApp, ADragAutosavesOnceWhenItEnds) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  const std::string file =
+      (std::filesystem::temp_directory_path() / "stride_drag_autosave.json").string();
+  std::filesystem::remove(file);
+  app.autosave_file = file;
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("s-curve", &p));
+  app.SetPath(p);
+  ASSERT_EQ(app.autosaves, 1);
+  const double before = app.walk.distance;
+  for (int move = 1; move <= 20; ++move) {
+    BezierPath q = app.path;
+    q.points[1].anchor.x() += 0.05;
+    app.DragPath(q);
+  }
+  EXPECT_EQ(app.autosaves, 1);           // nothing written while dragging
+  EXPECT_NE(app.walk.distance, before);  // but the walk follows every move
+  BezierPath saved;
+  ASSERT_TRUE(LoadPath(file, &saved, &err)) << err;
+  EXPECT_NE(saved.points[1].anchor.x(), app.path.points[1].anchor.x());
+  app.EndDrag();
+  EXPECT_EQ(app.autosaves, 2);
+  ASSERT_TRUE(LoadPath(file, &saved, &err)) << err;
+  EXPECT_EQ(saved.points[1].anchor.x(), app.path.points[1].anchor.x());
+  // Deleting a point (key, right click or button: one operation) is an undo step and saved.
+  const size_t n = app.path.points.size();
+  app.selected = 2;
+  app.DeletePoint(2);
+  EXPECT_EQ(app.path.points.size(), n - 1);
+  EXPECT_EQ(app.selected, -1);
+  EXPECT_EQ(app.autosaves, 3);
+  app.DeletePoint(99);  // out of range: nothing
+  EXPECT_EQ(app.path.points.size(), n - 1);
+  app.Undo();
+  EXPECT_EQ(app.path.points.size(), n);
+  std::filesystem::remove(file);
+}
+
 // Issue 12, bug 2: paused at t = 4 s on the line, the speed slider from 1.3 to 1.9 m/s moved the
 // hips 2.1 m (the new walk was shown at the same time, further along) and slid them there during
 // the cross-fade. The new walk goes on from the same place along the path.

@@ -177,13 +177,29 @@ void App::Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to) {
   PathChanged();
 }
 
-void App::PathChanged() {
+void App::PathChanged(bool save) {
   ArcLengthPath arc;
   std::string err;
   path_polyline.clear();
   if (arc.Build(path, &err)) path_polyline = arc.polyline();
   Resynthesize();
-  Autosave();
+  if (save) Autosave();
+}
+
+void App::DragPath(const BezierPath& p) {
+  path = p;
+  if (selected >= static_cast<int>(path.points.size())) selected = -1;
+  PathChanged(false);
+}
+
+void App::EndDrag() { Autosave(); }
+
+void App::DeletePoint(int i) {
+  if (i < 0 || i >= static_cast<int>(path.points.size())) return;
+  BezierPath p = path;
+  p.points.erase(p.points.begin() + i);
+  selected = -1;
+  SetPath(p);
 }
 
 BezierPath App::SynthesisPath() const {
@@ -1086,7 +1102,10 @@ void App::Autosave() {
   std::error_code ec;
   std::filesystem::create_directories(std::filesystem::path(autosave_file).parent_path(), ec);
   std::string err;
-  if (!SavePath(path, autosave_file, &err)) Message("autosave failed: " + err);
+  if (!SavePath(path, autosave_file, &err))
+    Message("autosave failed: " + err);
+  else
+    ++autosaves;
 }
 
 void App::FramePath() {

@@ -238,6 +238,14 @@ struct App {
   // Replaces the path (recording the old one for undo unless `record` is false), re-synthesizes,
   // autosaves.
   void SetPath(const BezierPath& p, bool record = true);
+  // A drag's move: the path and the walk follow at once, nothing is recorded or autosaved (the
+  // drag's start recorded the undo step); EndDrag autosaves the edit once it has ended, so that
+  // a drag does not write (and fsync) the autosave at every mouse move.
+  void DragPath(const BezierPath& p);
+  // Deletes anchor i (an undo step; the selection is cleared); nothing for an index out of range.
+  void DeletePoint(int i);
+  void EndDrag();
+  long autosaves = 0;  // autosave files written
   void Undo();
   void Redo();
   // Re-synthesizes the walk for the current path, model and options; the old walk is cross-faded
@@ -296,7 +304,7 @@ struct App {
  private:
   void Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to);
   // After any change of the path: polyline, walk, autosave.
-  void PathChanged();
+  void PathChanged(bool save = true);
 };
 
 // The subsystem's largest order the data allows (from its factorisation, or alpha * outputs).

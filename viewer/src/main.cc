@@ -542,13 +542,8 @@ int main(int argc, char** argv) {
       if (pressed(GLFW_KEY_3) && view_keys) app.SetCameraView(App::CameraView::kTop);
       if (pressed(GLFW_KEY_PERIOD) && view_keys) app.StepFrame(1);
       if (pressed(GLFW_KEY_COMMA) && view_keys) app.StepFrame(-1);
-      if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing &&
-          app.selected >= 0) {
-        stride::BezierPath p = app.path;
-        p.points.erase(p.points.begin() + app.selected);
-        app.selected = -1;
-        app.SetPath(p);
-      }
+      if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing && app.selected >= 0)
+        app.DeletePoint(app.selected);
       const bool dump_now = pressed(GLFW_KEY_F2);
 
       // Mouse.
@@ -641,7 +636,7 @@ int main(int argc, char** argv) {
                 other = q.anchor + dir.normalized() * (other - q.anchor).norm();
             }
           }
-          app.SetPath(p, false);
+          app.DragPath(p);
           drag.moved = true;
         }
         drag.x = px;
@@ -651,6 +646,7 @@ int main(int argc, char** argv) {
           (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
            drag.kind == Drag::kHandleOut)) {
         if (!drag.moved && !app.undo.empty()) app.undo.pop_back();  // a click, not an edit
+        if (drag.moved) app.EndDrag();  // the edit has ended: autosaved now, once
         drag.kind = Drag::kNone;
       }
       // Right: click on a point deletes it; drag orbits (Shift: pans). Middle drag pans.
@@ -670,12 +666,7 @@ int main(int argc, char** argv) {
       if (!right && prev_right && drag.kind == Drag::kOrbit && !drag.moved) {
         int point;
         Drag::Kind kind = Drag::kNone;
-        if (pick(&point, &kind) && kind == Drag::kAnchor) {
-          stride::BezierPath p = app.path;
-          p.points.erase(p.points.begin() + point);
-          app.selected = -1;
-          app.SetPath(p);
-        }
+        if (pick(&point, &kind) && kind == Drag::kAnchor) app.DeletePoint(point);
       }
       if (!right && !middle && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan))
         drag.kind = Drag::kNone;

@@ -132,12 +132,7 @@ void PathPanel(App& app) {
   Record(app, "redo");
   ImGui::SameLine();
   ImGui::BeginDisabled(app.selected < 0);
-  if (ImGui::Button("Delete point")) {
-    BezierPath p = app.path;
-    p.points.erase(p.points.begin() + app.selected);
-    app.selected = -1;
-    app.SetPath(p);
-  }
+  if (ImGui::Button("Delete point")) app.DeletePoint(app.selected);
   ImGui::EndDisabled();
   if (app.selected >= 0 && app.selected < static_cast<int>(app.path.points.size())) {
     // The selected point's place, typed in metres (applied on Enter or when the field is left).
