@@ -21,6 +21,13 @@ namespace {
 
 const std::string kModel = std::string(STRIDE_SOURCE_DIR) + "/assets/default_model.json";
 
+// A path preset by name (a test failure when there is none).
+BezierPath Preset(const std::string& name) {
+  BezierPath p;
+  EXPECT_TRUE(PathPreset(name, &p)) << name;
+  return p;
+}
+
 // Polls the worker until its job is done; a job still running after 10 minutes is a hang and
 // fails the test (a generous bound: no speed is asserted, only that the job ends).
 void WaitForWorker(App* app) {
@@ -49,9 +56,7 @@ TEST(ViewerApp, OrderSlidersAtTheirExtremesKeepAFiniteWalk) {
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
   ASSERT_TRUE(app.idents_ready);
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("circle", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("circle"));
   for (int s = 0; s < static_cast<int>(app.model.subsystems.size()); ++s) {
     const int original = app.model.subsystems[s].order();
     // The top of the slider for the narrow subsystems (seconds for the wide chains: the viewer
@@ -99,9 +104,7 @@ TEST(ViewerApp, AlphaChangesReidentifyOnTheWorker) {
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("line", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("line"));
   const int s = 3;  // spine
   const int order = app.model.subsystems[s].order();
   const int max_before = MaxOrder(app, s);
@@ -150,9 +153,7 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
   App app;
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
-  BezierPath circle;
-  ASSERT_TRUE(PathPreset("circle", &circle));
-  app.SetPath(circle, false);
+  app.SetPath(Preset("circle"), false);
   ASSERT_TRUE(app.walk_ok);
   ASSERT_TRUE(app.LoadClipFile(testing::MocapDir() + "/07_01.bvh", &err)) << err;
   ASSERT_GE(app.ghost.onsets.size(), 2u);  // 2.6 s: one whole stride between two onsets
@@ -208,9 +209,7 @@ TEST(ViewerApp, CameraPresetsFrameSteppingPointEditsAndFootprints) {
   App app;
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
-  BezierPath s_curve;
-  ASSERT_TRUE(PathPreset("s-curve", &s_curve));
-  app.SetPath(s_curve, false);
+  app.SetPath(Preset("s-curve"), false);
   ASSERT_TRUE(app.walk_ok);
   app.time = 4.0;
   Pose p;
@@ -295,9 +294,7 @@ TEST(ViewerApp, ADragAutosavesOnceWhenItEnds) {
       (std::filesystem::temp_directory_path() / "stride_drag_autosave.json").string();
   std::filesystem::remove(file);
   app.autosave_file = file;
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("s-curve", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("s-curve"));
   ASSERT_EQ(app.autosaves, 1);
   const double before = app.walk.distance;
   for (int move = 1; move <= 20; ++move) {
@@ -335,10 +332,8 @@ TEST(ViewerApp, ASpeedChangeKeepsTheCharacterWhereItIs) {
   App app;
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("line", &p));
   app.synth.speed = 1.3;
-  app.SetPath(p);
+  app.SetPath(Preset("line"));
   ASSERT_TRUE(app.walk_ok);
   app.playing = false;
   app.time = 4.0;
@@ -365,9 +360,7 @@ TEST(ViewerApp, AStrideBvhLoadsBackAtItsSize) {
   App app;
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("line", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("line"));
   ASSERT_TRUE(app.walk_ok);
   AnimationClip clip;
   ASSERT_TRUE(SampleWalk(app.walk, 30.0, false, &clip, &err)) << err;
@@ -417,9 +410,7 @@ TEST(ViewerApp, AClosedPathIsWalkedRoundWithoutAJump) {
   App app;
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("circle", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("circle"));
   app.fade_length = 0.0;  // compare the walks themselves
   Pose prev, cur;
   ASSERT_TRUE(app.CurrentPose(&prev));
@@ -580,9 +571,7 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   const std::string rig = dir + "/long_shins.glb";
   ASSERT_TRUE(ExportGltf(rig_clip, BuildMannequin(rig_clip.skeleton), rig, &err)) << err;
 
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("line", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("line"));
   app.playing = false;
   app.time = 3.0;
   const double arc_before = app.walk.ArcAt(app.time) * app.BodyScale();
@@ -729,9 +718,7 @@ TEST(ViewerApp, OrderRequestsWaitForTheWorkerLatestWins) {
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
   ASSERT_TRUE(app.idents_ready);
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("line", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("line"));
   const int left = 1, right = 2;
   ASSERT_EQ(app.model.subsystems[left].name, "left_leg");
   ASSERT_EQ(app.model.subsystems[right].name, "right_leg");
@@ -762,9 +749,7 @@ TEST(ViewerApp, OrdersThatBreakTheWalkAreNamedAndReset) {
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
   ASSERT_TRUE(app.idents_ready);
-  BezierPath p;
-  ASSERT_TRUE(PathPreset("line", &p));
-  app.SetPath(p);
+  app.SetPath(Preset("line"));
   EXPECT_TRUE(app.walk_warnings.empty()) << app.walk_warnings.front();
   std::map<std::string, int> before;
   for (const Subsystem& s : app.model.subsystems) before[s.name] = s.order();

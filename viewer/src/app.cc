@@ -319,7 +319,7 @@ void App::Resynthesize() {
     walk = std::move(w);
     walk_ok = true;
     walk_error.clear();
-    FindWalkOnsets();
+    AnalyzeWalk();
     for (const std::string& m : walk.messages) Message(m);
   } else {
     walk_ok = false;
@@ -697,7 +697,7 @@ void App::PrepareClipGhost() {
     ghost.heading[k] = ghost.heading[first_moving];
 }
 
-void App::FindWalkOnsets() {
+void App::AnalyzeWalk() {
   walk_onsets.clear();
   footprints.clear();
   for (size_t k = 1; k < walk.keys.size(); ++k) {
@@ -714,7 +714,7 @@ void App::FindWalkOnsets() {
         same = (it->at - at).norm() < 1e-6;
         break;
       }
-      if (!same) footprints.push_back({at, f, key.time});
+      if (!same) footprints.push_back({at, f, key.time, key.heading});
     }
   }
 }

@@ -118,13 +118,14 @@ struct App {
   double ClipTime(double t) const;
   void PrepareClipGhost();
   // After each synthesis: the walk's left-foot onsets and its footprints.
-  void FindWalkOnsets();
+  void AnalyzeWalk();
 
   // Footprints: where each foot was planted (the walk's plants, scaled to the body), from when.
   struct Footprint {
     Eigen::Vector3d at = Eigen::Vector3d::Zero();
     int foot = 0;
     double time = 0.0;
+    double heading = 0.0;  // the walk's heading then (radians)
   };
   std::vector<Footprint> footprints;
   bool show_footprints = true;

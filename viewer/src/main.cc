@@ -171,10 +171,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   if (app.show_footprints && app.walk_ok) {
     for (const App::Footprint& fp : app.footprints) {
       if (fp.time > app.time) break;
-      Eigen::Vector3d ground;
-      double heading = 0.0;
-      app.walk.SampleGround(fp.time, &ground, &heading);
-      const Eigen::Vector2d f(std::sin(heading), std::cos(heading)), l(f.y(), -f.x());
+      const Eigen::Vector2d f(std::sin(fp.heading), std::cos(fp.heading)), l(f.y(), -f.x());
       const double s = app.BodyScale();
       const Eigen::Vector2d c(fp.at.x(), fp.at.z());
       // The toe is planted: the sole reaches back from it.
