@@ -9,6 +9,7 @@
 #include "stride/engine/foot_plant.h"
 #include "stride/engine/gait_inputs.h"
 #include "stride/engine/gait_metrics.h"
+#include "stride/engine/locomotion.h"
 #include "stride/engine/state_space_model.h"
 
 namespace stride {
@@ -35,43 +36,6 @@ double RampIntegral(double t, double tb) {
 }
 
 double Ramp(double t, double tb) { return tb <= 0.0 ? (t >= 0.0 ? 1.0 : 0.0) : SmoothStep(t / tb); }
-
-// One driven or autonomous subsystem while stepping: the model, its state, scratch vectors.
-struct Runner {
-  const Subsystem* sub = nullptr;
-  SimState state;
-  Eigen::VectorXd u, y, x_reference;
-  int resets = 0;  // steps whose state or output was not finite or had blown up
-  void Init(const Subsystem& s, bool oscillator) {
-    sub = &s;
-    state.Reset(s.model);
-    if (oscillator && s.reference_state.size() == s.order()) {
-      state.x = s.reference_state;
-    } else if (s.state_mean.size() == s.order()) {
-      state.x = s.state_mean;
-    }
-    x_reference = state.x;
-    u.setZero(s.model.inputs());
-    y.setZero(s.model.outputs());
-  }
-  // Steps with the absolute input `u` already written; y becomes absolute. A step that leaves
-  // the finite numbers, or whose output strays absurdly far from the mean (an unstable model, a
-  // NaN input), resets the state to its reference and gives the mean output, and is counted.
-  void Run() {
-    assert(sub != nullptr && "Runner::Run before Init");
-    assert(u.size() == sub->model.inputs() && "input size is not the model's");
-    if (u.size() > 0) u -= sub->input_mean;
-    const bool finite = Step(sub->model, &state, u, y);
-    if (!finite || !y.allFinite() || y.cwiseAbs().maxCoeff() > kBlownUp) {
-      state.x = x_reference;
-      y.setZero();
-      ++resets;
-    }
-    y += sub->output_mean;
-  }
-  // An output this far from the mean (radians, or metres for the oscillator) is a blow-up.
-  static constexpr double kBlownUp = 100.0;
-};
 
 }  // namespace
 
@@ -247,9 +211,20 @@ bool SolveLegIk(const Skeleton& skeleton, int toe_joint, const Eigen::Vector3d& 
 }
 
 void Walk::KeyBracket(double t, int* i, int* j, double* a) const {
+  const int last = static_cast<int>(keys.size()) - 1;
+  if (!uniform_steps && last >= 0) {
+    // Each key at its own time: the first key past t, and the one before it.
+    t = std::isfinite(t) ? std::clamp(t, keys.front().time, keys.back().time) : keys.front().time;
+    const auto it = std::upper_bound(keys.begin(), keys.end(), t,
+                                     [](double s, const WalkKey& k) { return s < k.time; });
+    *j = std::clamp(static_cast<int>(it - keys.begin()), 0, last);
+    *i = std::max(0, *j - 1);
+    const double span = keys[*j].time - keys[*i].time;
+    *a = span > 0 ? std::clamp((t - keys[*i].time) / span, 0.0, 1.0) : 1.0;
+    return;
+  }
   t = std::isfinite(t) ? std::clamp(t, 0.0, duration) : 0.0;
   const double f = step_seconds > 0 ? t / step_seconds : 0.0;
-  const int last = static_cast<int>(keys.size()) - 1;
   *i = std::clamp(static_cast<int>(std::floor(f)), 0, std::max(0, last - 1));
   *j = std::min(*i + 1, last);
   *a = std::clamp(f - *i, 0.0, 1.0);
@@ -369,8 +344,6 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   Cascade cascade;
   if (!FindCascade(model, &cascade, error)) return false;
   const auto& subs = cascade.subsystems;
-  const Subsystem& spine = *subs[3];
-  const int neck_row = cascade.neck_row;
   if (!std::isfinite(options.speed) || !std::isfinite(options.duration) ||
       !std::isfinite(options.blend_seconds) || !std::isfinite(options.start_arc) ||
       options.duration < 0 || options.blend_seconds < 0) {
@@ -422,117 +395,42 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     return w.speed * (RampIntegral(t, tb) - (stop ? RampIntegral(t - (t_end - tb), tb) : 0.0));
   };
 
-  Runner sp, legs[2], spine_r, arms[2], osc;
-  sp.Init(*subs[0], false);
-  legs[0].Init(*subs[1], false);
-  legs[1].Init(*subs[2], false);
-  spine_r.Init(spine, false);
-  arms[0].Init(*subs[4], false);
-  arms[1].Init(*subs[5], false);
-  osc.Init(*subs[6], true);
-  // The driven models are run for two strides before the first key (a pre-roll), so that their
-  // states have left the prior mean and follow the gait; the oscillator starts as many steps
-  // earlier, and further on by start_step (a continued walk keeps its gait phase).
-  const int preroll = 2 * (spp > 0 ? spp : static_cast<int>(std::lround(model.options.rate_hz)));
-  {
-    const long period = spp > 0 ? spp : 1000000;
-    const long start = options.start_step > 0 ? options.start_step % period : 0;
-    const long advance = ((start - preroll) % period + period) % period;
-    for (long i = 0; i < advance; ++i) osc.state.x = subs[6]->model.A * osc.state.x;
-  }
+  LocomotionModel loco;
+  if (!BuildLocomotion(model, &loco, error)) return false;
   const ModelOptions& mo = model.options;
-  const double h0 = NominalPelvisHeight(model);
-
-  Pose standing;
-  StandingPose(model, &standing);
   const int steps = static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1;
   w.keys.resize(steps);
-  // The oscillator runs one step ahead for a central difference of the sway.
-  // The gait phase comes from the oscillator's own state (the same quantity the models were
-  // identified with, read off the pelvis); x_cur is the state of the current step.
-  Eigen::VectorXd x_cur = osc.state.x, x_next;
-  Eigen::Vector3d sway_prev, sway_cur, sway_next;
-  osc.Run();
-  sway_cur = osc.y.head<3>();
-  x_next = osc.state.x;
-  osc.Run();
-  sway_next = osc.y.head<3>();
-  sway_prev = sway_cur - (sway_next - sway_cur);
-  auto AdvanceOscillator = [&] {
-    sway_prev = sway_cur;
-    sway_cur = sway_next;
-    x_cur = x_next;
-    x_next = osc.state.x;
-    osc.Run();
-    sway_next = osc.y.head<3>();
-  };
-  PelvisFeatures f;
-  const Eigen::Vector3d no_neck = Eigen::Vector3d::Zero();
   FollowedPath followed;
   followed.Build(arc, FollowSigma(model, w.speed));
-  WalkKey preroll_key;
-  for (int k = -preroll; k < steps; ++k) {
-    WalkKey& key = k >= 0 ? w.keys[k] : preroll_key;
-    key.time = std::min(std::max(k, 0) * dt, duration);
-    key.arc = distance(key.time);
-    key.walk_weight = std::clamp(speed_fraction(key.time), 0.0, 1.0);
-    const PathSample ps = followed.Sample(options.start_arc + key.arc);
-    const Eigen::Quaterniond heading = QuatFromYaw(ps.heading);
-    key.ground = Eigen::Vector3d(ps.position.x(), 0.0, ps.position.y());
-    key.heading = ps.heading;
-    // Inputs of steady walking at the chosen speed (the models never see a standing start).
-    f.velocity = Eigen::Vector3d(0.0, 0.0, w.speed) + (sway_next - sway_prev) / (2.0 * dt);
-    f.height = h0 + sway_cur.y();
-    if (!OscillatorPhase(*subs[6], x_cur, &f.phase))
-      f.phase = kTwoPi * (k + preroll) / std::max(spp, 1);
-    f.speed = w.speed;
+  // The path follower: each model step's input from the path at the arc walked by then.
+  auto input_at = [&](int k) {
+    StepInput in;
+    in.time = std::min(std::max(k, 0) * dt, duration);
+    in.dt = dt;
+    in.arc = distance(in.time);
+    in.walk_weight = std::clamp(speed_fraction(in.time), 0.0, 1.0);
+    const PathSample ps = followed.Sample(options.start_arc + in.arc);
+    in.ground = ps.position;
+    in.heading = ps.heading;
+    in.speed = w.speed;
     // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
     if (mo.turn_input)
-      f.turn_rate = w.speed * arc.Curvature(options.start_arc + key.arc, 0.5 * w.speed);
-    [[maybe_unused]] bool ok = SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, sp.u);
-    assert(ok && "SP's input size is not the layout of its model options");
-    sp.Run();
-    f.rotation = sp.y.head<3>();
-    Runner* driven[3] = {&legs[0], &legs[1], &spine_r};
-    for (Runner* r : driven) {
-      ok = SubsystemInput(mo, SubsystemKind::kPelvisDriven, f, no_neck, r->u);
-      assert(ok && "a pelvis-driven input size is not the layout of the model options");
-      r->Run();
-    }
-    const Eigen::Vector3d neck = spine_r.y.segment<3>(neck_row);
-    for (Runner& r : arms) {
-      ok = SubsystemInput(mo, SubsystemKind::kNeckDriven, f, neck, r.u);
-      assert(ok && "an arm's input size is not the layout of the model options");
-      r.Run();
-    }
-    // Assemble the pose: chains' joint rotations, pelvis in the world, blended with standing.
-    if (k < 0) {
-      AdvanceOscillator();
-      continue;
-    }
-    Pose walking;
-    walking.local[0] = heading * QuatFromExpMap(f.rotation);
-    for (Runner* r : {&legs[0], &legs[1], &spine_r, &arms[0], &arms[1]}) {
-      const std::vector<int>& joints = r->sub->joints;
-      for (size_t j = 0; j < joints.size(); ++j)
-        walking.local[joints[j]] = QuatFromExpMap(r->y.segment<3>(3 * j));
-    }
-    const double ww = key.walk_weight;
-    for (int j = 0; j < kNumJoints; ++j) {
-      const Eigen::Quaterniond stand = j == 0 ? heading * standing.local[0] : standing.local[j];
-      key.pose.local[j] = stand.slerp(ww, walking.local[j]).normalized();
-    }
-    key.pose.root =
-        Eigen::Vector3d(ps.position.x(), h0, ps.position.y()) + ww * (heading * sway_cur);
-    AdvanceOscillator();
+      in.turn_rate = w.speed * arc.Curvature(options.start_arc + in.arc, 0.5 * w.speed);
+    return in;
+  };
+  CascadeState state;
+  InitCascade(loco, options.start_step, input_at(0), &state);
+  for (int k = 0; k < steps; ++k) {
+    StepCascade(loco, input_at(k), &state, &w.keys[k]);
     if (progress && (k % 4096) == 0) progress(0.8 * k / steps);
   }
   w.distance = distance(duration);
-  for (const Runner* r : {&sp, &legs[0], &legs[1], &spine_r, &arms[0], &arms[1], &osc}) {
-    if (r->resets == 0) continue;
-    w.model_resets += r->resets;
-    w.messages.push_back(r->sub->name + ": its state blew up or was not a number in " +
-                         std::to_string(r->resets) +
+  for (int i = 0; i < 7; ++i) {
+    const int resets = state.runners[i].resets;
+    if (resets == 0) continue;
+    w.model_resets += resets;
+    w.messages.push_back(subs[i]->name + ": its state blew up or was not a number in " +
+                         std::to_string(resets) +
                          " step(s) (an unstable model or a NaN input); reset to its reference "
                          "state each time");
   }
@@ -541,36 +439,17 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   // the feet touches the floor: its toe at the toe's planted height, or its ankle (heel strike)
   // at the ankle's. The models' own pelvis bob and leg lengths need not agree exactly, and a
   // constant offset left both feet in the air for part of every stride.
-  // The ankle's floor: its height above the toe's in the mean pose (foot flat), above the
-  // toe's floor.
   WorldPose world;
-  Pose mean;
-  MeanPose(model, &mean);
-  mean.root = Eigen::Vector3d(0.0, h0, 0.0);
-  ForwardKinematics(w.skeleton, mean, &world);
-  double ankle_floor = 1e300;
-  for (int foot = 0; foot < 2; ++foot) {
-    ankle_floor = std::min(ankle_floor, w.toe_floor + world.position[kToes[foot] - 1].y() -
-                                            world.position[kToes[foot]].y());
-  }
-  std::vector<double> clearance(w.keys.size(), 1e300);
-  for (size_t k = 0; k < w.keys.size(); ++k) {
-    ForwardKinematics(w.skeleton, w.keys[k].pose, &world);
-    for (int foot = 0; foot < 2; ++foot) {
-      const int toe = kToes[foot];
-      clearance[k] = std::min({clearance[k], world.position[toe].y() - w.toe_floor,
-                               world.position[toe - 1].y() - ankle_floor});
-    }
-  }
+  std::vector<double> clearance(w.keys.size());
+  for (size_t k = 0; k < w.keys.size(); ++k)
+    clearance[k] = GroundClearance(loco, w.keys[k].pose, &world);
   // Smoothed over a few steps (the foot locks plant what is left), so that the pelvis does not
   // follow every kink of the lowest foot (a Gaussian of one model step; 1/32 of a stride).
-  constexpr double sigma = 1.0;
-  const int radius = static_cast<int>(std::ceil(3.0 * sigma));
   const int count = static_cast<int>(w.keys.size());
   for (int k = 0; k < count; ++k) {
     double sum = 0.0, weight = 0.0;
-    for (int i = std::max(0, k - radius); i <= std::min(count - 1, k + radius); ++i) {
-      const double g = sigma > 0 ? std::exp(-0.5 * (i - k) * (i - k) / (sigma * sigma)) : 1.0;
+    for (int i = std::max(0, k - kGroundRadius); i <= std::min(count - 1, k + kGroundRadius); ++i) {
+      const double g = GroundWeight(i - k);
       sum += g * clearance[i];
       weight += g;
     }
@@ -588,11 +467,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     }
   }
   for (int foot = 0; foot < 2; ++foot) {
-    const int toe = kToes[foot];
-    const double leg_length =
-        w.skeleton.offsets[toe - 2].norm() + w.skeleton.offsets[toe - 1].norm();  // thigh + shank
     const std::vector<FootLock> locks =
-        PlanFootLocks(leg_keys[foot], leg_length, dt, w.speed, w.toe_floor);
+        PlanFootLocks(leg_keys[foot], loco.leg_length[foot], dt, w.speed, w.toe_floor);
     for (size_t k = 0; k < w.keys.size(); ++k) {
       w.keys[k].contact[foot] = locks[k].contact;
       w.keys[k].lock_weight[foot] = locks[k].weight;

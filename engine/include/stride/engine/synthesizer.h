@@ -58,12 +58,15 @@ struct Walk {
   double distance = 0.0;      // walked along the path, metres
   double toe_floor = 0.03;    // toe joint height when planted, metres (ground at y = 0)
   bool foot_lock = true;
+  // Keys every step_seconds from time 0 (a baked walk); false: each key at its own time, in
+  // increasing order (a recording of the stream, whose step changes with the speed).
+  bool uniform_steps = true;
   std::vector<std::string> messages;  // e.g. "speed clamped to ..."
   // Model steps whose state or output was not finite or had blown up, each reset to the
   // subsystem's reference state (all subsystems; each is also named in `messages`).
   int model_resets = 0;
   int steps() const { return static_cast<int>(keys.size()); }
-  // The pose at time t (clamped to [0, duration]): slerp between the bracketing keys, then foot
+  // The pose at time t (clamped to the keys' times): slerp between the bracketing keys, then foot
   // locking and ground clamping if foot_lock. Never allocates.
   void Sample(double t, Pose* pose) const;
   // Same without foot locking (for reports: "without locking").

@@ -1,0 +1,173 @@
+// The streaming locomotion core: a walk made one model step at a time, for as long as it is
+// driven, in the shape of mj_step(const Model&, Data&). An immutable LocomotionModel (built once
+// from a WalkModel), a mutable CharacterState per walker, and
+//
+//   Step(model, &state, control, &recording)
+//
+// which advances the walker by one model step and appends to `recording` (a Walk, sampled and
+// exported like any other) every key that has become final. The cascade of the paper runs in
+// StepCascade, the one place it is written: SynthesizeWalk (a path walked once, baked) calls it
+// too. A streamed key becomes final `lookahead` steps after the cascade made it: the grounding of
+// the root needs three steps either side, and a foot's plant is the mean of its contact, so the
+// longer the look ahead, the more of a contact the plant sees (SynthesizeWalk sees all of it).
+// A control change reaches the cascade at once and the drawn pose `lookahead` steps later.
+#ifndef STRIDE_ENGINE_LOCOMOTION_H_
+#define STRIDE_ENGINE_LOCOMOTION_H_
+
+#include <Eigen/Core>
+#include <array>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "stride/engine/foot_plant.h"
+#include "stride/engine/gait_inputs.h"
+#include "stride/engine/skeleton.h"
+#include "stride/engine/state_space_model.h"
+#include "stride/engine/synthesizer.h"
+#include "stride/engine/walk_model.h"
+
+namespace stride {
+
+// What is fixed for every walker of one model: the cascade, the standing pose, the floor.
+// Holds a pointer to the WalkModel, which must outlive it (rebuild it when the model changes).
+struct LocomotionModel {
+  const WalkModel* model = nullptr;
+  Cascade cascade;
+  Pose standing;               // StandingPose, root at the pelvis height
+  double pelvis_height = 0.0;  // NominalPelvisHeight
+  double toe_floor = 0.03;     // toe joint height when planted
+  double ankle_floor = 0.1;    // ankle height of a flat foot (heel strike), from the mean pose
+  std::array<double, 2> leg_length{0.0, 0.0};  // thigh + shank, left and right
+  int samples_per_stride = 32;                 // canonical gait time (0: real time)
+  int preroll = 64;  // cascade steps run before a walk's first key (two strides)
+  // The model step (seconds) at a walking speed: one stride's samples at the model's cadence.
+  double StepSeconds(double speed) const;
+  double min_speed = 0.5, max_speed = 2.0;  // the cadence relation's range, m/s
+};
+
+// False, with `error`, when the model lacks a subsystem of the cascade or is inconsistent.
+bool BuildLocomotion(const WalkModel& model, LocomotionModel* out, std::string* error);
+
+// What one model step needs from whatever moves the walker (a path follower, steering).
+struct StepInput {
+  double time = 0.0;                                 // seconds since the walk began: the key's time
+  double dt = 0.0;                                   // seconds of this model step
+  double arc = 0.0;                                  // metres walked
+  Eigen::Vector2d ground = Eigen::Vector2d::Zero();  // main path point (x, z)
+  double heading = 0.0;                              // its yaw, radians
+  double speed = 1.3;                                // the gait speed the models are driven at, m/s
+  double turn_rate = 0.0;    // yaw rate, rad/s (a model with the turn input reads it)
+  double walk_weight = 1.0;  // 1 walking, 0 standing
+};
+
+// The cascade's state for one walker: every subsystem's state, the oscillator one step ahead
+// (for the central difference of the sway), scratch inputs and outputs.
+struct CascadeState {
+  struct Runner {
+    SimState state;
+    Eigen::VectorXd u, y, x_reference;
+    int resets = 0;
+  };
+  std::array<Runner, 7> runners;  // SubsystemNames() order: sp, five chains, oscillator
+  Eigen::VectorXd x_cur, x_next;  // oscillator state now and one step ahead
+  Eigen::Vector3d sway_prev = Eigen::Vector3d::Zero(), sway_cur = Eigen::Vector3d::Zero(),
+                  sway_next = Eigen::Vector3d::Zero();
+  long steps = 0;  // cascade steps made (pre-roll included)
+  int resets() const;
+};
+
+// Sets the cascade at rest, the oscillator `start_step` steps along its cycle less the pre-roll
+// (a continued walk keeps its gait phase), then runs the pre-roll with `first`.
+void InitCascade(const LocomotionModel& model, long start_step, const StepInput& first,
+                 CascadeState* state);
+
+// One model step of the cascade: SP -> pelvis rotation -> legs and spine -> neck -> arms, the
+// pose blended with standing by the walk weight. Writes the key's time, arc, weight, ground,
+// heading and pose (root at the nominal pelvis height plus the sway: not yet grounded; no
+// contacts or locks). Never allocates.
+void StepCascade(const LocomotionModel& model, const StepInput& in, CascadeState* state,
+                 WalkKey* key);
+
+// How far the lowest foot of `pose` is above its floor: its toe above the toe floor, or its ankle
+// above the ankle floor (metres; negative when below). The grounding lowers the root by it,
+// smoothed over a few steps (kGroundRadius either side, Gaussian of one step).
+double GroundClearance(const LocomotionModel& model, const Pose& pose, WorldPose* scratch);
+inline constexpr int kGroundRadius = 3;
+double GroundWeight(int offset);  // the smoothing's weight of a key `offset` steps away
+
+// What a walker is told. Steering: walk toward `heading` (radians, yaw; 0 is +z) at `speed`
+// (m/s; under the model's slowest walking speed, slows to a stop and stands).
+struct SteerControl {
+  double heading = 0.0;
+  double speed = 0.0;
+};
+
+struct StreamOptions {
+  // Steps between a key made and a key final (at least kGroundRadius + 3). The default, about a
+  // quarter of a second, plants a foot on the first part of its contact.
+  int lookahead = 10;
+  // Steps of final keys the foot planner looks back over (a contact's start).
+  int lookback = 48;
+  double blend_seconds = 0.8;    // standing to walking and back
+  double acceleration = 0.6;     // m/s^2, toward the asked speed
+  double turn_time = 0.45;       // seconds: the yaw rate is the heading error over this ...
+  double max_turn_rate = 1.8;    // ... at most this, rad/s
+  double turn_smoothing = 0.25;  // seconds: the yaw rate's own lag (no kink when a key goes)
+  bool foot_lock = true;
+};
+
+// One walker of the stream: where it is, how fast, its cascade, the keys not yet final.
+struct CharacterState {
+  Eigen::Vector2d ground = Eigen::Vector2d::Zero();  // (x, z)
+  double heading = 0.0, turn_rate = 0.0;
+  double speed = 1.3;  // gait speed, m/s (within the model's range)
+  double ramp = 0.0;   // 0 standing .. 1 walking (the walk weight is its smooth step)
+  double time = 0.0, arc = 0.0;
+  CascadeState cascade;
+  StreamOptions options;
+  // Keys made, oldest first: final ones (kept for the planner's look back), then the rest.
+  struct Pending {
+    WalkKey key;
+    double clearance = 0.0;
+    double dt = 0.0;  // the model step that made it
+    bool grounded = false, final = false;
+    std::array<LegSample, 2> legs;
+  };
+  std::deque<Pending> keys;
+  long made = 0;  // keys made since the start
+  WorldPose scratch;
+};
+
+// Starts a walker at `ground` heading `heading` (radians), standing (or walking at `speed` when
+// `walking`), at time `start_time` (a recording that goes on from another keeps its clock).
+// `recording` is reset to an empty walk of the model's skeleton with non-uniform key times.
+bool StartCharacter(const LocomotionModel& model, const Eigen::Vector2d& ground, double heading,
+                    double speed, bool walking, const StreamOptions& options, double start_time,
+                    CharacterState* state, Walk* recording, std::string* error);
+
+// One model step of a steered walker; keys that became final are appended to `recording`.
+void Step(const LocomotionModel& model, CharacterState* state, const SteerControl& control,
+          Walk* recording);
+
+// A walker stepped by the caller's own inputs (a path follower): one cascade step with `in`.
+void StepWith(const LocomotionModel& model, CharacterState* state, const StepInput& in,
+              Walk* recording);
+
+// Every key still pending becomes final (the end of a walk: the grounding and the planner see
+// only what there is).
+void Flush(const LocomotionModel& model, CharacterState* state, Walk* recording);
+
+// N walkers in one call (each its own control); recordings[i] gets walker i's final keys.
+void Step(const LocomotionModel& model, std::vector<CharacterState>* states,
+          const std::vector<SteerControl>& controls, std::vector<Walk>* recordings);
+
+// The ground track the walker would follow for `seconds` under `control` from its newest key
+// (the steering's look ahead, for drawing): points (x, z) every `spacing` seconds.
+void PredictTrack(const LocomotionModel& model, const CharacterState& state,
+                  const SteerControl& control, double seconds, double spacing,
+                  std::vector<Eigen::Vector2d>* track);
+
+}  // namespace stride
+
+#endif  // STRIDE_ENGINE_LOCOMOTION_H_

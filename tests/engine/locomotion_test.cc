@@ -1,0 +1,295 @@
+#include "stride/engine/locomotion.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "stride/engine/exp_map.h"
+#include "stride/engine/gait_metrics.h"
+#include "test_data.h"
+
+namespace stride {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+const WalkModel& Model() { return testing::DefaultModel(); }
+
+const LocomotionModel& Loco() {
+  static const LocomotionModel loco = [] {
+    LocomotionModel m;
+    std::string err;
+    EXPECT_TRUE(BuildLocomotion(Model(), &m, &err)) << err;
+    return m;
+  }();
+  return loco;
+}
+
+// The input the path follower gave key k of a baked walk (what the stream is fed to remake it).
+StepInput InputOf(const Walk& w, int k) {
+  const WalkKey& key = w.keys[k];
+  StepInput in;
+  in.time = key.time;
+  in.dt = w.step_seconds;
+  in.arc = key.arc;
+  in.ground = Eigen::Vector2d(key.ground.x(), key.ground.z());
+  in.heading = key.heading;
+  in.speed = w.speed;
+  in.walk_weight = key.walk_weight;
+  return in;
+}
+
+double MaxJointDistance(const Skeleton& skeleton, const Pose& a, const Pose& b) {
+  WorldPose wa, wb;
+  ForwardKinematics(skeleton, a, &wa);
+  ForwardKinematics(skeleton, b, &wb);
+  double d = 0.0;
+  for (int j = 0; j < kNumJoints; ++j) d = std::max(d, (wa.position[j] - wb.position[j]).norm());
+  return d;
+}
+
+// The baked walk is the stream seeing far enough ahead: fed the path follower's inputs, with a
+// look ahead longer than a contact, the stream makes the same keys, grounding and plants.
+TEST(Locomotion, TheStreamRemakesTheBakedWalkKeyForKey) {
+  if (Model().subsystems.empty()) return;
+  for (const char* preset : {"line", "s-curve"}) {
+    BezierPath path;
+    ASSERT_TRUE(PathPreset(preset, &path));
+    SynthOptions o;
+    Walk baked;
+    std::string err;
+    ASSERT_TRUE(SynthesizeWalk(Model(), path, o, &baked, &err)) << err;
+    const WalkKey& first = baked.keys.front();
+    StreamOptions so;
+    so.lookahead = 60;
+    so.lookback = 80;
+    CharacterState state;
+    Walk rec;
+    ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(first.ground.x(), first.ground.z()),
+                               first.heading, baked.speed, false, so, 0.0, &state, &rec, &err))
+        << err;
+    for (int k = 0; k < baked.steps(); ++k) StepWith(Loco(), &state, InputOf(baked, k), &rec);
+    Flush(Loco(), &state, &rec);
+    ASSERT_EQ(rec.steps(), baked.steps()) << preset;
+    double root = 0.0, rot = 0.0, target = 0.0;
+    for (int k = 0; k < baked.steps(); ++k) {
+      const WalkKey& a = baked.keys[k];
+      const WalkKey& b = rec.keys[k];
+      root = std::max(root, (a.pose.root - b.pose.root).norm());
+      for (int j = 0; j < kNumJoints; ++j)
+        rot = std::max(rot, GeodesicAngle(a.pose.local[j], b.pose.local[j]));
+      for (int f = 0; f < 2; ++f) {
+        if (a.lock_weight[f] > 0)
+          target = std::max(target, (a.lock_target[f] - b.lock_target[f]).norm());
+        EXPECT_EQ(a.contact[f], b.contact[f]) << preset << " key " << k << " foot " << f;
+        EXPECT_EQ(a.lock_weight[f], b.lock_weight[f]) << preset << " key " << k << " foot " << f;
+      }
+    }
+    EXPECT_LT(root, 1e-12) << preset;
+    EXPECT_LT(rot, 1e-9) << preset;
+    EXPECT_LT(target, 1e-12) << preset;
+    // And it samples alike, although its keys carry their own times.
+    Pose pa, pb;
+    for (double t = 0.0; t < baked.duration; t += 0.37) {
+      baked.Sample(t, &pa);
+      rec.Sample(t, &pb);
+      EXPECT_LT(MaxJointDistance(baked.skeleton, pa, pb), 1e-9) << preset << " at " << t;
+    }
+  }
+}
+
+// The farthest a held toe (lock weight 1) is from its plant at the keys of walk `w` from time
+// `from` on: soft IK eases a nearly straight leg short of it (centimetres at a brisk walk).
+double HeldToeDrift(const Walk& w, double from) {
+  double drift = 0.0;
+  Pose p;
+  WorldPose world;
+  for (const WalkKey& k : w.keys) {
+    if (k.time < from) continue;
+    for (int f = 0; f < 2; ++f) {
+      if (k.lock_weight[f] < 1.0) continue;
+      w.Sample(k.time, &p);
+      ForwardKinematics(w.skeleton, p, &world);
+      Eigen::Vector3d plant = k.lock_target[f];
+      plant.y() = std::max(plant.y(), w.toe_floor);
+      drift =
+          std::max(drift, (world.position[f == 0 ? kLeftToeJoint : kRightToeJoint] - plant).norm());
+    }
+  }
+  return drift;
+}
+
+struct Steered {
+  CharacterState state;
+  Walk rec;
+};
+
+// Steps a walker until its recording reaches `until` seconds.
+void StepUntil(Steered* s, const SteerControl& c, double until) {
+  while (s->rec.keys.empty() || s->rec.duration < until) Step(Loco(), &s->state, c, &s->rec);
+}
+
+Steered StartStanding() {
+  Steered s;
+  std::string err;
+  EXPECT_TRUE(StartCharacter(Loco(), Eigen::Vector2d::Zero(), 0.0, 1.3, false, StreamOptions(), 0.0,
+                             &s.state, &s.rec, &err))
+      << err;
+  return s;
+}
+
+TEST(Locomotion, SteeringReachesTheAskedHeadingAndSpeedAndTheFeetKeepPlanting) {
+  if (Model().subsystems.empty()) return;
+  Steered s = StartStanding();
+  SteerControl c;
+  c.speed = 1.3;
+  c.heading = 0.0;
+  StepUntil(&s, c, 6.0);
+  EXPECT_NEAR(s.state.speed, 1.3, 1e-6);
+  EXPECT_NEAR(s.rec.keys.back().walk_weight, 1.0, 1e-9);
+  // Up to speed: the ground moves at 1.3 m/s along +z.
+  const WalkKey& k0 = s.rec.keys[s.rec.steps() - 31];
+  const WalkKey& k1 = s.rec.keys.back();
+  EXPECT_NEAR((k1.ground - k0.ground).norm() / (k1.time - k0.time), 1.3, 0.01);
+  // A left turn to +x, then faster.
+  c.heading = 0.5 * kPi;
+  c.speed = 1.6;
+  StepUntil(&s, c, 12.0);
+  EXPECT_NEAR(s.state.heading, 0.5 * kPi, 0.02);
+  EXPECT_NEAR(s.state.speed, 1.6, 1e-6);
+  const Eigen::Vector3d track = s.rec.keys.back().ground - s.rec.keys[s.rec.steps() - 31].ground;
+  EXPECT_GT(track.x(), 0.95 * track.norm()) << "walking along +x";
+  // The feet keep planting while steered: each foot holds a plant for a good part of the last
+  // six seconds, and a held toe stays on its plant as well as in the baked walk at that speed
+  // (which sees each contact whole before it plants it).
+  int held[2] = {0, 0}, keys = 0;
+  for (const WalkKey& k : s.rec.keys) {
+    if (k.time < 6.0) continue;
+    ++keys;
+    for (int f = 0; f < 2; ++f) held[f] += k.lock_weight[f] == 1.0;
+  }
+  ASSERT_GT(keys, 100);
+  for (int f = 0; f < 2; ++f) EXPECT_GT(held[f], 0.3 * keys) << "foot " << f;
+  BezierPath line;
+  ASSERT_TRUE(PathPreset("line", &line));
+  SynthOptions o;
+  o.speed = 1.6;
+  Walk baked;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), line, o, &baked, &err)) << err;
+  const double streamed = HeldToeDrift(s.rec, 6.0), baked_drift = HeldToeDrift(baked, 0.0);
+  EXPECT_LT(streamed, baked_drift + 0.005) << "streamed " << streamed << ", baked " << baked_drift;
+  EXPECT_LT(streamed, 0.03);
+  // Asked to stop, it slows to standing and stays where it stopped.
+  c.speed = 0.0;
+  StepUntil(&s, c, 16.0);
+  EXPECT_NEAR(s.rec.keys.back().walk_weight, 0.0, 1e-9);
+  const Eigen::Vector3d stopped = s.rec.keys.back().ground;
+  StepUntil(&s, c, 18.0);
+  EXPECT_LT((s.rec.keys.back().ground - stopped).norm(), 1e-9);
+  EXPECT_EQ(s.rec.model_resets, 0);
+}
+
+// A steering change reaches the walker without a jump: the pose from one frame to the next moves
+// no more around the change than the walk itself does from frame to frame.
+TEST(Locomotion, ASteeringChangeMovesThePoseNoMoreThanTheWalkItself) {
+  if (Model().subsystems.empty()) return;
+  Steered s = StartStanding();
+  SteerControl c;
+  c.speed = 1.3;
+  StepUntil(&s, c, 5.0);
+  const double change = s.state.time;  // the cascade's clock when the control changes
+  c.heading = -2.5;                    // a sharp right turn, slower
+  c.speed = 0.9;
+  StepUntil(&s, c, 10.0);
+  auto max_move = [&](double from, double to) {
+    double most = 0.0;
+    Pose a, b;
+    for (double t = from; t + 1.0 / 30 <= to; t += 1.0 / 30) {
+      s.rec.Sample(t, &a);
+      s.rec.Sample(t + 1.0 / 30, &b);
+      most = std::max(most, MaxJointDistance(s.rec.skeleton, a, b));
+    }
+    return most;
+  };
+  const double steady = max_move(3.0, 4.5);
+  const double around = max_move(change - 0.5, change + 2.0);
+  EXPECT_LT(around, 1.3 * steady) << "steady " << steady << " m, around the change " << around;
+}
+
+TEST(Locomotion, ManyWalkersInOneCallStepAsEachAlone) {
+  if (Model().subsystems.empty()) return;
+  std::vector<CharacterState> states(3);
+  std::vector<Walk> recs(3);
+  std::vector<SteerControl> controls(3);
+  std::string err;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(2.0 * i, 0.0), 0.3 * i, 1.0 + 0.2 * i, true,
+                               StreamOptions(), 0.0, &states[i], &recs[i], &err))
+        << err;
+    controls[i].heading = -0.5 * i;
+    controls[i].speed = 1.0 + 0.2 * i;
+  }
+  Steered alone;
+  ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(4.0, 0.0), 0.6, 1.4, true, StreamOptions(),
+                             0.0, &alone.state, &alone.rec, &err));
+  for (int k = 0; k < 200; ++k) {
+    Step(Loco(), &states, controls, &recs);
+    Step(Loco(), &alone.state, controls[2], &alone.rec);
+  }
+  ASSERT_EQ(recs[2].steps(), alone.rec.steps());
+  for (int k = 0; k < alone.rec.steps(); ++k)
+    EXPECT_EQ(recs[2].keys[k].pose.root, alone.rec.keys[k].pose.root) << k;
+  EXPECT_GT((recs[0].keys.back().ground - recs[1].keys.back().ground).norm(), 1.0);
+}
+
+TEST(Locomotion, BadStartsAreRefusedAndBadControlsStayFinite) {
+  if (Model().subsystems.empty()) return;
+  CharacterState state;
+  Walk rec;
+  std::string err;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(StartCharacter(Loco(), Eigen::Vector2d(nan, 0.0), 0.0, 1.3, false, StreamOptions(),
+                              0.0, &state, &rec, &err));
+  EXPECT_NE(err.find("finite"), std::string::npos) << err;
+  LocomotionModel unbuilt;
+  EXPECT_FALSE(StartCharacter(unbuilt, Eigen::Vector2d::Zero(), 0.0, 1.3, false, StreamOptions(),
+                              0.0, &state, &rec, &err));
+  WalkModel empty;
+  EXPECT_FALSE(BuildLocomotion(empty, &unbuilt, &err));
+  EXPECT_FALSE(err.empty());
+  // NaN, infinite and extreme controls: the walker stays a finite walker within the model's
+  // speed range.
+  Steered s = StartStanding();
+  for (const SteerControl c : {SteerControl{nan, nan}, SteerControl{1e300, 1e300},
+                               SteerControl{-1e300, -5.0}, SteerControl{0.0, 99.0}}) {
+    StepUntil(&s, c, s.rec.duration + 2.0);
+    const WalkKey& k = s.rec.keys.back();
+    EXPECT_TRUE(k.pose.root.allFinite() && k.ground.allFinite() && std::isfinite(k.heading));
+    EXPECT_LE(s.state.speed, Loco().max_speed + 1e-9);
+    EXPECT_GE(s.state.speed, Loco().min_speed - 1e-9);
+  }
+}
+
+TEST(Locomotion, TheTrackAheadFollowsTheControl) {
+  if (Model().subsystems.empty()) return;
+  Steered s = StartStanding();
+  SteerControl c;
+  c.speed = 1.3;
+  StepUntil(&s, c, 4.0);
+  std::vector<Eigen::Vector2d> track;
+  PredictTrack(Loco(), s.state, c, 2.0, 0.1, &track);
+  ASSERT_GE(track.size(), 19u);
+  EXPECT_EQ(track.front(), s.state.ground);
+  const Eigen::Vector2d d = track.back() - track.front();
+  EXPECT_NEAR(d.norm(), 2.0 * 1.3, 0.15);
+  EXPECT_GT(d.y(), 0.99 * d.norm());
+  c.heading = 0.5 * kPi;
+  PredictTrack(Loco(), s.state, c, 3.0, 0.1, &track);
+  EXPECT_GT(track.back().x() - track.front().x(), 1.0) << "the track turns toward +x";
+}
+
+}  // namespace
+}  // namespace stride
