@@ -14,6 +14,7 @@
 #include "stride/engine/exp_map.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/walk_export.h"
+#include "stride/ident/bvh_import.h"
 #include "test_data.h"
 
 namespace stride::viewer {
@@ -784,6 +785,110 @@ TEST(ViewerApp, OrdersThatBreakTheWalkAreNamedAndReset) {
     if (sub.suggested_order >= 1) {
       EXPECT_EQ(sub.order(), sub.suggested_order) << sub.name;
     }
+}
+
+}  // namespace
+}  // namespace stride::viewer
+
+namespace stride::viewer {
+namespace {
+
+// Issue 11: steering. From a path's walk the walker goes on where the keys say, from where it is
+// (the pose does not jump), walks, turns, stops, and the state JSON says where it is.
+TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  WaitForWorker(&app);  // the order sliders' factorisations
+  app.autosave_file.clear();
+  app.SetPath(Preset("line"));
+  ASSERT_TRUE(app.walk_ok);
+  app.fixed_step = 1.0 / 30;
+  for (int i = 0; i < 120; ++i) app.Update(1.0 / 30);  // 4 s along the line
+  Pose before;
+  ASSERT_TRUE(app.CurrentPose(&before));
+  ASSERT_TRUE(app.StartSteering(&err)) << err;
+  ASSERT_TRUE(app.steer.on);
+  Pose after;
+  ASSERT_TRUE(app.CurrentPose(&after));
+  EXPECT_LT((after.root - before.root).norm(), 1e-9) << "the fade starts from the path's walk";
+  // Walking already, it goes on walking straight ahead (+z on the line) with no key held.
+  App::SteerKeys none;
+  auto run = [&](const App::SteerKeys& keys, double seconds) {
+    Pose last;
+    app.CurrentPose(&last);
+    double most = 0.0;
+    for (int i = 0; i < static_cast<int>(seconds * 30); ++i) {
+      app.Steer(keys, 1.0 / 30);
+      app.Update(1.0 / 30);
+      Pose p;
+      EXPECT_TRUE(app.CurrentPose(&p));
+      most = std::max(most, (p.root - last.root).norm());
+      last = p;
+    }
+    return most;  // the hips' largest move in a frame
+  };
+  const double cruising = run(none, 3.0);
+  nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  ASSERT_TRUE(s["steering"].is_object());
+  EXPECT_NEAR(s["steering"]["speed"].get<double>(), 1.3, 0.05);
+  EXPECT_EQ(s["characters"], 1);
+  ASSERT_EQ(s["crowd"].size(), 1u);
+  const double z0 = s["crowd"][0][1].get<double>();
+  EXPECT_GT(z0, 5.0) << "went on from 4 s along the line";
+  // Hold Right for 1.5 s: the walker turns right (toward -x), smoothly.
+  App::SteerKeys right;
+  right.right = true;
+  const double turning = run(right, 1.5);
+  run(none, 2.5);
+  s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  const double heading = s["heading"].get<double>();
+  EXPECT_LT(heading, -0.8) << "turned right";
+  EXPECT_LT(turning, 1.5 * cruising) << "no jump while turning";
+  EXPECT_GT(s["steering"]["track_points"].get<int>(), 10);
+  EXPECT_GT(s["footprints"].get<int>(), 6);
+  // Down until it stops: it stands where it stopped.
+  App::SteerKeys down;
+  down.down = true;
+  run(down, 2.0);
+  run(none, 3.0);
+  s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_EQ(s["steering"]["asked_speed"].get<double>(), 0.0);
+  EXPECT_NEAR(s["steering"]["walk_weight"].get<double>(), 0.0, 1e-9);
+  const auto x = s["crowd"][0];
+  run(none, 1.0);
+  s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_NEAR(s["crowd"][0][0].get<double>(), x[0].get<double>(), 1e-6);
+  EXPECT_NEAR(s["crowd"][0][1].get<double>(), x[1].get<double>(), 1e-6);
+  // Up starts it again, at the speed slider's speed.
+  App::SteerKeys up;
+  up.up = true;
+  run(up, 0.1);
+  run(none, 3.0);
+  EXPECT_NEAR(app.steer.state.speed, 1.3, 0.1);
+  // An order change restarts the stream where the walker is, cross-faded.
+  ASSERT_TRUE(app.CurrentPose(&before));
+  app.SetOrder(1, app.model.subsystems[1].order() - 1);
+  EXPECT_TRUE(app.steer.on);
+  EXPECT_TRUE(app.fading);
+  ASSERT_TRUE(app.CurrentPose(&after));
+  EXPECT_LT((after.root - before.root).norm(), 1e-9);
+  // The export is what was walked.
+  const std::string dir = ::testing::TempDir() + "/stride_steer_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::snprintf(app.export_file, sizeof app.export_file, "%s/steered.bvh", dir.c_str());
+  app.export_format = 2;
+  app.Export();
+  WaitForWorker(&app);
+  EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
+  RawBvh back;
+  ASSERT_TRUE(LoadBvh(dir + "/steered.bvh", &back, &err)) << err;
+  // Back to the path: from its start.
+  app.StopSteering();
+  EXPECT_FALSE(app.steer.on);
+  ASSERT_TRUE(app.walk_ok);
+  EXPECT_EQ(app.time, 0.0);
 }
 
 }  // namespace

@@ -182,7 +182,7 @@ void App::PathChanged(bool save) {
   std::string err;
   path_polyline.clear();
   if (arc.Build(path, &err)) path_polyline = arc.polyline();
-  Resynthesize();
+  if (!steer.on) Resynthesize();  // a steered walker does not follow the path
   if (save) Autosave();
 }
 
@@ -284,6 +284,16 @@ void App::DrawnJoints(const Pose& pose, WorldPose* world,
 
 void App::Resynthesize() {
   const auto t0 = Clock::now();
+  if (steer.on) {  // the model or the body changed: the stream starts again where it is
+    std::string err;
+    if (!RestartStream(true, &err)) {
+      walk_ok = false;
+      fading = false;
+      walk_error = err;
+    }
+    synth_us = Us(t0, Clock::now());
+    return;
+  }
   const bool had_walk = walk_ok;
   const double old_time = time;
   // Arcs are kept at the drawn path's scale when the body (and so the walk's scale) changes.
@@ -409,7 +419,7 @@ void App::SuggestedOrders() {
 
 void App::CheckWalk() {
   walk_warnings.clear();
-  if (!walk_ok || walk.keys.size() < 8) return;
+  if (!walk_ok || walk.keys.size() < 8 || steer.on) return;
   // The walking part (past the blends from and to standing).
   double walking_s = 0.0, height_sum = 0.0;
   int walking = 0;
@@ -805,12 +815,13 @@ void App::Export() {
   const std::string file = export_file;
   const int format = export_format;
   const double fps = export_fps;
-  const double duration = export_duration;
   const bool in_place = export_in_place;
   if (has_character && in_place)
     Message("export: in place is not supported on your own character yet; root motion kept");
   auto w = std::make_shared<Walk>(walk);
   auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
+  // Steered, the export is what was walked (the recording), whatever the duration field says.
+  const double duration = steer.on ? 0.0 : export_duration;
   // The character as it is now (a later load does not change this export).
   std::shared_ptr<const Character> ch =
       has_character ? std::make_shared<Character>(character) : nullptr;
@@ -851,8 +862,14 @@ void App::Export() {
 }
 
 void App::Restart() {
-  time = 0.0;
   trail.clear();
+  if (steer.on) {
+    std::string err;
+    fading = false;
+    if (!RestartStream(false, &err)) Message("steering: " + err);
+    return;
+  }
+  time = 0.0;
   if (continued || walk_start_arc != 0.0) {
     walk_start_arc = 0.0;
     walk_start_step = 0;
@@ -874,7 +891,10 @@ void App::Update(double dt) {
   }
   if (!walk_ok) return;
   const double step = fixed_step > 0 ? fixed_step : dt;
-  if (playing) {
+  if (steer.on) {
+    if (playing) time += step * rate;
+    AdvanceStream();
+  } else if (playing) {
     time += step * rate;
     if (path.closed && time > walk.duration - 1.0) {
       // Keep walking round: the next stretch starts where the character is, cross-faded in.
@@ -994,10 +1014,23 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   }
   double heading = 0.0;
   int prints = 0;
+  json crowd = json::array();  // every character's root on the ground and heading (one today)
   if (walk_ok) {
     Eigen::Vector3d ground;
     walk.SampleGround(time, &ground, &heading);
     for (const Footprint& f : footprints) prints += f.time <= time;
+    crowd.push_back({BodyScale() * ground.x(), BodyScale() * ground.z(), heading});
+  }
+  json steer_json = nullptr;
+  if (steer.on) {
+    steer_json = {
+        {"asked_speed", steer.control.speed * BodyScale()},
+        {"asked_heading", steer.control.heading},
+        {"speed", steer.state.speed * BodyScale()},
+        {"heading", steer.state.heading},
+        {"walk_weight", walk.keys.empty() ? 0.0 : walk.keys.back().walk_weight},
+        {"track_points", steer.track.size()},
+        {"recorded_seconds", walk.keys.empty() ? 0.0 : walk.duration - walk.keys.front().time}};
   }
   json clip_json = nullptr;
   Pose clip_pose;
@@ -1023,6 +1056,9 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"time", time},
             {"playing", playing},
             {"heading", heading},
+            {"steering", steer_json},
+            {"characters", crowd.size()},
+            {"crowd", crowd},
             {"footprints", show_footprints ? prints : 0},
             {"fading", fading},
             {"fade_blend", fade_blend},
@@ -1138,6 +1174,151 @@ void App::UpdatePlot() {
   for (Eigen::Index t = 0; t < y.rows(); ++t) {
     plot_true.push_back(static_cast<float>(scale * y(t, plot_signal)));
     plot_model.push_back(static_cast<float>(scale * yhat(t, plot_signal)));
+  }
+}
+
+}  // namespace stride::viewer
+
+namespace stride::viewer {
+
+namespace {
+double WrapAngle(double a) {
+  constexpr double kPi = 3.14159265358979323846;
+  return a - 2.0 * kPi * std::floor((a + kPi) / (2.0 * kPi));
+}
+}  // namespace
+
+bool App::RestartStream(bool from_walker, std::string* error) {
+  LocomotionModel loco;
+  if (!BuildLocomotion(model, &loco, error)) return false;
+  Eigen::Vector2d ground = steer.origin;
+  double heading = steer.origin_heading;
+  bool walking = false;
+  const double rescale = walk_scale / BodyScale();  // another body: the same place, drawn
+  double speed = SynthesisOptions().speed;
+  if (from_walker && walk_ok && !walk.keys.empty()) {
+    Eigen::Vector3d g;
+    walk.SampleGround(time, &g, &heading);
+    ground = rescale * Eigen::Vector2d(g.x(), g.z());
+    // Walking or standing then: the key at that time.
+    const WalkKey* at = &walk.keys.front();
+    for (const WalkKey& k : walk.keys) {
+      if (k.time > time) break;
+      at = &k;
+    }
+    walking = at->walk_weight > 0.5;
+    if (steer.on) speed = steer.state.speed * rescale;
+  }
+  if (from_walker && walk_ok && rescale == 1.0 && !walk.keys.empty()) {
+    fade_from = walk;
+    fade_offset = 0.0;
+    fading = true;
+    fade_elapsed = 0.0;
+    fade_blend = 0.0;
+  } else {
+    fading = false;
+  }
+  if (!from_walker) time = walk_ok && !walk.keys.empty() ? walk.keys.back().time : time;
+  Walk recording;
+  CharacterState state;
+  if (!StartCharacter(loco, ground, heading, speed, walking, StreamOptions(), time, &state,
+                      &recording, error))
+    return false;
+  steer.loco = loco;
+  steer.state = std::move(state);
+  walk = std::move(recording);
+  walk_scale = BodyScale();
+  walk_ok = true;
+  walk_error.clear();
+  steer.control.heading = heading;
+  steer.control.speed = walking ? steer.state.speed : 0.0;
+  steer.analyzed_until = -1.0;
+  footprints.clear();
+  walk_onsets.clear();
+  AdvanceStream();
+  return true;
+}
+
+bool App::StartSteering(std::string* error) {
+  if (steer.on) return true;
+  steer.origin = Eigen::Vector2d::Zero();
+  steer.origin_heading = 0.0;
+  if (walk_ok && !walk.keys.empty()) {
+    Eigen::Vector3d g;
+    walk.SampleGround(time, &g, &steer.origin_heading);
+    steer.origin = Eigen::Vector2d(g.x(), g.z());
+  }
+  if (!RestartStream(true, error)) return false;
+  steer.on = true;
+  camera.follow = true;
+  trail.clear();
+  Message("steering: Up/W walks and speeds up, Left/Right (A/D) turn, Down/S slows to a stop");
+  return true;
+}
+
+void App::StopSteering() {
+  if (!steer.on) return;
+  steer.on = false;
+  steer.track.clear();
+  walk_start_arc = 0.0;
+  walk_start_step = 0;
+  continued = false;
+  walk_ok = false;  // the recording is not a path's walk: no fade from it, the path from its start
+  Resynthesize();
+  time = 0.0;
+  fading = false;
+  trail.clear();
+  Message("following the path");
+}
+
+void App::Steer(const SteerKeys& k, double dt) {
+  if (!steer.on || !(dt > 0.0)) return;
+  SteerControl& c = steer.control;
+  const double lo = steer.loco.min_speed, hi = steer.loco.max_speed;
+  const double own = steer.state.heading;
+  const bool stopped = c.speed < lo;
+  const double stick_forward = std::clamp(k.stick_y, -1.0, 1.0);
+  constexpr double kDeadZone = 0.2;
+  if (k.up) {
+    if (stopped) {
+      c.speed = std::clamp(SynthesisOptions().speed, lo, hi);
+      c.heading = own;
+    } else {
+      c.speed = std::min(hi, c.speed + Steering::kSpeedUp * dt);
+    }
+  } else if (stick_forward > kDeadZone) {
+    if (stopped) c.heading = own;
+    c.speed =
+        lo + (hi - lo) * std::clamp((stick_forward - kDeadZone) / (1.0 - kDeadZone), 0.0, 1.0);
+  }
+  if ((k.down || stick_forward < -kDeadZone) && !stopped) {
+    c.speed -= Steering::kSlowDown * dt;
+    if (c.speed < lo) c.speed = 0.0;
+  }
+  double turn = (k.left ? 1.0 : 0.0) - (k.right ? 1.0 : 0.0);
+  if (std::abs(k.stick_x) > kDeadZone) turn -= k.stick_x;
+  c.heading += Steering::kTurnRate * std::clamp(turn, -1.0, 1.0) * dt;
+  // Within 70 degrees of where the walker heads: letting go ends the turn soon.
+  c.heading = own + std::clamp(WrapAngle(c.heading - own), -1.22, 1.22);
+}
+
+void App::AdvanceStream() {
+  if (!steer.on || !walk_ok) return;
+  // The recording covers the playback time (the cascade is a look ahead further on).
+  for (int guard = 0; (walk.keys.empty() || walk.duration < time) && guard < 100000; ++guard)
+    Step(steer.loco, &steer.state, steer.control, &walk);
+  // A walk for ever keeps its last twenty minutes.
+  if (!walk.keys.empty() && walk.duration - walk.keys.front().time > 1.1 * Steering::kKeptSeconds) {
+    const double from = walk.duration - Steering::kKeptSeconds;
+    auto it = std::lower_bound(walk.keys.begin(), walk.keys.end(), from,
+                               [](const WalkKey& key, double t) { return key.time < t; });
+    walk.keys.erase(walk.keys.begin(), it);
+    steer.analyzed_until = -1.0;
+  }
+  PredictTrack(steer.loco, steer.state, steer.control, 3.0, 0.1, &steer.track);
+  if (steer.analyzed_until < 0.0 || walk.duration >= steer.analyzed_until + 0.25) {
+    AnalyzeWalk();
+    steer.analyzed_until = walk.duration;
   }
 }
 

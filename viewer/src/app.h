@@ -14,6 +14,7 @@
 #include "camera.h"
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/character.h"
+#include "stride/engine/locomotion.h"
 #include "stride/engine/mannequin.h"
 #include "stride/engine/synthesizer.h"
 #include "stride/engine/walk_model.h"
@@ -80,6 +81,40 @@ struct App {
   double fade_elapsed = 0.0;  // seconds into the fade
   double fade_blend = 1.0;    // weight of the current walk in this frame's pose
   double fade_length = 0.35;  // seconds
+
+  // Steering (issue 11): the walker goes where the keys or a gamepad say instead of along the
+  // path. The walk is then the stream's recording (engine/locomotion.h), growing as it walks: it
+  // plays, dumps, draws its footprints and exports as a path's walk does.
+  struct Steering {
+    bool on = false;
+    LocomotionModel loco;
+    CharacterState state;
+    SteerControl control;
+    std::vector<Eigen::Vector2d> track;  // the track ahead (drawn): from the newest key, 3 s
+    Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // where steering began (Restart)
+    double origin_heading = 0.0;
+    double analyzed_until = -1.0;  // the footprints are refreshed every quarter second of walk
+    static constexpr double kTurnRate = 1.5;      // rad/s while Left or Right is held
+    static constexpr double kSpeedUp = 0.5;       // m/s per second while Up is held
+    static constexpr double kSlowDown = 0.8;      // m/s per second while Down is held
+    static constexpr double kKeptSeconds = 1200;  // of recording (older keys are dropped)
+  } steer;
+  // What steers this frame: keys held (forward, back, left, right) and a gamepad's left stick
+  // (x to the right, y forward, each -1..1; 0 when there is none).
+  struct SteerKeys {
+    bool up = false, down = false, left = false, right = false;
+    double stick_x = 0.0, stick_y = 0.0;
+  };
+  // Starts steering from where the walker is now (its place, heading and gait): the path's walk
+  // fades into the steered one. False, with `error`, when the model cannot be streamed.
+  bool StartSteering(std::string* error);
+  // Back to the path, from its start.
+  void StopSteering();
+  // The control from the keys held for `dt` seconds: Up starts walking (at the speed slider's
+  // speed) and speeds up, Down slows and, under the slowest walking speed, stops; Left and Right
+  // turn the asked heading (kept within 70 degrees of the walker's own, so that letting go
+  // stops the turn soon). The stick sets speed by how far forward it is and turns by its x.
+  void Steer(const SteerKeys& keys, double dt);
 
   // Playback (walk time, seconds).
   double time = 0.0;
@@ -277,7 +312,7 @@ struct App {
   bool LoadClipFile(const std::string& file, std::string* error);
   float clip_unit_scale = 0.0f;  // metres per BVH unit of a loaded clip; 0: detected
   void Export();
-  // Back to the start of the path, standing.
+  // Back to the start of the path, standing (steering: where steering began).
   void Restart();
   // Advances playback by dt seconds of wall time; on a closed path the walk goes round for ever.
   void Update(double dt);
@@ -304,6 +339,11 @@ struct App {
 
  private:
   void Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to);
+  // Steering: a new stream from where the walker is (the model or the body changed), the old
+  // recording cross-faded out; or from `at` standing.
+  bool RestartStream(bool from_walker, std::string* error);
+  // Steps the stream until its recording covers the playback time; the track ahead, footprints.
+  void AdvanceStream();
   // After any change of the path: polyline, walk, autosave.
   void PathChanged(bool save = true);
 };

@@ -34,7 +34,9 @@ constexpr const char* kControls =
     "  Shift+right drag = pan, wheel = zoom, Space = play/pause, , and . = step a frame,\n"
     "  1/2/3 = camera from the side/front/above, F = follow camera, Ctrl+Z/Ctrl+Y = undo/redo,\n"
     "  Delete = delete selected point, Ctrl+S = save the path, F2 = dump state (to --dump-state's\n"
-    "  file or stride_state.json), Ctrl+Q = quit";
+    "  file or stride_state.json), Ctrl+Q = quit\n"
+    "steering (--steer, or Playback > steer): Up/W = walk, faster; Down/S = slower, stop;\n"
+    "  Left/Right or A/D = turn; a gamepad's left stick steers too; G = back to the path";
 
 struct Input {
   double scroll = 0.0;
@@ -129,7 +131,31 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   // Path.
   std::vector<ColorVertex> lines;
   const glm::vec4 path_color(0.95f, 0.5f, 0.1f, 1.0f);
-  const auto& poly = app.path_polyline;
+  // Steering: the track ahead (where the walker's newest key is and what the keys ask) in place
+  // of the path, which is not followed then.
+  static const std::vector<Eigen::Vector2d> kNone;
+  const auto& poly = app.steer.on ? kNone : app.path_polyline;
+  if (app.steer.on) {
+    const glm::vec4 track_color(0.2f, 0.75f, 0.9f, 1.0f);
+    const auto& track = app.steer.track;
+    const double s = app.BodyScale();
+    for (size_t i = 1; i < track.size(); ++i) {
+      lines.push_back({glm::vec3(s * track[i - 1].x(), 0.01f, s * track[i - 1].y()), track_color});
+      lines.push_back({glm::vec3(s * track[i].x(), 0.01f, s * track[i].y()), track_color});
+    }
+    if (track.size() >= 2) {  // an arrowhead at its end
+      const Eigen::Vector2d end = s * track.back();
+      const Eigen::Vector2d d = track.back() - track[track.size() - 2];
+      if (d.norm() > 1e-9) {
+        const Eigen::Vector2d t = d.normalized(), n(-t.y(), t.x());
+        for (double side : {-1.0, 1.0}) {
+          const Eigen::Vector2d arm = end - 0.3 * t + side * 0.18 * n;
+          lines.push_back({glm::vec3(end.x(), 0.01f, end.y()), track_color});
+          lines.push_back({glm::vec3(arm.x(), 0.01f, arm.y()), track_color});
+        }
+      }
+    }
+  }
   for (size_t i = 1; i < poly.size(); ++i) {
     lines.push_back({glm::vec3(poly[i - 1].x(), 0.01f, poly[i - 1].y()), path_color});
     lines.push_back({glm::vec3(poly[i].x(), 0.01f, poly[i].y()), path_color});
@@ -189,7 +215,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     }
   }
   std::vector<ColorVertex> points;
-  if (app.show_handles) {
+  if (app.show_handles && !app.steer.on) {
     for (size_t i = 0; i < app.path.points.size(); ++i) {
       const stride::PathPoint& p = app.path.points[i];
       const glm::vec3 a(p.anchor.x(), 0.01f, p.anchor.y());
@@ -294,6 +320,7 @@ int main(int argc, char** argv) {
   app.autosave_file = DefaultAutosave();
   app.echo_messages = true;
   std::string path_arg, screenshot, character_file, clip_file;
+  bool steer = false;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
   {
     using stride_cli::AddDouble;
@@ -317,6 +344,8 @@ int main(int argc, char** argv) {
     cli.add_option("--clip", clip_file,
                    "play this mocap clip (BVH) beside the walker, stride-matched to it")
         ->type_name("FILE");
+    cli.add_flag("--steer", steer,
+                 "start steering the walker with the keys (or a gamepad) instead of the path");
     cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")
         ->type_name("DIR");
     cli.add_option_function<std::string>(
@@ -410,6 +439,10 @@ int main(int argc, char** argv) {
     }
     std::snprintf(app.clip_input, sizeof app.clip_input, "%s", clip_file.c_str());
     app.Message("playing " + clip_file + " beside the walker");
+  }
+  if (steer && !app.StartSteering(&error)) {
+    std::fprintf(stderr, "stride-viewer: cannot steer: %s\n", error.c_str());
+    return 1;
   }
 
   if (!glfwInit()) {
@@ -542,6 +575,31 @@ int main(int argc, char** argv) {
       if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing && app.selected >= 0)
         app.DeletePoint(app.selected);
       const bool dump_now = pressed(GLFW_KEY_F2);
+      // Steering: the keys held this frame and a gamepad's left stick (GLFW's y is down).
+      if (pressed(GLFW_KEY_G) && view_keys) {
+        std::string err;
+        if (app.steer.on)
+          app.StopSteering();
+        else if (!app.StartSteering(&err))
+          app.Message("cannot steer: " + err);
+      }
+      if (app.steer.on) {
+        App::SteerKeys keys;
+        auto held = [&](int a, int b) {
+          return !typing && !ctrl &&
+                 (glfwGetKey(window, a) == GLFW_PRESS || glfwGetKey(window, b) == GLFW_PRESS);
+        };
+        keys.up = held(GLFW_KEY_UP, GLFW_KEY_W);
+        keys.down = held(GLFW_KEY_DOWN, GLFW_KEY_S);
+        keys.left = held(GLFW_KEY_LEFT, GLFW_KEY_A);
+        keys.right = held(GLFW_KEY_RIGHT, GLFW_KEY_D);
+        GLFWgamepadstate pad;
+        if (glfwJoystickIsGamepad(GLFW_JOYSTICK_1) && glfwGetGamepadState(GLFW_JOYSTICK_1, &pad)) {
+          keys.stick_x = pad.axes[GLFW_GAMEPAD_AXIS_LEFT_X];
+          keys.stick_y = -pad.axes[GLFW_GAMEPAD_AXIS_LEFT_Y];
+        }
+        app.Steer(keys, app.fixed_step > 0 ? app.fixed_step : dt);
+      }
 
       // Mouse.
       double mx, my;
@@ -579,7 +637,7 @@ int main(int argc, char** argv) {
         }
         return *point >= 0;
       };
-      if (!over_ui && left && !prev_left) {
+      if (!over_ui && left && !prev_left && !app.steer.on) {  // steering: no path to edit
         int point;
         Drag::Kind kind = Drag::kNone;
         if (pick(&point, &kind)) {

@@ -205,6 +205,20 @@ void PlaybackPanel(App& app) {
   Record(app, "frame_forward");
   ImGui::SameLine();
   ImGui::TextDisabled("frame (, .)");
+  bool steering = app.steer.on;
+  if (ImGui::Checkbox("steer with the keys", &steering)) {
+    std::string err;
+    if (!steering)
+      app.StopSteering();
+    else if (!app.StartSteering(&err))
+      app.Message("cannot steer: " + err);
+  }
+  Record(app, "steer");
+  ImGui::SameLine();
+  if (app.steer.on)
+    ImGui::TextDisabled("arrows/WASD, G: path");
+  else
+    ImGui::TextDisabled("(G)");
   ImGui::Text("camera:");
   ImGui::SameLine();
   if (ImGui::Button("side")) app.SetCameraView(App::CameraView::kSide);
@@ -221,7 +235,11 @@ void PlaybackPanel(App& app) {
   ImGui::TextDisabled("(1 2 3 F)");
   float t = static_cast<float>(app.time);
   const float d = app.walk_ok ? static_cast<float>(app.walk.duration) : 0.0f;
-  if (ImGui::SliderFloat("time (s)", &t, 0.0f, std::max(d, 0.01f), "%.2f")) {
+  // (A steered walk's recording starts where steering did, and drops keys older than it keeps.)
+  const float t0 = app.walk_ok && !app.walk.keys.empty() && app.steer.on
+                       ? static_cast<float>(app.walk.keys.front().time)
+                       : 0.0f;
+  if (ImGui::SliderFloat("time (s)", &t, t0, std::max(d, t0 + 0.01f), "%.2f")) {
     app.time = t;
     app.fading = false;
     app.trail.clear();
@@ -233,10 +251,19 @@ void PlaybackPanel(App& app) {
   if (ImGui::SliderFloat("speed m/s", &speed, static_cast<float>(app.model.cadence.min_speed),
                          static_cast<float>(app.model.cadence.max_speed), "%.2f")) {
     app.synth.speed = speed;
-    app.Resynthesize();
+    if (app.steer.on) {  // the speed asked of the steered walker
+      app.steer.control.speed = app.SynthesisOptions().speed;
+      app.steer.control.heading = app.steer.state.heading;
+    } else {
+      app.Resynthesize();
+    }
   }
   Record(app, "speed");
-  if (app.walk_ok)
+  if (app.walk_ok && app.steer.on)
+    ImGui::Text("steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
+                app.steer.state.speed * app.BodyScale(), app.steer.control.speed * app.BodyScale(),
+                app.walk.distance * app.BodyScale(), app.walk.stride_hz);
+  else if (app.walk_ok)
     ImGui::Text("%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance, app.walk.duration,
                 app.walk.stride_hz);
 }
