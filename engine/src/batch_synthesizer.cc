@@ -1,10 +1,11 @@
 #include "stride/engine/batch_synthesizer.h"
 
-#include <cassert>
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 
+#include "stride/engine/locomotion.h"
 #include "stride/engine/synthesizer.h"
 
 namespace stride {
@@ -75,7 +76,7 @@ void BatchSynthesizer::Run(Block* b) {
 }
 
 bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int count, double speed,
-                            std::string* error) {
+                            std::string* error, const CrowdLayout& layout) {
   if (count < 1 || count > 1000000) {
     *error = "the number of characters must be between 1 and 1000000";
     return false;
@@ -109,6 +110,18 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
   // Spread the characters over the gait cycle (advance each oscillator by its own phase) and
   // along the path.
   arc_.resize(count_);
+  heading_.assign(count_, 0.0);
+  lateral_.resize(count_);
+  lift_.assign(count_, 0.0f);
+  const int lanes = std::clamp(layout.lanes, 1, 1000);
+  const double spacing = std::isfinite(layout.lane_spacing) ? layout.lane_spacing : 0.9;
+  for (int i = 0; i < count_; ++i) lateral_[i] = spacing * ((i % lanes) - 0.5 * (lanes - 1));
+  {
+    LocomotionModel loco;
+    if (!BuildLocomotion(model, &loco, error)) return false;
+    toe_floor_ = static_cast<float>(loco.toe_floor);
+    ankle_floor_ = static_cast<float>(loco.ankle_floor);
+  }
   // The synthesizer's pre-roll: two strides of the cascade before the first step, so that the
   // driven states follow the gait (each oscillator starts that much earlier on its cycle).
   const int preroll = 2 * spp;
@@ -177,7 +190,8 @@ void BatchSynthesizer::StepModels(bool advance) {
     f.phase = phase_[i];
     f.speed = speed_;
     if (options_.turn_input) f.turn_rate = speed_ * path_.Curvature(arc_[i], 0.5 * speed_);
-    [[maybe_unused]] const bool ok = SubsystemInput(options_, SubsystemKind::kSp, f, no_neck, u_[0]);
+    [[maybe_unused]] const bool ok =
+        SubsystemInput(options_, SubsystemKind::kSp, f, no_neck, u_[0]);
     assert(ok && "SP's input size is not the layout of its model options");
     sp_.U.col(i) = u_[0].cast<float>();
   }
@@ -205,6 +219,10 @@ void BatchSynthesizer::StepModels(bool advance) {
     Eigen::Quaternionf* q = &local_[static_cast<size_t>(i) * kNumJoints];
     const PathSample ps = followed_.Sample(arc_[i]);
     if (advance) arc_[i] += speed_ * dt_;
+    if (!path_.closed() && arc_[i] > path_.length()) arc_[i] -= path_.length();
+    heading_[i] = ps.heading;
+    const Eigen::Vector2d side(std::cos(ps.heading), -std::sin(ps.heading));  // the walker's left
+    const Eigen::Vector2d ground = ps.position + lateral_[i] * side;
     const Eigen::Quaternionf heading(
         Eigen::AngleAxisf(static_cast<float>(ps.heading), Eigen::Vector3f::UnitY()));
     q[0] = heading * QuatFromExpMapF(sp_.Y(0, i), sp_.Y(1, i), sp_.Y(2, i));
@@ -218,8 +236,8 @@ void BatchSynthesizer::StepModels(bool advance) {
     Eigen::Matrix4f* m = &skin_[static_cast<size_t>(i) * kNumJoints];
     Eigen::Quaternionf world[kNumJoints];
     const Eigen::Vector3f sway = sway_cur_.col(i);
-    p[0] = Eigen::Vector3f(static_cast<float>(ps.position.x()), static_cast<float>(height_),
-                           static_cast<float>(ps.position.y())) +
+    p[0] = Eigen::Vector3f(static_cast<float>(ground.x()), static_cast<float>(height_),
+                           static_cast<float>(ground.y())) +
            heading * sway;
     world[0] = q[0];
     for (int j = 1; j < kNumJoints; ++j) {
@@ -227,6 +245,14 @@ void BatchSynthesizer::StepModels(bool advance) {
       p[j] = p[parent] + world[parent] * skeleton_.offsets[j].cast<float>();
       world[j] = world[parent] * q[j];
     }
+    // The lowest foot on the floor (its toe on the toe floor or its ankle on the ankle floor),
+    // as the synthesizer grounds its keys; eased over a step or two, since a crowd has no look
+    // ahead to smooth over.
+    float clearance = 1e30f;
+    for (int toe : {kLeftToeJoint, kRightToeJoint})
+      clearance = std::min({clearance, p[toe].y() - toe_floor_, p[toe - 1].y() - ankle_floor_});
+    lift_[i] = 0.5f * (lift_[i] + clearance);  // (the pre-roll settles it)
+    for (int j = 0; j < kNumJoints; ++j) p[j].y() -= lift_[i];
     for (int j = 0; j < kNumJoints; ++j) {
       Eigen::Matrix4f& s = m[j];
       s.setIdentity();

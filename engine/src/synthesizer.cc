@@ -230,6 +230,14 @@ void Walk::KeyBracket(double t, int* i, int* j, double* a) const {
   *a = std::clamp(f - *i, 0.0, 1.0);
 }
 
+int Walk::NearestKey(double t) const {
+  if (keys.empty()) return -1;
+  int i, j;
+  double a;
+  KeyBracket(t, &i, &j, &a);
+  return a < 0.5 ? i : j;
+}
+
 double Walk::ArcAt(double t) const {
   if (keys.empty()) return 0.0;
   int i, j;

@@ -9,6 +9,7 @@
 
 #include "stride/engine/batch_synthesizer.h"
 #include "stride/engine/character.h"
+#include "stride/engine/locomotion.h"
 #include "stride/engine/mannequin.h"
 #include "stride/engine/model_file.h"
 #include "stride/engine/synthesizer.h"
@@ -51,7 +52,44 @@ void BM_BatchStep(benchmark::State& state) {
   state.counters["character_frames_per_s"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * state.range(0), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_BatchStep)->Arg(1)->Arg(16)->Arg(256)->Arg(4096)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BatchStep)
+    ->Arg(1)
+    ->Arg(16)
+    ->Arg(256)
+    ->Arg(1000)
+    ->Arg(4096)
+    ->Arg(10000)
+    ->Unit(benchmark::kMicrosecond);
+
+// The streaming core (engine/locomotion.h): N steered walkers, one model step each per call
+// (cascade, grounding, foot planner, keys made final); counters give character-steps per second.
+void BM_StreamStep(benchmark::State& state) {
+  stride::LocomotionModel loco;
+  std::string err;
+  if (!stride::BuildLocomotion(Model(), &loco, &err)) {
+    state.SkipWithError(err.c_str());
+    return;
+  }
+  const int n = static_cast<int>(state.range(0));
+  std::vector<stride::CharacterState> walkers(n);
+  std::vector<stride::Walk> recordings(n);
+  std::vector<stride::SteerControl> controls(n);
+  for (int i = 0; i < n; ++i) {
+    stride::StartCharacter(loco, Eigen::Vector2d(i % 100, i / 100), 0.1 * i, 1.3, true,
+                           stride::StreamOptions(), 0.0, &walkers[i], &recordings[i], &err);
+    controls[i] = {0.1 * i + 0.5, 1.3};
+  }
+  long steps = 0;
+  for (auto _ : state) {
+    stride::Step(loco, &walkers, controls, &recordings);
+    ++steps;
+    if (steps % 300 == 0)  // the recordings would grow for ever: a viewer keeps what it shows
+      for (stride::Walk& w : recordings) w.keys.clear();
+  }
+  state.counters["character_steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * n, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_StreamStep)->Arg(1)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicrosecond);
 
 // The single-walk synthesizer (what the viewer and the exports use): a 60 s walk, all model
 // steps, foot contacts and plants included; counters give model steps per second.

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "stride/engine/locomotion.h"
 #include "stride/engine/model_file.h"
 #include "stride/engine/synthesizer.h"
 #include "test_data.h"
@@ -82,6 +83,50 @@ TEST(BatchSynthesizer, ABlowUpIsResetPerCharacterAndCounted) {
   ASSERT_TRUE(healthy.Init(testing::DefaultModel(), circle, 16, 1.3, &err)) << err;
   for (int k = 0; k < 100; ++k) healthy.Step();
   EXPECT_EQ(healthy.model_resets(), 0);
+}
+
+}  // namespace
+}  // namespace stride
+
+namespace stride {
+namespace {
+
+// Issue 11: a crowd in lanes around one path, its feet on the floor, walking an open path again
+// from its start.
+TEST(BatchSynthesizer, LanesAroundThePathFeetOnTheFloorAndAnOpenPathAgain) {
+  const WalkModel& model = testing::DefaultModel();
+  std::string err;
+  BezierPath line;
+  ASSERT_TRUE(PathPreset("line", &line));
+  CrowdLayout layout;
+  layout.lanes = 3;
+  layout.lane_spacing = 1.0;
+  BatchSynthesizer batch;
+  ASSERT_TRUE(batch.Init(model, line, 30, 1.3, &err, layout)) << err;
+  LocomotionModel loco;
+  ASSERT_TRUE(BuildLocomotion(model, &loco, &err)) << err;
+  const double start_x = line.points.front().anchor.x();
+  double worst_lane = 0.0, worst_floor = 0.0, lowest_z = 1e9, highest_z = -1e9;
+  for (int k = 0; k < 20 * 30; ++k) {
+    batch.Step();
+    for (int i = 0; i < batch.count(); ++i) {
+      const double lane = (i % 3) - 1.0;  // metres to the left of the path (+x along +z)
+      worst_lane = std::max(worst_lane, std::abs(batch.JointPosition(i, 0).x() - start_x - lane));
+      double clearance = 1e9;
+      for (int toe : {kLeftToeJoint, kRightToeJoint})
+        clearance = std::min({clearance, batch.JointPosition(i, toe).y() - loco.toe_floor,
+                              batch.JointPosition(i, toe - 1).y() - loco.ankle_floor});
+      if (k > 2) worst_floor = std::max(worst_floor, std::abs(clearance));
+      lowest_z = std::min<double>(lowest_z, batch.JointPosition(i, 0).z());
+      highest_z = std::max<double>(highest_z, batch.JointPosition(i, 0).z());
+      EXPECT_NEAR(batch.Heading(i), 0.0, 1e-6);
+    }
+  }
+  EXPECT_LT(worst_lane, 0.1) << "each character keeps its lane (the pelvis sways a few cm)";
+  EXPECT_LT(worst_floor, 0.03) << "the lowest foot is on the floor at every step";
+  EXPECT_GT(lowest_z, -0.5);
+  EXPECT_LT(highest_z, 10.5) << "past the line's end a character starts again at its start";
+  EXPECT_EQ(batch.model_resets(), 0);
 }
 
 }  // namespace

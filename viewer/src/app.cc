@@ -110,6 +110,9 @@ bool App::LoadModel(const std::string& file, std::string* error) {
   }
   mesh = BuildMannequin(model.skeleton);
   mesh_dirty = true;
+  crowd.near_mesh = BuildMannequin(model.skeleton, 0.3);
+  crowd.far_mesh = BuildMannequin(model.skeleton, 0.15);
+  crowd.meshes_dirty = true;
   alpha_input_for = -1;
   rate_input = 0.0f;
   idents.clear();
@@ -187,12 +190,16 @@ void App::PathChanged(bool save) {
 }
 
 void App::DragPath(const BezierPath& p) {
+  dragging = true;
   path = p;
   if (selected >= static_cast<int>(path.points.size())) selected = -1;
   PathChanged(false);
 }
 
-void App::EndDrag() { Autosave(); }
+void App::EndDrag() {
+  dragging = false;
+  Autosave();
+}
 
 void App::DeletePoint(int i) {
   if (i < 0 || i >= static_cast<int>(path.points.size())) return;
@@ -284,6 +291,7 @@ void App::DrawnJoints(const Pose& pose, WorldPose* world,
 
 void App::Resynthesize() {
   const auto t0 = Clock::now();
+  if (crowd.count > 1) crowd.dirty = true;  // the crowd walks the new path or model too
   if (steer.on) {  // the model or the body changed: the stream starts again where it is
     std::string err;
     if (!RestartStream(true, &err)) {
@@ -889,8 +897,20 @@ void App::Update(double dt) {
     queued_orders.erase(queued_orders.begin());
     SetOrder(s, n);
   }
-  if (!walk_ok) return;
   const double step = fixed_step > 0 ? fixed_step : dt;
+  if (crowd.dirty && !dragging) SetCrowd(crowd.count);
+  if (crowd.ok && playing) {
+    const auto t0 = Clock::now();
+    crowd.pending += step * rate;
+    // At most a few model steps a frame (a frame that took long does not make the next longer).
+    for (int k = 0; k < 4 && crowd.pending >= crowd.batch.step_seconds(); ++k) {
+      crowd.batch.Step();
+      crowd.pending -= crowd.batch.step_seconds();
+    }
+    crowd.pending = std::min(crowd.pending, crowd.batch.step_seconds());
+    crowd.step_us = Us(t0, Clock::now());
+  }
+  if (!walk_ok) return;
   if (steer.on) {
     if (playing) time += step * rate;
     AdvanceStream();
@@ -1014,12 +1034,18 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   }
   double heading = 0.0;
   int prints = 0;
-  json crowd = json::array();  // every character's root on the ground and heading (one today)
+  json crowd_json = json::array();  // every character's root on the ground and its heading
   if (walk_ok) {
     Eigen::Vector3d ground;
     walk.SampleGround(time, &ground, &heading);
     for (const Footprint& f : footprints) prints += f.time <= time;
-    crowd.push_back({BodyScale() * ground.x(), BodyScale() * ground.z(), heading});
+    crowd_json.push_back({BodyScale() * ground.x(), BodyScale() * ground.z(), heading});
+  }
+  if (crowd.ok) {
+    for (int i = 0; i < crowd.batch.count(); ++i) {
+      const Eigen::Vector3f r = crowd.batch.JointPosition(i, 0);
+      crowd_json.push_back({r.x(), r.z(), crowd.batch.Heading(i)});
+    }
   }
   json steer_json = nullptr;
   if (steer.on) {
@@ -1057,8 +1083,13 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
             {"playing", playing},
             {"heading", heading},
             {"steering", steer_json},
-            {"characters", crowd.size()},
-            {"crowd", crowd},
+            {"characters", crowd_json.size()},
+            {"crowd", crowd_json},
+            {"crowd_drawn",
+             {{"near", crowd.drawn_near},
+              {"far", crowd.drawn_far},
+              {"step_ms", crowd.step_us / 1000.0},
+              {"draw_ms", crowd.draw_us / 1000.0}}},
             {"footprints", show_footprints ? prints : 0},
             {"fading", fading},
             {"fade_blend", fade_blend},
@@ -1237,6 +1268,32 @@ bool App::RestartStream(bool from_walker, std::string* error) {
   walk_onsets.clear();
   AdvanceStream();
   return true;
+}
+
+void App::SetCrowd(int count) {
+  crowd.count = std::clamp(count, 1, kMaxCrowd);
+  crowd.dirty = false;
+  crowd.ok = false;
+  crowd.error.clear();
+  crowd.pending = 0.0;
+  crowd.drawn_near = crowd.drawn_far = 0;
+  if (crowd.count <= 1) return;
+  CrowdLayout layout;
+  layout.lanes = std::clamp(crowd.lanes, 1, 100);
+  layout.lane_spacing = crowd.lane_spacing;
+  // More lanes when the path is too short for the crowd: a metre at least between two characters
+  // of one lane.
+  ArcLengthPath arc;
+  if (arc.Build(path, &crowd.error) && arc.length() > 0.0)
+    layout.lanes =
+        std::max(layout.lanes, static_cast<int>(std::ceil((crowd.count - 1) * 1.0 / arc.length())));
+  crowd.lanes_used = std::min(layout.lanes, 1000);
+  // The others of the crowd: the walker is the first character.
+  if (!crowd.batch.Init(model, path, crowd.count - 1, synth.speed, &crowd.error, layout)) {
+    Message("crowd: " + crowd.error);
+    return;
+  }
+  crowd.ok = true;
 }
 
 bool App::StartSteering(std::string* error) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "camera.h"
+#include "stride/engine/batch_synthesizer.h"
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/character.h"
 #include "stride/engine/locomotion.h"
@@ -115,6 +116,36 @@ struct App {
   // turn the asked heading (kept within 70 degrees of the walker's own, so that letting go
   // stops the turn soon). The stick sets speed by how far forward it is and turns by its x.
   void Steer(const SteerKeys& keys, double dt);
+
+  // A crowd (issue 11): the walker and count - 1 mannequins more in lanes around the drawn path,
+  // spread along it and over the gait cycle, stepped together (BatchSynthesizer: steady walking,
+  // one matrix-matrix product per subsystem and step) and drawn instanced (main).
+  struct Crowd {
+    int count = 1;  // characters on screen, the walker included: 1 to kMaxCrowd
+    int lanes = 5;
+    int lanes_used = 0;  // more when the path is short for the crowd (a metre along a lane each)
+    float lane_spacing = 0.9f;
+    BatchSynthesizer batch;
+    bool ok = false;
+    bool dirty = false;    // the path or the model changed: rebuilt when no drag is going on
+    double pending = 0.0;  // walk time not yet stepped
+    std::string error;
+    // The crowd's mannequins: near (2.6k triangles) and far from the eye (460): the walker's has
+    // 17k.
+    SkinnedMesh near_mesh, far_mesh;
+    bool meshes_dirty = false;
+    float far_metres = 8.0f;  // beyond this from the eye a character is drawn with far_mesh
+    // Drawn last frame (main fills them, culled to the view): near and far instances, and the
+    // matrices they were drawn with (kept, so that a frame allocates nothing once they have grown).
+    int drawn_near = 0, drawn_far = 0;
+    std::vector<Eigen::Matrix4f> near_joints, far_joints;
+    double step_us = 0.0, draw_us = 0.0;  // the last frame's crowd stepping and drawing
+  } crowd;
+  static constexpr int kMaxCrowd = 10000;
+  // Sets the number of characters (clamped to 1..kMaxCrowd) and builds the crowd on the drawn
+  // path at the speed slider's speed; 1: the walker alone.
+  void SetCrowd(int count);
+  bool dragging = false;  // a drag is moving the path (DragPath .. EndDrag)
 
   // Playback (walk time, seconds).
   double time = 0.0;

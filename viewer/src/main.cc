@@ -271,8 +271,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     }
     if (app.show_contacts && app.walk_ok) {
       std::vector<ColorVertex> feet;
-      const double f = app.walk.step_seconds > 0 ? app.time / app.walk.step_seconds : 0;
-      const int k = std::clamp(static_cast<int>(std::lround(f)), 0, app.walk.steps() - 1);
+      const int k = std::max(0, app.walk.NearestKey(app.time));
       for (int foot = 0; foot < 2; ++foot) {
         const int toe = foot == 0 ? stride::kLeftToeJoint : stride::kRightToeJoint;
         const bool planted = app.walk.keys[k].lock_weight[foot] >= 0.99;
@@ -282,6 +281,51 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       }
       r.DrawPoints(feet, vp, 9.0f);
     }
+  }
+  // The crowd: culled to the view (a sphere about each character's hips), near characters with
+  // the mannequin, far ones with its low-polygon version, each set in one instanced draw.
+  if (app.crowd.ok) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto& c = app.crowd;
+    const stride::BatchSynthesizer& b = c.batch;
+    c.near_joints.clear();
+    c.far_joints.clear();
+    const glm::vec3 eye = app.camera.Eye();
+    constexpr float kRadius = 1.2f;  // metres: a character fits in it about its hips
+    for (int i = 0; i < b.count(); ++i) {
+      const Eigen::Vector3f p = b.JointPosition(i, 0);
+      const glm::vec4 clip = vp * glm::vec4(p.x(), p.y(), p.z(), 1.0f);
+      const float margin = kRadius * 2.0f;  // clip units of about a metre at any distance
+      if (clip.w < -kRadius || std::abs(clip.x) > clip.w + margin ||
+          std::abs(clip.y) > clip.w + margin)
+        continue;
+      auto& out = glm::length(glm::vec3(p.x(), p.y(), p.z()) - eye) > c.far_metres ? c.far_joints
+                                                                                   : c.near_joints;
+      const Eigen::Matrix4f* m = b.SkinningMatrices(i);
+      out.insert(out.end(), m, m + kNumJoints);
+      out[out.size() - kNumJoints](3, 0) = static_cast<float>(i + 1);  // its tint
+    }
+    c.drawn_near = static_cast<int>(c.near_joints.size() / kNumJoints);
+    c.drawn_far = static_cast<int>(c.far_joints.size() / kNumJoints);
+    const glm::vec3 color(0.62f, 0.6f, 0.58f);
+    if (app.show != stride::viewer::ShowMode::kSkeleton && r.crowd_pass()) {
+      if (c.drawn_near > 0)
+        r.DrawCrowd(3, vp, eye, c.near_joints.data(), c.drawn_near, kNumJoints, color);
+      if (c.drawn_far > 0)
+        r.DrawCrowd(4, vp, eye, c.far_joints.data(), c.drawn_far, kNumJoints, color, true);
+    } else {  // no crowd shader: their skeletons
+      std::vector<ColorVertex> bones;
+      for (int i = 0; i < b.count(); ++i)
+        for (int j = 1; j < kNumJoints; ++j) {
+          const Eigen::Vector3f a = b.JointPosition(i, stride::kJointParents[j]);
+          const Eigen::Vector3f e = b.JointPosition(i, j);
+          bones.push_back({glm::vec3(a.x(), a.y(), a.z()), glm::vec4(0.3f, 0.3f, 0.3f, 1.0f)});
+          bones.push_back({glm::vec3(e.x(), e.y(), e.z()), glm::vec4(0.3f, 0.3f, 0.3f, 1.0f)});
+        }
+      r.DrawLines(bones, vp, true);
+    }
+    c.draw_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   }
   // Mocap clip beside the walk.
   stride::Pose clip_pose;
@@ -321,6 +365,7 @@ int main(int argc, char** argv) {
   app.echo_messages = true;
   std::string path_arg, screenshot, character_file, clip_file;
   bool steer = false;
+  int crowd = 1;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
   {
     using stride_cli::AddDouble;
@@ -344,6 +389,10 @@ int main(int argc, char** argv) {
     cli.add_option("--clip", clip_file,
                    "play this mocap clip (BVH) beside the walker, stride-matched to it")
         ->type_name("FILE");
+    AddInt(
+        &cli, "--crowd", &crowd, [](int v) { return v >= 1 && v <= App::kMaxCrowd; },
+        "a number of characters from 1 to 10000",
+        "N characters: the walker and N - 1 more in lanes around the path (default 1)");
     cli.add_flag("--steer", steer,
                  "start steering the walker with the keys (or a gamepad) instead of the path");
     cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")
@@ -440,6 +489,7 @@ int main(int argc, char** argv) {
     std::snprintf(app.clip_input, sizeof app.clip_input, "%s", clip_file.c_str());
     app.Message("playing " + clip_file + " beside the walker");
   }
+  if (crowd > 1) app.SetCrowd(crowd);
   if (steer && !app.StartSteering(&error)) {
     std::fprintf(stderr, "stride-viewer: cannot steer: %s\n", error.c_str());
     return 1;
@@ -526,6 +576,11 @@ int main(int argc, char** argv) {
       if (app.character_mesh_dirty) {
         renderer.SetMesh(2, app.character_mesh.geometry);
         app.character_mesh_dirty = false;
+      }
+      if (app.crowd.meshes_dirty) {
+        renderer.SetMesh(3, app.crowd.near_mesh);
+        renderer.SetMesh(4, app.crowd.far_mesh);
+        app.crowd.meshes_dirty = false;
       }
       if (app.clip_mesh_dirty) {
         renderer.SetMesh(1, app.clip_mesh);

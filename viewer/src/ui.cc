@@ -554,6 +554,31 @@ void FilesPanel(App& app) {
 }
 
 // The last messages, newest first (the status line shows the latest few).
+// Issue 11: the crowd around the path.
+void CrowdPanel(App& app) {
+  const bool open = ImGui::CollapsingHeader("Crowd");
+  Record(app, "header:Crowd");
+  if (!open) return;
+  int n = app.crowd.count;
+  if (ImGui::SliderInt("characters", &n, 1, App::kMaxCrowd, "%d", ImGuiSliderFlags_Logarithmic))
+    app.crowd.count = std::clamp(n, 1, App::kMaxCrowd);
+  Record(app, "crowd_count");
+  // Rebuilt when the slider is let go (ten thousand characters take a moment).
+  if (ImGui::IsItemDeactivatedAfterEdit()) app.SetCrowd(app.crowd.count);
+  if (ImGui::SliderInt("lanes", &app.crowd.lanes, 1, 20)) app.crowd.dirty = app.crowd.count > 1;
+  if (ImGui::SliderFloat("lane spacing m", &app.crowd.lane_spacing, 0.5f, 3.0f, "%.2f"))
+    app.crowd.dirty = app.crowd.count > 1;
+  ImGui::SliderFloat("far beyond m", &app.crowd.far_metres, 2.0f, 100.0f, "%.0f");
+  if (app.crowd.ok && app.crowd.lanes_used != app.crowd.lanes)
+    ImGui::TextDisabled("%d lanes: a metre along a lane for each", app.crowd.lanes_used);
+  if (app.crowd.ok)
+    ImGui::Text("drawn: %d near, %d far (low-poly); step %.2f ms, draw %.2f ms",
+                app.crowd.drawn_near, app.crowd.drawn_far, app.crowd.step_us / 1000.0,
+                app.crowd.draw_us / 1000.0);
+  else if (!app.crowd.error.empty())
+    ImGui::TextWrapped("%s", app.crowd.error.c_str());
+}
+
 void MessagesPanel(App& app) {
   const bool open = ImGui::CollapsingHeader("Messages");
   Record(app, "header:Messages");
@@ -607,6 +632,7 @@ void DrawPanels(App& app, int width, int height) {
   ModelPanel(app);
   ExportPanel(app);
   DisplayPanel(app);
+  CrowdPanel(app);
   ModelDetailsPanel(app);
   FilesPanel(app);
   MessagesPanel(app);

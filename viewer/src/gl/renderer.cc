@@ -133,8 +133,11 @@ struct GpuMesh {
 }  // namespace
 
 struct Renderer::Impl {
-  Program skinned, ground, color, sky;
-  GpuMesh meshes[3];
+  Program skinned, ground, color, sky, crowd;
+  GpuMesh meshes[5];
+  Buffer joint_buffer;  // the crowd's joint matrices, read through joint_texture
+  GLuint joint_texture = 0;
+  ~Impl() { glDeleteTextures(1, &joint_texture); }
   VertexArray ground_vao, color_vao, empty_vao;
   Buffer ground_vbo, color_vbo;
 };
@@ -153,7 +156,8 @@ bool Renderer::Init(const std::string& dir, std::vector<std::string>* errors) {
   std::pair<Program*, const char*> passes[] = {{&impl_->skinned, "skinned"},
                                                {&impl_->ground, "ground"},
                                                {&impl_->color, "color"},
-                                               {&impl_->sky, "sky"}};
+                                               {&impl_->sky, "sky"},
+                                               {&impl_->crowd, "crowd"}};
   for (auto& [prog, name] : passes) {
     std::string err;
     if (!prog->Load(dir, name, &err)) {
@@ -177,14 +181,56 @@ bool Renderer::Init(const std::string& dir, std::vector<std::string>* errors) {
   glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, sizeof(ColorVertex),
                         reinterpret_cast<void*>(sizeof(glm::vec3)));
   glBindVertexArray(0);
+  glGenTextures(1, &impl_->joint_texture);
+  glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_texture);
+  glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffer.id());
+  glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, impl_->joint_buffer.id());
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
   GL_CHECK("Renderer::Init");
   return all;
 }
 
 bool Renderer::mesh_pass() const { return impl_->skinned.ok(); }
 
+bool Renderer::crowd_pass() const { return impl_->crowd.ok(); }
+
+bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
+                         const Eigen::Matrix4f* joints, int instances, int joints_per_instance,
+                         const glm::vec3& color, bool rigid) {
+  const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
+  if (!impl_->crowd.ok()) return false;
+  if (g.count == 0 || instances <= 0 || joints_per_instance <= 0) return true;
+  // The matrices of this draw, the buffer orphaned first (the last frame's draw may still read it).
+  const GLsizeiptr bytes =
+      static_cast<GLsizeiptr>(instances) * joints_per_instance * sizeof(Eigen::Matrix4f);
+  glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffer.id());
+  glBufferData(GL_TEXTURE_BUFFER, bytes, nullptr, GL_STREAM_DRAW);
+  glBufferSubData(GL_TEXTURE_BUFFER, 0, bytes, joints[0].data());
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
+  glDisable(GL_BLEND);
+  glUseProgram(impl_->crowd.id());
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_texture);
+  glUniform1i(impl_->crowd.Uniform("u_joint_tex"), 0);
+  glUniform1i(impl_->crowd.Uniform("u_joints_per_instance"), joints_per_instance);
+  glUniform1i(impl_->crowd.Uniform("u_rigid"), rigid ? 1 : 0);
+  glUniformMatrix4fv(impl_->crowd.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
+  glUniform3fv(impl_->crowd.Uniform("u_color"), 1, glm::value_ptr(color));
+  glUniform3fv(impl_->crowd.Uniform("u_eye"), 1, glm::value_ptr(eye));
+  glBindVertexArray(g.vao.id());
+  glDrawElementsInstanced(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr, instances);
+  glDisable(GL_CULL_FACE);
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
+  GL_CHECK("DrawCrowd");
+  return true;
+}
+
 void Renderer::SetMesh(int slot, const SkinnedMesh& mesh) {
-  GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 2)];
+  GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
   struct Vertex {
     float p[3], n[3];
     int j[4];
@@ -260,7 +306,7 @@ void Renderer::DrawGround(const glm::mat4& vp, const glm::vec3& eye, const glm::
 
 void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
                            const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color) {
-  const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 2)];
+  const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
   if (!impl_->skinned.ok() || g.count == 0) return;
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);

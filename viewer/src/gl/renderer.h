@@ -35,8 +35,9 @@ class Renderer {
   bool Init(const std::string& shader_dir, std::vector<std::string>* errors);
   bool mesh_pass() const;  // false: draw the skeleton instead of the mesh
 
-  // Uploads a skinned mesh into slot 0 (the mannequin), 1 (a mocap clip played beside it) or 2
-  // (the user's character). Joint indices address DrawSkinned's matrices (128 at most).
+  // Uploads a skinned mesh into slot 0 (the mannequin), 1 (a mocap clip played beside it), 2
+  // (the user's character), 3 and 4 (the crowd's near and far mannequins). Joint indices address
+  // DrawSkinned's matrices (128 at most).
   void SetMesh(int slot, const SkinnedMesh& mesh);
 
   // Clears the window and sets the 3D view's rectangle (x, y from the bottom-left, pixels).
@@ -47,6 +48,15 @@ class Renderer {
   void DrawGround(const glm::mat4& view_proj, const glm::vec3& eye, const glm::vec3& shadow);
   void DrawSkinned(int slot, const glm::mat4& view_proj, const glm::vec3& eye,
                    const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color);
+  // `instances` characters of mesh `slot` in one instanced draw: `joints` holds each one's
+  // `joints_per_instance` skinning matrices in turn; joint 0's (3, 0) entry carries the
+  // character's number (it tints it; the shader puts the 0 back). `rigid`: each vertex follows
+  // its strongest joint alone (a quarter of the skinning's work, for far characters). False when
+  // the crowd pass is off (its shader did not compile).
+  bool DrawCrowd(int slot, const glm::mat4& view_proj, const glm::vec3& eye,
+                 const Eigen::Matrix4f* joints, int instances, int joints_per_instance,
+                 const glm::vec3& color, bool rigid = false);
+  bool crowd_pass() const;
   void DrawLines(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
                  bool depth_test);
   void DrawPoints(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj, float size);

@@ -2,8 +2,8 @@
 // together, so that each subsystem's matrix-vector products become one matrix-matrix product per
 // step (single precision). Inputs are built by SubsystemInput, as the synthesizer does, for any
 // input layout of the model file; the gait phase is read off each character's oscillator.
-// Steady walking only (no blends, no foot locking); each step gives every
-// character's pose, its forward kinematics and the 23 skinning matrices.
+// Steady walking only (no blends, no foot locking; the feet are put on the floor step by step);
+// each step gives every character's pose, its forward kinematics and the 23 skinning matrices.
 #ifndef STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
 #define STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
 
@@ -19,12 +19,20 @@
 
 namespace stride {
 
+// How a crowd stands along its path: in `lanes` side by side, `lane_spacing` metres apart (the
+// path in the middle), spread along the path's length.
+struct CrowdLayout {
+  int lanes = 1;
+  double lane_spacing = 0.9;
+};
+
 class BatchSynthesizer {
  public:
-  // `count` characters spread along `path` (a closed path is walked round and round), each at a
-  // different point of its gait cycle. Returns false with `error` on a bad model or path.
+  // `count` characters spread along `path` (a closed path is walked round and round; at an open
+  // path's end a character starts again at its start), each at a different point of its gait
+  // cycle. Returns false with `error` on a bad model or path.
   bool Init(const WalkModel& model, const BezierPath& path, int count, double speed,
-            std::string* error);
+            std::string* error, const CrowdLayout& layout = CrowdLayout());
   // One model step for every character: cascade, FK, skinning matrices. Never allocates.
   void Step();
   int count() const { return count_; }
@@ -36,6 +44,8 @@ class BatchSynthesizer {
   const Eigen::Matrix4f* SkinningMatrices(int i) const { return &skin_[i * kNumJoints]; }
   // World position of joint j of character i.
   Eigen::Vector3f JointPosition(int i, int j) const { return pos_[i * kNumJoints + j]; }
+  // Heading (yaw, radians) of character i after the last Step.
+  double Heading(int i) const { return heading_[i]; }
 
  private:
   struct Block {
@@ -63,10 +73,12 @@ class BatchSynthesizer {
   Skeleton skeleton_;
   std::array<Eigen::Matrix4f, kNumJoints> inverse_bind_;
   Block sp_, legs_[2], spine_, arms_[2], osc_;
-  Eigen::MatrixXf sway_prev_, sway_cur_;  // 3 x count
-  std::vector<double> arc_;
-  std::vector<PelvisFeatures> features_;   // per character, this step
-  std::vector<Eigen::Quaternionf> local_;  // count x 23
+  Eigen::MatrixXf sway_prev_, sway_cur_;          // 3 x count
+  std::vector<double> arc_, heading_, lateral_;   // per character: along, heading, lane offset
+  float toe_floor_ = 0.03f, ankle_floor_ = 0.1f;  // the grounding's floors (LocomotionModel's)
+  std::vector<float> lift_;                       // per character: the root's grounding, m
+  std::vector<PelvisFeatures> features_;          // per character, this step
+  std::vector<Eigen::Quaternionf> local_;         // count x 23
   std::vector<Eigen::Vector3f> pos_;
   std::vector<Eigen::Matrix4f> skin_;
 };

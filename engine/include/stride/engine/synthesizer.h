@@ -80,6 +80,8 @@ struct Walk {
   // the same place.
   double ArcAt(double t) const;
   double TimeAtArc(double arc) const;
+  // The key nearest time t (-1 for a walk without keys).
+  int NearestKey(double t) const;
   // The foot locks at time t (left, right), as Sample blends them: weight 0..1 and planted toe.
   void SampleLocks(double t, std::array<double, 2>* weight,
                    std::array<Eigen::Vector3d, 2>* target) const;
