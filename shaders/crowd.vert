@@ -11,7 +11,6 @@ layout(location = 3) in vec4 a_weights;
 uniform mat4 u_view_proj;
 uniform samplerBuffer u_joint_tex;
 uniform int u_joints_per_instance;
-uniform bool u_rigid;  // far characters: each vertex follows its strongest joint alone
 
 out vec3 v_normal;
 out vec3 v_world;
@@ -27,9 +26,8 @@ mat4 Joint(int j) {
 
 void main() {
   v_tint = texelFetch(u_joint_tex, gl_InstanceID * u_joints_per_instance * 4).w;
-  mat4 skin = u_rigid ? Joint(a_joints.x)
-                     : a_weights.x * Joint(a_joints.x) + a_weights.y * Joint(a_joints.y) +
-                           a_weights.z * Joint(a_joints.z) + a_weights.w * Joint(a_joints.w);
+  mat4 skin = a_weights.x * Joint(a_joints.x) + a_weights.y * Joint(a_joints.y) +
+              a_weights.z * Joint(a_joints.z) + a_weights.w * Joint(a_joints.w);
   vec4 world = skin * vec4(a_position, 1.0);
   v_world = world.xyz;
   v_normal = normalize(mat3(skin) * a_normal);

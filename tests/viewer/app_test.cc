@@ -893,3 +893,75 @@ TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
 
 }  // namespace
 }  // namespace stride::viewer
+
+namespace stride::viewer {
+namespace {
+
+// Issue 11: a crowd around the path. The state JSON lists every character (the walker first),
+// the crowd walks, follows a path edit once the drag has ended, and its count is clamped.
+TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  app.autosave_file.clear();
+  app.SetPath(Preset("circle"));
+  app.fixed_step = 1.0 / 30;
+  app.SetCrowd(40);
+  ASSERT_TRUE(app.crowd.ok) << app.crowd.error;
+  EXPECT_EQ(app.crowd.batch.count(), 39);
+  auto state = [&] { return nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720)); };
+  nlohmann::json s = state();
+  EXPECT_EQ(s["characters"], 40);
+  ASSERT_EQ(s["crowd"].size(), 40u);
+  // The middle lane's first character (lanes 0 1 2 3 4 to the path's right to left) walks on the
+  // path itself: about 2.6 m in two seconds (its hips sway a few centimetres about it).
+  ASSERT_EQ(app.crowd.lanes_used, 5);
+  double walked = 0.0;
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3f a = app.crowd.batch.JointPosition(2, 0);
+    app.Update(1.0 / 30);
+    const Eigen::Vector3f b = app.crowd.batch.JointPosition(2, 0);
+    walked += std::hypot(b.x() - a.x(), b.z() - a.z());
+  }
+  EXPECT_NEAR(walked, 2.0 * app.synth.speed, 0.3) << "walked two seconds at its speed";
+  s = state();
+  // Every character near the circle (radius 3 m about (0, 0)), in its lane.
+  for (size_t i = 1; i < s["crowd"].size(); ++i) {
+    const double r = std::hypot(s["crowd"][i][0].get<double>(), s["crowd"][i][1].get<double>());
+    EXPECT_LT(std::abs(r - 3.0), 0.5 * (app.crowd.lanes_used - 1) * app.crowd.lane_spacing + 0.3)
+        << "character " << i;
+  }
+  // A drag moves the path: the crowd is rebuilt once the drag has ended, not at every move.
+  BezierPath moved_path = app.path;
+  for (PathPoint& p : moved_path.points) {
+    p.anchor.x() += 20.0;
+    p.handle_in.x() += 20.0;
+    p.handle_out.x() += 20.0;
+  }
+  app.DragPath(moved_path);
+  app.Update(1.0 / 30);
+  EXPECT_LT(state()["crowd"][1][0].get<double>(), 10.0) << "rebuilt during the drag";
+  app.EndDrag();
+  app.Update(1.0 / 30);
+  s = state();
+  for (size_t i = 1; i < s["crowd"].size(); ++i)
+    EXPECT_GT(s["crowd"][i][0].get<double>(), 15.0) << "character " << i << " on the moved path";
+  // One character: the walker alone; the count is clamped.
+  app.SetCrowd(1);
+  EXPECT_FALSE(app.crowd.ok);
+  EXPECT_EQ(state()["characters"], 1);
+  app.SetCrowd(-5);
+  EXPECT_EQ(app.crowd.count, 1);
+  app.SetCrowd(App::kMaxCrowd + 100);
+  EXPECT_EQ(app.crowd.count, App::kMaxCrowd);
+  EXPECT_TRUE(app.crowd.ok);
+  EXPECT_EQ(state()["crowd"].size(), static_cast<size_t>(App::kMaxCrowd));
+  // An empty path: no crowd, a message, no crash.
+  app.SetPath(BezierPath());
+  app.Update(1.0 / 30);
+  EXPECT_FALSE(app.crowd.ok);
+  EXPECT_EQ(state()["characters"], 0);
+}
+
+}  // namespace
+}  // namespace stride::viewer

@@ -4,6 +4,9 @@
 // usage: viewer_check pose STATE.json SHOT.png
 //        viewer_check moved STATE_A.json SHOT_A.png STATE_B.json SHOT_B.png
 //        viewer_check path STATE.json SHOT.png     (the path's anchors are drawn where they are)
+//        viewer_check crowd STATE.json SHOT.png ALONE.png  (a crowd's screenshot and the same
+//                     frame with the walker alone: every character of the crowd in view is drawn
+//                     around its hips, and nothing is drawn where none of them is)
 #include <stb_image.h>
 
 #include <cmath>
@@ -299,12 +302,68 @@ int CheckPath(const Frame& f) {
   return fails;
 }
 
+int CheckCrowd(const Frame& f, const Image& alone) {
+  const json& crowd = f.state["crowd"];
+  if (alone.w != f.img.w || alone.h != f.img.h || crowd.size() < 2) {
+    std::fprintf(stderr, "FAIL: no crowd in the state, or the two screenshots differ in size\n");
+    return 1;
+  }
+  auto differs = [&](int x, int y) {
+    const unsigned char* p = f.img.at(x, y);
+    const unsigned char* q = alone.at(x, y);
+    return std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]) >= 40;
+  };
+  // The crowd's hips on the screen (the first entry is the walker, drawn in both).
+  std::vector<Eigen::Vector2d> hips;
+  int visible = 0, drawn = 0;
+  for (size_t i = 1; i < crowd.size(); ++i) {
+    Eigen::Vector2d px;
+    const Eigen::Vector3d at(crowd[i][0].get<double>(), 0.9, crowd[i][1].get<double>());
+    if (!Project(f.state["view_proj"], f.view, at, &px)) continue;
+    hips.push_back(px);
+    if (!InView(f, px.x(), px.y()) || !InView(f, px.x(), px.y() + 40)) continue;
+    ++visible;
+    bool hit = false;
+    for (int dy = -8; dy <= 8 && !hit; ++dy)
+      for (int dx = -8; dx <= 8 && !hit; ++dx) {
+        const int x = static_cast<int>(px.x()) + dx, y = static_cast<int>(px.y()) + dy;
+        if (InView(f, x, y) && differs(x, y)) hit = true;
+      }
+    drawn += hit;
+  }
+  int diff = 0, stray = 0;
+  for (int y = 0; y < f.img.h; ++y)
+    for (int x = 0; x < f.img.w; ++x) {
+      if (!InView(f, x, y) || !differs(x, y)) continue;
+      ++diff;
+      double best = 1e9;
+      for (const Eigen::Vector2d& h : hips)
+        best = std::min(best, (h - Eigen::Vector2d(x, y)).norm());
+      if (best > 160) ++stray;
+    }
+  std::printf(
+      "  crowd of %zu: %d in view, %d of them drawn around their hips; %d pixels differ from the "
+      "walker alone, %d of them far from every character\n",
+      crowd.size() - 1, visible, drawn, diff, stray);
+  int fails = 0;
+  if (visible < 5 || drawn < visible) {
+    std::fprintf(stderr, "FAIL: %d character(s) of the crowd not drawn\n", visible - drawn);
+    ++fails;
+  }
+  if (stray > diff / 100) {
+    std::fprintf(stderr, "FAIL: the crowd drawn where none of its characters is\n");
+    ++fails;
+  }
+  return fails;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 4) {
     std::fprintf(stderr,
-                 "usage: viewer_check pose|path STATE PNG | moved STATE_A PNG_A STATE_B PNG_B\n");
+                 "usage: viewer_check pose|path STATE PNG | moved STATE_A PNG_A STATE_B PNG_B | "
+                 "crowd STATE PNG ALONE_PNG\n");
     return 2;
   }
   const std::string mode = argv[1];
@@ -315,6 +374,10 @@ int main(int argc, char** argv) {
     fails = CheckPose(a);
   } else if (mode == "path") {
     fails = CheckPath(a);
+  } else if (mode == "crowd" && argc >= 5) {
+    Image alone;
+    if (!LoadPng(argv[4], &alone)) return 1;
+    fails = CheckCrowd(a, alone);
   } else if (mode == "moved" && argc >= 6) {
     Frame b;
     if (!LoadFrame(argv[4], argv[5], &b)) return 1;

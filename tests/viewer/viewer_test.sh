@@ -43,6 +43,12 @@ for _ in $(seq 50); do xdotool getmouselocation >/dev/null 2>&1 && break; sleep 
 "$check" pose b.json b.png && ok "mesh around the FK joints, grid (frame 96)" || bad "pose check frame 96"
 "$check" moved a.json a.png b.json b.png && ok "screenshots differ where the character moved" || bad "moved check"
 cp a.png "$tmp/screenshot.png"
+# --- A crowd (issue 11): 60 characters in lanes around the path, drawn instanced: each one in view
+# is drawn around its hips (against the same frame with the walker alone), and the walker is too.
+"$viewer" --no-autosave --crowd 60 --screenshot crowd.png --frames 60 --dump-state crowd.json >log_c 2>&1 || { bad "crowd screenshot run"; cat log_c; }
+if python3 -c "import json,sys; s=json.load(open('crowd.json')); sys.exit(0 if s['characters'] == 60 and len(s['crowd']) == 60 else 1)"; then
+  ok "--crowd 60: the state has 60 characters"; else bad "--crowd 60 state"; fi
+"$check" crowd crowd.json crowd.png a.png && ok "every character of the crowd in view drawn where it is" || bad "crowd check"
 
 # --- Missing shaders: a message naming the file; it still draws (skeleton) and exits 0.
 if "$viewer" --no-autosave --shaders /nonexistent-shaders --screenshot noshader.png --frames 5 >out 2>err &&

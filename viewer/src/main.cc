@@ -312,7 +312,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       if (c.drawn_near > 0)
         r.DrawCrowd(3, vp, eye, c.near_joints.data(), c.drawn_near, kNumJoints, color);
       if (c.drawn_far > 0)
-        r.DrawCrowd(4, vp, eye, c.far_joints.data(), c.drawn_far, kNumJoints, color, true);
+        r.DrawCrowd(4, vp, eye, c.far_joints.data(), c.drawn_far, kNumJoints, color);
     } else {  // no crowd shader: their skeletons
       std::vector<ColorVertex> bones;
       for (int i = 0; i < b.count(); ++i)

@@ -196,7 +196,7 @@ bool Renderer::crowd_pass() const { return impl_->crowd.ok(); }
 
 bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
                          const Eigen::Matrix4f* joints, int instances, int joints_per_instance,
-                         const glm::vec3& color, bool rigid) {
+                         const glm::vec3& color) {
   const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
   if (!impl_->crowd.ok()) return false;
   if (g.count == 0 || instances <= 0 || joints_per_instance <= 0) return true;
@@ -217,7 +217,6 @@ bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
   glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_texture);
   glUniform1i(impl_->crowd.Uniform("u_joint_tex"), 0);
   glUniform1i(impl_->crowd.Uniform("u_joints_per_instance"), joints_per_instance);
-  glUniform1i(impl_->crowd.Uniform("u_rigid"), rigid ? 1 : 0);
   glUniformMatrix4fv(impl_->crowd.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   glUniform3fv(impl_->crowd.Uniform("u_color"), 1, glm::value_ptr(color));
   glUniform3fv(impl_->crowd.Uniform("u_eye"), 1, glm::value_ptr(eye));

@@ -50,12 +50,11 @@ class Renderer {
                    const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color);
   // `instances` characters of mesh `slot` in one instanced draw: `joints` holds each one's
   // `joints_per_instance` skinning matrices in turn; joint 0's (3, 0) entry carries the
-  // character's number (it tints it; the shader puts the 0 back). `rigid`: each vertex follows
-  // its strongest joint alone (a quarter of the skinning's work, for far characters). False when
-  // the crowd pass is off (its shader did not compile).
+  // character's number (it tints it; the shader puts the 0 back). False when the crowd pass is
+  // off (its shader did not compile).
   bool DrawCrowd(int slot, const glm::mat4& view_proj, const glm::vec3& eye,
                  const Eigen::Matrix4f* joints, int instances, int joints_per_instance,
-                 const glm::vec3& color, bool rigid = false);
+                 const glm::vec3& color);
   bool crowd_pass() const;
   void DrawLines(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
                  bool depth_test);
