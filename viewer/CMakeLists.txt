@@ -35,7 +35,7 @@ target_include_directories(stride_imgui_backends SYSTEM PUBLIC /usr/include/imgu
 target_link_libraries(stride_imgui_backends PUBLIC PkgConfig::IMGUI stride_glad glfw)
 
 # The viewer's state and logic without GL (also linked by tests/viewer/app_test).
-add_library(stride_viewer_app STATIC src/app.cc)
+add_library(stride_viewer_app STATIC src/app.cc src/controller.cc)
 target_include_directories(stride_viewer_app PUBLIC src)
 target_link_libraries(stride_viewer_app PUBLIC ident glm::glm PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(stride_viewer_app PRIVATE ${STRIDE_WARNINGS})

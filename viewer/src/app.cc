@@ -909,6 +909,11 @@ void App::Update(double dt) {
     }
     crowd.pending = std::min(crowd.pending, crowd.batch.step_seconds());
     crowd.step_us = Us(t0, Clock::now());
+    if (frame > 30) {  // as the frame times: past the first frames
+      crowd.step_ms_sum += crowd.step_us / 1000.0;
+      crowd.draw_ms_sum += crowd.draw_us / 1000.0;  // the last frame's draw
+      ++crowd.timed_frames;
+    }
   }
   if (!walk_ok) return;
   if (steer.on) {
@@ -1130,7 +1135,13 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
               {"synth_us", synth_us},
               {"pose_us", pose_us},
               {"reident_to_frame_ms", reident_ms},
-              {"reident_compute_ms", last_reident_compute_ms}}},
+              {"reident_compute_ms", last_reident_compute_ms},
+              // The crowd's share of a frame, over the frames timed: its model steps (cascade,
+              // FK, skinning matrices) and its draw (culling, the matrices' upload, the two
+              // instanced draws as the CPU sees them).
+              {"crowd_step_ms", crowd.timed_frames > 0 ? crowd.step_ms_sum / crowd.timed_frames : 0.0},
+              {"crowd_draw_ms",
+               crowd.timed_frames > 0 ? crowd.draw_ms_sum / crowd.timed_frames : 0.0}}},
             {"status", status},
             {"warning", warning},
             {"log", log}};
@@ -1277,6 +1288,8 @@ void App::SetCrowd(int count) {
   crowd.error.clear();
   crowd.pending = 0.0;
   crowd.drawn_near = crowd.drawn_far = 0;
+  crowd.step_ms_sum = crowd.draw_ms_sum = 0.0;
+  crowd.timed_frames = 0;
   if (crowd.count <= 1) return;
   CrowdLayout layout;
   layout.lanes = std::clamp(crowd.lanes, 1, 100);

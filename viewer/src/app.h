@@ -140,6 +140,8 @@ struct App {
     int drawn_near = 0, drawn_far = 0;
     std::vector<Eigen::Matrix4f> near_joints, far_joints;
     double step_us = 0.0, draw_us = 0.0;  // the last frame's crowd stepping and drawing
+    double step_ms_sum = 0.0, draw_ms_sum = 0.0;  // over timed_frames (the state's stats)
+    long timed_frames = 0;
   } crowd;
   static constexpr int kMaxCrowd = 10000;
   // Sets the number of characters (clamped to 1..kMaxCrowd) and builds the crowd on the drawn

@@ -19,6 +19,7 @@
 
 #include "app.h"
 #include "cli_options.h"
+#include "controller.h"
 #include "gl/renderer.h"
 #include "stride/engine/mannequin.h"
 #include "ui.h"
@@ -49,37 +50,8 @@ glm::vec3 ToGlm(const Eigen::Vector3d& v) {
   return glm::vec3(static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z()));
 }
 
-// The 3D view's rectangle in framebuffer pixels, top-left origin.
-struct View {
-  int x = 0, y = 0, w = 1, h = 1;
-};
-
-// Screen position (framebuffer pixels, top-left origin) of a world point; false behind the camera.
-bool Project(const glm::mat4& vp, const glm::vec3& p, const View& v, glm::vec2* out) {
-  const glm::vec4 c = vp * glm::vec4(p, 1.0f);
-  if (c.w <= 1e-6f) return false;
-  *out = glm::vec2(v.x + (c.x / c.w * 0.5f + 0.5f) * v.w,
-                   v.y + (1.0f - (c.y / c.w * 0.5f + 0.5f)) * v.h);
-  return true;
-}
-
-// The ground point under the cursor; false when the ray misses the ground.
-bool GroundHit(const glm::mat4& vp, double mx, double my, const View& v, Eigen::Vector2d* hit) {
-  const glm::mat4 inv = glm::inverse(vp);
-  const float x = static_cast<float>(2.0 * (mx - v.x) / v.w - 1.0),
-              y = static_cast<float>(1.0 - 2.0 * (my - v.y) / v.h);
-  glm::vec4 a = inv * glm::vec4(x, y, -1.0f, 1.0f), b = inv * glm::vec4(x, y, 1.0f, 1.0f);
-  a /= a.w;
-  b /= b.w;
-  const glm::vec3 d = glm::vec3(b - a);
-  if (std::abs(d.y) < 1e-6f) return false;
-  const float t = -a.y / d.y;
-  if (t < 0) return false;
-  const glm::vec3 p = glm::vec3(a) + t * d;
-  if (std::abs(p.x) > 5000 || std::abs(p.z) > 5000) return false;
-  *hit = Eigen::Vector2d(p.x, p.z);
-  return true;
-}
+using View = stride::viewer::ViewRect;
+using stride::viewer::Project;
 
 bool WritePng(stride::viewer::Renderer& r, const std::string& file, int w, int h,
               std::string* error) {
@@ -107,29 +79,30 @@ std::string DefaultAutosave() {
   return "";
 }
 
-// Path editing with the mouse.
-struct Drag {
-  enum Kind { kNone, kAnchor, kHandleIn, kHandleOut, kOrbit, kPan } kind = kNone;
-  int point = -1;
-  double x = 0, y = 0, start_x = 0, start_y = 0;
-  bool moved = false;
+// What a frame draws, kept from frame to frame: once they have grown, a frame allocates nothing.
+struct DrawScratch {
+  std::vector<ColorVertex> lines, points, trail, bone_lines, feet;
+  std::vector<Eigen::Matrix4d> character_bones;
+  std::vector<Eigen::Matrix4f> character_skin;
 };
 
 void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w, int h,
-               const View& view, const stride::Pose* pose, bool have_pose) {
+               const View& view, const stride::Pose* pose, bool have_pose, DrawScratch& scratch) {
   using stride::kNumJoints;
   r.BeginFrame(w, h, view.x, h - view.y - view.h, view.w, view.h);
   r.DrawSky();
   glm::vec3 shadow(0, 0, 0.0001f);
   stride::WorldPose world;
-  std::vector<Eigen::Matrix4d> bones;  // the character's, when one is shown
+  std::vector<Eigen::Matrix4d>& bones = scratch.character_bones;  // the character's, if shown
+  bones.clear();
   if (have_pose) {
     app.DrawnJoints(*pose, &world, &bones);  // the character's bones too, retargeted once
     shadow = glm::vec3(world.position[0].x(), world.position[0].z(), 0.35f);
   }
   r.DrawGround(vp, app.camera.Eye(), shadow);
   // Path.
-  std::vector<ColorVertex> lines;
+  std::vector<ColorVertex>& lines = scratch.lines;
+  lines.clear();
   const glm::vec4 path_color(0.95f, 0.5f, 0.1f, 1.0f);
   // Steering: the track ahead (where the walker's newest key is and what the keys ask) in place
   // of the path, which is not followed then.
@@ -214,7 +187,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       }
     }
   }
-  std::vector<ColorVertex> points;
+  std::vector<ColorVertex>& points = scratch.points;
+  points.clear();
   if (app.show_handles && !app.steer.on) {
     for (size_t i = 0; i < app.path.points.size(); ++i) {
       const stride::PathPoint& p = app.path.points[i];
@@ -237,7 +211,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   r.DrawLines(lines, vp, false);
   r.DrawPoints(points, vp, 8.0f);
   if (app.show_trail) {
-    std::vector<ColorVertex> trail;
+    std::vector<ColorVertex>& trail = scratch.trail;
+    trail.clear();
     for (size_t i = 1; i < app.trail.size(); ++i) {
       const glm::vec4 c(0.15f, 0.55f, 0.35f, 0.3f + 0.7f * i / app.trail.size());
       trail.push_back({ToGlm(app.trail[i - 1]), c});
@@ -249,7 +224,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   if (have_pose) {
     const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
     if (mesh && app.has_character) {
-      std::vector<Eigen::Matrix4f> skin;
+      std::vector<Eigen::Matrix4f>& skin = scratch.character_skin;
       stride::CharacterSkinning(app.character_mesh, bones, &skin);
       const Eigen::Vector3f& c = app.character_mesh.color;
       r.DrawSkinned(2, vp, app.camera.Eye(), skin.data(), static_cast<int>(skin.size()),
@@ -261,7 +236,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
                     glm::vec3(0.42f, 0.58f, 0.88f));
     }
     if (!mesh || app.show != stride::viewer::ShowMode::kMesh) {
-      std::vector<ColorVertex> bones;
+      std::vector<ColorVertex>& bones = scratch.bone_lines;
+      bones.clear();
       for (int j = 1; j < kNumJoints; ++j) {
         const glm::vec4 c(0.1f, 0.1f, 0.12f, 1.0f);
         bones.push_back({ToGlm(world.position[stride::kJointParents[j]]), c});
@@ -270,7 +246,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       r.DrawLines(bones, vp, !mesh ? true : false);
     }
     if (app.show_contacts && app.walk_ok) {
-      std::vector<ColorVertex> feet;
+      std::vector<ColorVertex>& feet = scratch.feet;
+      feet.clear();
       const int k = std::max(0, app.walk.NearestKey(app.time));
       for (int foot = 0; foot < 2; ++foot) {
         const int toe = foot == 0 ? stride::kLeftToeJoint : stride::kRightToeJoint;
@@ -314,7 +291,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
       if (c.drawn_far > 0)
         r.DrawCrowd(4, vp, eye, c.far_joints.data(), c.drawn_far, kNumJoints, color);
     } else {  // no crowd shader: their skeletons
-      std::vector<ColorVertex> bones;
+      std::vector<ColorVertex>& bones = scratch.bone_lines;
+      bones.clear();
       for (int i = 0; i < b.count(); ++i)
         for (int j = 1; j < kNumJoints; ++j) {
           const Eigen::Vector3f a = b.JointPosition(i, stride::kJointParents[j]);
@@ -337,7 +315,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     if (r.mesh_pass() && app.show != stride::viewer::ShowMode::kSkeleton)
       r.DrawSkinned(1, vp, app.camera.Eye(), skin.data(), kNumJoints,
                     glm::vec3(0.85f, 0.62f, 0.45f));
-    std::vector<ColorVertex> bones;
+    std::vector<ColorVertex>& bones = scratch.bone_lines;
+    bones.clear();
     for (int j = 1; j < kNumJoints; ++j) {
       const glm::vec4 c(0.35f, 0.2f, 0.1f, 1.0f);
       bones.push_back({ToGlm(cw.position[stride::kJointParents[j]]), c});
@@ -541,7 +520,8 @@ int main(int argc, char** argv) {
         app.Message("shader problem: " + e);
       }
     }
-    Drag drag;
+    stride::viewer::Controller controller;
+    DrawScratch scratch;
     bool prev_keys[512] = {false};
     auto pressed = [&](int key) {
       const bool down = glfwGetKey(window, key) == GLFW_PRESS;
@@ -549,7 +529,6 @@ int main(int argc, char** argv) {
       prev_keys[key] = down;
       return edge;
     };
-    bool prev_left = false, prev_right = false, prev_middle = false;
     auto last = std::chrono::steady_clock::now();
     glm::mat4 vp(1.0f);
     int fb_w = width, fb_h = height;
@@ -599,192 +578,66 @@ int main(int argc, char** argv) {
       const float aspect = static_cast<float>(view.w) / view.h;
       vp = app.camera.Projection(aspect) * app.camera.View();
 
-      // Keys.
+      // Input: this frame's keys, mouse and gamepad, handed to the GL-free controller.
       ImGuiIO& io = ImGui::GetIO();
-      const bool ctrl = glfwGetKey(window, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS ||
-                        glfwGetKey(window, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS;
-      const bool shift = glfwGetKey(window, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS ||
-                         glfwGetKey(window, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
-      const bool alt = glfwGetKey(window, GLFW_KEY_LEFT_ALT) == GLFW_PRESS ||
-                       glfwGetKey(window, GLFW_KEY_RIGHT_ALT) == GLFW_PRESS;
-      const bool typing = io.WantTextInput;
-      if (pressed(GLFW_KEY_Q) && ctrl) glfwSetWindowShouldClose(window, GLFW_TRUE);
-      if (pressed(GLFW_KEY_Z) && ctrl && !typing) shift ? app.Redo() : app.Undo();
-      if (pressed(GLFW_KEY_Y) && ctrl && !typing) app.Redo();
-      if (pressed(GLFW_KEY_S) && ctrl && !typing) {
-        std::string err;
-        app.Message(stride::SavePath(app.path, app.path_file, &err)
-                        ? std::string("saved ") + app.path_file
-                        : "save failed: " + err);
+      stride::viewer::InputFrame input;
+      auto down = [&](int key) { return glfwGetKey(window, key) == GLFW_PRESS; };
+      input.ctrl = down(GLFW_KEY_LEFT_CONTROL) || down(GLFW_KEY_RIGHT_CONTROL);
+      input.shift = down(GLFW_KEY_LEFT_SHIFT) || down(GLFW_KEY_RIGHT_SHIFT);
+      input.alt = down(GLFW_KEY_LEFT_ALT) || down(GLFW_KEY_RIGHT_ALT);
+      input.typing = io.WantTextInput;
+      {
+        using stride::viewer::Key;
+        const std::pair<int, Key> keys[] = {{GLFW_KEY_Q, Key::kQ},
+                                            {GLFW_KEY_Z, Key::kZ},
+                                            {GLFW_KEY_Y, Key::kY},
+                                            {GLFW_KEY_S, Key::kS},
+                                            {GLFW_KEY_SPACE, Key::kSpace},
+                                            {GLFW_KEY_F, Key::kF},
+                                            {GLFW_KEY_1, Key::k1},
+                                            {GLFW_KEY_2, Key::k2},
+                                            {GLFW_KEY_3, Key::k3},
+                                            {GLFW_KEY_PERIOD, Key::kPeriod},
+                                            {GLFW_KEY_COMMA, Key::kComma},
+                                            {GLFW_KEY_DELETE, Key::kDelete},
+                                            {GLFW_KEY_BACKSPACE, Key::kDelete},
+                                            {GLFW_KEY_F2, Key::kF2},
+                                            {GLFW_KEY_G, Key::kG}};
+        // Every key polled every frame, typing or not (a sticky press typed into a text field
+        // is consumed there).
+        for (const auto& [glfw_key, key] : keys)
+          if (pressed(glfw_key)) input.pressed.push_back(key);
       }
-      if (pressed(GLFW_KEY_SPACE) && !typing) app.playing = !app.playing;
-      if (pressed(GLFW_KEY_F) && !typing && !ctrl) app.camera.follow = !app.camera.follow;
-      // (Each key is polled every frame, typing or not: a sticky key press typed into a text
-      // field must be consumed there, not act when the field is left.)
-      const bool view_keys = !typing && !ctrl;
-      if (pressed(GLFW_KEY_1) && view_keys) app.SetCameraView(App::CameraView::kSide);
-      if (pressed(GLFW_KEY_2) && view_keys) app.SetCameraView(App::CameraView::kFront);
-      if (pressed(GLFW_KEY_3) && view_keys) app.SetCameraView(App::CameraView::kTop);
-      if (pressed(GLFW_KEY_PERIOD) && view_keys) app.StepFrame(1);
-      if (pressed(GLFW_KEY_COMMA) && view_keys) app.StepFrame(-1);
-      if ((pressed(GLFW_KEY_DELETE) | pressed(GLFW_KEY_BACKSPACE)) && !typing && app.selected >= 0)
-        app.DeletePoint(app.selected);
-      const bool dump_now = pressed(GLFW_KEY_F2);
-      // Steering: the keys held this frame and a gamepad's left stick (GLFW's y is down).
-      if (pressed(GLFW_KEY_G) && view_keys) {
-        std::string err;
-        if (app.steer.on)
-          app.StopSteering();
-        else if (!app.StartSteering(&err))
-          app.Message("cannot steer: " + err);
+      input.steer.up = down(GLFW_KEY_UP) || down(GLFW_KEY_W);
+      input.steer.down = down(GLFW_KEY_DOWN) || down(GLFW_KEY_S);
+      input.steer.left = down(GLFW_KEY_LEFT) || down(GLFW_KEY_A);
+      input.steer.right = down(GLFW_KEY_RIGHT) || down(GLFW_KEY_D);
+      GLFWgamepadstate pad;
+      if (glfwJoystickIsGamepad(GLFW_JOYSTICK_1) && glfwGetGamepadState(GLFW_JOYSTICK_1, &pad)) {
+        input.steer.stick_x = pad.axes[GLFW_GAMEPAD_AXIS_LEFT_X];
+        input.steer.stick_y = -pad.axes[GLFW_GAMEPAD_AXIS_LEFT_Y];  // GLFW's y is down
       }
-      if (app.steer.on) {
-        App::SteerKeys keys;
-        auto held = [&](int a, int b) {
-          return !typing && !ctrl &&
-                 (glfwGetKey(window, a) == GLFW_PRESS || glfwGetKey(window, b) == GLFW_PRESS);
-        };
-        keys.up = held(GLFW_KEY_UP, GLFW_KEY_W);
-        keys.down = held(GLFW_KEY_DOWN, GLFW_KEY_S);
-        keys.left = held(GLFW_KEY_LEFT, GLFW_KEY_A);
-        keys.right = held(GLFW_KEY_RIGHT, GLFW_KEY_D);
-        GLFWgamepadstate pad;
-        if (glfwJoystickIsGamepad(GLFW_JOYSTICK_1) && glfwGetGamepadState(GLFW_JOYSTICK_1, &pad)) {
-          keys.stick_x = pad.axes[GLFW_GAMEPAD_AXIS_LEFT_X];
-          keys.stick_y = -pad.axes[GLFW_GAMEPAD_AXIS_LEFT_Y];
-        }
-        app.Steer(keys, app.fixed_step > 0 ? app.fixed_step : dt);
-      }
-
-      // Mouse.
+      input.dt = app.fixed_step > 0 ? app.fixed_step : dt;
       double mx, my;
       glfwGetCursorPos(window, &mx, &my);
-      const double px = mx * sx, py = my * sy;  // framebuffer pixels
-      const bool left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
-      const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
-      const bool middle = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_MIDDLE) == GLFW_PRESS;
+      input.x = mx * sx;  // framebuffer pixels
+      input.y = my * sy;
+      input.pixel_scale = sx;
+      input.left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+      input.right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+      input.middle = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_MIDDLE) == GLFW_PRESS;
       // Over the panels: where they are, now (ImGui's WantCaptureMouse is a frame old: a move
       // from the panel into the view and a click within one frame must reach the ground, and one
       // the other way must not), or an ImGui item held (a slider dragged out over the view) or a
       // popup open (a combo's list may hang over the view).
-      const bool over_ui = px < view.x || py >= view.y + view.h || ImGui::IsAnyItemActive() ||
-                           ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId);
-      auto pick = [&](int* point, Drag::Kind* kind) {
-        float best = 12.0f * static_cast<float>(sx);
-        *point = -1;
-        for (size_t i = 0; i < app.path.points.size(); ++i) {
-          const stride::PathPoint& p = app.path.points[i];
-          const std::pair<const Eigen::Vector2d*, Drag::Kind> cands[3] = {
-              {&p.anchor, Drag::kAnchor},
-              {&p.handle_in, Drag::kHandleIn},
-              {&p.handle_out, Drag::kHandleOut}};
-          for (const auto& [v, k] : cands) {
-            if (k != Drag::kAnchor && !app.show_handles) continue;
-            glm::vec2 s;
-            if (!Project(vp, glm::vec3(v->x(), 0, v->y()), view, &s)) continue;
-            const float d = glm::length(s - glm::vec2(px, py));
-            if (d < best || (k == Drag::kAnchor && d <= best + 1e-3f && *kind != Drag::kAnchor)) {
-              best = d;
-              *point = static_cast<int>(i);
-              *kind = k;
-            }
-          }
-        }
-        return *point >= 0;
-      };
-      if (!over_ui && left && !prev_left && !app.steer.on) {  // steering: no path to edit
-        int point;
-        Drag::Kind kind = Drag::kNone;
-        if (pick(&point, &kind)) {
-          drag = Drag{kind, point, px, py, px, py, false};
-          app.selected = point;
-          app.undo.push_back(app.path);  // one undo step per drag
-          app.redo.clear();
-        } else {
-          Eigen::Vector2d hit;
-          // Shift+click on the path inserts a point there (within about 15 pixels).
-          const double metres_per_pixel =
-              2.0 * app.camera.distance * std::tan(0.5 * app.camera.fov_y) / std::max(view.h, 1);
-          if (shift && GroundHit(vp, px, py, view, &hit) &&
-              app.InsertPointAt(hit, 15.0 * metres_per_pixel)) {
-            // inserted and selected
-          } else if (GroundHit(vp, px, py, view, &hit)) {
-            stride::BezierPath p = app.path;
-            stride::PathPoint np;
-            np.anchor = np.handle_in = np.handle_out = hit;
-            p.points.push_back(np);
-            const int n = static_cast<int>(p.points.size());
-            stride::AutoHandles(&p, n - 1);
-            if (n >= 2) stride::AutoHandles(&p, n - 2);
-            if (p.closed && n >= 3) stride::AutoHandles(&p, 0);
-            app.selected = n - 1;
-            app.SetPath(p);
-          }
-        }
-      }
-      // (Also on the frame of the release: a last move and the release may arrive together.)
-      if ((left || prev_left) && (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
-                                  drag.kind == Drag::kHandleOut)) {
-        Eigen::Vector2d hit;
-        if ((px != drag.x || py != drag.y) && GroundHit(vp, px, py, view, &hit) &&
-            drag.point < static_cast<int>(app.path.points.size())) {
-          stride::BezierPath p = app.path;
-          stride::PathPoint& q = p.points[drag.point];
-          if (drag.kind == Drag::kAnchor) {
-            const Eigen::Vector2d d = hit - q.anchor;
-            q.anchor += d;
-            q.handle_in += d;
-            q.handle_out += d;
-          } else {
-            Eigen::Vector2d& moved = drag.kind == Drag::kHandleIn ? q.handle_in : q.handle_out;
-            Eigen::Vector2d& other = drag.kind == Drag::kHandleIn ? q.handle_out : q.handle_in;
-            moved = hit;
-            if (alt) q.corner = true;
-            if (!q.corner) {
-              const Eigen::Vector2d dir = q.anchor - moved;
-              if (dir.norm() > 1e-9)
-                other = q.anchor + dir.normalized() * (other - q.anchor).norm();
-            }
-          }
-          app.DragPath(p);
-          drag.moved = true;
-        }
-        drag.x = px;
-        drag.y = py;
-      }
-      if (!left && prev_left &&
-          (drag.kind == Drag::kAnchor || drag.kind == Drag::kHandleIn ||
-           drag.kind == Drag::kHandleOut)) {
-        if (!drag.moved && !app.undo.empty()) app.undo.pop_back();  // a click, not an edit
-        if (drag.moved) app.EndDrag();  // the edit has ended: autosaved now, once
-        drag.kind = Drag::kNone;
-      }
-      // Right: click on a point deletes it; drag orbits (Shift: pans). Middle drag pans.
-      if (!over_ui && right && !prev_right)
-        drag = Drag{shift ? Drag::kPan : Drag::kOrbit, -1, px, py, px, py, false};
-      if (!over_ui && middle && !prev_middle) drag = Drag{Drag::kPan, -1, px, py, px, py, false};
-      if ((right || middle) && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan)) {
-        const float dx = static_cast<float>(px - drag.x), dy = static_cast<float>(py - drag.y);
-        if (std::abs(px - drag.start_x) + std::abs(py - drag.start_y) > 3) drag.moved = true;
-        if (drag.kind == Drag::kOrbit)
-          app.camera.Orbit(dx, dy);
-        else
-          app.camera.Pan(dx, dy, static_cast<float>(fb_h));
-        drag.x = px;
-        drag.y = py;
-      }
-      if (!right && prev_right && drag.kind == Drag::kOrbit && !drag.moved) {
-        int point;
-        Drag::Kind kind = Drag::kNone;
-        if (pick(&point, &kind) && kind == Drag::kAnchor) app.DeletePoint(point);
-      }
-      if (!right && !middle && (drag.kind == Drag::kOrbit || drag.kind == Drag::kPan))
-        drag.kind = Drag::kNone;
-      prev_left = left;
-      prev_right = right;
-      prev_middle = middle;
-      if (!over_ui && g_input.scroll != 0.0) app.camera.Zoom(static_cast<float>(g_input.scroll));
+      input.over_ui = input.x < view.x || input.y >= view.y + view.h || ImGui::IsAnyItemActive() ||
+                      ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId);
+      input.scroll = g_input.scroll;
       g_input.scroll = 0.0;
+      const stride::viewer::InputResult acted =
+          controller.Frame(app, input, vp, view, static_cast<float>(fb_h));
+      if (acted.quit) glfwSetWindowShouldClose(window, GLFW_TRUE);
+      const bool dump_now = acted.dump_state;
 
       // Update, then the panels (which may change the model or the path), then the pose of this
       // frame: a change made in the panels is drawn in this very frame.
@@ -811,7 +664,7 @@ int main(int argc, char** argv) {
       vp = app.camera.Projection(aspect) * app.camera.View();
       app.view_rect = {static_cast<float>(view.x), static_cast<float>(view.y),
                        static_cast<float>(view.x + view.w), static_cast<float>(view.y + view.h)};
-      DrawScene(app, renderer, vp, fb_w, fb_h, view, &pose, have_pose);
+      DrawScene(app, renderer, vp, fb_w, fb_h, view, &pose, have_pose, scratch);
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       ++app.frame;
       if (app.reident_pending) {
