@@ -36,9 +36,9 @@ void AddBody(const Body& b, double detail, SkinnedMesh* mesh) {
   Eigen::Vector3d ref = std::abs(d.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   Eigen::Vector3d e1 = (ref - d * d.dot(ref)).normalized();
   Eigen::Vector3d e2 = d.cross(e1);
-  // Under a detail of 0.3, a far character's: down to five sides, one ring per cap, none between.
+  // Under a detail of 0.3, a far character's: down to four sides, one ring per cap, none between.
   const bool far = detail < 0.3;
-  const int sides = std::max(far ? 5 : 8, static_cast<int>(std::lround(20 * detail)));
+  const int sides = std::max(far ? 4 : 8, static_cast<int>(std::lround(20 * detail)));
   const int cap = std::max(far ? 1 : 3, static_cast<int>(std::lround(6 * detail)));
   const int mid = std::max(far ? 1 : 2, static_cast<int>(std::lround(8 * detail)));
   const double e0 = 0.8 * b.r0, e1len = 0.8 * b.r1;

@@ -135,9 +135,14 @@ struct GpuMesh {
 struct Renderer::Impl {
   Program skinned, ground, color, sky, crowd;
   GpuMesh meshes[5];
-  Buffer joint_buffer;  // the crowd's joint matrices, read through joint_texture
-  GLuint joint_texture = 0;
-  ~Impl() { glDeleteTextures(1, &joint_texture); }
+  // The crowd's joint matrices, read through a buffer texture each. A ring of them: a draw writes
+  // the next one, so that it never waits for the GPU to finish reading one an earlier draw (of
+  // this frame or the last) still uses.
+  static constexpr int kJointRing = 4;
+  Buffer joint_buffers[kJointRing];
+  GLuint joint_textures[kJointRing] = {0, 0, 0, 0};
+  int joint_next = 0;
+  ~Impl() { glDeleteTextures(kJointRing, joint_textures); }
   VertexArray ground_vao, color_vao, empty_vao;
   Buffer ground_vbo, color_vbo;
 };
@@ -181,10 +186,12 @@ bool Renderer::Init(const std::string& dir, std::vector<std::string>* errors) {
   glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, sizeof(ColorVertex),
                         reinterpret_cast<void*>(sizeof(glm::vec3)));
   glBindVertexArray(0);
-  glGenTextures(1, &impl_->joint_texture);
-  glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_texture);
-  glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffer.id());
-  glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, impl_->joint_buffer.id());
+  glGenTextures(Impl::kJointRing, impl_->joint_textures);
+  for (int i = 0; i < Impl::kJointRing; ++i) {
+    glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_textures[i]);
+    glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffers[i].id());
+    glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, impl_->joint_buffers[i].id());
+  }
   glBindTexture(GL_TEXTURE_BUFFER, 0);
   GL_CHECK("Renderer::Init");
   return all;
@@ -200,12 +207,13 @@ bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
   const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
   if (!impl_->crowd.ok()) return false;
   if (g.count == 0 || instances <= 0 || joints_per_instance <= 0) return true;
-  // The matrices of this draw, the buffer orphaned first (the last frame's draw may still read it).
+  // The matrices of this draw, into the ring's next buffer.
+  const int ring = impl_->joint_next;
+  impl_->joint_next = (ring + 1) % Impl::kJointRing;
   const GLsizeiptr bytes =
       static_cast<GLsizeiptr>(instances) * joints_per_instance * sizeof(Eigen::Matrix4f);
-  glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffer.id());
-  glBufferData(GL_TEXTURE_BUFFER, bytes, nullptr, GL_STREAM_DRAW);
-  glBufferSubData(GL_TEXTURE_BUFFER, 0, bytes, joints[0].data());
+  glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffers[ring].id());
+  glBufferData(GL_TEXTURE_BUFFER, bytes, joints[0].data(), GL_STREAM_DRAW);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
   glEnable(GL_CULL_FACE);
@@ -214,7 +222,7 @@ bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
   glDisable(GL_BLEND);
   glUseProgram(impl_->crowd.id());
   glActiveTexture(GL_TEXTURE0);
-  glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_texture);
+  glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_textures[ring]);
   glUniform1i(impl_->crowd.Uniform("u_joint_tex"), 0);
   glUniform1i(impl_->crowd.Uniform("u_joints_per_instance"), joints_per_instance);
   glUniformMatrix4fv(impl_->crowd.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));

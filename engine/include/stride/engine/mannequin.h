@@ -26,7 +26,7 @@ struct SkinnedMesh {
 };
 
 // Builds the mannequin of `skeleton`. `detail` scales the tessellation (1: about 8.8k vertices,
-// 17k triangles for the default model; under 0.3, a far crowd's, down to about 230 triangles).
+// 17k triangles for the default model; under 0.3, a far crowd's, down to 368 triangles).
 SkinnedMesh BuildMannequin(const Skeleton& skeleton, double detail = 1.0);
 
 // World positions of the bind pose's joints (FK of the identity pose at the origin).
