@@ -965,3 +965,44 @@ TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {
 
 }  // namespace
 }  // namespace stride::viewer
+
+namespace stride::viewer {
+namespace {
+
+// Issue 11: a gamepad's left stick steers as the keys do: forward sets the speed by how far it is
+// pushed, sideways turns, back slows to a stop; inside its dead zone it changes nothing.
+TEST(ViewerApp, AGamepadStickSteers) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  app.autosave_file.clear();
+  app.SetPath(Preset("line"));
+  ASSERT_TRUE(app.StartSteering(&err)) << err;
+  EXPECT_EQ(app.steer.control.speed, 0.0) << "standing at the line's start";
+  App::SteerKeys stick;
+  stick.stick_y = 0.1;  // the dead zone
+  app.Steer(stick, 1.0 / 60);
+  EXPECT_EQ(app.steer.control.speed, 0.0);
+  stick.stick_y = 1.0;  // all the way forward: the fastest walk
+  app.Steer(stick, 1.0 / 60);
+  EXPECT_NEAR(app.steer.control.speed, app.steer.loco.max_speed, 1e-9);
+  stick.stick_y = 0.6;
+  app.Steer(stick, 1.0 / 60);
+  EXPECT_GT(app.steer.control.speed, app.steer.loco.min_speed);
+  EXPECT_LT(app.steer.control.speed, app.steer.loco.max_speed);
+  // Right: the asked heading turns right (decreases), at most 70 degrees from the walker's.
+  const double before = app.steer.control.heading;
+  stick.stick_x = 1.0;
+  app.Steer(stick, 0.5);
+  EXPECT_NEAR(app.steer.control.heading, before - App::Steering::kTurnRate * 0.5, 1e-9);
+  app.Steer(stick, 10.0);
+  EXPECT_NEAR(app.steer.control.heading, app.steer.state.heading - 1.22, 1e-9);
+  // Pulled back: slower, then a stop.
+  stick = App::SteerKeys();
+  stick.stick_y = -1.0;
+  for (int i = 0; i < 300 && app.steer.control.speed > 0.0; ++i) app.Steer(stick, 1.0 / 60);
+  EXPECT_EQ(app.steer.control.speed, 0.0);
+}
+
+}  // namespace
+}  // namespace stride::viewer

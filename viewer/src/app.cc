@@ -1367,9 +1367,11 @@ void App::Steer(const SteerKeys& k, double dt) {
   }
   double turn = (k.left ? 1.0 : 0.0) - (k.right ? 1.0 : 0.0);
   if (std::abs(k.stick_x) > kDeadZone) turn -= k.stick_x;
-  c.heading += Steering::kTurnRate * std::clamp(turn, -1.0, 1.0) * dt;
-  // Within 70 degrees of where the walker heads: letting go ends the turn soon.
-  c.heading = own + std::clamp(WrapAngle(c.heading - own), -1.22, 1.22);
+  // Within 70 degrees of where the walker heads (letting go ends the turn soon); the turn added
+  // after the wrap, so that a long frame cannot wrap it round to the other side.
+  const double ahead =
+      WrapAngle(c.heading - own) + Steering::kTurnRate * std::clamp(turn, -1.0, 1.0) * dt;
+  c.heading = own + std::clamp(ahead, -1.22, 1.22);
 }
 
 void App::AdvanceStream() {
