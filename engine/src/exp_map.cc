@@ -21,6 +21,11 @@ Eigen::Vector3d ExpMapFromQuat(const Eigen::Quaterniond& q_in) {
   return xyz * (angle / s);
 }
 
+double WrapAngle(double a) {
+  constexpr double kPi = 3.14159265358979323846;
+  return a - 2.0 * kPi * std::floor((a + kPi) / (2.0 * kPi));
+}
+
 Eigen::Quaterniond QuatFromYaw(double psi) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitY()));
 }

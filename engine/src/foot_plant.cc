@@ -16,9 +16,19 @@ bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double l
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor,
                                     double length_scale) {
+  std::vector<FootLock> locks;
+  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks);
+  return locks;
+}
+
+void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
+                   double toe_floor, double length_scale, std::vector<FootLock>* out) {
   const int n = static_cast<int>(legs.size());
-  std::vector<FootLock> locks(n);
-  std::vector<char> c(n, 0);
+  std::vector<FootLock>& locks = *out;
+  locks.assign(n, FootLock());
+  // The contact flags, their storage kept per thread (a streamed walker plans at every step).
+  thread_local std::vector<char> c;
+  c.assign(n, 0);
   const double max_speed = std::max(0.3 * length_scale, 0.6 * speed);
   for (int k = 0; k < n; ++k) {
     const int a = std::max(0, k - 1), b = std::min(n - 1, k + 1);
@@ -83,7 +93,6 @@ std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double l
     }
     k = e0 + 1;
   }
-  return locks;
 }
 
 }  // namespace stride

@@ -60,8 +60,6 @@ double SmoothStep(double x) {
   return x * x * (3.0 - 2.0 * x);
 }
 
-double WrapAngle(double a) { return a - kTwoPi * std::floor((a + kPi) / kTwoPi); }
-
 }  // namespace
 
 double LocomotionModel::StepSeconds(double speed) const {
@@ -261,12 +259,14 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
   CharacterState::Pending& p = s->keys[i];
   if (s->options.foot_lock) {
     const size_t from = i > static_cast<size_t>(s->options.lookback) ? i - s->options.lookback : 0;
-    std::vector<LegSample> legs(grounded_end - from);
+    std::vector<LegSample>& legs = s->plan_legs;
+    std::vector<FootLock>& locks = s->plan_locks;
+    legs.resize(grounded_end - from);
     for (int foot = 0; foot < 2; ++foot) {
       for (size_t k = from; k < grounded_end; ++k) legs[k - from] = s->keys[k].legs[foot];
       const double dt = s->keys[i].dt;
-      const std::vector<FootLock> locks = PlanFootLocks(
-          legs, m.leg_length[foot], dt > 0 ? dt : m.StepSeconds(s->speed), s->speed, m.toe_floor);
+      PlanFootLocks(legs, m.leg_length[foot], dt > 0 ? dt : m.StepSeconds(s->speed), s->speed,
+                    m.toe_floor, 1.0, &locks);
       const FootLock& lock = locks[i - from];
       p.key.contact[foot] = lock.contact;
       p.key.lock_weight[foot] = lock.weight;
@@ -351,10 +351,31 @@ void Flush(const LocomotionModel& m, CharacterState* s, Walk* recording) {
 
 namespace {
 
-// The steering controller: from the walker's state and the control, this step's input; then the
-// state moves on by the step.
-StepInput SteerInput(const LocomotionModel& m, CharacterState* s, const SteerControl& control) {
-  const StreamOptions& o = s->options;
+// The steering controller's part of a walker: where it is and how it moves (PredictTrack runs it
+// on its own, without a cascade).
+struct Motion {
+  Eigen::Vector2d ground;
+  double heading, turn_rate, speed, ramp, time, arc;
+};
+
+Motion MotionOf(const CharacterState& s) {
+  return {s.ground, s.heading, s.turn_rate, s.speed, s.ramp, s.time, s.arc};
+}
+
+void SetMotion(const Motion& mo, CharacterState* s) {
+  s->ground = mo.ground;
+  s->heading = mo.heading;
+  s->turn_rate = mo.turn_rate;
+  s->speed = mo.speed;
+  s->ramp = mo.ramp;
+  s->time = mo.time;
+  s->arc = mo.arc;
+}
+
+// The steering controller: from the walker's motion and the control, this step's input; then the
+// motion moves on by the step.
+StepInput SteerInput(const LocomotionModel& m, const StreamOptions& o, Motion* s,
+                     const SteerControl& control) {
   StepInput in;
   in.dt = m.StepSeconds(s->speed);
   in.time = s->time;
@@ -393,7 +414,9 @@ StepInput SteerInput(const LocomotionModel& m, CharacterState* s, const SteerCon
 
 void Step(const LocomotionModel& m, CharacterState* s, const SteerControl& control,
           Walk* recording) {
-  const StepInput in = SteerInput(m, s, control);
+  Motion motion = MotionOf(*s);
+  const StepInput in = SteerInput(m, s->options, &motion, control);
+  SetMotion(motion, s);
   StepWith(m, s, in, recording);
   recording->speed = s->speed;
   recording->step_seconds = in.dt;
@@ -410,21 +433,14 @@ void PredictTrack(const LocomotionModel& m, const CharacterState& state,
                   const SteerControl& control, double seconds, double spacing,
                   std::vector<Eigen::Vector2d>* track) {
   track->clear();
-  CharacterState s;  // the controller's part only: no cascade is run
-  s.options = state.options;
-  s.ground = state.ground;
-  s.heading = state.heading;
-  s.turn_rate = state.turn_rate;
-  s.speed = state.speed;
-  s.ramp = state.ramp;
+  Motion motion = MotionOf(state);  // the controller alone: no cascade is run
   double next = 0.0;
   for (double t = 0.0; t <= seconds && track->size() < 10000;) {
     if (t >= next) {
-      track->push_back(s.ground);
+      track->push_back(motion.ground);
       next += std::max(spacing, 1e-3);
     }
-    const StepInput in = SteerInput(m, &s, control);
-    t += in.dt;
+    t += SteerInput(m, state.options, &motion, control).dt;
   }
 }
 

@@ -884,6 +884,10 @@ TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
   EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
   RawBvh back;
   ASSERT_TRUE(LoadBvh(dir + "/steered.bvh", &back, &err)) << err;
+  // From the recording's first key (steering began about 4 s into the path's walk), not from 0.
+  const double recorded = app.walk.duration - app.walk.keys.front().time;
+  EXPECT_GT(app.walk.keys.front().time, 3.0);
+  EXPECT_NEAR(back.frame_count(), recorded * app.export_fps, 2.0);
   // Back to the path: from its start.
   app.StopSteering();
   EXPECT_FALSE(app.steer.on);

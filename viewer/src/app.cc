@@ -827,6 +827,13 @@ void App::Export() {
   if (has_character && in_place)
     Message("export: in place is not supported on your own character yet; root motion kept");
   auto w = std::make_shared<Walk>(walk);
+  // A steered walk's recording starts where steering did (and drops its oldest keys): the
+  // export starts at its first key, not with a still pose from time 0 up to it.
+  if (steer.on && !w->keys.empty()) {
+    const double t0 = w->keys.front().time;
+    for (WalkKey& k : w->keys) k.time -= t0;
+    w->duration -= t0;
+  }
   auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
   // Steered, the export is what was walked (the recording), whatever the duration field says.
   const double duration = steer.on ? 0.0 : export_duration;
@@ -1223,13 +1230,6 @@ void App::UpdatePlot() {
 
 namespace stride::viewer {
 
-namespace {
-double WrapAngle(double a) {
-  constexpr double kPi = 3.14159265358979323846;
-  return a - 2.0 * kPi * std::floor((a + kPi) / (2.0 * kPi));
-}
-}  // namespace
-
 bool App::RestartStream(bool from_walker, std::string* error) {
   LocomotionModel loco;
   if (!BuildLocomotion(model, &loco, error)) return false;
@@ -1242,13 +1242,7 @@ bool App::RestartStream(bool from_walker, std::string* error) {
     Eigen::Vector3d g;
     walk.SampleGround(time, &g, &heading);
     ground = rescale * Eigen::Vector2d(g.x(), g.z());
-    // Walking or standing then: the key at that time.
-    const WalkKey* at = &walk.keys.front();
-    for (const WalkKey& k : walk.keys) {
-      if (k.time > time) break;
-      at = &k;
-    }
-    walking = at->walk_weight > 0.5;
+    walking = walk.keys[walk.NearestKey(time)].walk_weight > 0.5;  // walking or standing then
     if (steer.on) speed = steer.state.speed * rescale;
   }
   if (from_walker && walk_ok && rescale == 1.0 && !walk.keys.empty()) {

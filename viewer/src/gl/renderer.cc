@@ -124,6 +124,17 @@ class Program {
   GLuint id_ = 0;
 };
 
+// The render state of a pass of lit, closed meshes (the walker, the clip, the crowd): depth test,
+// back faces culled, no blending.
+void SetMeshState() {
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
+  glDisable(GL_BLEND);
+}
+
 struct GpuMesh {
   VertexArray vao;
   Buffer vbo, ibo;
@@ -214,12 +225,7 @@ bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
       static_cast<GLsizeiptr>(instances) * joints_per_instance * sizeof(Eigen::Matrix4f);
   glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffers[ring].id());
   glBufferData(GL_TEXTURE_BUFFER, bytes, joints[0].data(), GL_STREAM_DRAW);
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  glEnable(GL_CULL_FACE);
-  glCullFace(GL_BACK);
-  glFrontFace(GL_CCW);
-  glDisable(GL_BLEND);
+  SetMeshState();
   glUseProgram(impl_->crowd.id());
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_textures[ring]);
@@ -315,12 +321,7 @@ void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
                            const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color) {
   const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
   if (!impl_->skinned.ok() || g.count == 0) return;
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  glEnable(GL_CULL_FACE);
-  glCullFace(GL_BACK);
-  glFrontFace(GL_CCW);
-  glDisable(GL_BLEND);
+  SetMeshState();
   glUseProgram(impl_->skinned.id());
   glUniformMatrix4fv(impl_->skinned.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   glUniformMatrix4fv(impl_->skinned.Uniform("u_joints[0]"), std::min(joint_count, 128), GL_FALSE,

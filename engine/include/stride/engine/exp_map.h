@@ -25,6 +25,9 @@ Eigen::Vector3d ContinuousExpMap(const Eigen::Vector3d& v, const Eigen::Vector3d
 // Geodesic angle between two rotations, radians in [0, pi].
 double GeodesicAngle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
+// An angle wrapped into [-pi, pi), radians.
+double WrapAngle(double radians);
+
 }  // namespace stride
 
 #endif  // STRIDE_ENGINE_EXP_MAP_H_

@@ -31,6 +31,9 @@ struct FootLock {
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor,
                                     double length_scale = 1.0);
+// The same into `locks` (resized to legs.size()), reusing its storage.
+void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
+                   double toe_floor, double length_scale, std::vector<FootLock>* locks);
 
 }  // namespace stride
 

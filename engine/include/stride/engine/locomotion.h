@@ -137,6 +137,10 @@ struct CharacterState {
   std::deque<Pending> keys;
   long made = 0;  // keys made since the start
   WorldPose scratch;
+  // The foot planner's window and its plan, kept from step to step (a step allocates nothing
+  // once they have grown).
+  std::vector<LegSample> plan_legs;
+  std::vector<FootLock> plan_locks;
 };
 
 // Starts a walker at `ground` heading `heading` (radians), standing (or walking at `speed` when
