@@ -12,6 +12,7 @@ add_library(engine STATIC
   src/character.cc
   src/gait_inputs.cc
   src/bezier_path.cc
+  src/speed_profile.cc
   src/synthesizer.cc
   src/gait_metrics.cc
   src/mannequin.cc

@@ -133,6 +133,9 @@ int InsertPoint(BezierPath* path, int segment, double t) {
   inserted.anchor = lerp(r0, r1);
   inserted.handle_in = r0;
   inserted.handle_out = r1;
+  // Between two anchors with their own speeds, the speed there (0, the walk's, otherwise).
+  const double sa = path->points[segment].speed, sb = path->points[(segment + 1) % n].speed;
+  if (sa > 0.0 && sb > 0.0) inserted.speed = (1.0 - t) * sa + t * sb;
   path->points.insert(path->points.begin() + segment + 1, inserted);
   return segment + 1;
 }
@@ -156,6 +159,12 @@ bool ValidatePath(const BezierPath& path, std::string* why) {
                std::to_string(static_cast<int>(kMaxPathCoordinate)) + " m of the origin";
         return false;
       }
+    }
+    if (!(p.speed >= 0.0 && p.speed <= kMaxPointSpeed)) {
+      *why = "point " + std::to_string(i) + " has speed " + std::to_string(p.speed) +
+             " m/s; expected 0 (the walk's) to " +
+             std::to_string(static_cast<int>(kMaxPointSpeed)) + " m/s";
+      return false;
     }
   }
   // Length by a coarse polyline (the arc-length table refines it).
@@ -251,12 +260,15 @@ bool ArcLengthPath::Build(const BezierPath& path, std::string* why) {
   points_.clear();
   tangents_.clear();
   headings_.clear();
+  anchor_s_.clear();
   length_ = 0.0;
   closed_ = path.closed;
   if (!ValidatePath(path, why)) return false;
   Eigen::Vector2d seg[4];
+  std::vector<size_t> anchor_index;  // table point of each segment's first anchor
   for (int i = 0; i < path.segments(); ++i) {
     path.Segment(i, seg);
+    anchor_index.push_back(points_.empty() ? 0 : points_.size() - 1);
     const double hull =
         (seg[1] - seg[0]).norm() + (seg[2] - seg[1]).norm() + (seg[3] - seg[2]).norm();
     const int steps = std::clamp(static_cast<int>(std::ceil(hull / 0.01)), 8, 4096);
@@ -277,6 +289,8 @@ bool ArcLengthPath::Build(const BezierPath& path, std::string* why) {
   s_[0] = 0.0;
   for (size_t i = 1; i < n; ++i) s_[i] = s_[i - 1] + (points_[i] - points_[i - 1]).norm();
   length_ = s_.back();
+  for (size_t idx : anchor_index) anchor_s_.push_back(s_[std::min(idx, n - 1)]);
+  if (!closed_) anchor_s_.push_back(length_);
   for (size_t i = 0; i < n; ++i) {
     const size_t a = i > 0 ? i - 1 : (closed_ ? n - 2 : 0);
     const size_t b = i + 1 < n ? i + 1 : (closed_ ? 1 : n - 1);
@@ -430,6 +444,13 @@ bool ParsePath(const std::string& text, const std::string& source, BezierPath* p
       if (!q["corner"].is_boolean()) return fail(where + ".corner: expected true or false");
       pt.corner = q["corner"].get<bool>();
     }
+    if (q.contains("speed")) {
+      const json& v = q["speed"];
+      if (!v.is_number() || !(v.get<double>() >= 0.0 && v.get<double>() <= kMaxPointSpeed))
+        return fail(where + ".speed: expected a walking speed in m/s from 0 (the walk's) to " +
+                    std::to_string(static_cast<int>(kMaxPointSpeed)) + ", got " + v.dump());
+      pt.speed = v.get<double>();
+    }
     p.points.push_back(pt);
   }
   // Points given without handles get smooth ones.
@@ -450,10 +471,12 @@ bool LoadPath(const std::string& filename, BezierPath* path, std::string* error)
 std::string PathToJson(const BezierPath& path) {
   json points = json::array();
   for (const PathPoint& p : path.points) {
-    points.push_back({{"anchor", {p.anchor.x(), p.anchor.y()}},
-                      {"in", {p.handle_in.x(), p.handle_in.y()}},
-                      {"out", {p.handle_out.x(), p.handle_out.y()}},
-                      {"corner", p.corner}});
+    json q = {{"anchor", {p.anchor.x(), p.anchor.y()}},
+              {"in", {p.handle_in.x(), p.handle_in.y()}},
+              {"out", {p.handle_out.x(), p.handle_out.y()}},
+              {"corner", p.corner}};
+    if (p.speed > 0.0) q["speed"] = p.speed;  // the walk's own speed is not written
+    points.push_back(q);
   }
   json j = {{"format", "stride-path"},
             {"version", kPathFileVersion},

@@ -29,11 +29,13 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
   // The contact flags, their storage kept per thread (a streamed walker plans at every step).
   thread_local std::vector<char> c;
   c.assign(n, 0);
-  const double max_speed = std::max(0.3 * length_scale, 0.6 * speed);
   for (int k = 0; k < n; ++k) {
     const int a = std::max(0, k - 1), b = std::min(n - 1, k + 1);
     const Eigen::Vector3d d = legs[b].toe - legs[a].toe;
-    const double v = b > a ? std::hypot(d.x(), d.z()) / ((b - a) * dt) : 0.0;
+    const double step = legs[k].dt > 0.0 ? legs[k].dt : dt;
+    const double max_speed =
+        std::max(0.3 * length_scale, 0.6 * (legs[k].speed > 0.0 ? legs[k].speed : speed));
+    const double v = b > a ? std::hypot(d.x(), d.z()) / ((b - a) * step) : 0.0;
     c[k] = legs[k].toe.y() < toe_floor + 0.04 * length_scale && v < max_speed;
   }
   // Fill short gaps, then drop short contacts.

@@ -242,7 +242,7 @@ bool StartCharacter(const LocomotionModel& m, const Eigen::Vector2d& ground, dou
   w.toe_floor = m.toe_floor;
   w.foot_lock = options.foot_lock;
   w.uniform_steps = false;
-  w.speed = s->speed;
+  w.speed = w.min_speed = w.max_speed = s->speed;
   w.stride_hz = m.model->cadence.StrideFrequency(s->speed);
   w.step_seconds = first.dt;
   w.duration = start_time;
@@ -309,7 +309,7 @@ void Advance(const LocomotionModel& m, CharacterState* s, bool flush, Walk* reco
       for (int foot = 0; foot < 2; ++foot) {
         const int toe = kToes[foot];
         p.legs[foot] = {s->scratch.position[toe - 3], s->scratch.position[toe - 1],
-                        s->scratch.position[toe]};
+                        s->scratch.position[toe], p.dt, p.speed};
       }
       p.grounded = true;
     }
@@ -339,6 +339,7 @@ void StepWith(const LocomotionModel& m, CharacterState* s, const StepInput& in, 
   CharacterState::Pending& p = s->keys.back();
   StepCascade(m, in, &s->cascade, &p.key);
   p.dt = in.dt > 0.0 ? in.dt : m.StepSeconds(in.speed);
+  p.speed = in.speed;
   p.clearance = GroundClearance(m, p.key.pose, &s->scratch);
   ++s->made;
   recording->model_resets = s->cascade.resets();
@@ -419,6 +420,8 @@ void Step(const LocomotionModel& m, CharacterState* s, const SteerControl& contr
   SetMotion(motion, s);
   StepWith(m, s, in, recording);
   recording->speed = s->speed;
+  recording->min_speed = std::min(recording->min_speed, s->speed);
+  recording->max_speed = std::max(recording->max_speed, s->speed);
   recording->step_seconds = in.dt;
   recording->stride_hz = m.model->cadence.StrideFrequency(s->speed);
 }

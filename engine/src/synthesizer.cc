@@ -10,6 +10,7 @@
 #include "stride/engine/gait_inputs.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/locomotion.h"
+#include "stride/engine/speed_profile.h"
 #include "stride/engine/state_space_model.h"
 
 namespace stride {
@@ -380,11 +381,38 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   w.step_seconds = spp > 0 ? 1.0 / (w.stride_hz * spp) : 1.0 / model.options.rate_hz;
   const double dt = w.step_seconds;
   const double length = arc.length();
+  // The speed along the path: one speed (uniform model steps), or the path's own speeds and
+  // slowing in curves (a step per key, from the speed there).
+  SpeedOptions speed_options;
+  speed_options.speed = w.speed;
+  speed_options.min_speed = lo;
+  speed_options.max_speed = hi;
+  speed_options.lateral_accel = options.curve_accel;
+  speed_options.accel = options.speed_accel;
+  SpeedProfile profile;
+  profile.Build(path, arc, speed_options);
+  const bool varying = !profile.constant();
+  w.min_speed = varying ? profile.min() : w.speed;
+  w.max_speed = varying ? profile.max() : w.speed;
+  for (size_t i = 0; i < path.points.size(); ++i) {
+    const double v = path.points[i].speed;
+    if (v > 0.0 && (v < lo || v > hi)) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "point %zu: speed %.2f m/s is outside the training data (%.2f to %.2f m/s): "
+                    "using %.2f m/s",
+                    i, v, lo, hi, std::clamp(v, lo, hi));
+      w.messages.push_back(buf);
+    }
+  }
+  const double walk_from = varying ? profile.TimeTo(options.start_arc) : 0.0;
+  // Walking time of an open path at its speeds (a walk at one speed: length / speed).
+  const double walk_time = varying ? profile.TimeTo(length) - walk_from : length / w.speed;
   double tb = options.stand_at_ends ? options.blend_seconds : 0.0;
-  if (!arc.closed()) tb = std::min(tb, length / w.speed);
+  if (!arc.closed()) tb = std::min(tb, walk_time);
   // Time at which walking has ended (the end of the ramp down).
-  const double walk_end = arc.closed() ? 0.0 : length / w.speed + tb;
-  double duration = options.duration > 0 ? options.duration : length / w.speed + tb;
+  const double walk_end = arc.closed() ? 0.0 : walk_time + tb;
+  double duration = options.duration > 0 ? options.duration : walk_time + tb;
   duration = std::min(duration, 48.0 * 3600.0);
   const double t_end = arc.closed() ? duration : std::min(duration, walk_end);
   w.duration = duration;
@@ -398,39 +426,62 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     if (!options.stand_at_ends) return 1.0;
     return Ramp(t, tb) - (stop ? Ramp(t - (t_end - tb), tb) : 0.0);
   };
+  // Seconds of walking by time t: the clock of the path's speeds, slowed by the ramps.
+  auto walking_clock = [&](double t) {
+    if (!options.stand_at_ends) return t;
+    return RampIntegral(t, tb) - (stop ? RampIntegral(t - (t_end - tb), tb) : 0.0);
+  };
   auto distance = [&](double t) {
-    if (!options.stand_at_ends) return w.speed * t;
-    return w.speed * (RampIntegral(t, tb) - (stop ? RampIntegral(t - (t_end - tb), tb) : 0.0));
+    if (varying) return profile.ArcAfter(walk_from + walking_clock(t)) - options.start_arc;
+    return w.speed * walking_clock(t);
   };
 
   LocomotionModel loco;
   if (!BuildLocomotion(model, &loco, error)) return false;
   const ModelOptions& mo = model.options;
-  const int steps = static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1;
-  w.keys.resize(steps);
   FollowedPath followed;
   followed.Build(arc, FollowSigma(model, w.speed));
   // The path follower: each model step's input from the path at the arc walked by then.
-  auto input_at = [&](int k) {
+  auto input_at = [&](double time, double step) {
     StepInput in;
-    in.time = std::min(std::max(k, 0) * dt, duration);
-    in.dt = dt;
+    in.time = time;
+    in.dt = step;
     in.arc = distance(in.time);
     in.walk_weight = std::clamp(speed_fraction(in.time), 0.0, 1.0);
     const PathSample ps = followed.Sample(options.start_arc + in.arc);
     in.ground = ps.position;
     in.heading = ps.heading;
-    in.speed = w.speed;
+    const double v = varying ? profile.At(options.start_arc + in.arc) : w.speed;
+    in.speed = v;
     // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
-    if (mo.turn_input)
-      in.turn_rate = w.speed * arc.Curvature(options.start_arc + in.arc, 0.5 * w.speed);
+    if (mo.turn_input) in.turn_rate = v * arc.Curvature(options.start_arc + in.arc, 0.5 * v);
     return in;
   };
   CascadeState state;
-  InitCascade(loco, options.start_step, input_at(0), &state);
-  for (int k = 0; k < steps; ++k) {
-    StepCascade(loco, input_at(k), &state, &w.keys[k]);
-    if (progress && (k % 4096) == 0) progress(0.8 * k / steps);
+  if (!varying) {
+    const int steps = static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1;
+    w.keys.resize(steps);
+    InitCascade(loco, options.start_step, input_at(0.0, dt), &state);
+    for (int k = 0; k < steps; ++k) {
+      StepCascade(loco, input_at(std::min(k * dt, duration), dt), &state, &w.keys[k]);
+      if (progress && (k % 4096) == 0) progress(0.8 * k / steps);
+    }
+  } else {
+    // Each step as long as the cadence at the speed where it starts.
+    w.uniform_steps = false;
+    auto step_at = [&](double t) {
+      return loco.StepSeconds(profile.At(options.start_arc + distance(t)));
+    };
+    w.keys.reserve(static_cast<size_t>(duration / loco.StepSeconds(profile.max())) + 2);
+    InitCascade(loco, options.start_step, input_at(0.0, step_at(0.0)), &state);
+    for (double t = 0.0;;) {
+      const double step = step_at(t);
+      w.keys.emplace_back();
+      StepCascade(loco, input_at(t, step), &state, &w.keys.back());
+      if (progress && (w.keys.size() % 4096) == 0) progress(0.8 * t / duration);
+      if (t >= duration) break;
+      t = std::min(t + step, duration);
+    }
   }
   w.distance = distance(duration);
   for (int i = 0; i < 7; ++i) {
@@ -472,6 +523,10 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     for (int foot = 0; foot < 2; ++foot) {
       const int toe = kToes[foot], ankle = toe - 1, hip = toe - 3;
       leg_keys[foot][k] = {world.position[hip], world.position[ankle], world.position[toe]};
+      if (varying && k + 1 < w.keys.size()) {  // each key's own step and speed
+        leg_keys[foot][k].dt = w.keys[k + 1].time - w.keys[k].time;
+        leg_keys[foot][k].speed = profile.At(options.start_arc + w.keys[k].arc);
+      }
     }
   }
   for (int foot = 0; foot < 2; ++foot) {

@@ -185,6 +185,13 @@ CLI::App* AddSynth(CLI::App* app, SynthArgs* a) {
       cmd, "--speed", &a->opts.speed, [](double v) { return v > 0; }, "a positive speed in m/s",
       "walking speed in m/s (default 1.3; clamped to the training range)", "V");
   AddDouble(
+      cmd, "--slow-in-curves", &a->opts.curve_accel, [](double v) { return v > 0 && v <= 20; },
+      "a lateral acceleration in m/s^2 (0 to 20)",
+      "slow down in curves: at most this lateral acceleration in m/s^2 (1.0 slows a 2 m "
+      "radius turn to 1.41 m/s); speeds change by at most 0.5 m/s per second, and a path "
+      "point's own \"speed\" (see README) does too (default: curves at full speed)",
+      "A");
+  AddDouble(
       cmd, "--duration", &a->opts.duration, [](double v) { return v > 0 && v <= 48 * 3600; },
       "seconds, more than 0 and at most 48 hours",
       "length of the walk in seconds: a closed path is walked round and round, an open "
@@ -308,8 +315,11 @@ int RunSynth(const SynthArgs& a) {
         p.anchor /= character.scale;
         p.handle_in /= character.scale;
         p.handle_out /= character.scale;
+        p.speed /= character.scale;
       }
       opts.speed /= character.scale;
+      opts.curve_accel /= character.scale;  // v^2 * curvature on the shrunk path
+      opts.speed_accel /= character.scale;
     }
     if (!stride::SynthesizeWalk(model, path, opts, &walk, &error,
                                 [&](double f) { bar(0.5 * f, "synthesizing"); })) {
@@ -379,6 +389,11 @@ int RunSynth(const SynthArgs& a) {
     std::printf("  steps      %d model steps of %.1f ms\n", walk.steps(), 1000 * walk.step_seconds);
     std::printf("  cadence    %.3f strides/s (%.1f steps/min) at %.2f m/s\n", walk.stride_hz,
                 120 * walk.stride_hz, walk.speed);
+    if (walk.max_speed > walk.min_speed)
+      std::printf("  speeds     %.2f to %.2f m/s along the path (cadence %.1f to %.1f steps/min)\n",
+                  walk.min_speed, walk.max_speed,
+                  120 * model.cadence.StrideFrequency(walk.min_speed),
+                  120 * model.cadence.StrideFrequency(walk.max_speed));
   }
   std::printf("  skating    %.1f cm/s (left %.1f, right %.1f; foot locking %s)\n", skating.mean,
               skating.left, skating.right, opts.foot_lock ? "on" : "off");

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <limits>
 
+#include "stride/engine/speed_profile.h"
+
 namespace stride {
 namespace {
 
@@ -195,6 +197,119 @@ TEST(BezierPath, FileRoundTripAndErrors) {
   ASSERT_TRUE(LoadPath(good, &q, &err)) << err;
   EXPECT_EQ(q.points.size(), p.points.size());
   EXPECT_FALSE(LoadPath("/nonexistent-dir/none.json", &q, &err));
+}
+
+TEST(BezierPath, PointSpeedsRoundTripAndBadOnesAreNamed) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("s-curve", &p));
+  // The walk's own speed (0) is not written: files without speeds stay as they were.
+  EXPECT_EQ(PathToJson(p).find("speed"), std::string::npos);
+  p.points[1].speed = 1.6;
+  BezierPath q;
+  std::string err;
+  ASSERT_TRUE(ParsePath(PathToJson(p), "mem", &q, &err)) << err;
+  EXPECT_EQ(q.points[1].speed, 1.6);
+  EXPECT_EQ(q.points[0].speed, 0.0);
+  for (const char* bad : {"-1", "\"fast\"", "11", "null"}) {
+    const std::string text =
+        std::string("{\"format\": \"stride-path\", \"version\": 1, \"points\": ") +
+        "[{\"anchor\": [0, 0]}, {\"anchor\": [0, 3], \"speed\": " + bad + "}]}";
+    EXPECT_FALSE(ParsePath(text, "f.json", &q, &err)) << bad;
+    EXPECT_NE(err.find("f.json: points[1].speed"), std::string::npos) << err;
+  }
+  p.points[1].speed = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(ValidatePath(p, &err));
+  EXPECT_NE(err.find("point 1 has speed"), std::string::npos) << err;
+  // A point inserted between two with their own speeds gets the speed between them.
+  BezierPath line = SmoothPathThrough({{0, 0}, {0, 4}}, false);
+  line.points[0].speed = 1.0;
+  line.points[1].speed = 1.6;
+  const int i = InsertPoint(&line, 0, 0.5);
+  ASSERT_EQ(i, 1);
+  EXPECT_NEAR(line.points[1].speed, 1.3, 1e-12);
+}
+
+TEST(BezierPath, AnchorArcsMarkEachAnchor) {
+  const BezierPath open = SmoothPathThrough({{0, 0}, {0, 2}, {0, 5}}, false);
+  const ArcLengthPath a = Built(open);
+  ASSERT_EQ(a.anchor_arcs().size(), 3u);
+  EXPECT_NEAR(a.anchor_arcs()[0], 0.0, 1e-9);
+  EXPECT_NEAR(a.anchor_arcs()[1], 2.0, 1e-3);
+  EXPECT_NEAR(a.anchor_arcs()[2], 5.0, 1e-3);
+  BezierPath circle;
+  ASSERT_TRUE(PathPreset("circle", &circle));
+  const ArcLengthPath c = Built(circle);
+  ASSERT_EQ(c.anchor_arcs().size(), circle.points.size());
+  EXPECT_EQ(c.anchor_arcs()[0], 0.0);
+  for (size_t k = 0; k < circle.points.size(); ++k)
+    EXPECT_LT((c.Sample(c.anchor_arcs()[k]).position - circle.points[k].anchor).norm(), 1e-6);
+}
+
+SpeedOptions Speeds(double speed, double lateral) {
+  SpeedOptions o;
+  o.speed = speed;
+  o.min_speed = 0.88;
+  o.max_speed = 1.9;
+  o.lateral_accel = lateral;
+  o.accel = 0.5;
+  return o;
+}
+
+TEST(SpeedProfile, AnchorSpeedsAreReachedAndChangeNoFasterThanTheAcceleration) {
+  BezierPath p = SmoothPathThrough({{0, 0}, {0, 6}, {0, 12}, {0, 18}}, false);
+  p.points[0].speed = p.points[1].speed = 1.0;
+  p.points[2].speed = p.points[3].speed = 1.7;
+  const ArcLengthPath a = Built(p);
+  SpeedProfile prof;
+  prof.Build(p, a, Speeds(1.3, 0.0));
+  ASSERT_FALSE(prof.constant());
+  EXPECT_NEAR(prof.At(0.0), 1.0, 1e-9);
+  EXPECT_NEAR(prof.At(3.0), 1.0, 1e-9);
+  EXPECT_NEAR(prof.At(18.0), 1.7, 1e-9);
+  EXPECT_NEAR(prof.min(), 1.0, 1e-9);
+  EXPECT_NEAR(prof.max(), 1.7, 1e-9);
+  // |d(v^2)/ds| <= 2 a: the speed changes by at most a per second of walking.
+  double worst = 0.0;
+  for (double s = 0.0; s + 0.05 <= a.length(); s += 0.05) {
+    const double v0 = prof.At(s), v1 = prof.At(s + 0.05);
+    worst = std::max(worst, std::abs(v1 * v1 - v0 * v0) / (2 * 0.05));
+  }
+  EXPECT_LE(worst, 0.5 + 1e-6);
+  EXPECT_GT(worst, 0.2);  // it does change, over the middle segment
+  // The walking clock and its inverse agree; walking time is the integral of 1/v.
+  for (double s : {0.0, 1.0, 7.5, 12.0, 17.9}) EXPECT_NEAR(prof.ArcAfter(prof.TimeTo(s)), s, 1e-6);
+  EXPECT_NEAR(prof.TimeTo(3.0), 3.0, 1e-3);
+  EXPECT_LT(prof.TimeTo(18.0), 18.0 / 1.0);
+  EXPECT_GT(prof.TimeTo(18.0), 18.0 / 1.7);
+  // No anchor speeds and no slowing: one speed, clamped.
+  BezierPath plain = SmoothPathThrough({{0, 0}, {0, 6}}, false);
+  prof.Build(plain, Built(plain), Speeds(3.0, 0.0));
+  EXPECT_TRUE(prof.constant());
+  EXPECT_EQ(prof.At(2.0), 1.9);
+  EXPECT_NEAR(prof.ArcAfter(2.0), 3.8, 1e-12);
+}
+
+TEST(SpeedProfile, CurvesAreWalkedSlowerAndAClosedPathsLapsAddUp) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("figure-eight", &p));
+  const ArcLengthPath a = Built(p);
+  SpeedProfile prof;
+  prof.Build(p, a, Speeds(1.6, 1.0));
+  ASSERT_FALSE(prof.constant());
+  double straight = 0.0, curved = 1e9, worst_lateral = 0.0;
+  for (double s = 0.0; s < a.length(); s += 0.05) {
+    const double k = std::abs(a.Curvature(s, 0.4));
+    const double v = prof.At(s);
+    if (v > 0.88 + 1e-9) worst_lateral = std::max(worst_lateral, v * v * k);
+    if (k < 0.05) straight = std::max(straight, v);
+    if (k > 0.5) curved = std::min(curved, v);
+  }
+  EXPECT_LE(worst_lateral, 1.01);  // 1 on the 5 cm grid, interpolated between
+  EXPECT_LT(curved, straight - 0.2) << "curved " << curved << ", straight " << straight;
+  // The seam of the lap is as smooth as the rest; laps add their walking time.
+  EXPECT_NEAR(prof.At(0.0), prof.At(a.length()), 1e-9);
+  EXPECT_NEAR(prof.TimeTo(a.length() + 1.0), prof.TimeTo(a.length()) + prof.TimeTo(1.0), 1e-9);
+  EXPECT_NEAR(prof.ArcAfter(prof.TimeTo(2.5 * a.length())), 2.5 * a.length(), 1e-6);
 }
 
 }  // namespace

@@ -366,5 +366,144 @@ TEST(Synthesizer, AnHourOnAClosedPathStaysBoundedWithFeetOnTheGround) {
   EXPECT_LT(AmplitudeDrift(keys, 1.0 / w.step_seconds, 60.0, &worst), 0.10) << worst;
 }
 
+// A path's own speeds (slow at its start, fast at its end): cadence and stride follow the speed,
+// the step of each key is the cadence's, and the change is smooth.
+TEST(Synthesizer, SpeedsAlongThePathChangeCadenceAndStrideSmoothly) {
+  BezierPath p = SmoothPathThrough({{0, 0}, {0, 6}, {0, 12}, {0, 18}}, false);
+  p.points[0].speed = p.points[1].speed = 1.0;
+  p.points[2].speed = p.points[3].speed = 1.7;
+  SynthOptions o;
+  Walk w;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+  EXPECT_FALSE(w.uniform_steps);
+  EXPECT_NEAR(w.min_speed, 1.0, 1e-9);
+  EXPECT_NEAR(w.max_speed, 1.7, 1e-9);
+  EXPECT_NEAR(w.keys.back().arc, 18.0, 0.01);
+  const CadenceRelation& cad = Model().cadence;
+  // The model step at a key: the cadence at the speed there.
+  auto key_at_arc = [&](double arc) {
+    int k = 0;
+    while (k + 2 < w.steps() && w.keys[k].arc < arc) ++k;
+    return k;
+  };
+  const int early = key_at_arc(3.0), late = key_at_arc(15.0);
+  const double dt_early = w.keys[early + 1].time - w.keys[early].time;
+  const double dt_late = w.keys[late + 1].time - w.keys[late].time;
+  EXPECT_NEAR(dt_early / dt_late, cad.StrideFrequency(1.7) / cad.StrideFrequency(1.0), 0.01);
+  // Ground speed over a second around each.
+  auto speed_near = [&](int k) {
+    const double t = w.keys[k].time;
+    return w.ArcAt(t + 0.5) - w.ArcAt(t - 0.5);
+  };
+  EXPECT_NEAR(speed_near(early), 1.0, 0.03);
+  EXPECT_NEAR(speed_near(late), 1.7, 0.03);
+  // Strides (from one plant of the left foot to its next): their length and time follow the
+  // speed, and every stride of the walk has both feet planting.
+  std::vector<std::pair<double, Eigen::Vector3d>> plants;  // onset time, plant
+  for (int k = 1; k < w.steps(); ++k)
+    if (w.keys[k].contact[0] && !w.keys[k - 1].contact[0] && w.keys[k].walk_weight > 0.99)
+      plants.push_back({w.keys[k].time, w.keys[k].lock_target[0]});
+  ASSERT_GE(plants.size(), 8u);
+  double len_early = 0, len_late = 0, time_early = 0, time_late = 0;
+  int n_early = 0, n_late = 0;
+  for (size_t i = 1; i < plants.size(); ++i) {
+    const double len = (plants[i].second - plants[i - 1].second).norm();
+    const double z = plants[i].second.z();
+    if (z < 5.0) {
+      len_early += len;
+      time_early += plants[i].first - plants[i - 1].first;
+      ++n_early;
+    } else if (z > 13.0) {
+      len_late += len;
+      time_late += plants[i].first - plants[i - 1].first;
+      ++n_late;
+    }
+  }
+  ASSERT_GT(n_early, 0);
+  ASSERT_GT(n_late, 0);
+  EXPECT_NEAR(len_early / n_early, 1.0 / cad.StrideFrequency(1.0), 0.12);
+  EXPECT_NEAR(len_late / n_late, 1.7 / cad.StrideFrequency(1.7), 0.15);
+  EXPECT_NEAR(time_early / n_early, 1.0 / cad.StrideFrequency(1.0), 0.1);
+  EXPECT_NEAR(time_late / n_late, 1.0 / cad.StrideFrequency(1.7), 0.1);
+  // Smooth at display rate: from one 240 fps frame to the next no joint turns more than it does
+  // in a walk at the fastest of these speeds (the change of speed adds no jump).
+  auto worst_turn = [](const Walk& walk) {
+    Pose a, b;
+    walk.Sample(0.0, &a);
+    double worst = 0.0;
+    for (double t = 1.0 / 240; t <= walk.duration; t += 1.0 / 240) {
+      walk.Sample(t, &b);
+      EXPECT_TRUE(Finite(b));
+      for (int j = 0; j < kNumJoints; ++j)
+        worst = std::max(worst, GeodesicAngle(a.local[j], b.local[j]));
+      a = b;
+    }
+    return worst;
+  };
+  BezierPath one = p;
+  for (PathPoint& q : one.points) q.speed = 0.0;
+  SynthOptions fast;
+  fast.speed = 1.7;
+  Walk steady;
+  ASSERT_TRUE(SynthesizeWalk(Model(), one, fast, &steady, &err)) << err;
+  EXPECT_LT(worst_turn(w), 1.05 * worst_turn(steady));
+  // Out of the model's range: clamped, and said.
+  p.points[3].speed = 3.0;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+  EXPECT_NEAR(w.max_speed, cad.max_speed, 1e-9);
+  bool said = false;
+  for (const std::string& m : w.messages) said = said || m.find("point 3: speed 3.00") == 0;
+  EXPECT_TRUE(said);
+}
+
+// Slowing in curves: the figure-eight's loops are walked slower than its crossing, at a lower
+// cadence; a closed walk so made goes on as any other.
+TEST(Synthesizer, CurvesSlowTheWalkWhenAsked) {
+  BezierPath p;
+  ASSERT_TRUE(PathPreset("figure-eight", &p));
+  ArcLengthPath arc;
+  ASSERT_TRUE(arc.Build(p, nullptr));
+  SynthOptions o;
+  o.speed = 1.6;
+  o.duration = 40.0;
+  o.curve_accel = 1.0;
+  Walk w;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+  EXPECT_FALSE(w.uniform_steps);
+  EXPECT_LT(w.min_speed, 1.3);
+  EXPECT_NEAR(w.max_speed, 1.6, 1e-9);
+  double v_curve = 0, v_straight = 0, dt_curve = 0, dt_straight = 0;
+  int n_curve = 0, n_straight = 0;
+  for (int k = 1; k + 1 < w.steps(); ++k) {
+    const WalkKey& key = w.keys[k];
+    if (key.walk_weight < 0.99) continue;
+    const double kappa = std::abs(arc.Curvature(std::fmod(key.arc, arc.length()), 0.4));
+    const double v =
+        (w.keys[k + 1].arc - w.keys[k - 1].arc) / (w.keys[k + 1].time - w.keys[k - 1].time);
+    const double dt = w.keys[k + 1].time - key.time;
+    if (kappa > 0.5) {
+      v_curve += v;
+      dt_curve += dt;
+      ++n_curve;
+    } else if (kappa < 0.05) {
+      v_straight += v;
+      dt_straight += dt;
+      ++n_straight;
+    }
+  }
+  ASSERT_GT(n_curve, 20);
+  ASSERT_GT(n_straight, 20);
+  EXPECT_LT(v_curve / n_curve, v_straight / n_straight - 0.2);
+  EXPECT_GT(dt_curve / n_curve, dt_straight / n_straight);  // a lower cadence
+  int resets = w.model_resets;
+  EXPECT_EQ(resets, 0);
+  // At one speed with no slowing the walk is the uniform one.
+  o.curve_accel = 0.0;
+  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+  EXPECT_TRUE(w.uniform_steps);
+}
+
 }  // namespace
 }  // namespace stride

@@ -19,6 +19,9 @@ struct PathPoint {
   Eigen::Vector2d handle_in = Eigen::Vector2d::Zero();   // towards the previous anchor
   Eigen::Vector2d handle_out = Eigen::Vector2d::Zero();  // towards the next anchor
   bool corner = false;
+  // Walking speed at this anchor, m/s, eased along the segments either side (SpeedProfile);
+  // 0: the walk's own speed.
+  double speed = 0.0;
 };
 
 // The editable path. Ground coordinates are (x, z) of a Y-up world.
@@ -30,13 +33,15 @@ struct BezierPath {
   void Segment(int i, Eigen::Vector2d p[4]) const;
 };
 
-// Largest coordinate accepted, metres.
+// Largest coordinate accepted, metres; largest anchor speed, m/s.
+inline constexpr double kMaxPointSpeed = 10.0;
 inline constexpr double kMaxPathCoordinate = 10000.0;
 // Shortest path that can be walked, metres.
 inline constexpr double kMinPathLength = 0.05;
 
 // True when the path can be walked: at least two anchors, finite coordinates within
-// kMaxPathCoordinate, and a length of at least kMinPathLength. `why` says what is wrong.
+// kMaxPathCoordinate, anchor speeds in [0, kMaxPointSpeed], and a length of at least
+// kMinPathLength. `why` says what is wrong.
 bool ValidatePath(const BezierPath& path, std::string* why);
 
 // A smooth path through `anchors` (Catmull-Rom tangents turned into Bezier handles).
@@ -82,6 +87,9 @@ class ArcLengthPath {
   // Curvature (rad/m, left turns positive) averaged over [s - h, s + h]: the heading's change
   // over that stretch divided by its length (h > 0; clamped at an open path's ends).
   double Curvature(double s, double h) const;
+  // Arc length at each anchor (path.points order; a closed path's first is 0, and its lap ends
+  // at length()).
+  const std::vector<double>& anchor_arcs() const { return anchor_s_; }
   // Polyline of the path for drawing (the table's points).
   const std::vector<Eigen::Vector2d>& polyline() const { return points_; }
 
@@ -90,6 +98,7 @@ class ArcLengthPath {
   std::vector<Eigen::Vector2d> points_;    // positions
   std::vector<Eigen::Vector2d> tangents_;  // unit tangents
   std::vector<double> headings_;           // unwrapped yaw
+  std::vector<double> anchor_s_;           // arc length at each anchor
   double length_ = 0.0;
   bool closed_ = false;
 };
@@ -114,8 +123,8 @@ class FollowedPath {
 };
 
 // Path files: JSON {"format": "stride-path", "version": 1, "closed": bool, "points": [{"anchor":
-// [x, z], "in": [x, z], "out": [x, z], "corner": bool}, ...]}. Errors name the file, the line
-// and what was expected.
+// [x, z], "in": [x, z], "out": [x, z], "corner": bool, "speed": m/s}, ...]} ("speed" optional:
+// absent or 0, the walk's own). Errors name the file, the line and what was expected.
 bool ParsePath(const std::string& text, const std::string& source, BezierPath* path,
                std::string* error);
 bool LoadPath(const std::string& filename, BezierPath* path, std::string* error);

@@ -13,6 +13,9 @@ namespace stride {
 // One foot at one frame: hip, ankle and toe positions (world, metres; y up, floor at y = 0).
 struct LegSample {
   Eigen::Vector3d hip, ankle, toe;
+  // This sample's own time step and walking speed (a walk whose speed changes); 0: the
+  // planner's arguments.
+  double dt = 0.0, speed = 0.0;
 };
 
 // One foot's lock at one frame: whether the toe is in contact, and how strongly (0..1) it is held

@@ -130,7 +130,8 @@ struct CharacterState {
   struct Pending {
     WalkKey key;
     double clearance = 0.0;
-    double dt = 0.0;  // the model step that made it
+    double dt = 0.0;     // the model step that made it
+    double speed = 0.0;  // and its gait speed
     bool grounded = false, final = false;
     std::array<LegSample, 2> legs;
   };

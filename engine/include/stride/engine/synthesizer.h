@@ -21,6 +21,13 @@ namespace stride {
 
 struct SynthOptions {
   double speed = 1.3;          // walking speed along the path, m/s (clamped to the model's range)
+  // Slowing down in curves: the lateral acceleration (m/s^2) a curve may ask at most, so that
+  // the speed there is at most sqrt(curve_accel / |curvature|); 0 walks curves at full speed.
+  // With this or a path point's own speed (PathPoint::speed) the speed changes along the path,
+  // by at most speed_accel m/s per second, and the cadence and stride with it (see
+  // SpeedProfile); the walk's keys then each have their own time.
+  double curve_accel = 0.0;
+  double speed_accel = 0.5;
   double duration = 0.0;       // seconds; 0: an open path once, a closed path one lap
   double blend_seconds = 1.0;  // blend in from standing and out to standing (not identified)
   bool foot_lock = true;       // lock planted feet with two-bone IK
@@ -53,7 +60,9 @@ struct Walk {
   std::vector<WalkKey> keys;
   double duration = 0.0;      // seconds
   double step_seconds = 0.0;  // real time of one model step while walking
-  double speed = 0.0;         // after clamping, m/s
+  double speed = 0.0;         // after clamping, m/s (a path with its own speeds: the walk's
+                              // speed where a point has none; see min_speed, max_speed)
+  double min_speed = 0.0, max_speed = 0.0;  // the slowest and fastest the walk goes, m/s
   double stride_hz = 0.0;     // from the model's cadence relation at that speed
   double distance = 0.0;      // walked along the path, metres
   double toe_floor = 0.03;    // toe joint height when planted, metres (ground at y = 0)
