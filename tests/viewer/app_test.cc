@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -352,6 +353,71 @@ TEST(ViewerApp, ASpeedChangeKeepsTheCharacterWhereItIs) {
   Pose shown;
   ASSERT_TRUE(app.CurrentPose(&shown));
   EXPECT_LT((shown.root - before.root).norm(), 1e-9);
+}
+
+// A point's own speed and slowing in curves (issue 11): the walk speeds up toward the point, the
+// edit is one undo step, the state says the speeds; a closed path slowed in its curves goes on
+// past its first minute without a jump.
+TEST(ViewerApp, APointsOwnSpeedAndSlowingInCurvesChangeTheWalk) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  app.synth.speed = 1.3;
+  app.SetPath(Preset("line"));
+  ASSERT_TRUE(app.walk_ok);
+  ASSERT_TRUE(app.walk.uniform_steps);
+  const size_t undo_before = app.undo.size();
+  const int last = static_cast<int>(app.path.points.size()) - 1;
+  app.SetPointSpeed(last, 1.8);
+  ASSERT_TRUE(app.walk_ok) << app.walk_error;
+  EXPECT_EQ(app.undo.size(), undo_before + 1);
+  EXPECT_FALSE(app.walk.uniform_steps);
+  EXPECT_NEAR(app.walk.max_speed, 1.8, 1e-9);
+  EXPECT_NEAR(app.walk.min_speed, 1.3, 1e-9);
+  app.fade_length = 0.0;
+  app.playing = false;
+  app.time = 2.0;
+  const double slow = app.WalkSpeedNow();
+  app.time = app.walk.TimeAtArc(app.walk.distance - 1.5);
+  const double fast = app.WalkSpeedNow();
+  // The line's two anchors: the speed eases from 1.3 at its start to 1.8 at its end.
+  EXPECT_LT(slow, 1.45);
+  EXPECT_GT(fast, 1.65);
+  nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+  EXPECT_EQ(s["path"]["speeds"][last].get<double>(), 1.8);
+  EXPECT_EQ(s["path"]["speeds"][0].get<double>(), 0.0);
+  EXPECT_NEAR(s["walk_speed"]["max"].get<double>(), 1.8, 1e-9);
+  EXPECT_NEAR(s["walk_speed"]["now"].get<double>(), fast, 1e-9);
+  // Out of range, or not a number: clamped or ignored, never a broken walk.
+  app.SetPointSpeed(last, std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(app.path.points[last].speed, 1.8);
+  app.SetPointSpeed(last, 1e9);
+  EXPECT_EQ(app.path.points[last].speed, kMaxPointSpeed);
+  EXPECT_TRUE(app.walk_ok) << app.walk_error;
+  app.Undo();
+  app.Undo();
+  EXPECT_EQ(app.path.points[last].speed, 0.0);
+  EXPECT_TRUE(app.walk.uniform_steps);
+
+  app.SetPath(Preset("figure-eight"));
+  app.synth.curve_accel = 1.0;
+  app.Resynthesize();
+  ASSERT_TRUE(app.walk_ok) << app.walk_error;
+  EXPECT_LT(app.walk.min_speed, 1.2);
+  app.playing = true;
+  Pose prev, cur;
+  ASSERT_TRUE(app.CurrentPose(&prev));
+  double worst = 0.0, slowest = 1e9;
+  for (int i = 0; i < 75 * 30; ++i) {  // past the first minute's stretch
+    app.Update(1.0 / 30);
+    ASSERT_TRUE(app.CurrentPose(&cur));
+    worst = std::max(worst, (cur.root - prev.root).norm());
+    if (app.time > 3.0) slowest = std::min(slowest, app.WalkSpeedNow());
+    prev = cur;
+  }
+  EXPECT_TRUE(app.continued);
+  EXPECT_LT(worst, 0.10);
+  EXPECT_LT(slowest, 1.2);
 }
 
 // Issue 12, bug 3: a BVH Stride exported (centimetres) loaded back as a clip was read in CMU's unit

@@ -105,12 +105,14 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
                    s["path"]["handles"][i][0][1].get<double>()};
     p.handle_out = {s["path"]["handles"][i][1][0].get<double>(),
                     s["path"]["handles"][i][1][1].get<double>()};
+    if (s["path"].contains("speeds")) p.speed = s["path"]["speeds"][i].get<double>();
     path.points.push_back(p);
   }
   stride::SynthOptions o;
   o.speed = s["speed"].get<double>();
   o.foot_lock = s["foot_lock"].get<bool>();
   o.duration = s["synth_duration"].get<double>();
+  if (s.contains("curve_accel")) o.curve_accel = s["curve_accel"].get<double>();
   if (path.closed) {
     o.stop_at_end = false;
     o.start_arc = s["synth_start_arc"].get<double>();
@@ -130,8 +132,11 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
       p.anchor /= character.scale;
       p.handle_in /= character.scale;
       p.handle_out /= character.scale;
+      p.speed /= character.scale;
     }
     o.speed /= character.scale;
+    o.curve_accel /= character.scale;
+    o.speed_accel /= character.scale;
     for (int k = 0; k < 3; ++k) g_character_color[k] = s["character"]["color"][k].get<double>();
   }
   stride::Walk walk;

@@ -232,6 +232,30 @@ if [ -s walk.glb ] && q '"\n".join(s["log"][-6:])' | grep -q "exported" && node 
 else bad "export from the UI"; q 's["status"]'; cat val 2>/dev/null; fi
 python3 -c "import json,sys; p=json.load(open('$tmp/autosave.json')); sys.exit(0 if len(p['points'])==3 else 1)" &&
   ok "autosave holds the edited path" || bad "autosave"
+# A point's own speed (issue 11): the last point, clicked to select it, gets "own speed", its
+# slider dragged up; the walk then speeds up toward it.
+read -r x y < <(python3 "$here/project.py" s.json ground 2 5)
+xdotool mousemove --window "$wid" "$x" "$y" click 1
+sleep 0.5
+dump
+if [ "$(q '"point_own_speed" in s["widgets"]')" = True ]; then
+  read -r x y < <(python3 "$here/project.py" s.json widget point_own_speed 0.05)
+  xdotool mousemove --window "$wid" "$x" "$y" click 1
+  sleep 0.5
+  dump
+  read -r x0 y0 < <(python3 "$here/project.py" s.json widget point_speed 0.3)
+  read -r x1 y1 < <(python3 "$here/project.py" s.json widget point_speed 0.95)
+  xdotool mousemove --window "$wid" "$x0" "$y0" mousedown 1
+  sleep 0.2
+  xdotool mousemove --window "$wid" "$x1" "$y1"
+  sleep 0.3
+  xdotool mouseup 1
+  sleep 1
+  dump
+  if [ "$(q 's["walk_ok"] and max(s["path"]["speeds"]) > 1.7 and s["walk_speed"]["max"] > 1.7 and s["walk_speed"]["min"] < 1.4')" = True ]; then
+    ok "own speed ticked and its slider dragged: the point walks at $(q '"%.2f" % max(s["path"]["speeds"])') m/s"
+  else bad "point speed: $(q 's["path"]["speeds"], s["walk_speed"]')"; fi
+else bad "no selected point to give a speed"; fi
 # Slider pushed to its extremes (the oscillator's top order, then 1), a tiny window and back.
 read -r x y < <(python3 "$here/project.py" s.json widget order:oscillator 0.999)
 xdotool mousemove --window "$wid" "$x" "$y" click 1

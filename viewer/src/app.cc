@@ -217,6 +217,7 @@ BezierPath App::SynthesisPath() const {
       q.anchor /= s;
       q.handle_in /= s;
       q.handle_out /= s;
+      q.speed /= s;
     }
   }
   return p;
@@ -225,6 +226,8 @@ BezierPath App::SynthesisPath() const {
 SynthOptions App::SynthesisOptions() const {
   SynthOptions o = synth;
   o.speed /= BodyScale();
+  o.curve_accel /= BodyScale();  // v^2 * curvature on the shrunk path
+  o.speed_accel /= BodyScale();
   return o;
 }
 
@@ -429,7 +432,7 @@ void App::CheckWalk() {
   walk_warnings.clear();
   if (!walk_ok || walk.keys.size() < 8 || steer.on) return;
   // The walking part (past the blends from and to standing).
-  double walking_s = 0.0, height_sum = 0.0;
+  double walking_s = 0.0, height_sum = 0.0, expected = 0.0;
   int walking = 0;
   std::array<int, 2> onsets{0, 0};
   double worst_turn = 0.0;
@@ -440,7 +443,11 @@ void App::CheckWalk() {
     const WalkKey& key = walk.keys[k];
     if (key.walk_weight < 0.99) continue;
     ++walking;
-    walking_s += walk.step_seconds;
+    const double dt = key.time - walk.keys[k - 1].time;
+    walking_s += dt;
+    // Strides expected at the speed walked there (a path's own speeds change the cadence).
+    if (dt > 0)
+      expected += model.cadence.StrideFrequency((key.arc - walk.keys[k - 1].arc) / dt) * dt;
     height_sum += key.pose.root.y();
     for (int f = 0; f < 2; ++f)
       if (key.contact[f] && !walk.keys[k - 1].contact[f]) ++onsets[f];
@@ -453,7 +460,6 @@ void App::CheckWalk() {
     }
   }
   if (walking < 8 || walking_s < 1.0) return;
-  const double expected = walk.stride_hz * walking_s;  // strides, so steps per foot
   for (int f = 0; f < 2; ++f) {
     if (onsets[f] < 0.5 * expected) {
       char m[200];
@@ -798,6 +804,22 @@ void App::MoveAnchor(int i, const Eigen::Vector2d& to) {
   SetPath(p);
 }
 
+void App::SetPointSpeed(int i, double speed) {
+  if (i < 0 || i >= static_cast<int>(path.points.size()) || !std::isfinite(speed)) return;
+  BezierPath p = path;
+  p.points[i].speed = std::clamp(speed, 0.0, kMaxPointSpeed);
+  if (p.points[i].speed == path.points[i].speed) return;
+  SetPath(p);
+}
+
+double App::WalkSpeedNow() const {
+  if (!walk_ok) return 0.0;
+  if (steer.on) return steer.state.speed * BodyScale();
+  constexpr double kHalf = 0.25;  // seconds either side
+  const double a = std::max(0.0, time - kHalf), b = std::min(walk.duration, time + kHalf);
+  return b > a ? BodyScale() * (walk.ArcAt(b) - walk.ArcAt(a)) / (b - a) : 0.0;
+}
+
 double App::ClipTime(double t) const {
   const double length = clip.duration();
   if (!(length > 0)) return 0.0;
@@ -931,8 +953,9 @@ void App::Update(double dt) {
     if (path.closed && time > walk.duration - 1.0) {
       // Keep walking round: the next stretch starts where the character is, cross-faded in.
       const double keep_time = time;
-      const double f = walk.step_seconds > 0 ? keep_time / walk.step_seconds : 0.0;
-      const int k = std::clamp(static_cast<int>(f), 0, walk.steps() - 1);
+      // The key at or before now (keys may each have their own time: speeds along the path).
+      int k = std::max(walk.NearestKey(keep_time), 0);
+      if (k > 0 && walk.keys[k].time > keep_time) --k;
       const double arc_now = walk.keys[k].arc;
       const double base = keep_time - walk.keys[k].time;  // the time since that key
       walk_start_arc += arc_now;
@@ -1008,9 +1031,10 @@ bool App::ClipPose(Pose* pose) const {
 
 std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   using nlohmann::json;
-  json cps = json::array(), handles = json::array();
+  json cps = json::array(), handles = json::array(), speeds = json::array();
   for (const PathPoint& p : path.points) {
     cps.push_back({p.anchor.x(), p.anchor.y()});
+    speeds.push_back(p.speed);
     handles.push_back({{p.handle_in.x(), p.handle_in.y()}, {p.handle_out.x(), p.handle_out.y()}});
   }
   json orders = json::object(), alphas = json::object(), max_orders = json::object();
@@ -1086,7 +1110,11 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
       joints.push_back({w.position[j].x(), w.position[j].y(), w.position[j].z()});
   }
   json j = {
-      {"path", {{"control_points", cps}, {"handles", handles}, {"closed", path.closed}}},
+      {"path",
+       {{"control_points", cps},
+        {"handles", handles},
+        {"speeds", speeds},
+        {"closed", path.closed}}},
       {"orders", orders},
       {"clip", clip_json},
       {"alphas", alphas},
@@ -1107,6 +1135,11 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
       {"fading", fading},
       {"fade_blend", fade_blend},
       {"speed", synth.speed},
+      {"curve_accel", synth.curve_accel},
+      {"walk_speed",
+       {{"min", walk_ok ? walk.min_speed * BodyScale() : 0.0},
+        {"max", walk_ok ? walk.max_speed * BodyScale() : 0.0},
+        {"now", WalkSpeedNow()}}},
       {"synth_duration", path.closed ? 60.0 : synth.duration},
       {"synth_start_arc", walk_start_arc},
       {"synth_continued", continued},

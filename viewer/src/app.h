@@ -68,6 +68,8 @@ struct App {
 
   // The walk.
   SynthOptions synth;
+  float point_speed_edit = 0.0f;     // the selected point's speed slider while it is dragged
+  bool point_speed_active = false;
   Walk walk;
   bool walk_ok = false;
   std::string walk_error;
@@ -209,6 +211,10 @@ struct App {
   bool InsertPointAt(const Eigen::Vector2d& ground, double tolerance);
   // Moves anchor i (and its handles with it) to `to`.
   void MoveAnchor(int i, const Eigen::Vector2d& to);
+  // Point i's own walking speed, m/s as shown (0: the walk's speed); one undo step.
+  void SetPointSpeed(int i, double speed);
+  // The walker's ground speed now, m/s as shown (a path's own speeds and curves change it).
+  double WalkSpeedNow() const;
   // Where F2 writes the state (and its picture, FILE.png): --dump-state's file, or
   // stride_state.json in the working directory.
   std::string DumpFile() const {

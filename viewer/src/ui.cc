@@ -146,6 +146,26 @@ void PathPanel(App& app) {
           app.selected,
           Eigen::Vector2d(std::clamp<double>(xz[0], -kMaxPathCoordinate, kMaxPathCoordinate),
                           std::clamp<double>(xz[1], -kMaxPathCoordinate, kMaxPathCoordinate)));
+    // Its own walking speed (eased along the segments either side), or the walk's.
+    const double own_speed = app.path.points[app.selected].speed;
+    bool own = own_speed > 0.0;
+    if (ImGui::Checkbox("own speed", &own))
+      app.SetPointSpeed(app.selected, own ? app.synth.speed : 0.0);
+    Record(app, "point_own_speed");
+    if (own) {
+      ImGui::SameLine();
+      if (!app.point_speed_active) app.point_speed_edit = static_cast<float>(own_speed);
+      ImGui::SetNextItemWidth(120);
+      const double scale = app.BodyScale();
+      ImGui::SliderFloat("m/s##point", &app.point_speed_edit,
+                         static_cast<float>(app.model.cadence.min_speed * scale),
+                         static_cast<float>(app.model.cadence.max_speed * scale), "%.2f");
+      app.point_speed_active = ImGui::IsItemActive();
+      // Applied when the slider is let go: one undo step and one walk for the whole drag.
+      if (ImGui::IsItemDeactivatedAfterEdit())
+        app.SetPointSpeed(app.selected, app.point_speed_edit);
+      Record(app, "point_speed");
+    }
   }
   const auto& names = PathPresetNames();
   std::vector<const char*> items;
@@ -259,6 +279,29 @@ void PlaybackPanel(App& app) {
     }
   }
   Record(app, "speed");
+  // Slowing down in curves: the lateral acceleration a curve may ask (1 m/s^2 walks a 2 m
+  // radius at 1.41 m/s).
+  bool slow = app.synth.curve_accel > 0.0;
+  if (ImGui::Checkbox("slow in curves", &slow)) {
+    app.synth.curve_accel = slow ? 1.0 : 0.0;
+    app.Resynthesize();
+  }
+  Record(app, "slow_in_curves");
+  if (slow) {
+    ImGui::SameLine();
+    float a = static_cast<float>(app.synth.curve_accel);
+    ImGui::SetNextItemWidth(120);
+    if (ImGui::SliderFloat("m/s2##curve", &a, 0.3f, 3.0f, "%.2f")) {
+      app.synth.curve_accel = std::clamp<double>(a, 0.3, 3.0);
+      app.Resynthesize();
+    }
+    Record(app, "curve_accel");
+  }
+  if (app.walk_ok && !app.steer.on && app.walk.max_speed > app.walk.min_speed)
+    ImGui::Text("speed %.2f to %.2f m/s along the path; now %.2f, cadence %.2f strides/s",
+                app.walk.min_speed * app.BodyScale(), app.walk.max_speed * app.BodyScale(),
+                app.WalkSpeedNow(),
+                app.model.cadence.StrideFrequency(app.WalkSpeedNow() / app.BodyScale()));
   if (app.walk_ok && app.steer.on)
     ImGui::Text("steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
                 app.steer.state.speed * app.BodyScale(), app.steer.control.speed * app.BodyScale(),
