@@ -19,6 +19,7 @@ add_library(engine STATIC
   src/walk_export.cc
   src/batch_synthesizer.cc
   src/locomotion.cc
+  src/wander.cc
 )
 add_library(stride::engine ALIAS engine)
 set_target_properties(engine PROPERTIES OUTPUT_NAME stride_engine POSITION_INDEPENDENT_CODE ON)

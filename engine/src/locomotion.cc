@@ -352,18 +352,7 @@ void Flush(const LocomotionModel& m, CharacterState* s, Walk* recording) {
 
 namespace {
 
-// The steering controller's part of a walker: where it is and how it moves (PredictTrack runs it
-// on its own, without a cascade).
-struct Motion {
-  Eigen::Vector2d ground;
-  double heading, turn_rate, speed, ramp, time, arc;
-};
-
-Motion MotionOf(const CharacterState& s) {
-  return {s.ground, s.heading, s.turn_rate, s.speed, s.ramp, s.time, s.arc};
-}
-
-void SetMotion(const Motion& mo, CharacterState* s) {
+void SetMotion(const SteerMotion& mo, CharacterState* s) {
   s->ground = mo.ground;
   s->heading = mo.heading;
   s->turn_rate = mo.turn_rate;
@@ -375,7 +364,7 @@ void SetMotion(const Motion& mo, CharacterState* s) {
 
 // The steering controller: from the walker's motion and the control, this step's input; then the
 // motion moves on by the step.
-StepInput SteerInput(const LocomotionModel& m, const StreamOptions& o, Motion* s,
+StepInput SteerInput(const LocomotionModel& m, const StreamOptions& o, SteerMotion* s,
                      const SteerControl& control) {
   StepInput in;
   in.dt = m.StepSeconds(s->speed);
@@ -386,10 +375,23 @@ StepInput SteerInput(const LocomotionModel& m, const StreamOptions& o, Motion* s
   in.speed = s->speed;
   in.turn_rate = s->turn_rate;
   in.walk_weight = SmoothStep(s->ramp);
-  // Then the walker moves on: the ground at the gait speed times the walk weight (a start and
-  // a stop are the baked walk's ramps), the heading by the yaw rate.
-  const double dt = in.dt;
-  const double v = s->speed * in.walk_weight;
+  AdvanceMotion(m, o, control, in.dt, s);
+  return in;
+}
+
+}  // namespace
+
+SteerMotion MotionOf(const CharacterState& s) {
+  return {s.ground, s.heading, s.turn_rate, s.speed, s.ramp, s.time, s.arc};
+}
+
+void AdvanceMotion(const LocomotionModel& m, const StreamOptions& o, const SteerControl& control,
+                   double dt, SteerMotion* s) {
+  if (!(dt > 0.0)) dt = m.StepSeconds(s->speed);
+  // The walker moves on: the ground at the gait speed times the walk weight (a start and a stop
+  // are the baked walk's ramps), the heading by the yaw rate.
+  const double ww = SmoothStep(s->ramp);
+  const double v = s->speed * ww;
   s->ground += dt * v * Eigen::Vector2d(std::sin(s->heading), std::cos(s->heading));
   s->arc += dt * v;
   s->heading += dt * s->turn_rate;
@@ -405,17 +407,14 @@ StepInput SteerInput(const LocomotionModel& m, const StreamOptions& o, Motion* s
   // a walker does not turn (it turns as it starts).
   const double error =
       std::isfinite(control.heading) ? WrapAngle(control.heading - s->heading) : 0.0;
-  const double want = in.walk_weight * std::clamp(error / std::max(o.turn_time, 1e-3),
-                                                  -o.max_turn_rate, o.max_turn_rate);
+  const double want =
+      ww * std::clamp(error / std::max(o.turn_time, 1e-3), -o.max_turn_rate, o.max_turn_rate);
   s->turn_rate += (want - s->turn_rate) * std::min(1.0, dt / std::max(o.turn_smoothing, 1e-3));
-  return in;
 }
-
-}  // namespace
 
 void Step(const LocomotionModel& m, CharacterState* s, const SteerControl& control,
           Walk* recording) {
-  Motion motion = MotionOf(*s);
+  SteerMotion motion = MotionOf(*s);
   const StepInput in = SteerInput(m, s->options, &motion, control);
   SetMotion(motion, s);
   StepWith(m, s, in, recording);
@@ -436,7 +435,7 @@ void PredictTrack(const LocomotionModel& m, const CharacterState& state,
                   const SteerControl& control, double seconds, double spacing,
                   std::vector<Eigen::Vector2d>* track) {
   track->clear();
-  Motion motion = MotionOf(state);  // the controller alone: no cascade is run
+  SteerMotion motion = MotionOf(state);  // the controller alone: no cascade is run
   double next = 0.0;
   for (double t = 0.0; t <= seconds && track->size() < 10000;) {
     if (t >= next) {

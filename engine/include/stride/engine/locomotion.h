@@ -167,6 +167,18 @@ void Flush(const LocomotionModel& model, CharacterState* state, Walk* recording)
 void Step(const LocomotionModel& model, std::vector<CharacterState>* states,
           const std::vector<SteerControl>& controls, std::vector<Walk>* recordings);
 
+// The steering controller's part of a walker alone, without its cascade: what PredictTrack and a
+// crowd's planner roll forward.
+struct SteerMotion {
+  Eigen::Vector2d ground;
+  double heading, turn_rate, speed, ramp, time, arc;
+};
+SteerMotion MotionOf(const CharacterState& state);
+// Moves `motion` on by `dt` seconds under `control`, as Step moves a walker (dt <= 0: the model
+// step at its speed; a longer dt is a coarser prediction of the same motion).
+void AdvanceMotion(const LocomotionModel& model, const StreamOptions& options,
+                   const SteerControl& control, double dt, SteerMotion* motion);
+
 // The ground track the walker would follow for `seconds` under `control` from its newest key
 // (the steering's look ahead, for drawing): points (x, z) every `spacing` seconds.
 void PredictTrack(const LocomotionModel& model, const CharacterState& state,
