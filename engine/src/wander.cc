@@ -46,7 +46,6 @@ bool WanderCrowd::Init(const LocomotionModel& model, int count, const WanderOpti
   std::string dummy;
   if (error == nullptr) error = &dummy;
   walkers_.clear();
-  obstacles_.clear();
   clock_ = 0.0;
   closest_ = closest_obstacle_ = std::numeric_limits<double>::infinity();
   plans_ = blocked_ = 0;
@@ -81,6 +80,9 @@ bool WanderCrowd::Init(const LocomotionModel& model, int count, const WanderOpti
       const Eigen::Vector2d p = o.center + r * Eigen::Vector2d(std::sin(a), std::cos(a));
       placed = std::all_of(places.begin(), places.end(),
                            [&](const Eigen::Vector2d& q) { return (p - q).norm() >= apart; });
+      // Nor on an obstacle's way.
+      for (const auto& track : obstacles_)
+        for (const TrackPoint& q : track) placed = placed && (p - q.ground).norm() >= apart;
       if (placed) places.push_back(p);
     }
     if (!placed) {
@@ -158,22 +160,33 @@ bool WanderCrowd::Plan(int i) {
   const int steps = std::max(1, static_cast<int>(std::ceil(options_.horizon / h - 1e-9)));
   // Who can come within the clearance over the horizon (others walk at most max_speed).
   const double reach = (start.speed + m.max_speed) * options_.horizon + options_.clearance;
-  near_.clear();
-  near_clearance_.clear();
-  // Each one's clearance: a pair already closer than the clearance (pushed together, or at a
-  // start) must not come closer still.
-  auto clearance_from = [&](const Eigen::Vector2d& other) {
-    return std::min(options_.clearance, (other - start.ground).norm() - 0.02);
+  // Each one near enough to matter, its positions at the plan's steps, and its clearance: a pair
+  // already closer than the clearance (pushed together, or at a start) must not come closer.
+  others_.clear();
+  other_clearance_.clear();
+  const double travel = std::max(start.speed, w.preferred) + 1e-3;  // the most this walker goes
+  auto add = [&](const auto& position_at) {
+    const size_t base = others_.size();
+    bool matters = false;
+    for (int k = 1; k <= steps; ++k) {
+      const Eigen::Vector2d p = position_at(t0 + k * h);
+      others_.push_back(p);
+      matters =
+          matters || (p - start.ground).norm() - travel * k * h < options_.clearance + kComfort;
+    }
+    if (!matters) {
+      others_.resize(base);
+      return;
+    }
+    const Eigen::Vector2d now = position_at(t0);
+    other_clearance_.push_back(std::min(options_.clearance, (now - start.ground).norm() - 0.02));
   };
   for (int j = 0; j < count(); ++j) {
-    if (j == i) continue;
-    const Eigen::Vector2d at = TrackAt(walkers_[j], t0);
-    if ((at - start.ground).norm() >= reach) continue;
-    near_.push_back(j);
-    near_clearance_.push_back(clearance_from(at));
+    if (j == i || (TrackAt(walkers_[j], t0) - start.ground).norm() >= reach) continue;
+    add([&](double t) { return TrackAt(walkers_[j], t); });
   }
-  for (const auto& track : obstacles_)
-    near_clearance_.push_back(clearance_from(ObstacleAt(track, t0)));
+  for (const auto& track : obstacles_) add([&](double t) { return ObstacleAt(track, t); });
+  const size_t others = other_clearance_.size();
   double best_cost = std::numeric_limits<double>::infinity();
   bool best_blocked = true;
   SteerControl best = w.control;
@@ -188,20 +201,16 @@ bool WanderCrowd::Plan(int i) {
     for (int k = 1; k <= steps; ++k) {
       AdvanceMotion(m, w.state.options, c, h, &mo);
       rollout_[k] = mo.ground;  // the whole track (the others plan against it)
-      const double t = t0 + k * h;
-      auto mind = [&](const Eigen::Vector2d& other, double clear) {
-        const double d = (mo.ground - other).norm();
+      for (size_t n = 0; n < others; ++n) {
+        const double clear = other_clearance_[n];
+        const double d = (mo.ground - others_[n * steps + (k - 1)]).norm();
         if (d < clear) {
           if (conflict < 0.0) conflict = k * h;
           depth = std::max(depth, clear - d);
         }
         const double e = std::max(0.0, clear + kComfort - d);
         near_cost += e * e;
-      };
-      for (size_t n = 0; n < near_.size(); ++n)
-        mind(TrackAt(walkers_[near_[n]], t), near_clearance_[n]);
-      for (size_t n = 0; n < obstacles_.size(); ++n)
-        mind(ObstacleAt(obstacles_[n], t), near_clearance_[near_.size() + n]);
+      }
       outside += std::max(0.0, (mo.ground - options_.center).norm() - options_.radius);
     }
     const bool blocked = conflict >= 0.0;

@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <tiny_gltf.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -14,6 +15,7 @@
 #include "stride/engine/model_file.h"
 #include "stride/engine/synthesizer.h"
 #include "stride/engine/walk_export.h"
+#include "stride/engine/wander.h"
 
 namespace {
 
@@ -90,6 +92,31 @@ void BM_StreamStep(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations()) * n, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_StreamStep)->Arg(1)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicrosecond);
+
+// The wandering crowd: one frame (1/30 s) of N walkers planning their way and stepping, on one
+// per 5 m^2 (what the viewer's wander mode does each frame); counters give walker-frames per
+// second and the share of a 33 ms frame it takes.
+void BM_WanderFrame(benchmark::State& state) {
+  stride::LocomotionModel loco;
+  std::string err;
+  if (!stride::BuildLocomotion(Model(), &loco, &err)) {
+    state.SkipWithError(err.c_str());
+    return;
+  }
+  const int n = static_cast<int>(state.range(0));
+  stride::WanderOptions o;
+  o.radius = std::sqrt(n * 5.0 / 3.14159265358979323846);
+  stride::WanderCrowd crowd;
+  if (!crowd.Init(loco, n, o, &err)) {
+    state.SkipWithError(err.c_str());
+    return;
+  }
+  for (int k = 0; k < 150; ++k) crowd.Advance(1.0 / 30);  // past the start, all walking
+  for (auto _ : state) crowd.Advance(1.0 / 30);
+  state.counters["walker_frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * n, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_WanderFrame)->Arg(24)->Arg(100)->Arg(500)->Unit(benchmark::kMillisecond);
 
 // The single-walk synthesizer (what the viewer and the exports use): a 60 s walk, all model
 // steps, foot contacts and plants included; counters give model steps per second.

@@ -85,14 +85,21 @@ TEST(Wander, WalkersKeepClearOfAnObstaclesTrack) {
   WanderOptions o;
   o.radius = 5.0;
   o.seed = 7;
-  WanderCrowd crowd;
-  std::string err;
-  ASSERT_TRUE(crowd.Init(Loco(), 16, o, &err)) << err;
-  // Something walking straight through the region at 1.3 m/s, back and forth.
+  // Something walking straight through the region at 1.3 m/s, back and forth; no walker starts
+  // on its way.
   std::vector<TrackPoint> track;
   for (double t = 0.0; t <= 40.0; t += 0.1) {
     const double s = std::fmod(1.3 * t, 20.0);
     track.push_back({t, Eigen::Vector2d(0.3, s < 10.0 ? s - 5.0 : 15.0 - s)});
+  }
+  WanderCrowd crowd;
+  crowd.SetObstacles({track});
+  std::string err;
+  ASSERT_TRUE(crowd.Init(Loco(), 16, o, &err)) << err;
+  for (int i = 0; i < crowd.count(); ++i) {
+    const Eigen::Vector3d& p = crowd.pose(i).root;
+    for (const TrackPoint& q : track)
+      ASSERT_GE(std::hypot(p.x() - q.ground.x(), p.z() - q.ground.y()), 1.1) << "walker " << i;
   }
   Wander(&crowd, 40.0, &track);
   EXPECT_GE(crowd.closest_to_obstacle(), kBodyWidth);

@@ -969,6 +969,46 @@ namespace {
 
 // Issue 11: a crowd around the path. The state JSON lists every character (the walker first),
 // the crowd walks, follows a path edit once the drag has ended, and its count is clamped.
+// Issue 11's wander mode: the others wander a disk about the path without walking through each
+// other or through the walker (who follows the path and gives way to no one).
+TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  app.autosave_file.clear();
+  app.SetPath(Preset("circle"));
+  app.fixed_step = 1.0 / 30;
+  app.crowd.wander = true;
+  app.SetCrowd(25);
+  ASSERT_TRUE(app.crowd.ok) << app.crowd.error;
+  ASSERT_EQ(app.CrowdOthers(), 24);
+  auto state = [&] { return nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720)); };
+  nlohmann::json s = state();
+  EXPECT_EQ(s["characters"], 25);
+  EXPECT_EQ(s["crowd_mode"], "wander");
+  std::vector<Eigen::Vector3f> start;
+  for (int i = 0; i < 24; ++i) start.push_back(app.CrowdJoint(i, 0));
+  for (int k = 0; k < 40 * 30; ++k) app.Update(1.0 / 30);  // 40 s
+  EXPECT_GE(app.crowd.wanderers.closest(), kBodyWidth);
+  EXPECT_GE(app.crowd.wanderers.closest_to_obstacle(), kBodyWidth)
+      << "a wanderer walked through the walker";
+  EXPECT_LT(app.crowd.wanderers.closest_to_obstacle(), 5.0) << "the walker was among them";
+  for (int i = 0; i < 24; ++i)
+    EXPECT_GT((app.CrowdJoint(i, 0) - start[i]).norm(), 1.0) << "wanderer " << i << " stayed put";
+  s = state();
+  ASSERT_EQ(s["crowd"].size(), 25u);
+  EXPECT_GE(s["crowd_closest"]["walkers"].get<double>(), kBodyWidth);
+  // More than the planner keeps up with: clamped, and said.
+  app.SetCrowd(5000);
+  EXPECT_EQ(app.CrowdOthers(), App::kMaxWander);
+  EXPECT_NE(app.log.back().find("wander"), std::string::npos) << app.log.back();
+  // Back to lanes.
+  app.crowd.wander = false;
+  app.SetCrowd(10);
+  EXPECT_EQ(app.CrowdOthers(), 9);
+  EXPECT_EQ(state()["crowd_mode"], "lanes");
+}
+
 TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {
   App app;
   std::string err;

@@ -49,6 +49,12 @@ cp a.png "$tmp/screenshot.png"
 if python3 -c "import json,sys; s=json.load(open('crowd.json')); sys.exit(0 if s['characters'] == 60 and len(s['crowd']) == 60 else 1)"; then
   ok "--crowd 60: the state has 60 characters"; else bad "--crowd 60 state"; fi
 "$check" crowd crowd.json crowd.png a.png && ok "every character of the crowd in view drawn where it is" || bad "crowd check"
+# The wander mode: 30 characters about the path, each drawn where the state says it is, none
+# through another or the walker.
+"$viewer" --no-autosave --crowd 30 --wander --screenshot wander.png --frames 60 --dump-state wander.json >log_w 2>&1 || { bad "wander screenshot run"; cat log_w; }
+if python3 -c "import json,sys; s=json.load(open('wander.json')); c=s['crowd_closest']; sys.exit(0 if s['crowd_mode'] == 'wander' and len(s['crowd']) == 30 and c['walkers'] >= 0.5 and c['walker'] >= 0.5 else 1)"; then
+  ok "--crowd 30 --wander: 30 characters wandering, hips at least a body width apart"; else bad "--wander state"; fi
+"$check" crowd wander.json wander.png a.png && ok "every wandering character in view drawn where it is" || bad "wander crowd check"
 
 # --- Missing shaders: a message naming the file; it still draws (skeleton) and exits 0.
 if "$viewer" --no-autosave --shaders /nonexistent-shaders --screenshot noshader.png --frames 5 >out 2>err &&

@@ -928,7 +928,17 @@ void App::Update(double dt) {
   }
   const double step = fixed_step > 0 ? fixed_step : dt;
   if (crowd.dirty && !dragging) SetCrowd(crowd.count);
-  if (crowd.ok && playing) {
+  if (crowd.ok && playing && crowd.wander) {
+    const auto t0 = Clock::now();
+    SetWalkerObstacle(crowd.wanderers.time());
+    crowd.wanderers.Advance(std::min(step * rate, 0.25));  // a long frame is not a leap
+    crowd.step_us = Us(t0, Clock::now());
+    if (frame > 30) {
+      crowd.step_ms_sum += crowd.step_us / 1000.0;
+      crowd.draw_ms_sum += crowd.draw_us / 1000.0;
+      ++crowd.timed_frames;
+    }
+  } else if (crowd.ok && playing) {
     const auto t0 = Clock::now();
     crowd.pending += step * rate;
     // At most a few model steps a frame (a frame that took long does not make the next longer).
@@ -1078,9 +1088,9 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
     crowd_json.push_back({BodyScale() * ground.x(), BodyScale() * ground.z(), heading});
   }
   if (crowd.ok) {
-    for (int i = 0; i < crowd.batch.count(); ++i) {
-      const Eigen::Vector3f r = crowd.batch.JointPosition(i, 0);
-      crowd_json.push_back({r.x(), r.z(), crowd.batch.Heading(i)});
+    for (int i = 0; i < CrowdOthers(); ++i) {
+      const Eigen::Vector3f r = CrowdJoint(i, 0);
+      crowd_json.push_back({r.x(), r.z(), CrowdHeading(i)});
     }
   }
   json steer_json = nullptr;
@@ -1126,6 +1136,11 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
       {"steering", steer_json},
       {"characters", crowd_json.size()},
       {"crowd", crowd_json},
+      {"crowd_mode", crowd.wander ? "wander" : "lanes"},
+      {"crowd_closest", crowd.ok && crowd.wander
+                            ? json{{"walkers", crowd.wanderers.closest()},
+                                   {"walker", crowd.wanderers.closest_to_obstacle()}}
+                            : json(nullptr)},
       {"crowd_drawn",
        {{"near", crowd.drawn_near},
         {"far", crowd.drawn_far},
@@ -1318,6 +1333,38 @@ void App::SetCrowd(int count) {
   crowd.step_ms_sum = crowd.draw_ms_sum = 0.0;
   crowd.timed_frames = 0;
   if (crowd.count <= 1) return;
+  if (crowd.wander) {
+    if (crowd.count - 1 > kMaxWander) {
+      Message("crowd: " + std::to_string(crowd.count - 1) +
+              " wandering characters plan their way " + "too slowly to be shown as they walk; " +
+              std::to_string(kMaxWander) + " wander");
+      crowd.count = kMaxWander + 1;
+    }
+    crowd.wander_source = model;
+    if (!BuildLocomotion(crowd.wander_source, &crowd.wander_model, &crowd.error)) {
+      Message("crowd: " + crowd.error);
+      return;
+    }
+    WanderOptions o;
+    // The region: a disk about the middle of the path, crowd.wander_area square metres each.
+    Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();
+    for (size_t i = 0; i < path.points.size(); ++i) {
+      lo = i == 0 ? path.points[i].anchor : lo.cwiseMin(path.points[i].anchor);
+      hi = i == 0 ? path.points[i].anchor : hi.cwiseMax(path.points[i].anchor);
+    }
+    o.center = 0.5 * (lo + hi);
+    o.radius =
+        std::max(2.0, std::sqrt((crowd.count - 1) * std::clamp(crowd.wander_area, 2.5f, 50.0f) /
+                                3.14159265358979323846));
+    o.speed = synth.speed;
+    SetWalkerObstacle(0.0);  // none starts on the walker's way (the crowd's clock starts at 0)
+    if (!crowd.wanderers.Init(crowd.wander_model, crowd.count - 1, o, &crowd.error)) {
+      Message("crowd: " + crowd.error);
+      return;
+    }
+    crowd.ok = true;
+    return;
+  }
   CrowdLayout layout;
   layout.lanes = std::clamp(crowd.lanes, 1, 100);
   layout.lane_spacing = crowd.lane_spacing;
@@ -1334,6 +1381,40 @@ void App::SetCrowd(int count) {
     return;
   }
   crowd.ok = true;
+}
+
+void App::SetWalkerObstacle(double now) {
+  // The walker, who does not give way, as an obstacle: its ground over the next 4 s.
+  std::vector<TrackPoint>& track = crowd.walker_track;
+  track.clear();
+  if (walk_ok) {
+    if (steer.on) {
+      for (size_t k = 0; k < steer.track.size(); ++k)
+        track.push_back({now + 0.1 * static_cast<double>(k), BodyScale() * steer.track[k]});
+    } else {
+      for (int k = 0; k <= 40; ++k) {
+        Eigen::Vector3d g;
+        double heading;
+        walk.SampleGround(time + 0.1 * k, &g, &heading);
+        track.push_back({now + 0.1 * k, BodyScale() * Eigen::Vector2d(g.x(), g.z())});
+      }
+    }
+  }
+  crowd.obstacles.assign(track.empty() ? 0 : 1, track);
+  crowd.wanderers.SetObstacles(crowd.obstacles);
+}
+
+int App::CrowdOthers() const {
+  if (!crowd.ok) return 0;
+  return crowd.wander ? crowd.wanderers.count() : crowd.batch.count();
+}
+
+Eigen::Vector3f App::CrowdJoint(int i, int j) const {
+  return crowd.wander ? crowd.wanderers.JointPosition(i, j) : crowd.batch.JointPosition(i, j);
+}
+
+double App::CrowdHeading(int i) const {
+  return crowd.wander ? crowd.wanderers.Heading(i) : crowd.batch.Heading(i);
 }
 
 bool App::StartSteering(std::string* error) {

@@ -19,6 +19,7 @@
 #include "stride/engine/mannequin.h"
 #include "stride/engine/synthesizer.h"
 #include "stride/engine/walk_model.h"
+#include "stride/engine/wander.h"
 #include "stride/ident/clip.h"
 #include "stride/ident/walk_fit.h"
 #include "worker.h"
@@ -68,7 +69,7 @@ struct App {
 
   // The walk.
   SynthOptions synth;
-  float point_speed_edit = 0.0f;     // the selected point's speed slider while it is dragged
+  float point_speed_edit = 0.0f;  // the selected point's speed slider while it is dragged
   bool point_speed_active = false;
   Walk walk;
   bool walk_ok = false;
@@ -128,6 +129,15 @@ struct App {
     int lanes_used = 0;  // more when the path is short for the crowd (a metre along a lane each)
     float lane_spacing = 0.9f;
     BatchSynthesizer batch;
+    // Wandering a region around the path instead of walking lanes: each its own streamed walker
+    // keeping clear of the others and of the walker (WanderCrowd).
+    bool wander = false;
+    float wander_area = 5.0f;  // m^2 of the region per character
+    WalkModel wander_source;   // the model they walk by, as it was when they were made
+    LocomotionModel wander_model;
+    WanderCrowd wanderers;
+    std::vector<TrackPoint> walker_track;  // scratch: the walker's ground ahead, each frame
+    std::vector<std::vector<TrackPoint>> obstacles;
     bool ok = false;
     bool dirty = false;    // the path or the model changed: rebuilt when no drag is going on
     double pending = 0.0;  // walk time not yet stepped
@@ -141,11 +151,19 @@ struct App {
     // matrices they were drawn with (kept, so that a frame allocates nothing once they have grown).
     int drawn_near = 0, drawn_far = 0;
     std::vector<Eigen::Matrix4f> near_joints, far_joints;
-    double step_us = 0.0, draw_us = 0.0;  // the last frame's crowd stepping and drawing
+    double step_us = 0.0, draw_us = 0.0;          // the last frame's crowd stepping and drawing
     double step_ms_sum = 0.0, draw_ms_sum = 0.0;  // over timed_frames (the state's stats)
     long timed_frames = 0;
   } crowd;
   static constexpr int kMaxCrowd = 10000;
+  static constexpr int kMaxWander = 500;  // each plans its way: beyond this, not in real time
+  // The characters of the crowd other than the walker (lanes or wandering): their number, hips
+  // and headings.
+  int CrowdOthers() const;
+  // The walker's ground ahead, for the wanderers to keep clear of; `now` on the crowd's clock.
+  void SetWalkerObstacle(double now);
+  Eigen::Vector3f CrowdJoint(int i, int j) const;
+  double CrowdHeading(int i) const;
   // Sets the number of characters (clamped to 1..kMaxCrowd) and builds the crowd on the drawn
   // path at the speed slider's speed; 1: the walker alone.
   void SetCrowd(int count);

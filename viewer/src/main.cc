@@ -261,10 +261,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   }
   // The crowd: culled to the view (a sphere about each character's hips), near characters with
   // the mannequin, far ones with its low-polygon version, each set in one instanced draw.
-  if (app.crowd.ok) {
-    const auto t0 = std::chrono::steady_clock::now();
+  // Lanes (the batch) or wandering walkers: both give each character's joints and matrices.
+  auto draw_crowd = [&](const auto& b) {
     auto& c = app.crowd;
-    const stride::BatchSynthesizer& b = c.batch;
     c.near_joints.clear();
     c.far_joints.clear();
     const glm::vec3 eye = app.camera.Eye();
@@ -302,6 +301,14 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
         }
       r.DrawLines(bones, vp, true);
     }
+  };
+  if (app.crowd.ok) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto& c = app.crowd;
+    if (c.wander)
+      draw_crowd(c.wanderers);
+    else
+      draw_crowd(c.batch);
     c.draw_us =
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   }
@@ -372,6 +379,9 @@ int main(int argc, char** argv) {
         &cli, "--crowd", &crowd, [](int v) { return v >= 1 && v <= App::kMaxCrowd; },
         "a number of characters from 1 to 10000",
         "N characters: the walker and N - 1 more in lanes around the path (default 1)");
+    cli.add_flag("--wander", app.crowd.wander,
+                 "with --crowd N: the others wander a region around the path, keeping clear of "
+                 "each other and of the walker (at most 500), instead of walking lanes");
     cli.add_flag("--steer", steer,
                  "start steering the walker with the keys (or a gamepad) instead of the path");
     cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")

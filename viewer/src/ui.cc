@@ -608,16 +608,35 @@ void CrowdPanel(App& app) {
   Record(app, "crowd_count");
   // Rebuilt when the slider is let go (ten thousand characters take a moment).
   if (ImGui::IsItemDeactivatedAfterEdit()) app.SetCrowd(app.crowd.count);
-  if (ImGui::SliderInt("lanes", &app.crowd.lanes, 1, 20)) app.crowd.dirty = app.crowd.count > 1;
-  if (ImGui::SliderFloat("lane spacing m", &app.crowd.lane_spacing, 0.5f, 3.0f, "%.2f"))
-    app.crowd.dirty = app.crowd.count > 1;
+  // Lanes along the path, or wandering a region about it without walking through each other.
+  int mode = app.crowd.wander ? 1 : 0;
+  const bool lanes_picked = ImGui::RadioButton("lanes", &mode, 0);
+  Record(app, "crowd_lanes");
+  ImGui::SameLine();
+  const bool wander_picked = ImGui::RadioButton("wander", &mode, 1);
+  Record(app, "crowd_wander");
+  if ((lanes_picked || wander_picked) && app.crowd.wander != (mode == 1)) {
+    app.crowd.wander = mode == 1;
+    app.SetCrowd(app.crowd.count);
+  }
+  if (app.crowd.wander) {
+    if (ImGui::SliderFloat("m2 each", &app.crowd.wander_area, 2.5f, 50.0f, "%.1f"))
+      app.crowd.dirty = app.crowd.count > 1;
+    if (app.crowd.ok)
+      ImGui::Text("closest hips: %.2f m apart, %.2f m from the walker",
+                  app.crowd.wanderers.closest(), app.crowd.wanderers.closest_to_obstacle());
+  } else {
+    if (ImGui::SliderInt("lanes", &app.crowd.lanes, 1, 20)) app.crowd.dirty = app.crowd.count > 1;
+    if (ImGui::SliderFloat("lane spacing m", &app.crowd.lane_spacing, 0.5f, 3.0f, "%.2f"))
+      app.crowd.dirty = app.crowd.count > 1;
+  }
   ImGui::SliderFloat("far beyond m", &app.crowd.far_metres, 2.0f, 100.0f, "%.0f");
-  if (app.crowd.ok && app.crowd.lanes_used != app.crowd.lanes)
+  if (app.crowd.ok && !app.crowd.wander && app.crowd.lanes_used != app.crowd.lanes)
     ImGui::TextDisabled("%d lanes: a metre along a lane for each", app.crowd.lanes_used);
   if (app.crowd.ok)
-    ImGui::Text("drawn: %d near, %d far (low-poly); step %.2f ms, draw %.2f ms",
-                app.crowd.drawn_near, app.crowd.drawn_far, app.crowd.step_us / 1000.0,
-                app.crowd.draw_us / 1000.0);
+    ImGui::TextWrapped("drawn: %d near, %d far (low-poly); step %.2f ms, draw %.2f ms",
+                       app.crowd.drawn_near, app.crowd.drawn_far, app.crowd.step_us / 1000.0,
+                       app.crowd.draw_us / 1000.0);
   else if (!app.crowd.error.empty())
     ImGui::TextWrapped("%s", app.crowd.error.c_str());
 }

@@ -45,13 +45,14 @@ struct TrackPoint {
 
 class WanderCrowd {
  public:
-  // `count` walkers placed apart in the region, standing, at the crowd's clock 0 (they set off
+  // `count` walkers placed apart in the region, and apart from the obstacles' tracks set before
+  // (SetObstacles, on the clock from 0), standing, at the crowd's clock 0 (they set off
   // as their first plans say: a crowd starting at a run meets itself before it can turn). `model`
   // must outlive the crowd. False with `error` on a bad model or options.
   bool Init(const LocomotionModel& model, int count, const WanderOptions& options,
             std::string* error);
   // Things the walkers keep clear of (the viewer's own walker), as tracks on the crowd's clock
-  // (a track holds its last point after its end); replaces the earlier ones.
+  // (a track holds its last point after its end); replaces the earlier ones. Kept by Init.
   void SetObstacles(const std::vector<std::vector<TrackPoint>>& tracks);
   // The clock moves on by `seconds`: every walker plans and steps until its recording reaches it,
   // then is posed there (foot locked), with its forward kinematics and skinning matrices.
@@ -110,9 +111,10 @@ class WanderCrowd {
   double closest_ = 0.0, closest_obstacle_ = 0.0;
   long plans_ = 0, blocked_ = 0;
   unsigned long long rng_ = 1;
-  // Scratch of a plan: the walkers near enough to matter, and a candidate's track.
-  std::vector<int> near_;
-  std::vector<double> near_clearance_;  // theirs, then the obstacles'
+  // Scratch of a plan: the positions at its steps of the walkers and obstacles near enough to
+  // matter (steps per one), their clearances, and a candidate's track.
+  std::vector<Eigen::Vector2d> others_;
+  std::vector<double> other_clearance_;
   std::vector<Eigen::Vector2d> rollout_, best_;
 };
 
