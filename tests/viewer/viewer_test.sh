@@ -48,6 +48,9 @@ cp a.png "$tmp/screenshot.png"
 "$viewer" --no-autosave --crowd 60 --screenshot crowd.png --frames 60 --dump-state crowd.json >log_c 2>&1 || { bad "crowd screenshot run"; cat log_c; }
 if python3 -c "import json,sys; s=json.load(open('crowd.json')); sys.exit(0 if s['characters'] == 60 and len(s['crowd']) == 60 else 1)"; then
   ok "--crowd 60: the state has 60 characters"; else bad "--crowd 60 state"; fi
+# The render state is set once per run of draws of one pass, not for every draw.
+if python3 -c "import json,sys; s=json.load(open('crowd.json'))['stats']; print('  render state set %d times for %d draws' % (s['render_state_changes'], s['render_draws'])); sys.exit(0 if 0 < s['render_state_changes'] < s['render_draws'] and s['render_state_changes'] <= 10 else 1)"; then
+  ok "render state once per pass"; else bad "render state changes"; fi
 "$check" crowd crowd.json crowd.png a.png && ok "every character of the crowd in view drawn where it is" || bad "crowd check"
 # The wander mode: 30 characters about the path, each drawn where the state says it is, none
 # through another or the walker.

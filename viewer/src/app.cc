@@ -1190,6 +1190,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
         {"frames_timed", frame_ms_count},
         {"synth_us", synth_us},
         {"pose_us", pose_us},
+        {"render_state_changes", render_state_changes},
+        {"render_draws", render_draws},
         {"reident_to_frame_ms", reident_ms},
         {"reident_compute_ms", last_reident_compute_ms},
         // The crowd's share of a frame, over the frames timed: its model steps (cascade,

@@ -290,6 +290,8 @@ struct App {
   // Stats.
   long frame = 0;
   double frame_ms = 0.0, synth_us = 0.0, pose_us = 0.0;
+  int render_state_changes = 0;  // the last frame's: once per run of draws of one pass
+  int render_draws = 0;          // and its draw calls
   double frame_ms_sum = 0.0;  // over the frames after the first 30
   long frame_ms_count = 0;
   double reident_ms = -1.0;  // last order change: slider move to the first frame with the model

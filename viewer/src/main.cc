@@ -81,7 +81,7 @@ std::string DefaultAutosave() {
 
 // What a frame draws, kept from frame to frame: once they have grown, a frame allocates nothing.
 struct DrawScratch {
-  std::vector<ColorVertex> lines, points, trail, bone_lines, feet;
+  std::vector<ColorVertex> lines, points, trail, bone_lines, feet, crowd_lines, clip_lines;
   std::vector<Eigen::Matrix4d> character_bones;
   std::vector<Eigen::Matrix4f> character_skin;
 };
@@ -221,8 +221,14 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     r.DrawLines(trail, vp, true);
   }
   // Character.
+  // The walker's skeleton lines and feet markers, drawn with the overlays after every mesh (one
+  // render state for the meshes, one for the lines, one for the points).
+  scratch.bone_lines.clear();
+  scratch.feet.clear();
+  bool walker_bones_depth = true;  // drawn without its mesh: in the scene, not over it
   if (have_pose) {
     const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
+    walker_bones_depth = !mesh;
     if (mesh && app.has_character) {
       std::vector<Eigen::Matrix4f>& skin = scratch.character_skin;
       stride::CharacterSkinning(app.character_mesh, bones, &skin);
@@ -243,7 +249,6 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
         bones.push_back({ToGlm(world.position[stride::kJointParents[j]]), c});
         bones.push_back({ToGlm(world.position[j]), c});
       }
-      r.DrawLines(bones, vp, !mesh ? true : false);
     }
     if (app.show_contacts && app.walk_ok) {
       std::vector<ColorVertex>& feet = scratch.feet;
@@ -256,7 +261,6 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
             {ToGlm(world.position[toe]) + glm::vec3(0, 0.005f, 0),
              planted ? glm::vec4(0.1f, 0.8f, 0.3f, 1.0f) : glm::vec4(0.6f, 0.6f, 0.6f, 0.6f)});
       }
-      r.DrawPoints(feet, vp, 9.0f);
     }
   }
   // The crowd: culled to the view (a sphere about each character's hips), near characters with
@@ -289,9 +293,8 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
         r.DrawCrowd(3, vp, eye, c.near_joints.data(), c.drawn_near, kNumJoints, color);
       if (c.drawn_far > 0)
         r.DrawCrowd(4, vp, eye, c.far_joints.data(), c.drawn_far, kNumJoints, color);
-    } else {  // no crowd shader: their skeletons
-      std::vector<ColorVertex>& bones = scratch.bone_lines;
-      bones.clear();
+    } else {  // no crowd shader: their skeletons (drawn with the overlays)
+      std::vector<ColorVertex>& bones = scratch.crowd_lines;
       for (int i = 0; i < b.count(); ++i)
         for (int j = 1; j < kNumJoints; ++j) {
           const Eigen::Vector3f a = b.JointPosition(i, stride::kJointParents[j]);
@@ -299,9 +302,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
           bones.push_back({glm::vec3(a.x(), a.y(), a.z()), glm::vec4(0.3f, 0.3f, 0.3f, 1.0f)});
           bones.push_back({glm::vec3(e.x(), e.y(), e.z()), glm::vec4(0.3f, 0.3f, 0.3f, 1.0f)});
         }
-      r.DrawLines(bones, vp, true);
     }
   };
+  scratch.crowd_lines.clear();
   if (app.crowd.ok) {
     const auto t0 = std::chrono::steady_clock::now();
     auto& c = app.crowd;
@@ -322,15 +325,26 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     if (r.mesh_pass() && app.show != stride::viewer::ShowMode::kSkeleton)
       r.DrawSkinned(1, vp, app.camera.Eye(), skin.data(), kNumJoints,
                     glm::vec3(0.85f, 0.62f, 0.45f));
-    std::vector<ColorVertex>& bones = scratch.bone_lines;
+    std::vector<ColorVertex>& bones = scratch.clip_lines;
     bones.clear();
-    for (int j = 1; j < kNumJoints; ++j) {
-      const glm::vec4 c(0.35f, 0.2f, 0.1f, 1.0f);
-      bones.push_back({ToGlm(cw.position[stride::kJointParents[j]]), c});
-      bones.push_back({ToGlm(cw.position[j]), c});
+    if (app.show != stride::viewer::ShowMode::kMesh || !r.mesh_pass()) {
+      for (int j = 1; j < kNumJoints; ++j) {
+        const glm::vec4 c(0.35f, 0.2f, 0.1f, 1.0f);
+        bones.push_back({ToGlm(cw.position[stride::kJointParents[j]]), c});
+        bones.push_back({ToGlm(cw.position[j]), c});
+      }
     }
-    if (app.show != stride::viewer::ShowMode::kMesh || !r.mesh_pass()) r.DrawLines(bones, vp, true);
+  } else {
+    scratch.clip_lines.clear();
   }
+  // The overlays: lines in the scene (the crowd's and the clip's skeletons, the walker's when it
+  // is drawn without its mesh), then the walker's bones over its mesh, then its feet markers.
+  r.DrawLines(scratch.crowd_lines, vp, true);
+  r.DrawLines(scratch.clip_lines, vp, true);
+  r.DrawLines(scratch.bone_lines, vp, walker_bones_depth);
+  r.DrawPoints(scratch.feet, vp, 9.0f);
+  app.render_state_changes = r.state_changes();
+  app.render_draws = r.draws();
   r.EndScene(w, h);
 }
 

@@ -124,17 +124,6 @@ class Program {
   GLuint id_ = 0;
 };
 
-// The render state of a pass of lit, closed meshes (the walker, the clip, the crowd): depth test,
-// back faces culled, no blending.
-void SetMeshState() {
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  glEnable(GL_CULL_FACE);
-  glCullFace(GL_BACK);
-  glFrontFace(GL_CCW);
-  glDisable(GL_BLEND);
-}
-
 struct GpuMesh {
   VertexArray vao;
   Buffer vbo, ibo;
@@ -156,6 +145,37 @@ struct Renderer::Impl {
   ~Impl() { glDeleteTextures(kJointRing, joint_textures); }
   VertexArray ground_vao, color_vao, empty_vao;
   Buffer ground_vbo, color_vbo;
+  // The fixed-function state of a pass, set once when a draw of another pass follows (not by
+  // every draw): the sky (no depth), the ground (depth, both faces), lit closed meshes (the
+  // walker, the clip, the crowd: depth, back faces culled), lines over or in the scene (blended),
+  // points on top. kNone after BeginFrame (the UI changed it all).
+  enum class State { kNone, kSky, kGround, kMesh, kLinesDepth, kLinesOver, kPoints };
+  State state = State::kNone;
+  int state_changes = 0, draws = 0;  // this frame
+  void Use(State want) {
+    ++draws;
+    if (want == state) return;
+    state = want;
+    ++state_changes;
+    const bool depth = want == State::kGround || want == State::kMesh || want == State::kLinesDepth;
+    depth ? glEnable(GL_DEPTH_TEST) : glDisable(GL_DEPTH_TEST);
+    glDepthFunc(want == State::kLinesDepth ? GL_LEQUAL : GL_LESS);
+    if (want == State::kMesh) {
+      glEnable(GL_CULL_FACE);
+      glCullFace(GL_BACK);
+      glFrontFace(GL_CCW);
+    } else {
+      glDisable(GL_CULL_FACE);
+    }
+    const bool blend = want == State::kLinesDepth || want == State::kLinesOver || want == State::kPoints;
+    if (blend) {
+      glEnable(GL_BLEND);
+      glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    } else {
+      glDisable(GL_BLEND);
+    }
+    if (want == State::kPoints) glEnable(GL_PROGRAM_POINT_SIZE);
+  }
 };
 
 bool LoadGlFunctions(GlProcLoader loader) {
@@ -225,7 +245,7 @@ bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
       static_cast<GLsizeiptr>(instances) * joints_per_instance * sizeof(Eigen::Matrix4f);
   glBindBuffer(GL_TEXTURE_BUFFER, impl_->joint_buffers[ring].id());
   glBufferData(GL_TEXTURE_BUFFER, bytes, joints[0].data(), GL_STREAM_DRAW);
-  SetMeshState();
+  impl_->Use(Impl::State::kMesh);
   glUseProgram(impl_->crowd.id());
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_BUFFER, impl_->joint_textures[ring]);
@@ -236,7 +256,6 @@ bool Renderer::DrawCrowd(int slot, const glm::mat4& vp, const glm::vec3& eye,
   glUniform3fv(impl_->crowd.Uniform("u_eye"), 1, glm::value_ptr(eye));
   glBindVertexArray(g.vao.id());
   glDrawElementsInstanced(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr, instances);
-  glDisable(GL_CULL_FACE);
   glBindTexture(GL_TEXTURE_BUFFER, 0);
   GL_CHECK("DrawCrowd");
   return true;
@@ -289,14 +308,18 @@ void Renderer::BeginFrame(int width, int height, int vx, int vy, int vw, int vh)
   glClearColor(0.82f, 0.82f, 0.80f, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glViewport(vx, vy, std::max(vw, 1), std::max(vh, 1));
+  impl_->state = Impl::State::kNone;
+  impl_->state_changes = impl_->draws = 0;
 }
+
+int Renderer::state_changes() const { return impl_->state_changes; }
+int Renderer::draws() const { return impl_->draws; }
 
 void Renderer::EndScene(int width, int height) { glViewport(0, 0, width, height); }
 
 void Renderer::DrawSky() {
   if (!impl_->sky.ok()) return;
-  glDisable(GL_DEPTH_TEST);
-  glDisable(GL_BLEND);
+  impl_->Use(Impl::State::kSky);
   glUseProgram(impl_->sky.id());
   glBindVertexArray(impl_->empty_vao.id());
   glDrawArrays(GL_TRIANGLES, 0, 3);
@@ -304,10 +327,7 @@ void Renderer::DrawSky() {
 
 void Renderer::DrawGround(const glm::mat4& vp, const glm::vec3& eye, const glm::vec3& shadow) {
   if (!impl_->ground.ok()) return;
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  glDisable(GL_BLEND);
-  glDisable(GL_CULL_FACE);
+  impl_->Use(Impl::State::kGround);
   glUseProgram(impl_->ground.id());
   glUniformMatrix4fv(impl_->ground.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   glUniform3fv(impl_->ground.Uniform("u_eye"), 1, glm::value_ptr(eye));
@@ -321,7 +341,7 @@ void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
                            const Eigen::Matrix4f* joints, int joint_count, const glm::vec3& color) {
   const GpuMesh& g = impl_->meshes[std::clamp(slot, 0, 4)];
   if (!impl_->skinned.ok() || g.count == 0) return;
-  SetMeshState();
+  impl_->Use(Impl::State::kMesh);
   glUseProgram(impl_->skinned.id());
   glUniformMatrix4fv(impl_->skinned.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   glUniformMatrix4fv(impl_->skinned.Uniform("u_joints[0]"), std::min(joint_count, 128), GL_FALSE,
@@ -330,16 +350,12 @@ void Renderer::DrawSkinned(int slot, const glm::mat4& vp, const glm::vec3& eye,
   glUniform3fv(impl_->skinned.Uniform("u_eye"), 1, glm::value_ptr(eye));
   glBindVertexArray(g.vao.id());
   glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
-  glDisable(GL_CULL_FACE);
   GL_CHECK("DrawSkinned");
 }
 
 void Renderer::DrawLines(const std::vector<ColorVertex>& v, const glm::mat4& vp, bool depth) {
   if (!impl_->color.ok() || v.empty()) return;
-  depth ? glEnable(GL_DEPTH_TEST) : glDisable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LEQUAL);
-  glEnable(GL_BLEND);
-  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+  impl_->Use(depth ? Impl::State::kLinesDepth : Impl::State::kLinesOver);
   glUseProgram(impl_->color.id());
   glUniformMatrix4fv(impl_->color.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   glUniform1f(impl_->color.Uniform("u_point_size"), 1.0f);
@@ -352,10 +368,7 @@ void Renderer::DrawLines(const std::vector<ColorVertex>& v, const glm::mat4& vp,
 
 void Renderer::DrawPoints(const std::vector<ColorVertex>& v, const glm::mat4& vp, float size) {
   if (!impl_->color.ok() || v.empty()) return;
-  glDisable(GL_DEPTH_TEST);
-  glEnable(GL_BLEND);
-  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-  glEnable(GL_PROGRAM_POINT_SIZE);
+  impl_->Use(Impl::State::kPoints);
   glUseProgram(impl_->color.id());
   glUniformMatrix4fv(impl_->color.Uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   glUniform1f(impl_->color.Uniform("u_point_size"), size);

@@ -59,6 +59,10 @@ class Renderer {
   void DrawLines(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj,
                  bool depth_test);
   void DrawPoints(const std::vector<ColorVertex>& vertices, const glm::mat4& view_proj, float size);
+  // Times this frame's draws set the fixed-function state: once per run of draws of one pass
+  // (sky, ground, meshes, lines, points), not once per draw.
+  int state_changes() const;
+  int draws() const;  // this frame's draw calls of the 3D view
   // Waits until the GPU has drawn everything submitted (for timings).
   void Finish();
   // The back buffer as RGB rows, top row first.
