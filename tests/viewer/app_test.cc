@@ -57,7 +57,7 @@ TEST(ViewerApp, OrderSlidersAtTheirExtremesKeepAFiniteWalk) {
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
-  ASSERT_TRUE(app.idents_ready);
+  ASSERT_TRUE(app.live.idents_ready);
   app.SetPath(Preset("circle"));
   for (int s = 0; s < static_cast<int>(app.model.subsystems.size()); ++s) {
     const int original = app.model.subsystems[s].order();
@@ -70,7 +70,7 @@ TEST(ViewerApp, OrderSlidersAtTheirExtremesKeepAFiniteWalk) {
       EXPECT_EQ(app.model.subsystems[s].order(), n) << app.model.subsystems[s].name;
       ASSERT_TRUE(app.walk_ok) << app.walk_error;
       for (double t : {0.5, 5.0, 30.0}) {
-        app.time = t;
+        app.play.time = t;
         ASSERT_TRUE(FinitePose(app)) << app.model.subsystems[s].name << " order " << n;
       }
     }
@@ -138,9 +138,9 @@ TEST(ViewerApp, PlaysAMocapClipBesideTheWalk) {
   EXPECT_TRUE(app.has_clip);
   EXPECT_GT(app.clip_mesh.vertices(), 1000);
   Pose a, b;
-  app.time = 0.5;
+  app.play.time = 0.5;
   ASSERT_TRUE(app.ClipPose(&a));
-  app.time = 1.0;
+  app.play.time = 1.0;
   ASSERT_TRUE(app.ClipPose(&b));
   EXPECT_GT((a.root - b.root).norm(), 0.2);  // it walks
   EXPECT_FALSE(app.LoadClipFile("/nonexistent.bvh", &err));
@@ -172,7 +172,7 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
   int walking = 0, together = 0;
   double worst_gap = 0.0, worst_step = 0.0;
   for (double t = 2.0; t < 40.0; t += 1.0 / 30.0) {
-    app.time = t;
+    app.play.time = t;
     ASSERT_TRUE(app.CurrentPose(&walker));
     ASSERT_TRUE(app.ClipPose(&ghost));
     if (t > 2.0) worst_step = std::max(worst_step, (ghost.root - previous.root).norm());
@@ -198,7 +198,7 @@ TEST(ViewerApp, TheMocapClipWalksBesideTheWalkerInStep) {
   EXPECT_GT(together, 0.8 * walking) << together << " of " << walking;
   // Off: the clip at its own place, as recorded.
   app.ghost.aligned = false;
-  app.time = 3.0;
+  app.play.time = 3.0;
   ASSERT_TRUE(app.ClipPose(&ghost));
   const double tau = std::fmod(3.0, app.clip.duration());
   const Pose& recorded = app.clip.frames[static_cast<size_t>(tau / app.clip.frame_time)];
@@ -213,61 +213,61 @@ TEST(ViewerApp, CameraPresetsFrameSteppingPointEditsAndFootprints) {
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   app.SetPath(Preset("s-curve"), false);
   ASSERT_TRUE(app.walk_ok);
-  app.time = 4.0;
+  app.play.time = 4.0;
   Pose p;
   ASSERT_TRUE(app.CurrentPose(&p));
   Eigen::Vector3d ground;
   double heading;
-  app.walk.SampleGround(app.time, &ground, &heading);
+  app.walk.SampleGround(app.play.time, &ground, &heading);
   const Eigen::Vector3d forward(std::sin(heading), 0, std::cos(heading)),
       left(forward.z(), 0, -forward.x());
   auto eye_direction = [&] {
-    const glm::vec3 d = app.camera.Eye() - app.camera.target;
+    const glm::vec3 d = app.display.camera.Eye() - app.display.camera.target;
     return Eigen::Vector3d(d.x, d.y, d.z).normalized();
   };
   app.SetCameraView(App::CameraView::kSide);
   EXPECT_GT(eye_direction().dot(left), 0.95);  // from the walker's left, level
-  EXPECT_NEAR(app.camera.target.x, p.root.x(), 1e-3);
-  EXPECT_TRUE(app.camera.follow);
+  EXPECT_NEAR(app.display.camera.target.x, p.root.x(), 1e-3);
+  EXPECT_TRUE(app.display.camera.follow);
   app.SetCameraView(App::CameraView::kFront);
   EXPECT_GT(eye_direction().dot(forward), 0.95);
   app.SetCameraView(App::CameraView::kTop);
   EXPECT_GT(eye_direction().y(), 0.99);
   // Frame stepping pauses and moves one frame of 1/30 s, never past the walk's ends.
-  app.playing = true;
+  app.play.playing = true;
   app.StepFrame(1);
-  EXPECT_FALSE(app.playing);
-  EXPECT_NEAR(app.time, 4.0 + 1.0 / 30.0, 1e-12);
+  EXPECT_FALSE(app.play.playing);
+  EXPECT_NEAR(app.play.time, 4.0 + 1.0 / 30.0, 1e-12);
   app.StepFrame(-2);
-  EXPECT_NEAR(app.time, 4.0 - 1.0 / 30.0, 1e-12);
-  app.time = 0.0;
+  EXPECT_NEAR(app.play.time, 4.0 - 1.0 / 30.0, 1e-12);
+  app.play.time = 0.0;
   app.StepFrame(-1);
-  EXPECT_EQ(app.time, 0.0);
+  EXPECT_EQ(app.play.time, 0.0);
   // A point inserted where the path passes (the shape kept), not where it does not.
   ArcLengthPath arc;
-  ASSERT_TRUE(arc.Build(app.path, &err)) << err;
+  ASSERT_TRUE(arc.Build(app.doc.path, &err)) << err;
   const Eigen::Vector2d on = arc.Sample(0.4 * arc.length()).position;
-  const size_t n = app.path.points.size();
+  const size_t n = app.doc.path.points.size();
   EXPECT_FALSE(app.InsertPointAt(on + Eigen::Vector2d(3.0, 0.0), 0.2));
-  EXPECT_EQ(app.path.points.size(), n);
+  EXPECT_EQ(app.doc.path.points.size(), n);
   ASSERT_TRUE(app.InsertPointAt(on + Eigen::Vector2d(0.05, 0.0), 0.2));
-  ASSERT_EQ(app.path.points.size(), n + 1);
-  ASSERT_GE(app.selected, 1);
-  EXPECT_LT((app.path.points[app.selected].anchor - on).norm(), 0.06);
-  EXPECT_FALSE(app.undo.empty());
+  ASSERT_EQ(app.doc.path.points.size(), n + 1);
+  ASSERT_GE(app.doc.selected, 1);
+  EXPECT_LT((app.doc.path.points[app.doc.selected].anchor - on).norm(), 0.06);
+  EXPECT_FALSE(app.doc.undo.empty());
   ArcLengthPath after;
-  ASSERT_TRUE(after.Build(app.path, &err)) << err;
+  ASSERT_TRUE(after.Build(app.doc.path, &err)) << err;
   EXPECT_NEAR(after.length(), arc.length(), 1e-3 * arc.length());
   // A point moved to typed coordinates, its handles with it.
-  const PathPoint before = app.path.points[0];
+  const PathPoint before = app.doc.path.points[0];
   app.MoveAnchor(0, Eigen::Vector2d(1.0, -2.0));
-  EXPECT_EQ(app.path.points[0].anchor, Eigen::Vector2d(1.0, -2.0));
-  EXPECT_LT(((app.path.points[0].handle_out - app.path.points[0].anchor) -
+  EXPECT_EQ(app.doc.path.points[0].anchor, Eigen::Vector2d(1.0, -2.0));
+  EXPECT_LT(((app.doc.path.points[0].handle_out - app.doc.path.points[0].anchor) -
              (before.handle_out - before.anchor))
                 .norm(),
             1e-12);
   app.MoveAnchor(0, Eigen::Vector2d(std::nan(""), 0.0));  // ignored
-  EXPECT_EQ(app.path.points[0].anchor, Eigen::Vector2d(1.0, -2.0));
+  EXPECT_EQ(app.doc.path.points[0].anchor, Eigen::Vector2d(1.0, -2.0));
   // Footprints: one per step, alternating mostly, on the floor, a stride apart per foot.
   ASSERT_TRUE(app.walk_ok);
   const double steps = 2.0 * app.walk.stride_hz * app.walk.duration;
@@ -297,33 +297,33 @@ TEST(ViewerApp, ADragAutosavesOnceWhenItEnds) {
   std::filesystem::remove(file);
   app.autosave_file = file;
   app.SetPath(Preset("s-curve"));
-  ASSERT_EQ(app.autosaves, 1);
+  ASSERT_EQ(app.doc.autosaves, 1);
   const double before = app.walk.distance;
   for (int move = 1; move <= 20; ++move) {
-    BezierPath q = app.path;
+    BezierPath q = app.doc.path;
     q.points[1].anchor.x() += 0.05;
     app.DragPath(q);
   }
-  EXPECT_EQ(app.autosaves, 1);           // nothing written while dragging
+  EXPECT_EQ(app.doc.autosaves, 1);       // nothing written while dragging
   EXPECT_NE(app.walk.distance, before);  // but the walk follows every move
   BezierPath saved;
   ASSERT_TRUE(LoadPath(file, &saved, &err)) << err;
-  EXPECT_NE(saved.points[1].anchor.x(), app.path.points[1].anchor.x());
+  EXPECT_NE(saved.points[1].anchor.x(), app.doc.path.points[1].anchor.x());
   app.EndDrag();
-  EXPECT_EQ(app.autosaves, 2);
+  EXPECT_EQ(app.doc.autosaves, 2);
   ASSERT_TRUE(LoadPath(file, &saved, &err)) << err;
-  EXPECT_EQ(saved.points[1].anchor.x(), app.path.points[1].anchor.x());
+  EXPECT_EQ(saved.points[1].anchor.x(), app.doc.path.points[1].anchor.x());
   // Deleting a point (key, right click or button: one operation) is an undo step and saved.
-  const size_t n = app.path.points.size();
-  app.selected = 2;
+  const size_t n = app.doc.path.points.size();
+  app.doc.selected = 2;
   app.DeletePoint(2);
-  EXPECT_EQ(app.path.points.size(), n - 1);
-  EXPECT_EQ(app.selected, -1);
-  EXPECT_EQ(app.autosaves, 3);
+  EXPECT_EQ(app.doc.path.points.size(), n - 1);
+  EXPECT_EQ(app.doc.selected, -1);
+  EXPECT_EQ(app.doc.autosaves, 3);
   app.DeletePoint(99);  // out of range: nothing
-  EXPECT_EQ(app.path.points.size(), n - 1);
+  EXPECT_EQ(app.doc.path.points.size(), n - 1);
   app.Undo();
-  EXPECT_EQ(app.path.points.size(), n);
+  EXPECT_EQ(app.doc.path.points.size(), n);
   std::filesystem::remove(file);
 }
 
@@ -337,16 +337,16 @@ TEST(ViewerApp, ASpeedChangeKeepsTheCharacterWhereItIs) {
   app.synth.speed = 1.3;
   app.SetPath(Preset("line"));
   ASSERT_TRUE(app.walk_ok);
-  app.playing = false;
-  app.time = 4.0;
+  app.play.playing = false;
+  app.play.time = 4.0;
   Pose before;
-  app.walk.Sample(app.time, &before);
+  app.walk.Sample(app.play.time, &before);
   app.synth.speed = 1.9;
   app.Resynthesize();
   ASSERT_TRUE(app.walk_ok);
-  EXPECT_LT(app.time, 4.0) << "the faster walk reaches the same place sooner";
+  EXPECT_LT(app.play.time, 4.0) << "the faster walk reaches the same place sooner";
   Pose after;
-  app.walk.Sample(app.time, &after);  // the new walk itself, once the fade is over
+  app.walk.Sample(app.play.time, &after);  // the new walk itself, once the fade is over
   EXPECT_LT((after.root - before.root).norm(), 0.1)
       << "the hips moved from " << before.root.transpose() << " to " << after.root.transpose();
   // The fade starts from the old walk where it was.
@@ -366,19 +366,19 @@ TEST(ViewerApp, APointsOwnSpeedAndSlowingInCurvesChangeTheWalk) {
   app.SetPath(Preset("line"));
   ASSERT_TRUE(app.walk_ok);
   ASSERT_TRUE(app.walk.uniform_steps);
-  const size_t undo_before = app.undo.size();
-  const int last = static_cast<int>(app.path.points.size()) - 1;
+  const size_t undo_before = app.doc.undo.size();
+  const int last = static_cast<int>(app.doc.path.points.size()) - 1;
   app.SetPointSpeed(last, 1.8);
   ASSERT_TRUE(app.walk_ok) << app.walk_error;
-  EXPECT_EQ(app.undo.size(), undo_before + 1);
+  EXPECT_EQ(app.doc.undo.size(), undo_before + 1);
   EXPECT_FALSE(app.walk.uniform_steps);
   EXPECT_NEAR(app.walk.max_speed, 1.8, 1e-9);
   EXPECT_NEAR(app.walk.min_speed, 1.3, 1e-9);
   app.fade_length = 0.0;
-  app.playing = false;
-  app.time = 2.0;
+  app.play.playing = false;
+  app.play.time = 2.0;
   const double slow = app.WalkSpeedNow();
-  app.time = app.walk.TimeAtArc(app.walk.distance - 1.5);
+  app.play.time = app.walk.TimeAtArc(app.walk.distance - 1.5);
   const double fast = app.WalkSpeedNow();
   // The line's two anchors: the speed eases from 1.3 at its start to 1.8 at its end.
   EXPECT_LT(slow, 1.45);
@@ -390,13 +390,13 @@ TEST(ViewerApp, APointsOwnSpeedAndSlowingInCurvesChangeTheWalk) {
   EXPECT_NEAR(s["walk_speed"]["now"].get<double>(), fast, 1e-9);
   // Out of range, or not a number: clamped or ignored, never a broken walk.
   app.SetPointSpeed(last, std::numeric_limits<double>::quiet_NaN());
-  EXPECT_EQ(app.path.points[last].speed, 1.8);
+  EXPECT_EQ(app.doc.path.points[last].speed, 1.8);
   app.SetPointSpeed(last, 1e9);
-  EXPECT_EQ(app.path.points[last].speed, kMaxPointSpeed);
+  EXPECT_EQ(app.doc.path.points[last].speed, kMaxPointSpeed);
   EXPECT_TRUE(app.walk_ok) << app.walk_error;
   app.Undo();
   app.Undo();
-  EXPECT_EQ(app.path.points[last].speed, 0.0);
+  EXPECT_EQ(app.doc.path.points[last].speed, 0.0);
   EXPECT_TRUE(app.walk.uniform_steps);
 
   app.SetPath(Preset("figure-eight"));
@@ -404,7 +404,7 @@ TEST(ViewerApp, APointsOwnSpeedAndSlowingInCurvesChangeTheWalk) {
   app.Resynthesize();
   ASSERT_TRUE(app.walk_ok) << app.walk_error;
   EXPECT_LT(app.walk.min_speed, 1.2);
-  app.playing = true;
+  app.play.playing = true;
   Pose prev, cur;
   ASSERT_TRUE(app.CurrentPose(&prev));
   double worst = 0.0, slowest = 1e9;
@@ -412,7 +412,7 @@ TEST(ViewerApp, APointsOwnSpeedAndSlowingInCurvesChangeTheWalk) {
     app.Update(1.0 / 30);
     ASSERT_TRUE(app.CurrentPose(&cur));
     worst = std::max(worst, (cur.root - prev.root).norm());
-    if (app.time > 3.0) slowest = std::min(slowest, app.WalkSpeedNow());
+    if (app.play.time > 3.0) slowest = std::min(slowest, app.WalkSpeedNow());
     prev = cur;
   }
   EXPECT_TRUE(app.continued);
@@ -438,7 +438,7 @@ TEST(ViewerApp, AStrideBvhLoadsBackAtItsSize) {
   EXPECT_NEAR(leg / want, 1.0, 0.01) << "unit " << app.clip.unit_scale;
   EXPECT_NEAR(app.clip.unit_scale, 0.01, 1e-12);
   Pose a;
-  app.time = 1.0;
+  app.play.time = 1.0;
   ASSERT_TRUE(app.ClipPose(&a));
   EXPECT_NEAR(a.root.y(), app.walk.keys[0].pose.root.y(), 0.15);  // hips at the walker's height
   // A unit set in the panel is used as it is.
@@ -496,7 +496,7 @@ TEST(ViewerApp, AClosedPathIsWalkedRoundWithoutAJump) {
   EXPECT_GT(travelled, 150.0 * 1.3 * 0.9);
   app.Restart();
   EXPECT_FALSE(app.continued);
-  EXPECT_EQ(app.time, 0.0);
+  EXPECT_EQ(app.play.time, 0.0);
 }
 
 TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
@@ -515,12 +515,12 @@ TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {
   app.SetPath(SmoothPathThrough({{0, 0}, {0, 4}}, false));
   EXPECT_TRUE(app.walk_ok);
   app.Undo();
-  EXPECT_EQ(app.path.points.size(), 1u);
+  EXPECT_EQ(app.doc.path.points.size(), 1u);
   app.Undo();
-  EXPECT_EQ(app.path.points.size(), 0u);
+  EXPECT_EQ(app.doc.path.points.size(), 0u);
   app.Redo();
   app.Redo();
-  EXPECT_EQ(app.path.points.size(), 2u);
+  EXPECT_EQ(app.doc.path.points.size(), 2u);
   EXPECT_TRUE(app.walk_ok);
   // Speed at the extremes of the slider and beyond.
   for (double v : {0.0, 0.88, 1.9, 50.0}) {
@@ -542,7 +542,7 @@ TEST(ViewerApp, AModelThatFailsToLoadLeavesThePreviousOne) {
   EXPECT_NE(err.find("broken_model.json"), std::string::npos) << err;
   EXPECT_EQ(app.model_file, kModel);
   EXPECT_EQ(app.model.subsystems.size(), 7u);
-  EXPECT_TRUE(app.idents_ready);
+  EXPECT_TRUE(app.live.idents_ready);
   EXPECT_FALSE(app.LoadModel("/nonexistent/model.json", &err));
   EXPECT_EQ(app.model_file, kModel);
 }
@@ -561,7 +561,7 @@ TEST(ViewerApp, AutosaveExportAndState) {
   BezierPath saved;
   ASSERT_TRUE(LoadPath(app.autosave_file, &saved, &err)) << err;
   EXPECT_EQ(saved.points.size(), p.points.size());
-  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.glb", dir.c_str());
+  std::snprintf(app.export_form.file, sizeof app.export_form.file, "%s/walk.glb", dir.c_str());
   app.Export();
   WaitForWorker(&app);
   EXPECT_TRUE(std::filesystem::exists(dir + "/walk.glb")) << app.status;
@@ -578,7 +578,7 @@ TEST(ViewerApp, AutosaveExportAndState) {
     return names;
   };
   const std::vector<std::string> before = listing();
-  std::snprintf(app.export_file, sizeof app.export_file, "%s", blocked.c_str());
+  std::snprintf(app.export_form.file, sizeof app.export_form.file, "%s", blocked.c_str());
   app.Export();
   WaitForWorker(&app);
   EXPECT_NE(app.status.find("export failed"), std::string::npos) << app.status;
@@ -639,9 +639,9 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   ASSERT_TRUE(ExportGltf(rig_clip, BuildMannequin(rig_clip.skeleton), rig, &err)) << err;
 
   app.SetPath(Preset("line"));
-  app.playing = false;
-  app.time = 3.0;
-  const double arc_before = app.walk.ArcAt(app.time) * app.BodyScale();
+  app.play.playing = false;
+  app.play.time = 3.0;
+  const double arc_before = app.walk.ArcAt(app.play.time) * app.BodyScale();
   Pose pose;
   ASSERT_TRUE(app.CurrentPose(&pose));
   WorldPose mannequin;
@@ -653,7 +653,7 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   EXPECT_GT(app.BodyScale(), 1.1);
   EXPECT_EQ(app.character.mapped(), kNumJoints);
   ASSERT_TRUE(app.walk_ok) << app.walk_error;
-  EXPECT_NEAR(app.walk.ArcAt(app.time) * app.BodyScale(), arc_before, 0.05)
+  EXPECT_NEAR(app.walk.ArcAt(app.play.time) * app.BodyScale(), arc_before, 0.05)
       << "the place along the path is kept";
   ASSERT_TRUE(app.CurrentPose(&pose));
   WorldPose drawn;
@@ -672,9 +672,9 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   // retargeted rotations alone leave them (the measure of DESIGN.md section 4 on its toes).
   {
     std::array<std::vector<Eigen::Vector3d>, 2> held, free;
-    const double keep = app.time;
+    const double keep = app.play.time;
     for (double t = 0.0; t < app.walk.duration; t += 1.0 / 30.0) {
-      app.time = t;
+      app.play.time = t;
       Pose q;
       app.walk.Sample(t, &q);
       std::vector<Eigen::Matrix4d> with_ik, without;
@@ -690,7 +690,7 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
                           app.BodyScale());  // at the mannequin's size
       }
     }
-    app.time = keep;
+    app.play.time = keep;
     const double a = MeasureToeSkating(held, 30.0).mean, b = MeasureToeSkating(free, 30.0).mean;
     std::printf("  live rig skating: %.1f cm/s with its IK, %.1f without\n", a, b);
     EXPECT_LT(a, 0.8 * b);
@@ -700,15 +700,15 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   EXPECT_NEAR(s["joints"][0][1].get<double>(), drawn.position[0].y(), 1e-9);
 
   // Exports: the character as .glb and .bvh; .gltf is refused with the reason.
-  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.glb", dir.c_str());
+  std::snprintf(app.export_form.file, sizeof app.export_form.file, "%s/walk.glb", dir.c_str());
   app.Export();
   WaitForWorker(&app);
   EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
   Character back;
   ASSERT_TRUE(LoadCharacter(dir + "/walk.glb", WalkBodyOf(app.model), nullptr, &back, &err)) << err;
   EXPECT_NEAR(back.scale, app.BodyScale(), 1e-9);
-  app.export_format = 2;
-  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.bvh", dir.c_str());
+  app.export_form.format = 2;
+  std::snprintf(app.export_form.file, sizeof app.export_form.file, "%s/walk.bvh", dir.c_str());
   app.Export();
   WaitForWorker(&app);
   EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
@@ -716,8 +716,8 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   std::string first;
   std::getline(bvh, first);
   EXPECT_EQ(first, "HIERARCHY");
-  app.export_format = 1;
-  std::snprintf(app.export_file, sizeof app.export_file, "%s/walk.gltf", dir.c_str());
+  app.export_form.format = 1;
+  std::snprintf(app.export_form.file, sizeof app.export_form.file, "%s/walk.gltf", dir.c_str());
   app.Export();
   WaitForWorker(&app);
   EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
@@ -732,12 +732,12 @@ TEST(ViewerApp, WalksTheUsersOwnCharacter) {
   EXPECT_TRUE(app.has_character);
   EXPECT_EQ(app.BodyScale(), scale);
   // Back to the mannequin, still at the same place.
-  const double arc_char = app.walk.ArcAt(app.time) * app.BodyScale();
+  const double arc_char = app.walk.ArcAt(app.play.time) * app.BodyScale();
   app.UnloadCharacter();
   EXPECT_FALSE(app.has_character);
   EXPECT_EQ(app.BodyScale(), 1.0);
   ASSERT_TRUE(app.walk_ok);
-  EXPECT_NEAR(app.walk.ArcAt(app.time), arc_char, 0.05);
+  EXPECT_NEAR(app.walk.ArcAt(app.play.time), arc_char, 0.05);
   s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
   EXPECT_TRUE(s["character"].is_null());
 }
@@ -767,12 +767,12 @@ TEST(ViewerApp, MessagesStayTogetherAndClearTakesTheTrail) {
   ASSERT_TRUE(PathPreset("line", &p));
   app.SetPath(p);
   for (int i = 0; i < 60; ++i) app.Update(1.0 / 30.0);
-  ASSERT_GT(app.trail.size(), 5u);
+  ASSERT_GT(app.display.trail.size(), 5u);
   app.ClearPath();
-  EXPECT_TRUE(app.path.points.empty());
-  EXPECT_TRUE(app.trail.empty());
+  EXPECT_TRUE(app.doc.path.points.empty());
+  EXPECT_TRUE(app.display.trail.empty());
   app.Undo();  // and the path comes back with Undo
-  EXPECT_EQ(app.path.points.size(), p.points.size());
+  EXPECT_EQ(app.doc.path.points.size(), p.points.size());
   WaitForWorker(&app);
 }
 
@@ -784,7 +784,7 @@ TEST(ViewerApp, OrderRequestsWaitForTheWorkerLatestWins) {
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
-  ASSERT_TRUE(app.idents_ready);
+  ASSERT_TRUE(app.live.idents_ready);
   app.SetPath(Preset("line"));
   const int left = 1, right = 2;
   ASSERT_EQ(app.model.subsystems[left].name, "left_leg");
@@ -794,14 +794,14 @@ TEST(ViewerApp, OrderRequestsWaitForTheWorkerLatestWins) {
   ASSERT_TRUE(app.worker.busy());
   app.RequestOrder(right, 12);
   app.RequestOrder(right, 14);  // the latest wins
-  EXPECT_EQ(app.queued_orders.size(), 1u);
-  EXPECT_EQ(app.queued_orders[right], 14);
+  EXPECT_EQ(app.live.queued_orders.size(), 1u);
+  EXPECT_EQ(app.live.queued_orders[right], 14);
   EXPECT_NE(app.status.find("queued"), std::string::npos) << app.status;
   const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
   EXPECT_EQ(s["queued_orders"]["right_leg"], 14);
   WaitForWorker(&app);
   app.Update(0.0);  // the worker is free: the queue is applied
-  EXPECT_TRUE(app.queued_orders.empty());
+  EXPECT_TRUE(app.live.queued_orders.empty());
   EXPECT_EQ(app.model.subsystems[left].order(), top);
   EXPECT_EQ(app.model.subsystems[right].order(), 14);
   EXPECT_TRUE(app.walk_ok);
@@ -815,7 +815,7 @@ TEST(ViewerApp, OrdersThatBreakTheWalkAreNamedAndReset) {
   std::string err;
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   WaitForWorker(&app);
-  ASSERT_TRUE(app.idents_ready);
+  ASSERT_TRUE(app.live.idents_ready);
   app.SetPath(Preset("line"));
   EXPECT_TRUE(app.walk_warnings.empty()) << app.walk_warnings.front();
   std::map<std::string, int> before;
@@ -869,7 +869,7 @@ TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
   app.autosave_file.clear();
   app.SetPath(Preset("line"));
   ASSERT_TRUE(app.walk_ok);
-  app.fixed_step = 1.0 / 30;
+  app.play.fixed_step = 1.0 / 30;
   for (int i = 0; i < 120; ++i) app.Update(1.0 / 30);  // 4 s along the line
   Pose before;
   ASSERT_TRUE(app.CurrentPose(&before));
@@ -943,8 +943,8 @@ TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
   const std::string dir = ::testing::TempDir() + "/stride_steer_test";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
-  std::snprintf(app.export_file, sizeof app.export_file, "%s/steered.bvh", dir.c_str());
-  app.export_format = 2;
+  std::snprintf(app.export_form.file, sizeof app.export_form.file, "%s/steered.bvh", dir.c_str());
+  app.export_form.format = 2;
   app.Export();
   WaitForWorker(&app);
   EXPECT_NE(app.status.find("exported"), std::string::npos) << app.status;
@@ -953,12 +953,12 @@ TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
   // From the recording's first key (steering began about 4 s into the path's walk), not from 0.
   const double recorded = app.walk.duration - app.walk.keys.front().time;
   EXPECT_GT(app.walk.keys.front().time, 3.0);
-  EXPECT_NEAR(back.frame_count(), recorded * app.export_fps, 2.0);
+  EXPECT_NEAR(back.frame_count(), recorded * app.export_form.fps, 2.0);
   // Back to the path: from its start.
   app.StopSteering();
   EXPECT_FALSE(app.steer.on);
   ASSERT_TRUE(app.walk_ok);
-  EXPECT_EQ(app.time, 0.0);
+  EXPECT_EQ(app.play.time, 0.0);
 }
 
 }  // namespace
@@ -977,7 +977,7 @@ TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   app.autosave_file.clear();
   app.SetPath(Preset("circle"));
-  app.fixed_step = 1.0 / 30;
+  app.play.fixed_step = 1.0 / 30;
   app.crowd.wander = true;
   app.SetCrowd(25);
   ASSERT_TRUE(app.crowd.ok) << app.crowd.error;
@@ -1015,7 +1015,7 @@ TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {
   ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
   app.autosave_file.clear();
   app.SetPath(Preset("circle"));
-  app.fixed_step = 1.0 / 30;
+  app.play.fixed_step = 1.0 / 30;
   app.SetCrowd(40);
   ASSERT_TRUE(app.crowd.ok) << app.crowd.error;
   EXPECT_EQ(app.crowd.batch.count(), 39);
@@ -1042,7 +1042,7 @@ TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {
         << "character " << i;
   }
   // A drag moves the path: the crowd is rebuilt once the drag has ended, not at every move.
-  BezierPath moved_path = app.path;
+  BezierPath moved_path = app.doc.path;
   for (PathPoint& p : moved_path.points) {
     p.anchor.x() += 20.0;
     p.handle_in.x() += 20.0;

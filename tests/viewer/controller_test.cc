@@ -27,12 +27,14 @@ class ControllerTest : public ::testing::Test {
     BezierPath line;
     ASSERT_TRUE(PathPreset("line", &line));
     app.SetPath(line, false);
-    app.camera.target = glm::vec3(0.0f, 0.0f, 5.0f);
-    app.camera.yaw = 0.0f;
-    app.camera.pitch = 1.2f;
-    app.camera.distance = 16.0f;
+    app.display.camera.target = glm::vec3(0.0f, 0.0f, 5.0f);
+    app.display.camera.yaw = 0.0f;
+    app.display.camera.pitch = 1.2f;
+    app.display.camera.distance = 16.0f;
   }
-  glm::mat4 Vp() const { return app.camera.Projection(1280.0f / 720.0f) * app.camera.View(); }
+  glm::mat4 Vp() const {
+    return app.display.camera.Projection(1280.0f / 720.0f) * app.display.camera.View();
+  }
   // The screen point of a ground point (x, z).
   glm::vec2 Screen(const Eigen::Vector2d& g) const {
     glm::vec2 s;
@@ -81,10 +83,10 @@ TEST_F(ControllerTest, AClickOnTheGroundAddsAPointThere) {
   const glm::vec2 at(900.0f, 300.0f);
   const Eigen::Vector2d ground = Ground(at);
   Click(at);
-  ASSERT_EQ(app.path.points.size(), 3u);
-  EXPECT_LT((app.path.points.back().anchor - ground).norm(), 1e-6);
-  EXPECT_EQ(app.selected, 2);
-  EXPECT_EQ(app.undo.size(), 1u);
+  ASSERT_EQ(app.doc.path.points.size(), 3u);
+  EXPECT_LT((app.doc.path.points.back().anchor - ground).norm(), 1e-6);
+  EXPECT_EQ(app.doc.selected, 2);
+  EXPECT_EQ(app.doc.undo.size(), 1u);
   // Over the panels a click does nothing.
   InputFrame in;
   in.x = 100;
@@ -94,42 +96,42 @@ TEST_F(ControllerTest, AClickOnTheGroundAddsAPointThere) {
   controller.Frame(app, in, Vp(), view, 720.0f);
   in.left = false;
   controller.Frame(app, in, Vp(), view, 720.0f);
-  EXPECT_EQ(app.path.points.size(), 3u);
+  EXPECT_EQ(app.doc.path.points.size(), 3u);
 }
 
 TEST_F(ControllerTest, DraggingAnAnchorMovesItAndAutosavesOnceWhenItEnds) {
-  const Eigen::Vector2d from = app.path.points[1].anchor;  // (0, 10)
+  const Eigen::Vector2d from = app.doc.path.points[1].anchor;  // (0, 10)
   const glm::vec2 a = Screen(from), b = a + glm::vec2(120.0f, 40.0f);
   const Eigen::Vector2d to = Ground(b);
-  const long saves = app.autosaves;
+  const long saves = app.doc.autosaves;
   Drag(a, b, 10);
-  EXPECT_LT((app.path.points[1].anchor - to).norm(), 1e-3) << "the anchor follows the mouse";
-  EXPECT_EQ(app.undo.size(), 1u) << "one undo step per drag";
-  EXPECT_EQ(app.autosaves, saves + 1) << "autosaved once, when the drag ended";
+  EXPECT_LT((app.doc.path.points[1].anchor - to).norm(), 1e-3) << "the anchor follows the mouse";
+  EXPECT_EQ(app.doc.undo.size(), 1u) << "one undo step per drag";
+  EXPECT_EQ(app.doc.autosaves, saves + 1) << "autosaved once, when the drag ended";
   EXPECT_FALSE(app.dragging);
   ASSERT_TRUE(app.walk_ok);
   // Undo (Ctrl+Z) puts it back, redo (Ctrl+Y) moves it again.
   Frame(b, false, false, {Key::kZ}, false, false, true);
-  EXPECT_LT((app.path.points[1].anchor - from).norm(), 1e-9);
+  EXPECT_LT((app.doc.path.points[1].anchor - from).norm(), 1e-9);
   Frame(b, false, false, {Key::kY}, false, false, true);
-  EXPECT_LT((app.path.points[1].anchor - to).norm(), 1e-3);
+  EXPECT_LT((app.doc.path.points[1].anchor - to).norm(), 1e-3);
   // A click on a point without a move selects it and records nothing.
-  const size_t undo = app.undo.size();
-  Click(Screen(app.path.points[0].anchor));
-  EXPECT_EQ(app.selected, 0);
-  EXPECT_EQ(app.undo.size(), undo);
+  const size_t undo = app.doc.undo.size();
+  Click(Screen(app.doc.path.points[0].anchor));
+  EXPECT_EQ(app.doc.selected, 0);
+  EXPECT_EQ(app.doc.undo.size(), undo);
 }
 
 TEST_F(ControllerTest, AHandleDragKeepsTheTangentAndAltBreaksItIntoACorner) {
   // A third point: the line's end becomes a middle point with a handle either side.
   Click(glm::vec2(900.0f, 250.0f));
-  ASSERT_EQ(app.path.points.size(), 3u);
-  PathPoint& p = app.path.points[1];
+  ASSERT_EQ(app.doc.path.points.size(), 3u);
+  PathPoint& p = app.doc.path.points[1];
   ASSERT_GT((p.handle_in - p.anchor).norm(), 0.5);
   const double out_length = (p.handle_out - p.anchor).norm();
   const glm::vec2 a = Screen(p.handle_in), b = a + glm::vec2(60.0f, 0.0f);
   Drag(a, b);
-  const PathPoint& q = app.path.points[1];
+  const PathPoint& q = app.doc.path.points[1];
   EXPECT_LT((q.handle_in - Ground(b)).norm(), 1e-3);
   // Smooth: the other handle turned with it, its length kept.
   const Eigen::Vector2d in_dir = (q.anchor - q.handle_in).normalized();
@@ -141,61 +143,61 @@ TEST_F(ControllerTest, AHandleDragKeepsTheTangentAndAltBreaksItIntoACorner) {
   const Eigen::Vector2d other = q.handle_out;
   const glm::vec2 c = Screen(q.handle_in), d = c + glm::vec2(0.0f, 50.0f);
   Drag(c, d, 8, true);
-  EXPECT_TRUE(app.path.points[1].corner);
-  EXPECT_LT((app.path.points[1].handle_out - other).norm(), 1e-9);
+  EXPECT_TRUE(app.doc.path.points[1].corner);
+  EXPECT_LT((app.doc.path.points[1].handle_out - other).norm(), 1e-9);
 }
 
 TEST_F(ControllerTest, RightClickDeletesARightDragOrbitsAndDeleteRemovesTheSelection) {
   Click(glm::vec2(900.0f, 300.0f));  // a third point
-  ASSERT_EQ(app.path.points.size(), 3u);
+  ASSERT_EQ(app.doc.path.points.size(), 3u);
   // A right drag orbits (no point deleted), a right click on a point deletes it.
-  const float yaw = app.camera.yaw;
-  const glm::vec2 at = Screen(app.path.points[2].anchor);
+  const float yaw = app.display.camera.yaw;
+  const glm::vec2 at = Screen(app.doc.path.points[2].anchor);
   Frame(at, false, true);
   Frame(at + glm::vec2(80.0f, 0.0f), false, true);
   Frame(at + glm::vec2(80.0f, 0.0f), false, false);
-  EXPECT_NE(app.camera.yaw, yaw);
-  EXPECT_EQ(app.path.points.size(), 3u);
-  app.camera.yaw = yaw;
+  EXPECT_NE(app.display.camera.yaw, yaw);
+  EXPECT_EQ(app.doc.path.points.size(), 3u);
+  app.display.camera.yaw = yaw;
   Frame(at, false, true);
   Frame(at, false, false);
-  EXPECT_EQ(app.path.points.size(), 2u);
+  EXPECT_EQ(app.doc.path.points.size(), 2u);
   // Delete with a selection.
-  app.selected = 1;
+  app.doc.selected = 1;
   Frame(glm::vec2(640.0f, 360.0f), false, false, {Key::kDelete});
-  EXPECT_EQ(app.path.points.size(), 1u);
-  EXPECT_EQ(app.selected, -1);
+  EXPECT_EQ(app.doc.path.points.size(), 1u);
+  EXPECT_EQ(app.doc.selected, -1);
   // Delete typed into a text field does nothing.
-  app.selected = 0;
+  app.doc.selected = 0;
   InputFrame typing;
   typing.pressed = {Key::kDelete, Key::kF};
   typing.typing = true;
-  const bool follow = app.camera.follow;
+  const bool follow = app.display.camera.follow;
   controller.Frame(app, typing, Vp(), view, 720.0f);
-  EXPECT_EQ(app.path.points.size(), 1u);
-  EXPECT_EQ(app.camera.follow, follow);
+  EXPECT_EQ(app.doc.path.points.size(), 1u);
+  EXPECT_EQ(app.display.camera.follow, follow);
 }
 
 TEST_F(ControllerTest, ShiftClickOnThePathInsertsAPointThere) {
   const glm::vec2 at = Screen(Eigen::Vector2d(0.0, 4.0));
   Click(at, true);
-  ASSERT_EQ(app.path.points.size(), 3u);
-  EXPECT_LT((app.path.points[1].anchor - Eigen::Vector2d(0.0, 4.0)).norm(), 0.05);
-  EXPECT_EQ(app.selected, 1);
+  ASSERT_EQ(app.doc.path.points.size(), 3u);
+  EXPECT_LT((app.doc.path.points[1].anchor - Eigen::Vector2d(0.0, 4.0)).norm(), 0.05);
+  EXPECT_EQ(app.doc.selected, 1);
 }
 
 TEST_F(ControllerTest, KeysPlayPauseCamerasFramesDumpQuitAndSteering) {
   const glm::vec2 c(640.0f, 360.0f);
-  const bool playing = app.playing;
+  const bool playing = app.play.playing;
   Frame(c, false, false, {Key::kSpace});
-  EXPECT_NE(app.playing, playing);
-  app.time = 1.0;
+  EXPECT_NE(app.play.playing, playing);
+  app.play.time = 1.0;
   Frame(c, false, false, {Key::kPeriod});
-  EXPECT_NEAR(app.time, 1.0 + 1.0 / 30, 1e-9);
-  EXPECT_FALSE(app.playing);
+  EXPECT_NEAR(app.play.time, 1.0 + 1.0 / 30, 1e-9);
+  EXPECT_FALSE(app.play.playing);
   Frame(c, false, false, {Key::k3});
-  EXPECT_GT(app.camera.pitch, 1.4f) << "from above";
-  EXPECT_TRUE(app.camera.follow);
+  EXPECT_GT(app.display.camera.pitch, 1.4f) << "from above";
+  EXPECT_TRUE(app.display.camera.follow);
   EXPECT_TRUE(Frame(c, false, false, {Key::kF2}).dump_state);
   EXPECT_FALSE(Frame(c, false, false, {Key::kQ}).quit) << "Q alone does not quit";
   EXPECT_TRUE(Frame(c, false, false, {Key::kQ}, false, false, true).quit);
@@ -207,9 +209,9 @@ TEST_F(ControllerTest, KeysPlayPauseCamerasFramesDumpQuitAndSteering) {
   up.dt = 1.0 / 60;
   controller.Frame(app, up, Vp(), view, 720.0f);
   EXPECT_GT(app.steer.control.speed, 1.0);
-  const size_t points = app.path.points.size();
+  const size_t points = app.doc.path.points.size();
   Click(glm::vec2(900.0f, 300.0f));
-  EXPECT_EQ(app.path.points.size(), points);
+  EXPECT_EQ(app.doc.path.points.size(), points);
   Frame(c, false, false, {Key::kG});
   EXPECT_FALSE(app.steer.on);
 }

@@ -83,12 +83,12 @@ void App::Message(const std::string& raw) {
 
 void App::ClearPath() {
   SetPath(BezierPath());
-  trail.clear();
+  display.trail.clear();
 }
 
 int MaxOrder(const App& app, int s) {
-  if (app.idents_ready && s < static_cast<int>(app.idents.size()))
-    return app.idents[s].factorisation.MaxOrder();
+  if (app.live.idents_ready && s < static_cast<int>(app.live.idents.size()))
+    return app.live.idents[s].factorisation.MaxOrder();
   const Subsystem& sub = app.model.subsystems[s];
   return std::max(sub.order(), sub.alpha * sub.model.outputs());
 }
@@ -102,28 +102,28 @@ bool App::LoadModel(const std::string& file, std::string* error) {
   }
   model = std::move(m);
   model_file = file;
-  original_orders.clear();
-  original_held_out.clear();
+  live.original_orders.clear();
+  live.original_held_out.clear();
   for (const Subsystem& s : model.subsystems) {
-    original_orders[s.name] = s.order();
-    original_held_out[s.name] = s.held_out;
+    live.original_orders[s.name] = s.order();
+    live.original_held_out[s.name] = s.held_out;
   }
   mesh = BuildMannequin(model.skeleton);
   mesh_dirty = true;
   crowd.near_mesh = BuildMannequin(model.skeleton, 0.3);
   crowd.far_mesh = BuildMannequin(model.skeleton, 0.15);
   crowd.meshes_dirty = true;
-  alpha_input_for = -1;
-  rate_input = 0.0f;
-  idents.clear();
-  idents_ready = false;
-  has_pack = false;
+  live.alpha_input_for = -1;
+  live.rate_input = 0.0f;
+  live.idents.clear();
+  live.idents_ready = false;
+  live.has_pack = false;
   pack_file = PackFor(file);
   std::string pack_error;
   TrainingData d;
   if (std::filesystem::exists(pack_file) && LoadTrainingPack(pack_file, &d, &pack_error)) {
-    pack = std::move(d);
-    has_pack = true;
+    live.pack = std::move(d);
+    live.has_pack = true;
     PrepareIdents();
   } else if (std::filesystem::exists(pack_file)) {
     Message(pack_error + ": order sliders are off (`stride fit --pack` writes a pack)");
@@ -131,13 +131,13 @@ bool App::LoadModel(const std::string& file, std::string* error) {
     Message("no training pack beside the model (" + pack_file +
             "): order sliders are off; `stride fit --pack` writes one");
   }
-  plot_dirty = true;
+  live.plot_dirty = true;
   Resynthesize();
   return true;
 }
 
 void App::PrepareIdents() {
-  const TrainingData* data = &pack;
+  const TrainingData* data = &live.pack;
   const ModelOptions options = model.options;
   std::vector<std::pair<std::string, int>> subs;
   for (const Subsystem& s : model.subsystems) subs.push_back({s.name, s.alpha});
@@ -148,8 +148,8 @@ void App::PrepareIdents() {
       *p = static_cast<double>(i + 1) / subs.size();
     }
     return std::function<void()>([this, out] {
-      idents = std::move(*out);
-      idents_ready = true;
+      live.idents = std::move(*out);
+      live.idents_ready = true;
       Message("order sliders ready (factorisations from " + pack_file + ")");
     });
   });
@@ -158,41 +158,41 @@ void App::PrepareIdents() {
 void App::SetPath(const BezierPath& p, bool record) {
   if (record) {
     warning.clear();  // the person is editing: the start-up warning has been seen
-    undo.push_back(path);
-    if (undo.size() > 200) undo.erase(undo.begin());
-    redo.clear();
+    doc.undo.push_back(doc.path);
+    if (doc.undo.size() > 200) doc.undo.erase(doc.undo.begin());
+    doc.redo.clear();
   }
-  path = p;
-  if (selected >= static_cast<int>(path.points.size())) selected = -1;
+  doc.path = p;
+  if (doc.selected >= static_cast<int>(doc.path.points.size())) doc.selected = -1;
   PathChanged();
 }
 
-void App::Undo() { Restore(&undo, &redo); }
+void App::Undo() { Restore(&doc.undo, &doc.redo); }
 
-void App::Redo() { Restore(&redo, &undo); }
+void App::Redo() { Restore(&doc.redo, &doc.undo); }
 
 void App::Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to) {
   if (from->empty()) return;
-  to->push_back(path);
-  path = from->back();
+  to->push_back(doc.path);
+  doc.path = from->back();
   from->pop_back();
-  selected = -1;
+  doc.selected = -1;
   PathChanged();
 }
 
 void App::PathChanged(bool save) {
   ArcLengthPath arc;
   std::string err;
-  path_polyline.clear();
-  if (arc.Build(path, &err)) path_polyline = arc.polyline();
+  doc.polyline.clear();
+  if (arc.Build(doc.path, &err)) doc.polyline = arc.polyline();
   if (!steer.on) Resynthesize();  // a steered walker does not follow the path
   if (save) Autosave();
 }
 
 void App::DragPath(const BezierPath& p) {
   dragging = true;
-  path = p;
-  if (selected >= static_cast<int>(path.points.size())) selected = -1;
+  doc.path = p;
+  if (doc.selected >= static_cast<int>(doc.path.points.size())) doc.selected = -1;
   PathChanged(false);
 }
 
@@ -202,15 +202,15 @@ void App::EndDrag() {
 }
 
 void App::DeletePoint(int i) {
-  if (i < 0 || i >= static_cast<int>(path.points.size())) return;
-  BezierPath p = path;
+  if (i < 0 || i >= static_cast<int>(doc.path.points.size())) return;
+  BezierPath p = doc.path;
   p.points.erase(p.points.begin() + i);
-  selected = -1;
+  doc.selected = -1;
   SetPath(p);
 }
 
 BezierPath App::SynthesisPath() const {
-  BezierPath p = path;
+  BezierPath p = doc.path;
   const double s = BodyScale();
   if (s != 1.0) {
     for (PathPoint& q : p.points) {
@@ -249,7 +249,7 @@ bool App::LoadCharacterFile(const std::string& file, std::string* error) {
   character_mesh_dirty = true;
   for (const std::string& n : character.notes) Message(file + ": " + n);
   for (const std::string& n : character_mesh.notes) Message(file + ": " + n);
-  trail.clear();
+  display.trail.clear();
   Resynthesize();
   return true;
 }
@@ -257,7 +257,7 @@ bool App::LoadCharacterFile(const std::string& file, std::string* error) {
 void App::UnloadCharacter() {
   if (!has_character) return;
   has_character = false;
-  trail.clear();
+  display.trail.clear();
   Resynthesize();
 }
 
@@ -270,7 +270,7 @@ void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) c
   if (!walk_ok) return;
   std::array<double, 2> weight;
   std::array<Eigen::Vector3d, 2> target;
-  walk.SampleLocks(time, &weight, &target);
+  walk.SampleLocks(play.time, &weight, &target);
   for (int f = 0; f < 2; ++f) {
     weight[f] *= fading ? fade_blend : 1.0;
     target[f] *= character.scale;
@@ -306,10 +306,10 @@ void App::Resynthesize() {
     return;
   }
   const bool had_walk = walk_ok;
-  const double old_time = time;
+  const double old_time = play.time;
   // Arcs are kept at the drawn path's scale when the body (and so the walk's scale) changes.
   const double rescale = walk_scale / BodyScale();
-  const double old_arc = walk_ok ? walk.ArcAt(time) * rescale : 0.0;
+  const double old_arc = walk_ok ? walk.ArcAt(play.time) * rescale : 0.0;
   walk_start_arc *= rescale;
   if (walk_ok && rescale == 1.0) {
     fade_from = walk;
@@ -321,7 +321,7 @@ void App::Resynthesize() {
   if (rescale != 1.0) fading = false;  // another body: no cross-fade between the two
   walk_scale = BodyScale();
   SynthOptions o = SynthesisOptions();
-  if (path.closed) {
+  if (doc.path.closed) {
     // A minute of laps that never stops; near its end the next minute continues from where the
     // character is (see Update). The state dump's synth_* fields say which stretch is shown.
     o.duration = 60.0;
@@ -348,47 +348,47 @@ void App::Resynthesize() {
     walk_error = err;
   }
   synth_us = Us(t0, Clock::now());
-  if (walk_ok) time = std::min(time, walk.duration);
+  if (walk_ok) play.time = std::min(play.time, walk.duration);
   // The new walk goes on from where the character is along the path, not from the same time: at
   // another speed the same time is elsewhere (1.3 to 1.9 m/s at t = 4 s moved the hips 2.1 m).
   // The old walk fades out from where it was.
   if (had_walk && walk_ok) {
-    time = std::min(walk.TimeAtArc(old_arc), walk.duration);
-    fade_offset = old_time - time;
+    play.time = std::min(walk.TimeAtArc(old_arc), walk.duration);
+    fade_offset = old_time - play.time;
   }
   CheckWalk();
 }
 
 void App::SetOrder(int s, int n) {
-  if (!idents_ready || s < 0 || s >= static_cast<int>(idents.size())) return;
-  if (n < 1 || n > idents[s].factorisation.MaxOrder()) {
+  if (!live.idents_ready || s < 0 || s >= static_cast<int>(live.idents.size())) return;
+  if (n < 1 || n > live.idents[s].factorisation.MaxOrder()) {
     Message("order " + std::to_string(n) + " is outside 1.." +
-            std::to_string(idents[s].factorisation.MaxOrder()) + " for " +
-            idents[s].subsystem.name);
+            std::to_string(live.idents[s].factorisation.MaxOrder()) + " for " +
+            live.idents[s].subsystem.name);
     return;
   }
   const auto t0 = Clock::now();
   auto apply = [this, s, n, t0](SubsystemIdent&& ident, double compute_ms) {
-    idents[s] = std::move(ident);
+    live.idents[s] = std::move(ident);
     Subsystem& sub = model.subsystems[s];
-    sub = idents[s].subsystem;
-    sub.held_out = n == original_orders[sub.name] ? original_held_out[sub.name]
-                                                  : std::map<std::string, double>{};
-    last_reident_compute_ms = compute_ms;
-    reident_start = t0;
-    reident_pending = true;
-    plot_dirty = true;
+    sub = live.idents[s].subsystem;
+    sub.held_out = n == live.original_orders[sub.name] ? live.original_held_out[sub.name]
+                                                       : std::map<std::string, double>{};
+    live.last_reident_compute_ms = compute_ms;
+    live.reident_start = t0;
+    live.reident_pending = true;
+    live.plot_dirty = true;
     Resynthesize();
   };
   if (n <= kSyncOrderLimit) {
     // Small orders re-identify at once (tens of milliseconds): drawn in this very frame.
-    SubsystemIdent copy = idents[s];
+    SubsystemIdent copy = live.idents[s];
     IdentifyOrder(&copy, model.options, n);
     apply(std::move(copy), Us(t0, Clock::now()) / 1000.0);
     return;
   }
   // Large orders take up to seconds: on the worker thread, while the UI keeps drawing.
-  auto ident = std::make_shared<SubsystemIdent>(idents[s]);
+  auto ident = std::make_shared<SubsystemIdent>(live.idents[s]);
   const ModelOptions options = model.options;
   const bool started =
       worker.Start("order " + std::to_string(n) + " for " + ident->subsystem.name,
@@ -404,7 +404,7 @@ void App::SetOrder(int s, int n) {
 
 void App::RequestOrder(int s, int n) {
   if (worker.busy()) {
-    queued_orders[s] = n;
+    live.queued_orders[s] = n;
     if (s >= 0 && s < static_cast<int>(model.subsystems.size()))
       Message("order " + std::to_string(n) + " for " + model.subsystems[s].name +
               ": queued behind " + worker.label());
@@ -415,8 +415,8 @@ void App::RequestOrder(int s, int n) {
 
 void App::ResetOrders() {
   for (int s = 0; s < static_cast<int>(model.subsystems.size()); ++s) {
-    const auto it = original_orders.find(model.subsystems[s].name);
-    if (it != original_orders.end() && it->second != model.subsystems[s].order())
+    const auto it = live.original_orders.find(model.subsystems[s].name);
+    if (it != live.original_orders.end() && it->second != model.subsystems[s].order())
       RequestOrder(s, it->second);
   }
 }
@@ -491,8 +491,8 @@ void App::CheckWalk() {
 }
 
 void App::SetAlpha(int s, int alpha) {
-  if (!has_pack || s < 0 || s >= static_cast<int>(model.subsystems.size())) return;
-  const TrainingData* data = &pack;
+  if (!live.has_pack || s < 0 || s >= static_cast<int>(model.subsystems.size())) return;
+  const TrainingData* data = &live.pack;
   const ModelOptions options = model.options;
   const std::string name = model.subsystems[s].name;
   const int order = model.subsystems[s].order();
@@ -506,13 +506,14 @@ void App::SetAlpha(int s, int alpha) {
         IdentifyOrder(ident.get(), options, n);
         *p = 1.0;
         return std::function<void()>([this, ident, s, alpha, name] {
-          if (s >= static_cast<int>(idents.size())) return;
-          idents[s] = std::move(*ident);
-          model.subsystems[s] = idents[s].subsystem;
-          alpha_input_for = -1;  // show the alpha the data allowed
-          Message(name + ": re-identified with alpha " + std::to_string(idents[s].subsystem.alpha) +
-                  (idents[s].subsystem.alpha != alpha ? " (capped by the data)" : ""));
-          plot_dirty = true;
+          if (s >= static_cast<int>(live.idents.size())) return;
+          live.idents[s] = std::move(*ident);
+          model.subsystems[s] = live.idents[s].subsystem;
+          live.alpha_input_for = -1;  // show the alpha the data allowed
+          Message(name + ": re-identified with alpha " +
+                  std::to_string(live.idents[s].subsystem.alpha) +
+                  (live.idents[s].subsystem.alpha != alpha ? " (capped by the data)" : ""));
+          live.plot_dirty = true;
           Resynthesize();
         });
       });
@@ -520,8 +521,8 @@ void App::SetAlpha(int s, int alpha) {
 }
 
 void App::ScoreHeldOut(int s) {
-  if (!has_pack || s < 0 || s >= static_cast<int>(model.subsystems.size())) return;
-  const TrainingData* data = &pack;
+  if (!live.has_pack || s < 0 || s >= static_cast<int>(model.subsystems.size())) return;
+  const TrainingData* data = &live.pack;
   auto base = std::make_shared<WalkModel>(model);
   const std::string name = model.subsystems[s].name;
   const int alpha = model.subsystems[s].alpha, order = model.subsystems[s].order();
@@ -610,13 +611,13 @@ void App::Refit(double rate_hz, double cutoff_hz) {
     return std::function<void()>([this, m, d] {
       const std::string keep_file = model_file;
       model = std::move(*m);
-      pack = std::move(*d);
-      has_pack = true;
-      for (const Subsystem& s : model.subsystems) original_held_out[s.name].clear();
+      live.pack = std::move(*d);
+      live.has_pack = true;
+      for (const Subsystem& s : model.subsystems) live.original_held_out[s.name].clear();
       Message("refitted at " + std::to_string(model.options.rate_hz).substr(0, 5) + " Hz, cutoff " +
               std::to_string(model.options.path_cutoff_hz).substr(0, 5) + " Hz");
-      idents_ready = false;
-      plot_dirty = true;
+      live.idents_ready = false;
+      live.plot_dirty = true;
       Resynthesize();
       PrepareIdents();
     });
@@ -749,53 +750,55 @@ void App::SetCameraView(CameraView view) {
   Eigen::Vector3d root(0.0, 0.9, 0.0);
   if (CurrentPose(&p)) {
     Eigen::Vector3d ground;
-    walk.SampleGround(time, &ground, &heading);
+    walk.SampleGround(play.time, &ground, &heading);
     root = BodyScale() * p.root;
   }
-  camera.target = glm::vec3(static_cast<float>(root.x()), static_cast<float>(0.9 * BodyScale()),
-                            static_cast<float>(root.z()));
-  camera.distance = static_cast<float>(4.5 * BodyScale());
+  display.camera.target =
+      glm::vec3(static_cast<float>(root.x()), static_cast<float>(0.9 * BodyScale()),
+                static_cast<float>(root.z()));
+  display.camera.distance = static_cast<float>(4.5 * BodyScale());
   // The eye is at target + distance * (cos(pitch) sin(yaw), sin(pitch), cos(pitch) cos(yaw)).
   switch (view) {
     case CameraView::kSide:  // the walker's left, (cos h, 0, -sin h)
-      camera.yaw = static_cast<float>(std::atan2(std::cos(heading), -std::sin(heading)));
-      camera.pitch = 0.12f;
+      display.camera.yaw = static_cast<float>(std::atan2(std::cos(heading), -std::sin(heading)));
+      display.camera.pitch = 0.12f;
       break;
     case CameraView::kFront:  // ahead of it, (sin h, 0, cos h)
-      camera.yaw = static_cast<float>(heading);
-      camera.pitch = 0.12f;
+      display.camera.yaw = static_cast<float>(heading);
+      display.camera.pitch = 0.12f;
       break;
     case CameraView::kTop:  // above, walking up the screen
-      camera.yaw = static_cast<float>(heading + 3.14159265358979);
-      camera.pitch = 1.5f;
-      camera.distance = static_cast<float>(7.0 * BodyScale());
+      display.camera.yaw = static_cast<float>(heading + 3.14159265358979);
+      display.camera.pitch = 1.5f;
+      display.camera.distance = static_cast<float>(7.0 * BodyScale());
       break;
   }
-  camera.follow = true;
+  display.camera.follow = true;
 }
 
 void App::StepFrame(int frames) {
-  playing = false;
+  play.playing = false;
   const double end = walk_ok ? walk.duration : 0.0;
-  time = std::clamp(time + frames / 30.0, 0.0, end);
+  play.time = std::clamp(play.time + frames / 30.0, 0.0, end);
 }
 
 bool App::InsertPointAt(const Eigen::Vector2d& ground, double tolerance) {
   int segment = -1;
   double t = 0.0, distance = 0.0;
-  if (!NearestOnPath(path, ground, &segment, &t, &distance) || distance > tolerance) return false;
-  BezierPath p = path;
+  if (!NearestOnPath(doc.path, ground, &segment, &t, &distance) || distance > tolerance)
+    return false;
+  BezierPath p = doc.path;
   const int at = InsertPoint(&p, segment, std::clamp(t, 0.02, 0.98));
   if (at < 0) return false;
   SetPath(p);
-  selected = at;
+  doc.selected = at;
   Message("point inserted on the path");
   return true;
 }
 
 void App::MoveAnchor(int i, const Eigen::Vector2d& to) {
-  if (i < 0 || i >= static_cast<int>(path.points.size()) || !to.allFinite()) return;
-  BezierPath p = path;
+  if (i < 0 || i >= static_cast<int>(doc.path.points.size()) || !to.allFinite()) return;
+  BezierPath p = doc.path;
   PathPoint& q = p.points[i];
   const Eigen::Vector2d d = to - q.anchor;
   q.anchor += d;
@@ -805,10 +808,10 @@ void App::MoveAnchor(int i, const Eigen::Vector2d& to) {
 }
 
 void App::SetPointSpeed(int i, double speed) {
-  if (i < 0 || i >= static_cast<int>(path.points.size()) || !std::isfinite(speed)) return;
-  BezierPath p = path;
+  if (i < 0 || i >= static_cast<int>(doc.path.points.size()) || !std::isfinite(speed)) return;
+  BezierPath p = doc.path;
   p.points[i].speed = std::clamp(speed, 0.0, kMaxPointSpeed);
-  if (p.points[i].speed == path.points[i].speed) return;
+  if (p.points[i].speed == doc.path.points[i].speed) return;
   SetPath(p);
 }
 
@@ -816,7 +819,7 @@ double App::WalkSpeedNow() const {
   if (!walk_ok) return 0.0;
   if (steer.on) return steer.state.speed * BodyScale();
   constexpr double kHalf = 0.25;  // seconds either side
-  const double a = std::max(0.0, time - kHalf), b = std::min(walk.duration, time + kHalf);
+  const double a = std::max(0.0, play.time - kHalf), b = std::min(walk.duration, play.time + kHalf);
   return b > a ? BodyScale() * (walk.ArcAt(b) - walk.ArcAt(a)) / (b - a) : 0.0;
 }
 
@@ -842,10 +845,10 @@ void App::Export() {
     Message("export: no walk (" + walk_error + ")");
     return;
   }
-  const std::string file = export_file;
-  const int format = export_format;
-  const double fps = export_fps;
-  const bool in_place = export_in_place;
+  const std::string file = export_form.file;
+  const int format = export_form.format;
+  const double fps = export_form.fps;
+  const bool in_place = export_form.in_place;
   if (has_character && in_place)
     Message("export: in place is not supported on your own character yet; root motion kept");
   auto w = std::make_shared<Walk>(walk);
@@ -858,7 +861,7 @@ void App::Export() {
   }
   auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
   // Steered, the export is what was walked (the recording), whatever the duration field says.
-  const double duration = steer.on ? 0.0 : export_duration;
+  const double duration = steer.on ? 0.0 : export_form.duration;
   // The character as it is now (a later load does not change this export).
   std::shared_ptr<const Character> ch =
       has_character ? std::make_shared<Character>(character) : nullptr;
@@ -899,14 +902,14 @@ void App::Export() {
 }
 
 void App::Restart() {
-  trail.clear();
+  display.trail.clear();
   if (steer.on) {
     std::string err;
     fading = false;
     if (!RestartStream(false, &err)) Message("steering: " + err);
     return;
   }
-  time = 0.0;
+  play.time = 0.0;
   if (continued || walk_start_arc != 0.0) {
     walk_start_arc = 0.0;
     walk_start_step = 0;
@@ -921,26 +924,26 @@ void App::Update(double dt) {
   const std::string err = worker.TakeError();
   if (!err.empty()) Message("failed: " + err);
   // Queued order changes, the oldest subsystem first, once the worker is free.
-  while (!worker.busy() && !queued_orders.empty()) {
-    const auto [s, n] = *queued_orders.begin();
-    queued_orders.erase(queued_orders.begin());
+  while (!worker.busy() && !live.queued_orders.empty()) {
+    const auto [s, n] = *live.queued_orders.begin();
+    live.queued_orders.erase(live.queued_orders.begin());
     SetOrder(s, n);
   }
-  const double step = fixed_step > 0 ? fixed_step : dt;
+  const double step = play.fixed_step > 0 ? play.fixed_step : dt;
   if (crowd.dirty && !dragging) SetCrowd(crowd.count);
-  if (crowd.ok && playing && crowd.wander) {
+  if (crowd.ok && play.playing && crowd.wander) {
     const auto t0 = Clock::now();
     SetWalkerObstacle(crowd.wanderers.time());
-    crowd.wanderers.Advance(std::min(step * rate, 0.25));  // a long frame is not a leap
+    crowd.wanderers.Advance(std::min(step * play.rate, 0.25));  // a long frame is not a leap
     crowd.step_us = Us(t0, Clock::now());
     if (frame > 30) {
       crowd.step_ms_sum += crowd.step_us / 1000.0;
       crowd.draw_ms_sum += crowd.draw_us / 1000.0;
       ++crowd.timed_frames;
     }
-  } else if (crowd.ok && playing) {
+  } else if (crowd.ok && play.playing) {
     const auto t0 = Clock::now();
-    crowd.pending += step * rate;
+    crowd.pending += step * play.rate;
     // At most a few model steps a frame (a frame that took long does not make the next longer).
     for (int k = 0; k < 4 && crowd.pending >= crowd.batch.step_seconds(); ++k) {
       crowd.batch.Step();
@@ -956,13 +959,13 @@ void App::Update(double dt) {
   }
   if (!walk_ok) return;
   if (steer.on) {
-    if (playing) time += step * rate;
+    if (play.playing) play.time += step * play.rate;
     AdvanceStream();
-  } else if (playing) {
-    time += step * rate;
-    if (path.closed && time > walk.duration - 1.0) {
+  } else if (play.playing) {
+    play.time += step * play.rate;
+    if (doc.path.closed && play.time > walk.duration - 1.0) {
       // Keep walking round: the next stretch starts where the character is, cross-faded in.
-      const double keep_time = time;
+      const double keep_time = play.time;
       // The key at or before now (keys may each have their own time: speeds along the path).
       int k = std::max(walk.NearestKey(keep_time), 0);
       if (k > 0 && walk.keys[k].time > keep_time) --k;
@@ -973,20 +976,20 @@ void App::Update(double dt) {
       continued = true;
       Resynthesize();
       fade_offset = keep_time - base;
-      time = base;
-    } else if (time > walk.duration) {
-      if (loop) {
-        time = path.closed ? std::fmod(time, walk.duration) : 0.0;
-        trail.clear();
+      play.time = base;
+    } else if (play.time > walk.duration) {
+      if (play.loop) {
+        play.time = doc.path.closed ? std::fmod(play.time, walk.duration) : 0.0;
+        display.trail.clear();
         fading = false;
       } else {
-        time = walk.duration;
+        play.time = walk.duration;
       }
     }
-    if (time < 0) time = 0;
+    if (play.time < 0) play.time = 0;
   }
   if (fading) {
-    fade_elapsed += fixed_step > 0 ? fixed_step : dt;
+    fade_elapsed += play.fixed_step > 0 ? play.fixed_step : dt;
     const double w = std::clamp(fade_elapsed / std::max(fade_length, 1e-6), 0.0, 1.0);
     fade_blend = w * w * (3 - 2 * w);
     if (w >= 1.0) fading = false;
@@ -994,18 +997,19 @@ void App::Update(double dt) {
   Pose p;
   if (CurrentPose(&p)) {
     const Eigen::Vector3d root = p.root * BodyScale();
-    if (trail.empty() || (trail.back() - root).norm() > 0.02) trail.push_back(root);
-    if (trail.size() > 600) trail.erase(trail.begin());
+    if (display.trail.empty() || (display.trail.back() - root).norm() > 0.02)
+      display.trail.push_back(root);
+    if (display.trail.size() > 600) display.trail.erase(display.trail.begin());
   }
 }
 
 bool App::CurrentPose(Pose* pose) const {
   if (!walk_ok) return false;
-  walk.Sample(time, pose);
+  walk.Sample(play.time, pose);
   if (fading && fade_from.steps() > 0) {
     const double s = fade_blend;
     Pose old;
-    fade_from.Sample(time + fade_offset, &old);
+    fade_from.Sample(play.time + fade_offset, &old);
     for (int j = 0; j < kNumJoints; ++j) pose->local[j] = old.local[j].slerp(s, pose->local[j]);
     pose->root = (1 - s) * old.root + s * pose->root;
   }
@@ -1014,7 +1018,7 @@ bool App::CurrentPose(Pose* pose) const {
 
 bool App::ClipPose(Pose* pose) const {
   if (!has_clip || clip.frames.empty()) return false;
-  const double tau = ClipTime(time);
+  const double tau = ClipTime(play.time);
   const int last = static_cast<int>(clip.frames.size()) - 1;
   const double f = clip.frame_time > 0 ? tau / clip.frame_time : 0.0;
   const int i = std::clamp(static_cast<int>(std::floor(f)), 0, last), j = std::min(i + 1, last);
@@ -1031,7 +1035,7 @@ bool App::ClipPose(Pose* pose) const {
   const Eigen::Quaterniond from = QuatFromYaw(-ghost.heading[i]);
   Eigen::Vector3d ground;
   double heading = 0.0;
-  walk.SampleGround(time, &ground, &heading);
+  walk.SampleGround(play.time, &ground, &heading);
   const Eigen::Quaterniond to = QuatFromYaw(heading);
   const Eigen::Vector3d relative = from * (pose->root - Eigen::Vector3d(g.x(), 0.0, g.y()));
   pose->root = BodyScale() * ground + to * (relative + Eigen::Vector3d(ghost.offset, 0.0, 0.0));
@@ -1042,7 +1046,7 @@ bool App::ClipPose(Pose* pose) const {
 std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   using nlohmann::json;
   json cps = json::array(), handles = json::array(), speeds = json::array();
-  for (const PathPoint& p : path.points) {
+  for (const PathPoint& p : doc.path.points) {
     cps.push_back({p.anchor.x(), p.anchor.y()});
     speeds.push_back(p.speed);
     handles.push_back({{p.handle_in.x(), p.handle_in.y()}, {p.handle_out.x(), p.handle_out.y()}});
@@ -1063,7 +1067,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   Pose p;
   if (has_drawn_pose) p = drawn_pose;
   json queued_json = json::object();
-  for (const auto& [sub, n] : queued_orders)
+  for (const auto& [sub, n] : live.queued_orders)
     if (sub >= 0 && sub < static_cast<int>(model.subsystems.size()))
       queued_json[model.subsystems[sub].name] = n;
   json character_json = nullptr;
@@ -1083,8 +1087,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
   json crowd_json = json::array();  // every character's root on the ground and its heading
   if (walk_ok) {
     Eigen::Vector3d ground;
-    walk.SampleGround(time, &ground, &heading);
-    for (const Footprint& f : footprints) prints += f.time <= time;
+    walk.SampleGround(play.time, &ground, &heading);
+    for (const Footprint& f : footprints) prints += f.time <= play.time;
     crowd_json.push_back({BodyScale() * ground.x(), BodyScale() * ground.z(), heading});
   }
   if (crowd.ok) {
@@ -1110,7 +1114,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
     clip_json = {{"name", clip.name},
                  {"aligned", ghost.aligned},
                  {"offset", ghost.offset},
-                 {"time", ClipTime(time)},
+                 {"time", ClipTime(play.time)},
                  {"root", {clip_pose.root.x(), clip_pose.root.y(), clip_pose.root.z()}}};
   }
   if (has_drawn_pose || CurrentPose(&p)) {
@@ -1124,14 +1128,14 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
        {{"control_points", cps},
         {"handles", handles},
         {"speeds", speeds},
-        {"closed", path.closed}}},
+        {"closed", doc.path.closed}}},
       {"orders", orders},
       {"clip", clip_json},
       {"alphas", alphas},
       {"max_orders", max_orders},
       {"frame", frame},
-      {"time", time},
-      {"playing", playing},
+      {"time", play.time},
+      {"playing", play.playing},
       {"heading", heading},
       {"steering", steer_json},
       {"characters", crowd_json.size()},
@@ -1146,7 +1150,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
         {"far", crowd.drawn_far},
         {"step_ms", crowd.step_us / 1000.0},
         {"draw_ms", crowd.draw_us / 1000.0}}},
-      {"footprints", show_footprints ? prints : 0},
+      {"footprints", display.show_footprints ? prints : 0},
       {"fading", fading},
       {"fade_blend", fade_blend},
       {"speed", synth.speed},
@@ -1155,7 +1159,7 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
        {{"min", walk_ok ? walk.min_speed * BodyScale() : 0.0},
         {"max", walk_ok ? walk.max_speed * BodyScale() : 0.0},
         {"now", WalkSpeedNow()}}},
-      {"synth_duration", path.closed ? 60.0 : synth.duration},
+      {"synth_duration", doc.path.closed ? 60.0 : synth.duration},
       {"synth_start_arc", walk_start_arc},
       {"synth_continued", continued},
       {"foot_lock", synth.foot_lock},
@@ -1164,23 +1168,23 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
       {"worker",
        {{"busy", worker.busy()}, {"label", worker.label()}, {"progress", worker.progress()}}},
       {"export",
-       {{"file", std::string(export_file)},
-        {"format", export_format},
-        {"fps", export_fps},
-        {"in_place", export_in_place}}},
+       {{"file", std::string(export_form.file)},
+        {"format", export_form.format},
+        {"fps", export_form.fps},
+        {"in_place", export_form.in_place}}},
       {"walk_ok", walk_ok},
       {"walk_error", walk_error},
       {"model_file", model_file},
-      {"idents_ready", idents_ready},
+      {"idents_ready", live.idents_ready},
       {"window", {{"width", width}, {"height", height}}},
       {"view", {view_rect.x0, view_rect.y0, view_rect.x1, view_rect.y1}},
       {"view_proj", m},
       {"camera",
-       {{"yaw", camera.yaw},
-        {"pitch", camera.pitch},
-        {"distance", camera.distance},
-        {"target", {camera.target.x, camera.target.y, camera.target.z}},
-        {"follow", camera.follow}}},
+       {{"yaw", display.camera.yaw},
+        {"pitch", display.camera.pitch},
+        {"distance", display.camera.distance},
+        {"target", {display.camera.target.x, display.camera.target.y, display.camera.target.z}},
+        {"follow", display.camera.follow}}},
       {"joints", joints},
       {"character", character_json},
       {"widgets", widget_json},
@@ -1192,8 +1196,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
         {"pose_us", pose_us},
         {"render_state_changes", render_state_changes},
         {"render_draws", render_draws},
-        {"reident_to_frame_ms", reident_ms},
-        {"reident_compute_ms", last_reident_compute_ms},
+        {"reident_to_frame_ms", live.reident_ms},
+        {"reident_compute_ms", live.last_reident_compute_ms},
         // The crowd's share of a frame, over the frames timed: its model steps (cascade,
         // FK, skinning matrices) and its draw (culling, the matrices' upload, the two
         // instanced draws as the CPU sees them).
@@ -1237,42 +1241,45 @@ void App::Autosave() {
   std::error_code ec;
   std::filesystem::create_directories(std::filesystem::path(autosave_file).parent_path(), ec);
   std::string err;
-  if (!SavePath(path, autosave_file, &err))
+  if (!SavePath(doc.path, autosave_file, &err))
     Message("autosave failed: " + err);
   else
-    ++autosaves;
+    ++doc.autosaves;
 }
 
 void App::FramePath() {
-  if (path.points.empty()) return;
-  Eigen::Vector2d lo = path.points[0].anchor, hi = lo;
-  for (const PathPoint& p : path.points) {
+  if (doc.path.points.empty()) return;
+  Eigen::Vector2d lo = doc.path.points[0].anchor, hi = lo;
+  for (const PathPoint& p : doc.path.points) {
     lo = lo.cwiseMin(p.anchor);
     hi = hi.cwiseMax(p.anchor);
   }
   const Eigen::Vector2d c = 0.5 * (lo + hi);
-  camera.target = glm::vec3(static_cast<float>(c.x()), 0.5f, static_cast<float>(c.y()));
-  camera.distance = std::clamp(static_cast<float>((hi - lo).norm()) * 1.1f + 3.0f, 4.0f, 80.0f);
+  display.camera.target = glm::vec3(static_cast<float>(c.x()), 0.5f, static_cast<float>(c.y()));
+  display.camera.distance =
+      std::clamp(static_cast<float>((hi - lo).norm()) * 1.1f + 3.0f, 4.0f, 80.0f);
 }
 
 void App::UpdatePlot() {
-  plot_dirty = false;
-  plot_true.clear();
-  plot_model.clear();
-  if (!has_pack || pack.clips.empty()) return;
-  plot_subsystem = std::clamp(plot_subsystem, 0, static_cast<int>(model.subsystems.size()) - 1);
-  plot_clip = std::clamp(plot_clip, 0, static_cast<int>(pack.clips.size()) - 1);
-  const Subsystem& s = model.subsystems[plot_subsystem];
+  live.plot_dirty = false;
+  live.plot_true.clear();
+  live.plot_model.clear();
+  if (!live.has_pack || live.pack.clips.empty()) return;
+  live.plot_subsystem =
+      std::clamp(live.plot_subsystem, 0, static_cast<int>(model.subsystems.size()) - 1);
+  live.plot_clip = std::clamp(live.plot_clip, 0, static_cast<int>(live.pack.clips.size()) - 1);
+  const Subsystem& s = model.subsystems[live.plot_subsystem];
   Eigen::MatrixXd u, y;
-  SubsystemData(pack.clips[plot_clip], model.options, s.kind, s.joints, nullptr, nullptr, &u, &y);
+  SubsystemData(live.pack.clips[live.plot_clip], model.options, s.kind, s.joints, nullptr, nullptr,
+                &u, &y);
   if (y.rows() < 4) return;
-  plot_signal = std::clamp(plot_signal, 0, static_cast<int>(y.cols()) - 1);
-  const int warm = WarmUpSamples(pack.clips[plot_clip], pack.fs);
+  live.plot_signal = std::clamp(live.plot_signal, 0, static_cast<int>(y.cols()) - 1);
+  const int warm = WarmUpSamples(live.pack.clips[live.plot_clip], live.pack.fs);
   const Eigen::MatrixXd yhat = Predict(s, u, y, warm, false);
   const double scale = s.kind == SubsystemKind::kOscillator ? 100.0 : 57.29577951308232;
   for (Eigen::Index t = 0; t < y.rows(); ++t) {
-    plot_true.push_back(static_cast<float>(scale * y(t, plot_signal)));
-    plot_model.push_back(static_cast<float>(scale * yhat(t, plot_signal)));
+    live.plot_true.push_back(static_cast<float>(scale * y(t, live.plot_signal)));
+    live.plot_model.push_back(static_cast<float>(scale * yhat(t, live.plot_signal)));
   }
 }
 
@@ -1290,9 +1297,9 @@ bool App::RestartStream(bool from_walker, std::string* error) {
   double speed = SynthesisOptions().speed;
   if (from_walker && walk_ok && !walk.keys.empty()) {
     Eigen::Vector3d g;
-    walk.SampleGround(time, &g, &heading);
+    walk.SampleGround(play.time, &g, &heading);
     ground = rescale * Eigen::Vector2d(g.x(), g.z());
-    walking = walk.keys[walk.NearestKey(time)].walk_weight > 0.5;  // walking or standing then
+    walking = walk.keys[walk.NearestKey(play.time)].walk_weight > 0.5;  // walking or standing then
     if (steer.on) speed = steer.state.speed * rescale;
   }
   if (from_walker && walk_ok && rescale == 1.0 && !walk.keys.empty()) {
@@ -1304,10 +1311,10 @@ bool App::RestartStream(bool from_walker, std::string* error) {
   } else {
     fading = false;
   }
-  if (!from_walker) time = walk_ok && !walk.keys.empty() ? walk.keys.back().time : time;
+  if (!from_walker) play.time = walk_ok && !walk.keys.empty() ? walk.keys.back().time : play.time;
   Walk recording;
   CharacterState state;
-  if (!StartCharacter(loco, ground, heading, speed, walking, StreamOptions(), time, &state,
+  if (!StartCharacter(loco, ground, heading, speed, walking, StreamOptions(), play.time, &state,
                       &recording, error))
     return false;
   steer.loco = loco;
@@ -1350,9 +1357,9 @@ void App::SetCrowd(int count) {
     WanderOptions o;
     // The region: a disk about the middle of the path, crowd.wander_area square metres each.
     Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();
-    for (size_t i = 0; i < path.points.size(); ++i) {
-      lo = i == 0 ? path.points[i].anchor : lo.cwiseMin(path.points[i].anchor);
-      hi = i == 0 ? path.points[i].anchor : hi.cwiseMax(path.points[i].anchor);
+    for (size_t i = 0; i < doc.path.points.size(); ++i) {
+      lo = i == 0 ? doc.path.points[i].anchor : lo.cwiseMin(doc.path.points[i].anchor);
+      hi = i == 0 ? doc.path.points[i].anchor : hi.cwiseMax(doc.path.points[i].anchor);
     }
     o.center = 0.5 * (lo + hi);
     o.radius =
@@ -1373,12 +1380,12 @@ void App::SetCrowd(int count) {
   // More lanes when the path is too short for the crowd: a metre at least between two characters
   // of one lane.
   ArcLengthPath arc;
-  if (arc.Build(path, &crowd.error) && arc.length() > 0.0)
+  if (arc.Build(doc.path, &crowd.error) && arc.length() > 0.0)
     layout.lanes =
         std::max(layout.lanes, static_cast<int>(std::ceil((crowd.count - 1) * 1.0 / arc.length())));
   crowd.lanes_used = std::min(layout.lanes, 1000);
   // The others of the crowd: the walker is the first character.
-  if (!crowd.batch.Init(model, path, crowd.count - 1, synth.speed, &crowd.error, layout)) {
+  if (!crowd.batch.Init(model, doc.path, crowd.count - 1, synth.speed, &crowd.error, layout)) {
     Message("crowd: " + crowd.error);
     return;
   }
@@ -1397,7 +1404,7 @@ void App::SetWalkerObstacle(double now) {
       for (int k = 0; k <= 40; ++k) {
         Eigen::Vector3d g;
         double heading;
-        walk.SampleGround(time + 0.1 * k, &g, &heading);
+        walk.SampleGround(play.time + 0.1 * k, &g, &heading);
         track.push_back({now + 0.1 * k, BodyScale() * Eigen::Vector2d(g.x(), g.z())});
       }
     }
@@ -1425,13 +1432,13 @@ bool App::StartSteering(std::string* error) {
   steer.origin_heading = 0.0;
   if (walk_ok && !walk.keys.empty()) {
     Eigen::Vector3d g;
-    walk.SampleGround(time, &g, &steer.origin_heading);
+    walk.SampleGround(play.time, &g, &steer.origin_heading);
     steer.origin = Eigen::Vector2d(g.x(), g.z());
   }
   if (!RestartStream(true, error)) return false;
   steer.on = true;
-  camera.follow = true;
-  trail.clear();
+  display.camera.follow = true;
+  display.trail.clear();
   Message("steering: Up/W walks and speeds up, Left/Right (A/D) turn, Down/S slows to a stop");
   return true;
 }
@@ -1445,9 +1452,9 @@ void App::StopSteering() {
   continued = false;
   walk_ok = false;  // the recording is not a path's walk: no fade from it, the path from its start
   Resynthesize();
-  time = 0.0;
+  play.time = 0.0;
   fading = false;
-  trail.clear();
+  display.trail.clear();
   Message("following the path");
 }
 
@@ -1487,7 +1494,7 @@ void App::Steer(const SteerKeys& k, double dt) {
 void App::AdvanceStream() {
   if (!steer.on || !walk_ok) return;
   // The recording covers the playback time (the cascade is a look ahead further on).
-  for (int guard = 0; (walk.keys.empty() || walk.duration < time) && guard < 100000; ++guard)
+  for (int guard = 0; (walk.keys.empty() || walk.duration < play.time) && guard < 100000; ++guard)
     Step(steer.loco, &steer.state, steer.control, &walk);
   // A walk for ever keeps its last twenty minutes.
   if (!walk.keys.empty() && walk.duration - walk.keys.front().time > 1.1 * Steering::kKeptSeconds) {

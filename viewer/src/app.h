@@ -39,6 +39,79 @@ struct WidgetRect {
   float x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
+// The app's plain parts, each what one concern keeps (the panels read and set them; App's
+// operations keep them consistent with the walk).
+
+// The document: the path being edited, its drawn polyline (the arc-length table's points), its
+// edit history and selection, the path file and preset named in the UI.
+struct Document {
+  BezierPath path;
+  std::vector<Eigen::Vector2d> polyline;
+  std::vector<BezierPath> undo, redo;
+  int selected = -1;              // selected anchor
+  float point_speed_edit = 0.0f;  // the selected point's speed slider while it is dragged
+  bool point_speed_active = false;
+  long autosaves = 0;  // autosave files written
+  char file[512] = "path.json";
+  int preset = 0;
+};
+
+// Playback: walk time (seconds), whether it runs, looping, its rate.
+struct Playback {
+  double time = 0.0;
+  bool playing = true, loop = true;
+  double rate = 1.0;
+  double fixed_step = 0.0;  // > 0: every frame advances this much (headless runs)
+};
+
+// What is shown and how: the camera, the draw mode and overlays, the pelvis trail, screenshot
+// and recording requests from the panels (served by main after the frame is drawn: one PNG,
+// stride_screenshot_N.png, or every frame into record_dir, frame_00000.png ...).
+struct Display {
+  Camera camera;
+  ShowMode show = ShowMode::kMesh;
+  bool show_contacts = true, show_trail = true, show_handles = true, show_footprints = true;
+  std::vector<Eigen::Vector3d> trail;
+  bool screenshot_request = false;
+  int screenshots_taken = 0;
+  bool recording = false;
+  long recorded_frames = 0;
+  char record_dir[512] = "stride_frames";
+};
+
+// The export form.
+struct ExportForm {
+  int format = 0;  // 0 .glb, 1 .gltf, 2 .bvh
+  char file[512] = "walk.glb";
+  float fps = 30.0f, duration = 0.0f;
+  bool in_place = false;
+};
+
+// Live identification: the training pack, each subsystem's stored factorisation, the model
+// file's own orders and figures, order requests waiting for the worker, the Model panels' inputs
+// and plots, and how long the last order change took to reach the screen.
+struct LiveIdent {
+  TrainingData pack;
+  bool has_pack = false;
+  std::vector<SubsystemIdent> idents;  // one per subsystem, in model order, once prepared
+  bool idents_ready = false;
+  std::map<std::string, int> original_orders;
+  std::map<std::string, std::map<std::string, double>> original_held_out;
+  std::map<int, int> queued_orders;  // subsystem -> order waiting for the worker
+  std::map<int, int> order_edit;     // subsystem -> the slider's value while it is being moved
+  // Model details inputs: alpha for the shown subsystem, and the refit's rate and cutoff.
+  int alpha_input = 0, alpha_input_for = -1;
+  float rate_input = 0.0f, cutoff_input = 0.0f;
+  // Model panel selections (plots).
+  int plot_subsystem = 1, plot_clip = 0, plot_signal = 0;
+  std::vector<float> plot_true, plot_model;
+  bool plot_dirty = true;
+  double reident_ms = -1.0;  // last order change: slider move to the first frame with the model
+  std::chrono::steady_clock::time_point reident_start;
+  bool reident_pending = false;
+  double last_reident_compute_ms = 0.0;
+};
+
 struct App {
   App() = default;
   App(const App&) = delete;
@@ -50,27 +123,22 @@ struct App {
   std::string model_file, pack_file, mocap_dir, shader_dir, autosave_file, dump_state_file;
   std::string screenshot_file;
 
-  // The model and what re-identifies it live.
+  // The parts.
+  Document doc;
+  Playback play;
+  Display display;
+  ExportForm export_form;
+  LiveIdent live;
+  // Files typed in the UI (a model to load, a clip to play).
+  char model_input[512] = "", clip_input[512] = "";
+
+  // The model.
   WalkModel model;
-  TrainingData pack;
-  bool has_pack = false;
-  std::vector<SubsystemIdent> idents;  // one per subsystem, in model order, once prepared
-  bool idents_ready = false;
-  std::map<std::string, int> original_orders;
-  std::map<std::string, std::map<std::string, double>> original_held_out;
   SkinnedMesh mesh;
   bool mesh_dirty = true;
 
-  // The path, its drawn polyline (the arc-length table's points) and its edit history.
-  BezierPath path;
-  std::vector<Eigen::Vector2d> path_polyline;
-  std::vector<BezierPath> undo, redo;
-  int selected = -1;  // selected anchor
-
   // The walk.
   SynthOptions synth;
-  float point_speed_edit = 0.0f;  // the selected point's speed slider while it is dragged
-  bool point_speed_active = false;
   Walk walk;
   bool walk_ok = false;
   std::string walk_error;
@@ -169,18 +237,6 @@ struct App {
   void SetCrowd(int count);
   bool dragging = false;  // a drag is moving the path (DragPath .. EndDrag)
 
-  // Playback (walk time, seconds).
-  double time = 0.0;
-  bool playing = true, loop = true;
-  double rate = 1.0;
-  double fixed_step = 0.0;  // > 0: every frame advances this much (headless runs)
-
-  // Display.
-  Camera camera;
-  ShowMode show = ShowMode::kMesh;
-  bool show_contacts = true, show_trail = true, show_handles = true;
-  std::vector<Eigen::Vector3d> trail;
-
   // A mocap clip played beside the walk.
   Clip clip;
   bool has_clip = false;
@@ -216,7 +272,6 @@ struct App {
     double heading = 0.0;  // the walk's heading then (radians)
   };
   std::vector<Footprint> footprints;
-  bool show_footprints = true;
 
   // Camera presets around the walker where it is now (its heading): from its left side, from
   // ahead, from above; each follows it.
@@ -238,13 +293,6 @@ struct App {
   std::string DumpFile() const {
     return dump_state_file.empty() ? "stride_state.json" : dump_state_file;
   }
-  // Screenshot and recording requests from the panels, served by main after the frame is drawn:
-  // one PNG (stride_screenshot_N.png), or every frame into record_dir (frame_00000.png ...).
-  bool screenshot_request = false;
-  int screenshots_taken = 0;
-  bool recording = false;
-  long recorded_frames = 0;
-  char record_dir[512] = "stride_frames";
 
   // The user's own character, drawn instead of the mannequin when loaded: the walk is made on the
   // path shrunk by its leg ratio (and at speed / ratio), then retargeted and grown back, as
@@ -272,32 +320,13 @@ struct App {
   void DrawnJoints(const Pose& pose, WorldPose* world,
                    std::vector<Eigen::Matrix4d>* bones = nullptr) const;
 
-  // Model panel selections (plots).
-  int plot_subsystem = 1, plot_clip = 0, plot_signal = 0;
-  std::vector<float> plot_true, plot_model;
-  bool plot_dirty = true;
-
-  // Export panel.
-  int export_format = 0;  // 0 .glb, 1 .gltf, 2 .bvh
-  char export_file[512] = "walk.glb";
-  float export_fps = 30.0f, export_duration = 0.0f;
-  bool export_in_place = false;
-
-  // Files typed in the UI.
-  char path_file[512] = "path.json", model_input[512] = "", clip_input[512] = "";
-  int preset = 0;
-
   // Stats.
   long frame = 0;
   double frame_ms = 0.0, synth_us = 0.0, pose_us = 0.0;
   int render_state_changes = 0;  // the last frame's: once per run of draws of one pass
   int render_draws = 0;          // and its draw calls
-  double frame_ms_sum = 0.0;  // over the frames after the first 30
+  double frame_ms_sum = 0.0;     // over the frames after the first 30
   long frame_ms_count = 0;
-  double reident_ms = -1.0;  // last order change: slider move to the first frame with the model
-  std::chrono::steady_clock::time_point reident_start;
-  bool reident_pending = false;
-  double last_reident_compute_ms = 0.0;
 
   // The pose of the last frame drawn (main sets it): what the state JSON reports, so that its
   // joints are those of the picture written beside it.
@@ -340,7 +369,6 @@ struct App {
   // Deletes anchor i (an undo step; the selection is cleared); nothing for an index out of range.
   void DeletePoint(int i);
   void EndDrag();
-  long autosaves = 0;  // autosave files written
   void Undo();
   void Redo();
   // Re-synthesizes the walk for the current path, model and options; the old walk is cross-faded
@@ -359,8 +387,6 @@ struct App {
   // the order sliders; empty when the walk looks like walking.
   std::vector<std::string> walk_warnings;
   void CheckWalk();
-  std::map<int, int> queued_orders;  // subsystem -> order waiting for the worker
-  std::map<int, int> order_edit;     // subsystem -> the slider's value while it is being moved
   // Heavier changes on the worker thread: alpha of one subsystem (from the pack), rate or cutoff
   // (from the clips).
   void SetAlpha(int subsystem, int alpha);
@@ -391,10 +417,6 @@ struct App {
   void UpdatePlot();
   // Points the camera at the middle of the path, far enough to see all of it.
   void FramePath();
-
-  // Model details panel inputs: alpha for the shown subsystem, and the refit's rate and cutoff.
-  int alpha_input = 0, alpha_input_for = -1;
-  float rate_input = 0.0f, cutoff_input = 0.0f;
 
  private:
   void Restore(std::vector<BezierPath>* from, std::vector<BezierPath>* to);

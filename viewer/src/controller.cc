@@ -37,14 +37,14 @@ bool Controller::Pick(const App& app, const glm::mat4& vp, const ViewRect& view,
                       double py, float radius, int* point, Drag::Kind* kind) const {
   float best = radius;
   *point = -1;
-  for (size_t i = 0; i < app.path.points.size(); ++i) {
-    const PathPoint& p = app.path.points[i];
+  for (size_t i = 0; i < app.doc.path.points.size(); ++i) {
+    const PathPoint& p = app.doc.path.points[i];
     const std::pair<const Eigen::Vector2d*, Drag::Kind> cands[3] = {
         {&p.anchor, Drag::kAnchor},
         {&p.handle_in, Drag::kHandleIn},
         {&p.handle_out, Drag::kHandleOut}};
     for (const auto& [v, k] : cands) {
-      if (k != Drag::kAnchor && !app.show_handles) continue;
+      if (k != Drag::kAnchor && !app.display.show_handles) continue;
       glm::vec2 s;
       if (!Project(vp, glm::vec3(v->x(), 0, v->y()), view, &s)) continue;
       const float d = glm::length(s - glm::vec2(px, py));
@@ -72,17 +72,18 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
   if (pressed(Key::kY) && in.ctrl && !in.typing) app.Redo();
   if (pressed(Key::kS) && in.ctrl && !in.typing) {
     std::string err;
-    app.Message(SavePath(app.path, app.path_file, &err) ? std::string("saved ") + app.path_file
-                                                        : "save failed: " + err);
+    app.Message(SavePath(app.doc.path, app.doc.file, &err) ? std::string("saved ") + app.doc.file
+                                                           : "save failed: " + err);
   }
-  if (pressed(Key::kSpace) && !in.typing) app.playing = !app.playing;
-  if (pressed(Key::kF) && view_keys) app.camera.follow = !app.camera.follow;
+  if (pressed(Key::kSpace) && !in.typing) app.play.playing = !app.play.playing;
+  if (pressed(Key::kF) && view_keys) app.display.camera.follow = !app.display.camera.follow;
   if (pressed(Key::k1) && view_keys) app.SetCameraView(App::CameraView::kSide);
   if (pressed(Key::k2) && view_keys) app.SetCameraView(App::CameraView::kFront);
   if (pressed(Key::k3) && view_keys) app.SetCameraView(App::CameraView::kTop);
   if (pressed(Key::kPeriod) && view_keys) app.StepFrame(1);
   if (pressed(Key::kComma) && view_keys) app.StepFrame(-1);
-  if (pressed(Key::kDelete) && !in.typing && app.selected >= 0) app.DeletePoint(app.selected);
+  if (pressed(Key::kDelete) && !in.typing && app.doc.selected >= 0)
+    app.DeletePoint(app.doc.selected);
   result.dump_state = pressed(Key::kF2);
   if (pressed(Key::kG) && view_keys) {
     std::string err;
@@ -108,19 +109,20 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
     Drag::Kind kind = Drag::kNone;
     if (pick(&point, &kind)) {
       drag_ = Drag{kind, point, px, py, px, py, false};
-      app.selected = point;
-      app.undo.push_back(app.path);  // one undo step per drag
-      app.redo.clear();
+      app.doc.selected = point;
+      app.doc.undo.push_back(app.doc.path);  // one undo step per drag
+      app.doc.redo.clear();
     } else {
       Eigen::Vector2d hit;
       // Shift+click on the path inserts a point there (within about 15 pixels).
-      const double metres_per_pixel =
-          2.0 * app.camera.distance * std::tan(0.5 * app.camera.fov_y) / std::max(view.h, 1);
+      const double metres_per_pixel = 2.0 * app.display.camera.distance *
+                                      std::tan(0.5 * app.display.camera.fov_y) /
+                                      std::max(view.h, 1);
       if (in.shift && GroundHit(vp, px, py, view, &hit) &&
           app.InsertPointAt(hit, 15.0 * pick_scale * metres_per_pixel)) {
         // inserted and selected
       } else if (GroundHit(vp, px, py, view, &hit)) {
-        BezierPath p = app.path;
+        BezierPath p = app.doc.path;
         PathPoint np;
         np.anchor = np.handle_in = np.handle_out = hit;
         p.points.push_back(np);
@@ -128,7 +130,7 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
         AutoHandles(&p, n - 1);
         if (n >= 2) AutoHandles(&p, n - 2);
         if (p.closed && n >= 3) AutoHandles(&p, 0);
-        app.selected = n - 1;
+        app.doc.selected = n - 1;
         app.SetPath(p);
       }
     }
@@ -139,8 +141,8 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
   if ((in.left || prev_left_) && dragging_point) {
     Eigen::Vector2d hit;
     if ((px != drag_.x || py != drag_.y) && GroundHit(vp, px, py, view, &hit) &&
-        drag_.point < static_cast<int>(app.path.points.size())) {
-      BezierPath p = app.path;
+        drag_.point < static_cast<int>(app.doc.path.points.size())) {
+      BezierPath p = app.doc.path;
       PathPoint& q = p.points[drag_.point];
       if (drag_.kind == Drag::kAnchor) {
         const Eigen::Vector2d d = hit - q.anchor;
@@ -164,7 +166,7 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
     drag_.y = py;
   }
   if (!in.left && prev_left_ && dragging_point) {
-    if (!drag_.moved && !app.undo.empty()) app.undo.pop_back();  // a click, not an edit
+    if (!drag_.moved && !app.doc.undo.empty()) app.doc.undo.pop_back();  // a click, not an edit
     if (drag_.moved) app.EndDrag();  // the edit has ended: autosaved now, once
     drag_.kind = Drag::kNone;
   }
@@ -177,9 +179,9 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
     const float dx = static_cast<float>(px - drag_.x), dy = static_cast<float>(py - drag_.y);
     if (std::abs(px - drag_.start_x) + std::abs(py - drag_.start_y) > 3) drag_.moved = true;
     if (drag_.kind == Drag::kOrbit)
-      app.camera.Orbit(dx, dy);
+      app.display.camera.Orbit(dx, dy);
     else
-      app.camera.Pan(dx, dy, fb_height);
+      app.display.camera.Pan(dx, dy, fb_height);
     drag_.x = px;
     drag_.y = py;
   }
@@ -193,7 +195,7 @@ InputResult Controller::Frame(App& app, const InputFrame& in, const glm::mat4& v
   prev_left_ = in.left;
   prev_right_ = in.right;
   prev_middle_ = in.middle;
-  if (!in.over_ui && in.scroll != 0.0) app.camera.Zoom(static_cast<float>(in.scroll));
+  if (!in.over_ui && in.scroll != 0.0) app.display.camera.Zoom(static_cast<float>(in.scroll));
   return result;
 }
 

@@ -99,7 +99,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     app.DrawnJoints(*pose, &world, &bones);  // the character's bones too, retargeted once
     shadow = glm::vec3(world.position[0].x(), world.position[0].z(), 0.35f);
   }
-  r.DrawGround(vp, app.camera.Eye(), shadow);
+  r.DrawGround(vp, app.display.camera.Eye(), shadow);
   // Path.
   std::vector<ColorVertex>& lines = scratch.lines;
   lines.clear();
@@ -107,7 +107,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   // Steering: the track ahead (where the walker's newest key is and what the keys ask) in place
   // of the path, which is not followed then.
   static const std::vector<Eigen::Vector2d> kNone;
-  const auto& poly = app.steer.on ? kNone : app.path_polyline;
+  const auto& poly = app.steer.on ? kNone : app.doc.polyline;
   if (app.steer.on) {
     const glm::vec4 track_color(0.2f, 0.75f, 0.9f, 1.0f);
     const auto& track = app.steer.track;
@@ -167,9 +167,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     }
   }
   // Footprints where the feet have planted so far: a sole's outline along the walk's heading.
-  if (app.show_footprints && app.walk_ok) {
+  if (app.display.show_footprints && app.walk_ok) {
     for (const App::Footprint& fp : app.footprints) {
-      if (fp.time > app.time) break;
+      if (fp.time > app.play.time) break;
       const Eigen::Vector2d f(std::sin(fp.heading), std::cos(fp.heading)), l(f.y(), -f.x());
       const double s = app.BodyScale();
       const Eigen::Vector2d c(fp.at.x(), fp.at.z());
@@ -189,9 +189,9 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   }
   std::vector<ColorVertex>& points = scratch.points;
   points.clear();
-  if (app.show_handles && !app.steer.on) {
-    for (size_t i = 0; i < app.path.points.size(); ++i) {
-      const stride::PathPoint& p = app.path.points[i];
+  if (app.display.show_handles && !app.steer.on) {
+    for (size_t i = 0; i < app.doc.path.points.size(); ++i) {
+      const stride::PathPoint& p = app.doc.path.points[i];
       const glm::vec3 a(p.anchor.x(), 0.01f, p.anchor.y());
       const glm::vec4 hc(0.3f, 0.3f, 0.35f, 0.9f);
       for (const Eigen::Vector2d* hnd : {&p.handle_in, &p.handle_out}) {
@@ -200,7 +200,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
         lines.push_back({hp, hc});
         points.push_back({hp, glm::vec4(0.3f, 0.3f, 0.34f, 0.8f)});
       }
-      points.push_back({a, static_cast<int>(i) == app.selected
+      points.push_back({a, static_cast<int>(i) == app.doc.selected
                                ? glm::vec4(1.0f, 0.9f, 0.2f, 1.0f)
                                : glm::vec4(0.9f, 0.3f, 0.05f, 1.0f)});
     }
@@ -210,13 +210,13 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   // then hides what is behind it.
   r.DrawLines(lines, vp, false);
   r.DrawPoints(points, vp, 8.0f);
-  if (app.show_trail) {
+  if (app.display.show_trail) {
     std::vector<ColorVertex>& trail = scratch.trail;
     trail.clear();
-    for (size_t i = 1; i < app.trail.size(); ++i) {
-      const glm::vec4 c(0.15f, 0.55f, 0.35f, 0.3f + 0.7f * i / app.trail.size());
-      trail.push_back({ToGlm(app.trail[i - 1]), c});
-      trail.push_back({ToGlm(app.trail[i]), c});
+    for (size_t i = 1; i < app.display.trail.size(); ++i) {
+      const glm::vec4 c(0.15f, 0.55f, 0.35f, 0.3f + 0.7f * i / app.display.trail.size());
+      trail.push_back({ToGlm(app.display.trail[i - 1]), c});
+      trail.push_back({ToGlm(app.display.trail[i]), c});
     }
     r.DrawLines(trail, vp, true);
   }
@@ -227,21 +227,21 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
   scratch.feet.clear();
   bool walker_bones_depth = true;  // drawn without its mesh: in the scene, not over it
   if (have_pose) {
-    const bool mesh = app.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
+    const bool mesh = app.display.show != stride::viewer::ShowMode::kSkeleton && r.mesh_pass();
     walker_bones_depth = !mesh;
     if (mesh && app.has_character) {
       std::vector<Eigen::Matrix4f>& skin = scratch.character_skin;
       stride::CharacterSkinning(app.character_mesh, bones, &skin);
       const Eigen::Vector3f& c = app.character_mesh.color;
-      r.DrawSkinned(2, vp, app.camera.Eye(), skin.data(), static_cast<int>(skin.size()),
+      r.DrawSkinned(2, vp, app.display.camera.Eye(), skin.data(), static_cast<int>(skin.size()),
                     glm::vec3(c.x(), c.y(), c.z()));
     } else if (mesh) {
       std::array<Eigen::Matrix4f, kNumJoints> skin;
       stride::SkinningMatrices(app.mesh, world, &skin);
-      r.DrawSkinned(0, vp, app.camera.Eye(), skin.data(), kNumJoints,
+      r.DrawSkinned(0, vp, app.display.camera.Eye(), skin.data(), kNumJoints,
                     glm::vec3(0.42f, 0.58f, 0.88f));
     }
-    if (!mesh || app.show != stride::viewer::ShowMode::kMesh) {
+    if (!mesh || app.display.show != stride::viewer::ShowMode::kMesh) {
       std::vector<ColorVertex>& bones = scratch.bone_lines;
       bones.clear();
       for (int j = 1; j < kNumJoints; ++j) {
@@ -250,10 +250,10 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
         bones.push_back({ToGlm(world.position[j]), c});
       }
     }
-    if (app.show_contacts && app.walk_ok) {
+    if (app.display.show_contacts && app.walk_ok) {
       std::vector<ColorVertex>& feet = scratch.feet;
       feet.clear();
-      const int k = std::max(0, app.walk.NearestKey(app.time));
+      const int k = std::max(0, app.walk.NearestKey(app.play.time));
       for (int foot = 0; foot < 2; ++foot) {
         const int toe = foot == 0 ? stride::kLeftToeJoint : stride::kRightToeJoint;
         const bool planted = app.walk.keys[k].lock_weight[foot] >= 0.99;
@@ -270,7 +270,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     auto& c = app.crowd;
     c.near_joints.clear();
     c.far_joints.clear();
-    const glm::vec3 eye = app.camera.Eye();
+    const glm::vec3 eye = app.display.camera.Eye();
     constexpr float kRadius = 1.2f;  // metres: a character fits in it about its hips
     for (int i = 0; i < b.count(); ++i) {
       const Eigen::Vector3f p = b.JointPosition(i, 0);
@@ -288,7 +288,7 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     c.drawn_near = static_cast<int>(c.near_joints.size() / kNumJoints);
     c.drawn_far = static_cast<int>(c.far_joints.size() / kNumJoints);
     const glm::vec3 color(0.62f, 0.6f, 0.58f);
-    if (app.show != stride::viewer::ShowMode::kSkeleton && r.crowd_pass()) {
+    if (app.display.show != stride::viewer::ShowMode::kSkeleton && r.crowd_pass()) {
       if (c.drawn_near > 0)
         r.DrawCrowd(3, vp, eye, c.near_joints.data(), c.drawn_near, kNumJoints, color);
       if (c.drawn_far > 0)
@@ -322,12 +322,12 @@ void DrawScene(App& app, stride::viewer::Renderer& r, const glm::mat4& vp, int w
     stride::ForwardKinematics(app.clip.skeleton, clip_pose, &cw);
     std::array<Eigen::Matrix4f, kNumJoints> skin;
     stride::SkinningMatrices(app.clip_mesh, cw, &skin);
-    if (r.mesh_pass() && app.show != stride::viewer::ShowMode::kSkeleton)
-      r.DrawSkinned(1, vp, app.camera.Eye(), skin.data(), kNumJoints,
+    if (r.mesh_pass() && app.display.show != stride::viewer::ShowMode::kSkeleton)
+      r.DrawSkinned(1, vp, app.display.camera.Eye(), skin.data(), kNumJoints,
                     glm::vec3(0.85f, 0.62f, 0.45f));
     std::vector<ColorVertex>& bones = scratch.clip_lines;
     bones.clear();
-    if (app.show != stride::viewer::ShowMode::kMesh || !r.mesh_pass()) {
+    if (app.display.show != stride::viewer::ShowMode::kMesh || !r.mesh_pass()) {
       for (int j = 1; j < kNumJoints; ++j) {
         const glm::vec4 c(0.35f, 0.2f, 0.1f, 1.0f);
         bones.push_back({ToGlm(cw.position[stride::kJointParents[j]]), c});
@@ -433,7 +433,7 @@ int main(int argc, char** argv) {
     cli.add_flag_callback(
         "--no-autosave", [&app] { app.autosave_file.clear(); }, "no autosave");
     AddDouble(
-        &cli, "--fixed-step", &app.fixed_step, [](double v) { return v > 0 && v <= 1; },
+        &cli, "--fixed-step", &app.play.fixed_step, [](double v) { return v > 0 && v <= 1; },
         "seconds in (0, 1]", "advance S seconds of walk per frame (deterministic runs)", "S");
     AddInt(
         &cli, "--exit-after", &exit_after, [](int v) { return v >= 1; }, "a number of frames >= 1",
@@ -450,7 +450,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (!screenshot.empty() && app.fixed_step <= 0) app.fixed_step = 1.0 / 60.0;
+  if (!screenshot.empty() && app.play.fixed_step <= 0) app.play.fixed_step = 1.0 / 60.0;
 
   // Model and path before any window, so that errors are plain.
   std::string error;
@@ -600,7 +600,7 @@ int main(int argc, char** argv) {
       view.h =
           std::max(1, fb_h - static_cast<int>(std::lround(stride::viewer::kStatusHeight * sy)));
       const float aspect = static_cast<float>(view.w) / view.h;
-      vp = app.camera.Projection(aspect) * app.camera.View();
+      vp = app.display.camera.Projection(aspect) * app.display.camera.View();
 
       // Input: this frame's keys, mouse and gamepad, handed to the GL-free controller.
       ImGuiIO& io = ImGui::GetIO();
@@ -641,7 +641,7 @@ int main(int argc, char** argv) {
         input.steer.stick_x = pad.axes[GLFW_GAMEPAD_AXIS_LEFT_X];
         input.steer.stick_y = -pad.axes[GLFW_GAMEPAD_AXIS_LEFT_Y];  // GLFW's y is down
       }
-      input.dt = app.fixed_step > 0 ? app.fixed_step : dt;
+      input.dt = app.play.fixed_step > 0 ? app.play.fixed_step : dt;
       double mx, my;
       glfwGetCursorPos(window, &mx, &my);
       input.x = mx * sx;  // framebuffer pixels
@@ -679,24 +679,24 @@ int main(int argc, char** argv) {
       app.pose_us =
           std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - pose_start)
               .count();
-      if (app.camera.follow && have_pose) {
+      if (app.display.camera.follow && have_pose) {
         const glm::vec3 goal(static_cast<float>(pose.root.x() * app.BodyScale()), 0.9f,
                              static_cast<float>(pose.root.z() * app.BodyScale()));
-        app.camera.target +=
-            (goal - app.camera.target) * static_cast<float>(std::min(1.0, 4.0 * dt + 0.02));
+        app.display.camera.target +=
+            (goal - app.display.camera.target) * static_cast<float>(std::min(1.0, 4.0 * dt + 0.02));
       }
-      vp = app.camera.Projection(aspect) * app.camera.View();
+      vp = app.display.camera.Projection(aspect) * app.display.camera.View();
       app.view_rect = {static_cast<float>(view.x), static_cast<float>(view.y),
                        static_cast<float>(view.x + view.w), static_cast<float>(view.y + view.h)};
       DrawScene(app, renderer, vp, fb_w, fb_h, view, &pose, have_pose, scratch);
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       ++app.frame;
-      if (app.reident_pending) {
+      if (app.live.reident_pending) {
         renderer.Finish();
-        app.reident_ms = std::chrono::duration<double, std::milli>(
-                             std::chrono::steady_clock::now() - app.reident_start)
-                             .count();
-        app.reident_pending = false;
+        app.live.reident_ms = std::chrono::duration<double, std::milli>(
+                                  std::chrono::steady_clock::now() - app.live.reident_start)
+                                  .count();
+        app.live.reident_pending = false;
       }
       if (dump_now) {
         std::string err;
@@ -707,28 +707,29 @@ int main(int argc, char** argv) {
         else
           app.Message("state written to " + file + " (and " + file + ".png)");
       }
-      if (app.screenshot_request) {
-        app.screenshot_request = false;
+      if (app.display.screenshot_request) {
+        app.display.screenshot_request = false;
         std::string err;
         std::string file;
         do {  // the next free name
-          file = "stride_screenshot_" + std::to_string(++app.screenshots_taken) + ".png";
-        } while (std::filesystem::exists(file) && app.screenshots_taken < 100000);
+          file = "stride_screenshot_" + std::to_string(++app.display.screenshots_taken) + ".png";
+        } while (std::filesystem::exists(file) && app.display.screenshots_taken < 100000);
         app.Message(WritePng(renderer, file, fb_w, fb_h, &err) ? "screenshot written to " + file
                                                                : "screenshot failed: " + err);
       }
-      if (app.recording) {
+      if (app.display.recording) {
         std::string err;
         char name[64];
-        std::snprintf(name, sizeof name, "/frame_%05ld.png", app.recorded_frames);
+        std::snprintf(name, sizeof name, "/frame_%05ld.png", app.display.recorded_frames);
         std::error_code ec;
-        std::filesystem::create_directories(app.record_dir, ec);
-        if (ec || !WritePng(renderer, app.record_dir + std::string(name), fb_w, fb_h, &err)) {
-          app.recording = false;
+        std::filesystem::create_directories(app.display.record_dir, ec);
+        if (ec ||
+            !WritePng(renderer, app.display.record_dir + std::string(name), fb_w, fb_h, &err)) {
+          app.display.recording = false;
           app.Message("recording stopped: " +
-                      (ec ? std::string(app.record_dir) + ": " + ec.message() : err));
+                      (ec ? std::string(app.display.record_dir) + ": " + ec.message() : err));
         } else {
-          ++app.recorded_frames;
+          ++app.display.recorded_frames;
         }
       }
       if (!screenshot.empty() && app.frame >= frames) {

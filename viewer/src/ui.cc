@@ -13,10 +13,12 @@ namespace stride::viewer {
 
 namespace {
 
-void Record(App& app, const std::string& name) {
+void Record(std::map<std::string, WidgetRect>* widgets, const std::string& name) {
   const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
-  app.widgets[name] = {a.x, a.y, b.x, b.y};
+  (*widgets)[name] = {a.x, a.y, b.x, b.y};
 }
+
+void Record(App& app, const std::string& name) { Record(&app.widgets, name); }
 
 // Singular values (log10) as bars with the chosen order marked.
 void SingularValuePlot(const Subsystem& s, int suggested) {
@@ -72,7 +74,7 @@ void PolePlot(const Subsystem& s, float max_radius) {
 }
 
 void SignalPlot(const App& app) {
-  const int n = static_cast<int>(app.plot_true.size());
+  const int n = static_cast<int>(app.live.plot_true.size());
   ImDrawList* dl = ImGui::GetWindowDrawList();
   const ImVec2 p = ImGui::GetCursorScreenPos();
   const float w = ImGui::GetContentRegionAvail().x, h = 110.0f;
@@ -80,17 +82,17 @@ void SignalPlot(const App& app) {
   if (n >= 2) {
     float lo = 1e30f, hi = -1e30f;
     for (int i = 0; i < n; ++i) {
-      lo = std::min({lo, app.plot_true[i], app.plot_model[i]});
-      hi = std::max({hi, app.plot_true[i], app.plot_model[i]});
+      lo = std::min({lo, app.live.plot_true[i], app.live.plot_model[i]});
+      hi = std::max({hi, app.live.plot_true[i], app.live.plot_model[i]});
     }
     if (hi - lo < 1e-3f) hi = lo + 1e-3f;
     auto pt = [&](int i, float v) {
       return ImVec2(p.x + w * i / (n - 1), p.y + h - 4 - (v - lo) / (hi - lo) * (h - 8));
     };
     for (int i = 1; i < n; ++i) {
-      dl->AddLine(pt(i - 1, app.plot_true[i - 1]), pt(i, app.plot_true[i]),
+      dl->AddLine(pt(i - 1, app.live.plot_true[i - 1]), pt(i, app.live.plot_true[i]),
                   IM_COL32(230, 230, 230, 255));
-      dl->AddLine(pt(i - 1, app.plot_model[i - 1]), pt(i, app.plot_model[i]),
+      dl->AddLine(pt(i - 1, app.live.plot_model[i - 1]), pt(i, app.live.plot_model[i]),
                   IM_COL32(90, 170, 250, 255));
     }
     char range[64];
@@ -109,10 +111,11 @@ void PathPanel(App& app) {
       "Click the ground to add a point (Shift+click on the path: insert one there); drag points "
       "and handles (Alt: break the handle into a corner); right-click or Delete removes the "
       "selected point. Arrows show the way, a green ring the start.");
-  ImGui::Text("%zu points, %s", app.path.points.size(), app.path.closed ? "closed" : "open");
-  bool closed = app.path.closed;
+  ImGui::Text("%zu points, %s", app.doc.path.points.size(),
+              app.doc.path.closed ? "closed" : "open");
+  bool closed = app.doc.path.closed;
   if (ImGui::Checkbox("closed", &closed)) {
-    BezierPath p = app.path;
+    BezierPath p = app.doc.path;
     p.closed = closed;
     app.SetPath(p);
   }
@@ -121,49 +124,49 @@ void PathPanel(App& app) {
   if (ImGui::Button("Clear")) app.ClearPath();
   Record(app, "clear");
   ImGui::SameLine();
-  ImGui::BeginDisabled(app.undo.empty());
+  ImGui::BeginDisabled(app.doc.undo.empty());
   if (ImGui::Button("Undo")) app.Undo();
   ImGui::EndDisabled();
   Record(app, "undo");
   ImGui::SameLine();
-  ImGui::BeginDisabled(app.redo.empty());
+  ImGui::BeginDisabled(app.doc.redo.empty());
   if (ImGui::Button("Redo")) app.Redo();
   ImGui::EndDisabled();
   Record(app, "redo");
   ImGui::SameLine();
-  ImGui::BeginDisabled(app.selected < 0);
-  if (ImGui::Button("Delete point")) app.DeletePoint(app.selected);
+  ImGui::BeginDisabled(app.doc.selected < 0);
+  if (ImGui::Button("Delete point")) app.DeletePoint(app.doc.selected);
   ImGui::EndDisabled();
-  if (app.selected >= 0 && app.selected < static_cast<int>(app.path.points.size())) {
+  if (app.doc.selected >= 0 && app.doc.selected < static_cast<int>(app.doc.path.points.size())) {
     // The selected point's place, typed in metres (applied on Enter or when the field is left).
-    const Eigen::Vector2d& a = app.path.points[app.selected].anchor;
+    const Eigen::Vector2d& a = app.doc.path.points[app.doc.selected].anchor;
     float xz[2] = {static_cast<float>(a.x()), static_cast<float>(a.y())};
     ImGui::SetNextItemWidth(200);
     ImGui::InputFloat2("point x, z (m)", xz, "%.3f");
     Record(app, "point_xz");
     if (ImGui::IsItemDeactivatedAfterEdit())
       app.MoveAnchor(
-          app.selected,
+          app.doc.selected,
           Eigen::Vector2d(std::clamp<double>(xz[0], -kMaxPathCoordinate, kMaxPathCoordinate),
                           std::clamp<double>(xz[1], -kMaxPathCoordinate, kMaxPathCoordinate)));
     // Its own walking speed (eased along the segments either side), or the walk's.
-    const double own_speed = app.path.points[app.selected].speed;
+    const double own_speed = app.doc.path.points[app.doc.selected].speed;
     bool own = own_speed > 0.0;
     if (ImGui::Checkbox("own speed", &own))
-      app.SetPointSpeed(app.selected, own ? app.synth.speed : 0.0);
+      app.SetPointSpeed(app.doc.selected, own ? app.synth.speed : 0.0);
     Record(app, "point_own_speed");
     if (own) {
       ImGui::SameLine();
-      if (!app.point_speed_active) app.point_speed_edit = static_cast<float>(own_speed);
+      if (!app.doc.point_speed_active) app.doc.point_speed_edit = static_cast<float>(own_speed);
       ImGui::SetNextItemWidth(120);
       const double scale = app.BodyScale();
-      ImGui::SliderFloat("m/s##point", &app.point_speed_edit,
+      ImGui::SliderFloat("m/s##point", &app.doc.point_speed_edit,
                          static_cast<float>(app.model.cadence.min_speed * scale),
                          static_cast<float>(app.model.cadence.max_speed * scale), "%.2f");
-      app.point_speed_active = ImGui::IsItemActive();
+      app.doc.point_speed_active = ImGui::IsItemActive();
       // Applied when the slider is let go: one undo step and one walk for the whole drag.
       if (ImGui::IsItemDeactivatedAfterEdit())
-        app.SetPointSpeed(app.selected, app.point_speed_edit);
+        app.SetPointSpeed(app.doc.selected, app.doc.point_speed_edit);
       Record(app, "point_speed");
     }
   }
@@ -171,31 +174,31 @@ void PathPanel(App& app) {
   std::vector<const char*> items;
   for (const std::string& n : names) items.push_back(n.c_str());
   ImGui::SetNextItemWidth(140);
-  ImGui::Combo("##preset", &app.preset, items.data(), static_cast<int>(items.size()));
+  ImGui::Combo("##preset", &app.doc.preset, items.data(), static_cast<int>(items.size()));
   ImGui::SameLine();
   if (ImGui::Button("Load preset")) {
     BezierPath p;
-    if (PathPreset(names[app.preset], &p)) {
+    if (PathPreset(names[app.doc.preset], &p)) {
       app.SetPath(p);
       app.FramePath();
     }
   }
   Record(app, "load_preset");
   ImGui::SetNextItemWidth(200);
-  ImGui::InputText("##pathfile", app.path_file, sizeof app.path_file);
+  ImGui::InputText("##pathfile", app.doc.file, sizeof app.doc.file);
   ImGui::SameLine();
   if (ImGui::Button("Save")) {
     std::string err;
-    app.Message(SavePath(app.path, app.path_file, &err) ? std::string("saved ") + app.path_file
-                                                        : "save failed: " + err);
+    app.Message(SavePath(app.doc.path, app.doc.file, &err) ? std::string("saved ") + app.doc.file
+                                                           : "save failed: " + err);
   }
   ImGui::SameLine();
   if (ImGui::Button("Open")) {
     BezierPath p;
     std::string err;
-    if (LoadPath(app.path_file, &p, &err)) {
+    if (LoadPath(app.doc.file, &p, &err)) {
       app.SetPath(p);
-      app.Message(std::string("opened ") + app.path_file);
+      app.Message(std::string("opened ") + app.doc.file);
     } else {
       app.Message("open failed: " + err);
     }
@@ -211,12 +214,12 @@ void PlaybackPanel(App& app) {
   const bool open = ImGui::CollapsingHeader("Playback", ImGuiTreeNodeFlags_DefaultOpen);
   Record(app, "header:Playback");
   if (!open) return;
-  if (ImGui::Button(app.playing ? "Pause" : "Play")) app.playing = !app.playing;
+  if (ImGui::Button(app.play.playing ? "Pause" : "Play")) app.play.playing = !app.play.playing;
   Record(app, "play");
   ImGui::SameLine();
   if (ImGui::Button("Restart")) app.Restart();
   ImGui::SameLine();
-  ImGui::Checkbox("loop", &app.loop);
+  ImGui::Checkbox("loop", &app.play.loop);
   ImGui::SameLine();
   if (ImGui::Button("<")) app.StepFrame(-1);
   Record(app, "frame_back");
@@ -250,23 +253,23 @@ void PlaybackPanel(App& app) {
   if (ImGui::Button("top")) app.SetCameraView(App::CameraView::kTop);
   Record(app, "camera_top");
   ImGui::SameLine();
-  ImGui::Checkbox("follow", &app.camera.follow);
+  ImGui::Checkbox("follow", &app.display.camera.follow);
   ImGui::SameLine();
   ImGui::TextDisabled("(1 2 3 F)");
-  float t = static_cast<float>(app.time);
+  float t = static_cast<float>(app.play.time);
   const float d = app.walk_ok ? static_cast<float>(app.walk.duration) : 0.0f;
   // (A steered walk's recording starts where steering did, and drops keys older than it keeps.)
   const float t0 = app.walk_ok && !app.walk.keys.empty() && app.steer.on
                        ? static_cast<float>(app.walk.keys.front().time)
                        : 0.0f;
   if (ImGui::SliderFloat("time (s)", &t, t0, std::max(d, t0 + 0.01f), "%.2f")) {
-    app.time = t;
+    app.play.time = t;
     app.fading = false;
-    app.trail.clear();
+    app.display.trail.clear();
   }
   Record(app, "time");
-  float rate = static_cast<float>(app.rate);
-  if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) app.rate = rate;
+  float rate = static_cast<float>(app.play.rate);
+  if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) app.play.rate = rate;
   float speed = static_cast<float>(app.synth.speed);
   if (ImGui::SliderFloat("speed m/s", &speed, static_cast<float>(app.model.cadence.min_speed),
                          static_cast<float>(app.model.cadence.max_speed), "%.2f")) {
@@ -316,43 +319,43 @@ void ModelPanel(App& app) {
   Record(app, "header:Model orders");
   if (!open) return;
   ImGui::TextWrapped("%s", app.model_file.c_str());
-  if (!app.has_pack) {
+  if (!app.live.has_pack) {
     ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "no training pack: order sliders off");
-  } else if (!app.idents_ready) {
+  } else if (!app.live.idents_ready) {
     ImGui::TextDisabled("preparing factorisations...");
   }
   // The sliders stay live while the worker runs: a change applies when the slider is released
   // (or a typed order is entered), queued behind the worker's job if it is busy.
-  ImGui::BeginDisabled(!app.idents_ready);
+  ImGui::BeginDisabled(!app.live.idents_ready);
   for (int i = 0; i < static_cast<int>(app.model.subsystems.size()); ++i) {
     Subsystem& s = app.model.subsystems[i];
-    const auto editing = app.order_edit.find(i);
-    const auto queued = app.queued_orders.find(i);
-    int n = editing != app.order_edit.end()     ? editing->second
-            : queued != app.queued_orders.end() ? queued->second
-                                                : s.order();
+    const auto editing = app.live.order_edit.find(i);
+    const auto queued = app.live.queued_orders.find(i);
+    int n = editing != app.live.order_edit.end()     ? editing->second
+            : queued != app.live.queued_orders.end() ? queued->second
+                                                     : s.order();
     ImGui::SetNextItemWidth(160);
     char label[64];
     std::snprintf(label, sizeof label, "%s##order", s.name.c_str());
     ImGui::PushID(i);
-    if (ImGui::SliderInt(label, &n, 1, MaxOrder(app, i), "order %d")) app.order_edit[i] = n;
+    if (ImGui::SliderInt(label, &n, 1, MaxOrder(app, i), "order %d")) app.live.order_edit[i] = n;
     if (ImGui::IsItemDeactivated()) {
-      const auto it = app.order_edit.find(i);
-      if (it != app.order_edit.end()) {
+      const auto it = app.live.order_edit.find(i);
+      if (it != app.live.order_edit.end()) {
         if (it->second != s.order()) {
           app.RequestOrder(i, it->second);
         } else {
-          app.queued_orders.erase(i);  // back to the order it has: nothing to wait for
+          app.live.queued_orders.erase(i);  // back to the order it has: nothing to wait for
         }
-        app.order_edit.erase(it);
+        app.live.order_edit.erase(it);
       }
     }
     Record(app, "order:" + s.name);
     ImGui::SameLine();
-    if (ImGui::RadioButton("##plot", app.plot_subsystem == i)) {
-      app.plot_subsystem = i;
-      app.plot_signal = 0;
-      app.plot_dirty = true;
+    if (ImGui::RadioButton("##plot", app.live.plot_subsystem == i)) {
+      app.live.plot_subsystem = i;
+      app.live.plot_signal = 0;
+      app.live.plot_dirty = true;
     }
     ImGui::PopID();
   }
@@ -376,7 +379,7 @@ void ModelDetailsPanel(App& app) {
   if (!open) return;
   if (app.model.subsystems.empty()) return;
   const int ps =
-      std::clamp(app.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
+      std::clamp(app.live.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
   Subsystem& s = app.model.subsystems[ps];
   ImGui::Separator();
   ImGui::TextWrapped("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
@@ -394,7 +397,7 @@ void ModelDetailsPanel(App& app) {
   } else {
     ImGui::TextDisabled("held out: not scored at this order yet");
   }
-  ImGui::BeginDisabled(!app.has_pack || app.worker.busy());
+  ImGui::BeginDisabled(!app.live.has_pack || app.worker.busy());
   if (ImGui::Button("Score held out (leave one subject out)")) app.ScoreHeldOut(ps);
   ImGui::EndDisabled();
   Record(app, "score_held_out");
@@ -403,52 +406,52 @@ void ModelDetailsPanel(App& app) {
                   ? 1.0f
                   : static_cast<float>(app.model.options.max_pole_radius));
   // alpha, rate and cutoff: heavier, on the worker thread.
-  if (app.alpha_input_for != ps) {  // another subsystem shown, or re-identified: its own alpha
-    app.alpha_input = s.alpha;
-    app.alpha_input_for = ps;
+  if (app.live.alpha_input_for != ps) {  // another subsystem shown, or re-identified: its own alpha
+    app.live.alpha_input = s.alpha;
+    app.live.alpha_input_for = ps;
   }
   ImGui::SetNextItemWidth(100);
-  ImGui::InputInt("alpha", &app.alpha_input);
-  app.alpha_input = std::clamp(app.alpha_input, 2, 60);
+  ImGui::InputInt("alpha", &app.live.alpha_input);
+  app.live.alpha_input = std::clamp(app.live.alpha_input, 2, 60);
   ImGui::SameLine();
-  ImGui::BeginDisabled(!app.has_pack || app.worker.busy());
-  if (ImGui::Button("Re-identify")) app.SetAlpha(ps, app.alpha_input);
+  ImGui::BeginDisabled(!app.live.has_pack || app.worker.busy());
+  if (ImGui::Button("Re-identify")) app.SetAlpha(ps, app.live.alpha_input);
   ImGui::EndDisabled();
   Record(app, "alpha_apply");
-  if (app.rate_input <= 0) {  // after a model load: the model's own
-    app.rate_input = static_cast<float>(app.model.options.rate_hz);
-    app.cutoff_input = static_cast<float>(app.model.options.path_cutoff_hz);
+  if (app.live.rate_input <= 0) {  // after a model load: the model's own
+    app.live.rate_input = static_cast<float>(app.model.options.rate_hz);
+    app.live.cutoff_input = static_cast<float>(app.model.options.path_cutoff_hz);
   }
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("rate (Hz)", &app.rate_input, 10.0f, 60.0f, "%.0f");
+  ImGui::SliderFloat("rate (Hz)", &app.live.rate_input, 10.0f, 60.0f, "%.0f");
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("path cutoff (Hz)", &app.cutoff_input, 0.1f, 1.0f, "%.2f");
+  ImGui::SliderFloat("path cutoff (Hz)", &app.live.cutoff_input, 0.1f, 1.0f, "%.2f");
   ImGui::BeginDisabled(app.worker.busy());
-  if (ImGui::Button("Refit from the clips")) app.Refit(app.rate_input, app.cutoff_input);
+  if (ImGui::Button("Refit from the clips")) app.Refit(app.live.rate_input, app.live.cutoff_input);
   ImGui::EndDisabled();
   ImGui::TextDisabled("(rate and cutoff re-sample the clips: needs the mocap)");
   // True vs model on a training clip.
-  if (app.has_pack && !app.pack.clips.empty()) {
+  if (app.live.has_pack && !app.live.pack.clips.empty()) {
     std::vector<const char*> clips;
-    for (const SampledClip& c : app.pack.clips) clips.push_back(c.name.c_str());
+    for (const SampledClip& c : app.live.pack.clips) clips.push_back(c.name.c_str());
     ImGui::SetNextItemWidth(100);
-    if (ImGui::Combo("clip", &app.plot_clip, clips.data(), static_cast<int>(clips.size())))
-      app.plot_dirty = true;
+    if (ImGui::Combo("clip", &app.live.plot_clip, clips.data(), static_cast<int>(clips.size())))
+      app.live.plot_dirty = true;
     ImGui::SameLine();
     ImGui::SetNextItemWidth(140);
     const int signals =
         s.kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s.joints.size());
     std::string label;
     if (s.kind == SubsystemKind::kOscillator) {
-      label = std::string("sway ") + "xyz"[std::clamp(app.plot_signal, 0, 2)] + " (cm)";
+      label = std::string("sway ") + "xyz"[std::clamp(app.live.plot_signal, 0, 2)] + " (cm)";
     } else {
       const int j =
-          s.joints[std::clamp(app.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
-      label = std::string(kJointNames[j]) + " " + "xyz"[app.plot_signal % 3] + " (deg)";
+          s.joints[std::clamp(app.live.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
+      label = std::string(kJointNames[j]) + " " + "xyz"[app.live.plot_signal % 3] + " (deg)";
     }
-    if (ImGui::SliderInt("signal", &app.plot_signal, 0, signals - 1, label.c_str()))
-      app.plot_dirty = true;
-    if (app.plot_dirty) app.UpdatePlot();
+    if (ImGui::SliderInt("signal", &app.live.plot_signal, 0, signals - 1, label.c_str()))
+      app.live.plot_dirty = true;
+    if (app.live.plot_dirty) app.UpdatePlot();
     SignalPlot(app);
   }
 }
@@ -457,13 +460,13 @@ void DisplayPanel(App& app) {
   const bool open = ImGui::CollapsingHeader("Display");
   Record(app, "header:Display");
   if (!open) return;
-  int mode = static_cast<int>(app.show);
+  int mode = static_cast<int>(app.display.show);
   ImGui::RadioButton("mesh", &mode, 0);
   ImGui::SameLine();
   ImGui::RadioButton("skeleton", &mode, 1);
   ImGui::SameLine();
   ImGui::RadioButton("both", &mode, 2);
-  app.show = static_cast<ShowMode>(mode);
+  app.display.show = static_cast<ShowMode>(mode);
   bool lock = app.synth.foot_lock;
   if (ImGui::Checkbox("foot locking", &lock)) {
     app.synth.foot_lock = lock;
@@ -471,40 +474,41 @@ void DisplayPanel(App& app) {
     app.fade_from.foot_lock = lock;
   }
   ImGui::SameLine();
-  ImGui::Checkbox("contacts", &app.show_contacts);
-  ImGui::Checkbox("pelvis trail", &app.show_trail);
+  ImGui::Checkbox("contacts", &app.display.show_contacts);
+  ImGui::Checkbox("pelvis trail", &app.display.show_trail);
   ImGui::SameLine();
-  ImGui::Checkbox("path handles", &app.show_handles);
+  ImGui::Checkbox("path handles", &app.display.show_handles);
   ImGui::SameLine();
-  ImGui::Checkbox("follow camera", &app.camera.follow);
+  ImGui::Checkbox("follow camera", &app.display.camera.follow);
   Record(app, "follow");
-  ImGui::Checkbox("footprints", &app.show_footprints);
+  ImGui::Checkbox("footprints", &app.display.show_footprints);
   Record(app, "footprints");
   ImGui::SameLine();
-  if (ImGui::Button("Screenshot")) app.screenshot_request = true;
+  if (ImGui::Button("Screenshot")) app.display.screenshot_request = true;
   Record(app, "screenshot");
   ImGui::SameLine();
-  if (ImGui::Button(app.recording ? "Stop recording" : "Record frames")) {
-    app.recording = !app.recording;
-    if (app.recording) {
-      app.recorded_frames = 0;
-      app.Message(std::string("recording every frame to ") + app.record_dir + "/frame_NNNNN.png");
+  if (ImGui::Button(app.display.recording ? "Stop recording" : "Record frames")) {
+    app.display.recording = !app.display.recording;
+    if (app.display.recording) {
+      app.display.recorded_frames = 0;
+      app.Message(std::string("recording every frame to ") + app.display.record_dir +
+                  "/frame_NNNNN.png");
     } else {
-      app.Message(std::to_string(app.recorded_frames) + " frames in " + app.record_dir +
-                  "; a video: ffmpeg -framerate 60 -i " + app.record_dir +
-                  "/frame_%05d.png -pix_fmt yuv420p walk.mp4");
+      app.Message(std::to_string(app.display.recorded_frames) + " frames in " +
+                  app.display.record_dir + "; a video: ffmpeg -framerate 60 -i " +
+                  app.display.record_dir + "/frame_%05d.png -pix_fmt yuv420p walk.mp4");
     }
   }
   Record(app, "record");
   ImGui::SetNextItemWidth(200);
-  ImGui::InputText("frames folder", app.record_dir, sizeof app.record_dir);
+  ImGui::InputText("frames folder", app.display.record_dir, sizeof app.display.record_dir);
   ImGui::Text("%.1f fps, %.2f ms/frame; pose %.0f us; last synthesis %.1f ms",
               app.frame_ms > 0 ? 1000.0 / app.frame_ms : 0.0, app.frame_ms, app.pose_us,
               app.synth_us / 1000.0);
   if (ImGui::Button("Frame the path")) app.FramePath();
-  if (app.reident_ms >= 0)
+  if (app.live.reident_ms >= 0)
     ImGui::Text("order change: %.2f ms to re-identify, %.1f ms to the first new frame",
-                app.last_reident_compute_ms, app.reident_ms);
+                app.live.last_reident_compute_ms, app.live.reident_ms);
 }
 
 void FilesPanel(App& app) {
@@ -649,31 +653,33 @@ void MessagesPanel(App& app) {
   for (int i = n - 1; i >= std::max(0, n - 20); --i) ImGui::TextWrapped("%s", app.log[i].c_str());
 }
 
-void ExportPanel(App& app) {
+// The export form alone: true when "Export the walk" is pressed (and `can_export`).
+bool ExportPanel(ExportForm& form, bool can_export, std::map<std::string, WidgetRect>* widgets) {
   const bool open = ImGui::CollapsingHeader("Export", ImGuiTreeNodeFlags_DefaultOpen);
-  Record(app, "header:Export");
-  if (!open) return;
+  Record(widgets, "header:Export");
+  if (!open) return false;
   const char* formats[] = {".glb", ".gltf + .bin", ".bvh"};
   ImGui::SetNextItemWidth(120);
-  if (ImGui::Combo("format", &app.export_format, formats, 3)) {
-    std::string f = app.export_file;
+  if (ImGui::Combo("format", &form.format, formats, 3)) {
+    std::string f = form.file;
     const size_t dot = f.find_last_of('.');
     if (dot != std::string::npos) f.resize(dot);
-    f += app.export_format == 0 ? ".glb" : app.export_format == 1 ? ".gltf" : ".bvh";
-    std::snprintf(app.export_file, sizeof app.export_file, "%s", f.c_str());
+    f += form.format == 0 ? ".glb" : form.format == 1 ? ".gltf" : ".bvh";
+    std::snprintf(form.file, sizeof form.file, "%s", f.c_str());
   }
   ImGui::SetNextItemWidth(240);
-  ImGui::InputText("file", app.export_file, sizeof app.export_file);
+  ImGui::InputText("file", form.file, sizeof form.file);
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("fps", &app.export_fps, 10.0f, 120.0f, "%.0f");
+  ImGui::SliderFloat("fps", &form.fps, 10.0f, 120.0f, "%.0f");
   ImGui::SetNextItemWidth(120);
-  ImGui::InputFloat("duration (s, 0: the walk)", &app.export_duration, 1.0f, 10.0f, "%.1f");
-  app.export_duration = std::clamp(app.export_duration, 0.0f, 3600.0f);
-  ImGui::Checkbox("in place (root motion on a Root joint)", &app.export_in_place);
-  ImGui::BeginDisabled(app.worker.busy() || !app.walk_ok);
-  if (ImGui::Button("Export the walk")) app.Export();  // (not "Export": the header's ID)
+  ImGui::InputFloat("duration (s, 0: the walk)", &form.duration, 1.0f, 10.0f, "%.1f");
+  form.duration = std::clamp(form.duration, 0.0f, 3600.0f);
+  ImGui::Checkbox("in place (root motion on a Root joint)", &form.in_place);
+  ImGui::BeginDisabled(!can_export);
+  const bool pressed = ImGui::Button("Export the walk");  // (not "Export": the header's ID)
   ImGui::EndDisabled();
-  Record(app, "export");
+  Record(widgets, "export");
+  return pressed && can_export;
 }
 
 }  // namespace
@@ -692,7 +698,7 @@ void DrawPanels(App& app, int width, int height) {
   PathPanel(app);
   PlaybackPanel(app);
   ModelPanel(app);
-  ExportPanel(app);
+  if (ExportPanel(app.export_form, !app.worker.busy() && app.walk_ok, &app.widgets)) app.Export();
   DisplayPanel(app);
   CrowdPanel(app);
   ModelDetailsPanel(app);

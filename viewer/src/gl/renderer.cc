@@ -167,7 +167,8 @@ struct Renderer::Impl {
     } else {
       glDisable(GL_CULL_FACE);
     }
-    const bool blend = want == State::kLinesDepth || want == State::kLinesOver || want == State::kPoints;
+    const bool blend =
+        want == State::kLinesDepth || want == State::kLinesOver || want == State::kPoints;
     if (blend) {
       glEnable(GL_BLEND);
       glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
