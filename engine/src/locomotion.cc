@@ -11,7 +11,6 @@ namespace stride {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kToes[2] = {kLeftToeJoint, kRightToeJoint};
 constexpr int kOsc = 6;  // the oscillator's index in the cascade
 // An output this far from the mean (radians, or metres for the oscillator) is a blow-up.
@@ -344,6 +343,38 @@ void StepWith(const LocomotionModel& m, CharacterState* s, const StepInput& in, 
   ++s->made;
   recording->model_resets = s->cascade.resets();
   Advance(m, s, false, recording);
+}
+
+bool StartOnPath(const LocomotionModel& m, const PathFollower& follower,
+                 const StreamOptions& options, long start_step, CharacterState* s, Walk* recording,
+                 std::string* error) {
+  const double step = follower.StepAt(0.0);
+  const StepInput first = follower.Input(0.0, step);
+  if (!StartCharacter(m, first.ground, first.heading, first.speed, first.walk_weight >= 1.0,
+                      options, 0.0, s, recording, error))
+    return false;
+  // The cascade as SynthesizeWalk starts it: the pre-roll on the path's first input, the gait
+  // `start_step` steps along.
+  InitCascade(m, start_step, first, &s->cascade);
+  recording->step_seconds = follower.step();
+  recording->speed = follower.speed();
+  recording->min_speed = follower.min_speed();
+  recording->max_speed = follower.max_speed();
+  return true;
+}
+
+void StepPath(const LocomotionModel& m, const PathFollower& follower, CharacterState* s,
+              Walk* recording) {
+  const double step = follower.StepAt(s->time);
+  const StepInput in = follower.Input(s->time, step);
+  s->time += step;
+  s->ground = in.ground;
+  s->heading = in.heading;
+  s->speed = in.speed;
+  s->arc = in.arc;
+  s->ramp = in.walk_weight;
+  StepWith(m, s, in, recording);
+  recording->distance = recording->keys.empty() ? 0.0 : recording->keys.back().arc;
 }
 
 void Flush(const LocomotionModel& m, CharacterState* s, Walk* recording) {

@@ -346,54 +346,54 @@ void Walk::Sample(double t, Pose* pose) const {
   }
 }
 
-bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthOptions& options,
-                    Walk* walk, std::string* error, const std::function<void(double)>& progress) {
+bool PathFollower::Build(const LocomotionModel& loco, const BezierPath& path,
+                         const SynthOptions& options, std::string* error,
+                         std::vector<std::string>* messages) {
   std::string dummy;
   if (error == nullptr) error = &dummy;
-  Cascade cascade;
-  if (!FindCascade(model, &cascade, error)) return false;
-  const auto& subs = cascade.subsystems;
+  std::vector<std::string> notes;
+  if (messages == nullptr) messages = &notes;
+  if (loco.model == nullptr) {
+    *error = "the locomotion model is not built";
+    return false;
+  }
+  const WalkModel& model = *loco.model;
   if (!std::isfinite(options.speed) || !std::isfinite(options.duration) ||
       !std::isfinite(options.blend_seconds) || !std::isfinite(options.start_arc) ||
       options.duration < 0 || options.blend_seconds < 0) {
     *error = "speed, duration and blend time must be finite numbers (duration and blend >= 0)";
     return false;
   }
-  ArcLengthPath arc;
-  if (!arc.Build(path, error)) return false;
-
-  Walk w;
-  w.skeleton = model.skeleton;
-  w.foot_lock = options.foot_lock;
-  w.toe_floor = model.toe_floor_height;
+  if (!arc_.Build(path, error)) return false;
+  model_ = &loco;
+  options_ = options;
+  turn_input_ = model.options.turn_input;
   const double lo = model.cadence.min_speed, hi = model.cadence.max_speed;
-  w.speed = std::clamp(options.speed, lo, hi);
-  if (w.speed != options.speed) {
+  speed_ = std::clamp(options.speed, lo, hi);
+  if (speed_ != options.speed) {
     char buf[160];
     std::snprintf(buf, sizeof buf,
                   "speed %.2f m/s is outside the training data (%.2f to %.2f m/s): using %.2f m/s",
-                  options.speed, lo, hi, w.speed);
-    w.messages.push_back(buf);
+                  options.speed, lo, hi, speed_);
+    messages->push_back(buf);
   }
-  w.stride_hz = model.cadence.StrideFrequency(w.speed);
-  if (!(w.stride_hz > 0.2 && w.stride_hz < 5.0)) w.stride_hz = 0.9;
+  double stride_hz = model.cadence.StrideFrequency(speed_);
+  if (!(stride_hz > 0.2 && stride_hz < 5.0)) stride_hz = 0.9;
   const int spp = model.options.samples_per_stride;
-  w.step_seconds = spp > 0 ? 1.0 / (w.stride_hz * spp) : 1.0 / model.options.rate_hz;
-  const double dt = w.step_seconds;
-  const double length = arc.length();
+  step_ = spp > 0 ? 1.0 / (stride_hz * spp) : 1.0 / model.options.rate_hz;
+  const double length = arc_.length();
   // The speed along the path: one speed (uniform model steps), or the path's own speeds and
   // slowing in curves (a step per key, from the speed there).
   SpeedOptions speed_options;
-  speed_options.speed = w.speed;
+  speed_options.speed = speed_;
   speed_options.min_speed = lo;
   speed_options.max_speed = hi;
   speed_options.lateral_accel = options.curve_accel;
   speed_options.accel = options.speed_accel;
-  SpeedProfile profile;
-  profile.Build(path, arc, speed_options);
-  const bool varying = !profile.constant();
-  w.min_speed = varying ? profile.min() : w.speed;
-  w.max_speed = varying ? profile.max() : w.speed;
+  profile_.Build(path, arc_, speed_options);
+  varying_ = !profile_.constant();
+  min_speed_ = varying_ ? profile_.min() : speed_;
+  max_speed_ = varying_ ? profile_.max() : speed_;
   for (size_t i = 0; i < path.points.size(); ++i) {
     const double v = path.points[i].speed;
     if (v > 0.0 && (v < lo || v > hi)) {
@@ -402,61 +402,92 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
                     "point %zu: speed %.2f m/s is outside the training data (%.2f to %.2f m/s): "
                     "using %.2f m/s",
                     i, v, lo, hi, std::clamp(v, lo, hi));
-      w.messages.push_back(buf);
+      messages->push_back(buf);
     }
   }
-  const double walk_from = varying ? profile.TimeTo(options.start_arc) : 0.0;
+  walk_from_ = varying_ ? profile_.TimeTo(options.start_arc) : 0.0;
   // Walking time of an open path at its speeds (a walk at one speed: length / speed).
-  const double walk_time = varying ? profile.TimeTo(length) - walk_from : length / w.speed;
-  double tb = options.stand_at_ends ? options.blend_seconds : 0.0;
-  if (!arc.closed()) tb = std::min(tb, walk_time);
+  const double walk_time = varying_ ? profile_.TimeTo(length) - walk_from_ : length / speed_;
+  tb_ = options.stand_at_ends ? options.blend_seconds : 0.0;
+  if (!arc_.closed()) tb_ = std::min(tb_, walk_time);
   // Time at which walking has ended (the end of the ramp down).
-  const double walk_end = arc.closed() ? 0.0 : walk_time + tb;
-  double duration = options.duration > 0 ? options.duration : walk_time + tb;
-  duration = std::min(duration, 48.0 * 3600.0);
-  const double t_end = arc.closed() ? duration : std::min(duration, walk_end);
-  w.duration = duration;
-  if (!arc.closed() && options.duration > 0 && options.duration < walk_end) {
-    w.messages.push_back(
+  const double walk_end = arc_.closed() ? 0.0 : walk_time + tb_;
+  duration_ = options.duration > 0 ? options.duration : walk_time + tb_;
+  duration_ = std::min(duration_, 48.0 * 3600.0);
+  t_end_ = arc_.closed() ? duration_ : std::min(duration_, walk_end);
+  if (!arc_.closed() && options.duration > 0 && options.duration < walk_end) {
+    messages->push_back(
         "the walk stops before the end of the path (--duration is shorter than the " +
         std::to_string(walk_end) + " s the path takes)");
   }
-  const bool stop = options.stop_at_end || !arc.closed();
-  auto speed_fraction = [&](double t) {
-    if (!options.stand_at_ends) return 1.0;
-    return Ramp(t, tb) - (stop ? Ramp(t - (t_end - tb), tb) : 0.0);
-  };
-  // Seconds of walking by time t: the clock of the path's speeds, slowed by the ramps.
-  auto walking_clock = [&](double t) {
-    if (!options.stand_at_ends) return t;
-    return RampIntegral(t, tb) - (stop ? RampIntegral(t - (t_end - tb), tb) : 0.0);
-  };
-  auto distance = [&](double t) {
-    if (varying) return profile.ArcAfter(walk_from + walking_clock(t)) - options.start_arc;
-    return w.speed * walking_clock(t);
-  };
+  stop_ = options.stop_at_end || !arc_.closed();
+  followed_.Build(arc_, FollowSigma(model, speed_));
+  return true;
+}
 
+double PathFollower::Distance(double t) const {
+  // Seconds of walking by time t: the clock of the path's speeds, slowed by the ramps.
+  const double clock =
+      !options_.stand_at_ends
+          ? t
+          : RampIntegral(t, tb_) - (stop_ ? RampIntegral(t - (t_end_ - tb_), tb_) : 0.0);
+  if (varying_) return profile_.ArcAfter(walk_from_ + clock) - options_.start_arc;
+  return speed_ * clock;
+}
+
+double PathFollower::SpeedAt(double arc) const {
+  return varying_ ? profile_.At(options_.start_arc + arc) : speed_;
+}
+
+double PathFollower::StepAt(double t) const {
+  return varying_ ? model_->StepSeconds(profile_.At(options_.start_arc + Distance(t))) : step_;
+}
+
+StepInput PathFollower::Input(double time, double step) const {
+  StepInput in;
+  in.time = time;
+  in.dt = step;
+  in.arc = Distance(in.time);
+  const double fraction = !options_.stand_at_ends
+                              ? 1.0
+                              : Ramp(time, tb_) - (stop_ ? Ramp(time - (t_end_ - tb_), tb_) : 0.0);
+  in.walk_weight = std::clamp(fraction, 0.0, 1.0);
+  const PathSample ps = followed_.Sample(options_.start_arc + in.arc);
+  in.ground = ps.position;
+  in.heading = ps.heading;
+  const double v = SpeedAt(in.arc);
+  in.speed = v;
+  // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
+  if (turn_input_) in.turn_rate = v * arc_.Curvature(options_.start_arc + in.arc, 0.5 * v);
+  return in;
+}
+
+bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthOptions& options,
+                    Walk* walk, std::string* error, const std::function<void(double)>& progress) {
+  std::string dummy;
+  if (error == nullptr) error = &dummy;
+  Cascade cascade;
+  if (!FindCascade(model, &cascade, error)) return false;
+  const auto& subs = cascade.subsystems;
   LocomotionModel loco;
   if (!BuildLocomotion(model, &loco, error)) return false;
-  const ModelOptions& mo = model.options;
-  FollowedPath followed;
-  followed.Build(arc, FollowSigma(model, w.speed));
-  // The path follower: each model step's input from the path at the arc walked by then.
-  auto input_at = [&](double time, double step) {
-    StepInput in;
-    in.time = time;
-    in.dt = step;
-    in.arc = distance(in.time);
-    in.walk_weight = std::clamp(speed_fraction(in.time), 0.0, 1.0);
-    const PathSample ps = followed.Sample(options.start_arc + in.arc);
-    in.ground = ps.position;
-    in.heading = ps.heading;
-    const double v = varying ? profile.At(options.start_arc + in.arc) : w.speed;
-    in.speed = v;
-    // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
-    if (mo.turn_input) in.turn_rate = v * arc.Curvature(options.start_arc + in.arc, 0.5 * v);
-    return in;
-  };
+  Walk w;
+  PathFollower follower;
+  if (!follower.Build(loco, path, options, error, &w.messages)) return false;
+  w.skeleton = model.skeleton;
+  w.foot_lock = options.foot_lock;
+  w.toe_floor = model.toe_floor_height;
+  w.speed = follower.speed();
+  w.stride_hz = model.cadence.StrideFrequency(w.speed);
+  if (!(w.stride_hz > 0.2 && w.stride_hz < 5.0)) w.stride_hz = 0.9;
+  w.step_seconds = follower.step();
+  w.min_speed = follower.min_speed();
+  w.max_speed = follower.max_speed();
+  w.duration = follower.duration();
+  const double dt = w.step_seconds, duration = w.duration;
+  const bool varying = follower.varying();
+  auto input_at = [&](double time, double step) { return follower.Input(time, step); };
+  auto distance = [&](double t) { return follower.Distance(t); };
   CascadeState state;
   if (!varying) {
     const int steps = static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1;
@@ -469,10 +500,8 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   } else {
     // Each step as long as the cadence at the speed where it starts.
     w.uniform_steps = false;
-    auto step_at = [&](double t) {
-      return loco.StepSeconds(profile.At(options.start_arc + distance(t)));
-    };
-    w.keys.reserve(static_cast<size_t>(duration / loco.StepSeconds(profile.max())) + 2);
+    auto step_at = [&](double t) { return follower.StepAt(t); };
+    w.keys.reserve(static_cast<size_t>(duration / loco.StepSeconds(follower.max_speed())) + 2);
     InitCascade(loco, options.start_step, input_at(0.0, step_at(0.0)), &state);
     for (double t = 0.0;;) {
       const double step = step_at(t);
@@ -525,7 +554,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
       leg_keys[foot][k] = {world.position[hip], world.position[ankle], world.position[toe]};
       if (varying && k + 1 < w.keys.size()) {  // each key's own step and speed
         leg_keys[foot][k].dt = w.keys[k + 1].time - w.keys[k].time;
-        leg_keys[foot][k].speed = profile.At(options.start_arc + w.keys[k].arc);
+        leg_keys[foot][k].speed = follower.SpeedAt(w.keys[k].arc);
       }
     }
   }

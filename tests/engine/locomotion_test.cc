@@ -140,6 +140,63 @@ Steered StartStanding() {
   return s;
 }
 
+// The path follower as a controller of the stream: a closed path walked for ever, one model step
+// at a time, with no stretches and no restarts. Its keys are the baked walk's (the same follower,
+// the same cascade and grounding) and after an hour it still walks the circle with its feet
+// planting, its memory bounded.
+TEST(Locomotion, AClosedPathIsStreamedForEver) {
+  BezierPath circle;
+  ASSERT_TRUE(PathPreset("circle", &circle));
+  SynthOptions o;
+  o.duration = 60.0;
+  o.stop_at_end = false;
+  Walk baked;
+  std::string err;
+  ASSERT_TRUE(SynthesizeWalk(Model(), circle, o, &baked, &err)) << err;
+  PathFollower follower;
+  ASSERT_TRUE(follower.Build(Loco(), circle, o, &err)) << err;
+  CharacterState state;
+  Walk rec;
+  ASSERT_TRUE(StartOnPath(Loco(), follower, StreamOptions(), 0, &state, &rec, &err)) << err;
+  while (rec.steps() < baked.steps() - 20) StepPath(Loco(), follower, &state, &rec);
+  double worst_root = 0.0, worst_turn = 0.0, worst_time = 0.0;
+  for (int k = 0; k < rec.steps(); ++k) {
+    worst_time = std::max(worst_time, std::abs(rec.keys[k].time - baked.keys[k].time));
+    worst_root = std::max(worst_root, (rec.keys[k].pose.root - baked.keys[k].pose.root).norm());
+    for (int j = 0; j < kNumJoints; ++j)
+      worst_turn = std::max(worst_turn,
+                            GeodesicAngle(rec.keys[k].pose.local[j], baked.keys[k].pose.local[j]));
+  }
+  EXPECT_LT(worst_time, 1e-9);
+  EXPECT_LT(worst_root, 1e-9);
+  EXPECT_LT(worst_turn, 1e-9);
+  // Then an hour round the circle (radius 3 m about the origin).
+  const double hour = 3600.0;
+  double nearest = 1e9, farthest = 0.0;
+  size_t most_pending = 0;
+  int held[2] = {0, 0}, last_minute = 0;
+  while (state.time < hour) {
+    StepPath(Loco(), follower, &state, &rec);
+    most_pending = std::max(most_pending, state.keys.size());
+    if (rec.keys.size() > 4000) rec.keys.erase(rec.keys.begin(), rec.keys.end() - 100);
+    const WalkKey& key = rec.keys.back();
+    const double r = std::hypot(key.pose.root.x(), key.pose.root.z());
+    nearest = std::min(nearest, r);
+    farthest = std::max(farthest, r);
+    if (key.time > hour - 60.0) {
+      ++last_minute;
+      for (int f = 0; f < 2; ++f) held[f] += key.lock_weight[f] >= 0.99;
+    }
+  }
+  EXPECT_EQ(rec.model_resets, 0);
+  EXPECT_GT(nearest, 2.7);
+  EXPECT_LT(farthest, 3.3);
+  EXPECT_NEAR(rec.distance, follower.speed() * (hour - 0.5 * o.blend_seconds), 0.01 * hour);
+  EXPECT_LT(most_pending,
+            static_cast<size_t>(StreamOptions().lookback + StreamOptions().lookahead + 16));
+  for (int f = 0; f < 2; ++f) EXPECT_GT(held[f], last_minute * 3 / 10) << "foot " << f;
+}
+
 TEST(Locomotion, SteeringReachesTheAskedHeadingAndSpeedAndTheFeetKeepPlanting) {
   if (Model().subsystems.empty()) return;
   Steered s = StartStanding();

@@ -14,6 +14,7 @@
 #include "stride/engine/bezier_path.h"
 #include "stride/engine/character.h"
 #include "stride/engine/model_file.h"
+#include "stride/engine/speed_profile.h"
 #include "stride/ident/bvh_import.h"
 #include "stride/ident/clip.h"
 #include "stride/ident/sysid_csv.h"
@@ -97,6 +98,23 @@ inline bool CheckPath(const std::string& text) {
   for (double s : {0.0, 0.5 * arc.length(), arc.length(), 2.5 * arc.length()}) {
     const PathSample p = followed.Sample(s);
     if (!std::isfinite(p.heading) || !p.position.allFinite()) return false;
+  }
+  // Its speeds (the points' own, slowing in curves): within the range, and the walking clock
+  // and its inverse finite and increasing.
+  if (arc.anchor_arcs().size() != path.points.size()) return false;
+  SpeedOptions so;
+  so.min_speed = 0.8;
+  so.max_speed = 1.9;
+  so.lateral_accel = 1.0;
+  SpeedProfile profile;
+  profile.Build(path, arc, so);
+  double last = -1.0;
+  for (double s : {0.0, 0.25 * arc.length(), 0.5 * arc.length(), arc.length()}) {
+    const double v = profile.At(s), t = profile.TimeTo(s), back = profile.ArcAfter(t);
+    if (!(v >= 0.8 - 1e-9 && v <= 1.9 + 1e-9) || !std::isfinite(t) || t < last ||
+        !std::isfinite(back))
+      return false;
+    last = t;
   }
   return true;
 }

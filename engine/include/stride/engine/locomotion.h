@@ -23,6 +23,7 @@
 #include "stride/engine/foot_plant.h"
 #include "stride/engine/gait_inputs.h"
 #include "stride/engine/skeleton.h"
+#include "stride/engine/speed_profile.h"
 #include "stride/engine/state_space_model.h"
 #include "stride/engine/synthesizer.h"
 #include "stride/engine/walk_model.h"
@@ -103,6 +104,43 @@ struct SteerControl {
   double speed = 0.0;
 };
 
+// The path follower: the controller that walks a path, as SynthesizeWalk does (it runs it) and as
+// a streamed walker does for as long as it is stepped (StepPath: a closed path for ever, with
+// stop_at_end false). Each model step's input is a function of the time: the arc walked by then
+// (the speeds along the path, slowed by the ramps from and to standing), the followed path there,
+// its speed and turn rate.
+class PathFollower {
+ public:
+  // False with `error` when the path cannot be walked or the options are not numbers; `messages`
+  // (optional) gets what was changed (a speed clamped to the model's range, a walk cut short).
+  bool Build(const LocomotionModel& model, const BezierPath& path, const SynthOptions& options,
+             std::string* error, std::vector<std::string>* messages = nullptr);
+  // The input of the model step that starts at time t and lasts `step` seconds.
+  StepInput Input(double t, double step) const;
+  // The model step that starts at time t: one step everywhere at one speed, else the cadence at
+  // the speed where it starts.
+  double StepAt(double t) const;
+  double Distance(double t) const;           // metres walked by time t (from options.start_arc)
+  double SpeedAt(double arc) const;          // the speed `arc` metres into the walk
+  bool varying() const { return varying_; }  // the speed changes along the path
+  double speed() const { return speed_; }    // the walk's speed (clamped), m/s
+  double min_speed() const { return min_speed_; }
+  double max_speed() const { return max_speed_; }
+  double step() const { return step_; }          // the model step at speed()
+  double duration() const { return duration_; }  // as SynthOptions says (an open path: to its end)
+  const ArcLengthPath& arc() const { return arc_; }
+
+ private:
+  const LocomotionModel* model_ = nullptr;
+  SynthOptions options_;
+  ArcLengthPath arc_;
+  FollowedPath followed_;
+  SpeedProfile profile_;
+  bool varying_ = false, stop_ = true, turn_input_ = false;
+  double speed_ = 1.3, min_speed_ = 1.3, max_speed_ = 1.3, step_ = 0.03;
+  double walk_from_ = 0.0, tb_ = 0.0, t_end_ = 0.0, duration_ = 0.0;
+};
+
 struct StreamOptions {
   // Steps between a key made and a key final (at least kGroundRadius + 3). The default, about a
   // quarter of a second, plants a foot on the first part of its contact.
@@ -157,6 +195,16 @@ void Step(const LocomotionModel& model, CharacterState* state, const SteerContro
 
 // A walker stepped by the caller's own inputs (a path follower): one cascade step with `in`.
 void StepWith(const LocomotionModel& model, CharacterState* state, const StepInput& in,
+              Walk* recording);
+
+// A walker on a path: StartOnPath puts it at the path's start (standing, or walking when the
+// options do not stand at the ends) with the cascade started as SynthesizeWalk starts it; each
+// StepPath makes one model step of the follower's input at the walker's time. On a closed path
+// with stop_at_end false it walks for ever; the caller drops the recording's old keys.
+bool StartOnPath(const LocomotionModel& model, const PathFollower& follower,
+                 const StreamOptions& options, long start_step, CharacterState* state,
+                 Walk* recording, std::string* error);
+void StepPath(const LocomotionModel& model, const PathFollower& follower, CharacterState* state,
               Walk* recording);
 
 // Every key still pending becomes final (the end of a walk: the grounding and the planner see
