@@ -415,7 +415,8 @@ TEST(ViewerApp, APointsOwnSpeedAndSlowingInCurvesChangeTheWalk) {
     if (app.play.time > 3.0) slowest = std::min(slowest, app.WalkSpeedNow());
     prev = cur;
   }
-  EXPECT_TRUE(app.continued);
+  EXPECT_TRUE(app.path_stream.on);  // the closed path streamed past its first minute
+  EXPECT_GT(app.walk.duration, 75.0);
   EXPECT_LT(worst, 0.10);
   EXPECT_LT(slowest, 1.2);
 }
@@ -489,14 +490,46 @@ TEST(ViewerApp, AClosedPathIsWalkedRoundWithoutAJump) {
     travelled += (cur.root - prev.root).norm();
     prev = cur;
   }
-  EXPECT_TRUE(app.continued);  // it went on past the first minute's walk
+  // One stream all along (issue 11): no stretches, no restart, a minute of walk made ahead.
+  EXPECT_TRUE(app.path_stream.on);
+  EXPECT_FALSE(app.continued);
+  EXPECT_EQ(app.walk_start_arc, 0.0);
+  EXPECT_EQ(app.walk.keys.front().time, 0.0);
+  EXPECT_GT(app.play.time, 149.0);
+  EXPECT_GT(app.walk.duration, app.play.time + 59.0);
   // No jump back to the start: the pelvis never moves more than 10 cm in a frame (1.3 m/s is
   // 4.3 cm per frame), and it kept walking.
   EXPECT_LT(worst, 0.10);
   EXPECT_GT(travelled, 150.0 * 1.3 * 0.9);
+  // An edit now starts the next stream where the walker is (its gait step kept), with no jump.
+  app.fade_length = 0.35;
+  Pose before, after;
+  ASSERT_TRUE(app.CurrentPose(&before));
+  BezierPath bigger = app.doc.path;
+  for (PathPoint& q : bigger.points) {
+    q.anchor *= 1.02;
+    q.handle_in *= 1.02;
+    q.handle_out *= 1.02;
+  }
+  app.SetPath(bigger);
+  EXPECT_TRUE(app.continued);
+  EXPECT_GT(app.walk_start_step, 4000);
+  EXPECT_LT(app.play.time, 1.0);
+  ASSERT_TRUE(app.CurrentPose(&after));
+  EXPECT_LT((after.root - before.root).norm(), 1e-9) << "the fade starts from the old walk";
+  double edit_worst = 0.0;
+  prev = after;
+  for (int i = 0; i < 30; ++i) {
+    app.Update(1.0 / 30);
+    ASSERT_TRUE(app.CurrentPose(&cur));
+    edit_worst = std::max(edit_worst, (cur.root - prev.root).norm());
+    prev = cur;
+  }
+  EXPECT_LT(edit_worst, 0.10);
   app.Restart();
   EXPECT_FALSE(app.continued);
   EXPECT_EQ(app.play.time, 0.0);
+  EXPECT_EQ(app.walk_start_step, 0);
 }
 
 TEST(ViewerApp, DegeneratePathsGiveAMessageNotACrash) {

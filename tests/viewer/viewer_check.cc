@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "stride/engine/character.h"
+#include "stride/engine/locomotion.h"
 #include "stride/engine/model_file.h"
 #include "stride/engine/synthesizer.h"
 
@@ -140,7 +141,22 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
     for (int k = 0; k < 3; ++k) g_character_color[k] = s["character"]["color"][k].get<double>();
   }
   stride::Walk walk;
-  if (!stride::SynthesizeWalk(model, path, o, &walk, &err)) {
+  if (s.value("synth_stream", false)) {
+    // A closed path's stream: the same follower stepped from the same start to the frame's time.
+    if (s.contains("synth_start_step")) o.start_step = s["synth_start_step"].get<long>();
+    stride::LocomotionModel loco;
+    stride::PathFollower follower;
+    stride::CharacterState state;
+    if (!stride::BuildLocomotion(model, &loco, &err) || !follower.Build(loco, path, o, &err) ||
+        !stride::StartOnPath(loco, follower, stride::StreamOptions(), o.start_step, &state, &walk,
+                             &err)) {
+      std::fprintf(stderr, "stream: %s\n", err.c_str());
+      return false;
+    }
+    walk.foot_lock = o.foot_lock;
+    while (walk.keys.size() < 2 || walk.duration < s["time"].get<double>() + 1.0)
+      stride::StepPath(loco, follower, &state, &walk);
+  } else if (!stride::SynthesizeWalk(model, path, o, &walk, &err)) {
     std::fprintf(stderr, "synthesis: %s\n", err.c_str());
     return false;
   }

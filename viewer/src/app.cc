@@ -309,10 +309,49 @@ void App::Resynthesize() {
   const double old_time = play.time;
   // Arcs are kept at the drawn path's scale when the body (and so the walk's scale) changes.
   const double rescale = walk_scale / BodyScale();
-  const double old_arc = walk_ok ? walk.ArcAt(play.time) * rescale : 0.0;
+  double old_arc = walk_ok ? walk.ArcAt(play.time) * rescale : 0.0;
   walk_start_arc *= rescale;
+  // A closed path's stream that has walked a while: the new one starts at the key at or before
+  // the walker (its gait step kept, no blend from standing), so that an edit never re-walks
+  // what went before.
+  if (doc.path.closed && path_stream.on && walk_ok && rescale == 1.0 && !walk.keys.empty() &&
+      play.time > PathStream::kRebase) {
+    int k = std::max(walk.NearestKey(play.time), 0);
+    if (k > 0 && walk.keys[k].time > play.time) --k;
+    walk_start_arc += walk.keys[k].arc;
+    walk_start_step += path_stream.trimmed + k;
+    continued = true;
+    old_arc -= walk.keys[k].arc;
+  }
+  // A closed path whose lap changed length: the start and the walker keep their share of the lap
+  // (the arc walked so far would put them elsewhere on the new lap, laps later).
+  if (doc.path.closed) {
+    ArcLengthPath lap;
+    const double length = lap.Build(SynthesisPath(), nullptr) ? lap.length() : 0.0;
+    if (path_stream.lap > 0.0 && length > 0.0 && rescale == 1.0 && length != path_stream.lap) {
+      walk_start_arc = std::fmod(walk_start_arc, path_stream.lap) * length / path_stream.lap;
+      old_arc *= length / path_stream.lap;
+    }
+    path_stream.lap = length;
+  } else {
+    path_stream.lap = 0.0;
+  }
   if (walk_ok && rescale == 1.0) {
-    fade_from = walk;
+    if (!walk.uniform_steps && walk.keys.size() > 512) {
+      // A long recording (a stream's): only the keys the fade can reach.
+      fade_from.keys.clear();
+      const Walk& from = walk;
+      fade_from.skeleton = from.skeleton;
+      fade_from.toe_floor = from.toe_floor;
+      fade_from.foot_lock = from.foot_lock;
+      fade_from.uniform_steps = false;
+      for (const WalkKey& key : from.keys)
+        if (key.time > play.time - 1.0 && key.time < play.time + fade_length + 2.0)
+          fade_from.keys.push_back(key);
+      fade_from.duration = fade_from.keys.empty() ? 0.0 : fade_from.keys.back().time;
+    } else {
+      fade_from = walk;
+    }
     fade_offset = 0.0;
     fading = true;
     fade_elapsed = 0.0;
@@ -322,9 +361,9 @@ void App::Resynthesize() {
   walk_scale = BodyScale();
   SynthOptions o = SynthesisOptions();
   if (doc.path.closed) {
-    // A minute of laps that never stops; near its end the next minute continues from where the
-    // character is (see Update). The state dump's synth_* fields say which stretch is shown.
-    o.duration = 60.0;
+    // Laps for ever, streamed from where the last stream was re-based (the state dump's synth_*
+    // fields say from where).
+    o.duration = 0.0;
     o.stop_at_end = false;
     o.start_arc = walk_start_arc;
     o.start_step = walk_start_step;
@@ -333,10 +372,21 @@ void App::Resynthesize() {
     walk_start_arc = 0.0;
     walk_start_step = 0;
     continued = false;
+    path_stream.on = false;
   }
   Walk w;
   std::string err;
-  if (SynthesizeWalk(model, SynthesisPath(), o, &w, &err)) {
+  if (doc.path.closed) {
+    if (StartPathStream(o, &err)) {
+      walk_ok = true;
+      walk_error.clear();
+      for (const std::string& m : walk.messages) Message(m);
+    } else {
+      walk_ok = false;
+      fading = false;
+      walk_error = err;
+    }
+  } else if (SynthesizeWalk(model, SynthesisPath(), o, &w, &err)) {
     walk = std::move(w);
     walk_ok = true;
     walk_error.clear();
@@ -860,8 +910,10 @@ void App::Export() {
     w->duration -= t0;
   }
   auto mc = std::make_shared<WalkModel>(model);  // the UI may change the model meanwhile
-  // Steered, the export is what was walked (the recording), whatever the duration field says.
+  // Steered, the export is what was walked (the recording), whatever the duration field says; a
+  // closed path's walk for ever is exported for the duration asked, or one lap.
   const double duration = steer.on ? 0.0 : export_form.duration;
+  const bool bake = !steer.on && (duration > 0 || path_stream.on);
   // The character as it is now (a later load does not change this export).
   std::shared_ptr<const Character> ch =
       has_character ? std::make_shared<Character>(character) : nullptr;
@@ -871,7 +923,7 @@ void App::Export() {
     std::string err;
     Walk walk_copy;
     const Walk* src = w.get();
-    if (duration > 0) {  // another length than the one on screen
+    if (bake) {  // another length than the one on screen
       SynthOptions o = so;
       o.duration = duration;
       if (!SynthesizeWalk(*mc, p, o, &walk_copy, &err))
@@ -910,10 +962,11 @@ void App::Restart() {
     return;
   }
   play.time = 0.0;
-  if (continued || walk_start_arc != 0.0) {
+  if (continued || walk_start_arc != 0.0 || path_stream.trimmed > 0) {
     walk_start_arc = 0.0;
     walk_start_step = 0;
     continued = false;
+    path_stream.on = false;  // from the path's start, standing
     Resynthesize();
   }
   fading = false;
@@ -963,20 +1016,8 @@ void App::Update(double dt) {
     AdvanceStream();
   } else if (play.playing) {
     play.time += step * play.rate;
-    if (doc.path.closed && play.time > walk.duration - 1.0) {
-      // Keep walking round: the next stretch starts where the character is, cross-faded in.
-      const double keep_time = play.time;
-      // The key at or before now (keys may each have their own time: speeds along the path).
-      int k = std::max(walk.NearestKey(keep_time), 0);
-      if (k > 0 && walk.keys[k].time > keep_time) --k;
-      const double arc_now = walk.keys[k].arc;
-      const double base = keep_time - walk.keys[k].time;  // the time since that key
-      walk_start_arc += arc_now;
-      walk_start_step += k;
-      continued = true;
-      Resynthesize();
-      fade_offset = keep_time - base;
-      play.time = base;
+    if (path_stream.on) {
+      AdvancePathStream();  // a closed path: the stream keeps a minute ahead, for ever
     } else if (play.time > walk.duration) {
       if (play.loop) {
         play.time = doc.path.closed ? std::fmod(play.time, walk.duration) : 0.0;
@@ -1159,7 +1200,9 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
        {{"min", walk_ok ? walk.min_speed * BodyScale() : 0.0},
         {"max", walk_ok ? walk.max_speed * BodyScale() : 0.0},
         {"now", WalkSpeedNow()}}},
-      {"synth_duration", doc.path.closed ? 60.0 : synth.duration},
+      {"synth_duration", doc.path.closed ? 0.0 : synth.duration},
+      {"synth_stream", path_stream.on},
+      {"synth_start_step", walk_start_step},
       {"synth_start_arc", walk_start_arc},
       {"synth_continued", continued},
       {"foot_lock", synth.foot_lock},
@@ -1508,6 +1551,48 @@ void App::AdvanceStream() {
   if (steer.analyzed_until < 0.0 || walk.duration >= steer.analyzed_until + 0.25) {
     AnalyzeWalk();
     steer.analyzed_until = walk.duration;
+  }
+}
+
+bool App::StartPathStream(const SynthOptions& o, std::string* error) {
+  path_stream.on = false;
+  if (!BuildLocomotion(model, &path_stream.loco, error)) return false;
+  std::vector<std::string> notes;
+  if (!path_stream.follower.Build(path_stream.loco, SynthesisPath(), o, error, &notes))
+    return false;
+  Walk recording;
+  if (!StartOnPath(path_stream.loco, path_stream.follower, StreamOptions(), o.start_step,
+                   &path_stream.state, &recording, error))
+    return false;
+  recording.foot_lock = o.foot_lock;
+  recording.messages = std::move(notes);
+  walk = std::move(recording);
+  path_stream.on = true;
+  path_stream.trimmed = 0;
+  path_stream.analyzed_until = -1.0;
+  walk_ok = true;
+  AdvancePathStream();
+  return true;
+}
+
+void App::AdvancePathStream() {
+  if (!path_stream.on || !walk_ok) return;
+  const double until = play.time + PathStream::kAhead;
+  for (int guard = 0; (walk.keys.size() < 2 || walk.duration < until) && guard < 400000; ++guard)
+    StepPath(path_stream.loco, path_stream.follower, &path_stream.state, &walk);
+  walk.model_resets = path_stream.state.cascade.resets();
+  // The last twenty minutes behind playback are kept.
+  if (!walk.keys.empty() && play.time - walk.keys.front().time > 1.1 * PathStream::kKept) {
+    const double from = play.time - PathStream::kKept;
+    auto it = std::lower_bound(walk.keys.begin(), walk.keys.end(), from,
+                               [](const WalkKey& key, double t) { return key.time < t; });
+    path_stream.trimmed += it - walk.keys.begin();
+    walk.keys.erase(walk.keys.begin(), it);
+    path_stream.analyzed_until = -1.0;
+  }
+  if (path_stream.analyzed_until < 0.0 || walk.duration >= path_stream.analyzed_until + 1.0) {
+    AnalyzeWalk();
+    path_stream.analyzed_until = walk.duration;
   }
 }
 

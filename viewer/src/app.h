@@ -188,6 +188,23 @@ struct App {
   // stops the turn soon). The stick sets speed by how far forward it is and turns by its x.
   void Steer(const SteerKeys& keys, double dt);
 
+  // A closed path's walk (issue 11): the stream walks it for ever, one model step at a time
+  // (PathFollower, StepPath), kept a minute ahead of playback, instead of baked one-minute
+  // stretches; `walk` is its recording (its last twenty minutes kept). An edit, an order or a body
+  // change starts a new stream, from where the walker is once it has walked a while.
+  struct PathStream {
+    bool on = false;
+    LocomotionModel loco;
+    PathFollower follower;  // points into loco: built in place
+    CharacterState state;
+    long trimmed = 0;  // keys dropped from the recording's start
+    double lap = 0.0;  // the lap's length the start arc was measured on (synthesis scale)
+    double analyzed_until = -1.0;
+    static constexpr double kAhead = 60.0;   // seconds of walk made ahead of playback
+    static constexpr double kRebase = 30.0;  // past this, a new stream starts at the walker
+    static constexpr double kKept = 1200.0;  // seconds of recording kept behind playback
+  } path_stream;
+
   // A crowd (issue 11): the walker and count - 1 mannequins more in lanes around the drawn path,
   // spread along it and over the gait cycle, stepped together (BatchSynthesizer: steady walking,
   // one matrix-matrix product per subsystem and step) and drawn instanced (main).
@@ -425,6 +442,10 @@ struct App {
   bool RestartStream(bool from_walker, std::string* error);
   // Steps the stream until its recording covers the playback time; the track ahead, footprints.
   void AdvanceStream();
+  // A closed path's stream: started with `o` (false with `error`), or stepped a minute ahead of
+  // playback, its old keys dropped, its footprints refreshed.
+  bool StartPathStream(const SynthOptions& o, std::string* error);
+  void AdvancePathStream();
   // After any change of the path: polyline, walk, autosave.
   void PathChanged(bool save = true);
 };
