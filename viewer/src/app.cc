@@ -1570,8 +1570,11 @@ bool App::StartPathStream(const SynthOptions& o, std::string* error) {
   path_stream.on = true;
   path_stream.trimmed = 0;
   path_stream.analyzed_until = -1.0;
+  path_stream.reported.fill(false);
   walk_ok = true;
+  path_stream.starting = true;
   AdvancePathStream();
+  path_stream.starting = false;
   return true;
 }
 
@@ -1581,6 +1584,21 @@ void App::AdvancePathStream() {
   for (int guard = 0; (walk.keys.size() < 2 || walk.duration < until) && guard < 400000; ++guard)
     StepPath(path_stream.loco, path_stream.follower, &path_stream.state, &walk);
   walk.model_resets = path_stream.state.cascade.resets();
+  // A subsystem that blew up is named once per stream, as a baked walk names it.
+  for (size_t i = 0; i < path_stream.reported.size(); ++i) {
+    const int resets = path_stream.state.cascade.runners[i].resets;
+    if (resets == 0 || path_stream.reported[i]) continue;
+    path_stream.reported[i] = true;
+    const std::string m =
+        SubsystemNames()[i] + ": its state blew up or was not a number in " +
+        std::to_string(resets) +
+        " step(s) of the walk so far (an unstable model or a NaN input); reset to "
+        "its reference state each time";
+    if (path_stream.starting)
+      walk.messages.push_back(m);  // said with the new walk's other messages
+    else
+      Message(m);
+  }
   // The last twenty minutes behind playback are kept.
   if (!walk.keys.empty() && play.time - walk.keys.front().time > 1.1 * PathStream::kKept) {
     const double from = play.time - PathStream::kKept;

@@ -200,6 +200,8 @@ struct App {
     long trimmed = 0;  // keys dropped from the recording's start
     double lap = 0.0;  // the lap's length the start arc was measured on (synthesis scale)
     double analyzed_until = -1.0;
+    std::array<bool, 7> reported{};  // a subsystem's blow-ups named (SubsystemNames() order)
+    bool starting = false;
     static constexpr double kAhead = 60.0;   // seconds of walk made ahead of playback
     static constexpr double kRebase = 30.0;  // past this, a new stream starts at the walker
     static constexpr double kKept = 1200.0;  // seconds of recording kept behind playback
