@@ -259,7 +259,8 @@ void PlaybackPanel(App& app) {
   float t = static_cast<float>(app.play.time);
   const float d = app.walk_ok ? static_cast<float>(app.walk.duration) : 0.0f;
   // (A steered walk's recording starts where steering did, and drops keys older than it keeps.)
-  const float t0 = app.walk_ok && !app.walk.keys.empty() && app.steer.on
+  // (So does a closed path's stream, past twenty minutes.)
+  const float t0 = app.walk_ok && !app.walk.keys.empty() && (app.steer.on || app.path_stream.on)
                        ? static_cast<float>(app.walk.keys.front().time)
                        : 0.0f;
   if (ImGui::SliderFloat("time (s)", &t, t0, std::max(d, t0 + 0.01f), "%.2f")) {
@@ -309,6 +310,8 @@ void PlaybackPanel(App& app) {
     ImGui::Text("steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
                 app.steer.state.speed * app.BodyScale(), app.steer.control.speed * app.BodyScale(),
                 app.walk.distance * app.BodyScale(), app.walk.stride_hz);
+  else if (app.walk_ok && app.path_stream.on)
+    ImGui::Text("round and round, for ever; cadence %.2f strides/s", app.walk.stride_hz);
   else if (app.walk_ok)
     ImGui::Text("%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance, app.walk.duration,
                 app.walk.stride_hz);
@@ -456,52 +459,62 @@ void ModelDetailsPanel(App& app) {
   }
 }
 
-void DisplayPanel(App& app) {
-  const bool open = ImGui::CollapsingHeader("Display");
-  Record(app, "header:Display");
-  if (!open) return;
-  int mode = static_cast<int>(app.display.show);
+// The Display part's own controls: draw mode, overlays, follow camera, footprints, screenshot and
+// frame recording. Returns what to tell the person ("" for nothing).
+std::string DisplayControls(Display& d, bool* foot_lock,
+                            std::map<std::string, WidgetRect>* widgets) {
+  std::string message;
+  int mode = static_cast<int>(d.show);
   ImGui::RadioButton("mesh", &mode, 0);
   ImGui::SameLine();
   ImGui::RadioButton("skeleton", &mode, 1);
   ImGui::SameLine();
   ImGui::RadioButton("both", &mode, 2);
-  app.display.show = static_cast<ShowMode>(mode);
+  d.show = static_cast<ShowMode>(mode);
+  ImGui::Checkbox("foot locking", foot_lock);
+  ImGui::SameLine();
+  ImGui::Checkbox("contacts", &d.show_contacts);
+  ImGui::Checkbox("pelvis trail", &d.show_trail);
+  ImGui::SameLine();
+  ImGui::Checkbox("path handles", &d.show_handles);
+  ImGui::SameLine();
+  ImGui::Checkbox("follow camera", &d.camera.follow);
+  Record(widgets, "follow");
+  ImGui::Checkbox("footprints", &d.show_footprints);
+  Record(widgets, "footprints");
+  ImGui::SameLine();
+  if (ImGui::Button("Screenshot")) d.screenshot_request = true;
+  Record(widgets, "screenshot");
+  ImGui::SameLine();
+  if (ImGui::Button(d.recording ? "Stop recording" : "Record frames")) {
+    d.recording = !d.recording;
+    if (d.recording) {
+      d.recorded_frames = 0;
+      message = std::string("recording every frame to ") + d.record_dir + "/frame_NNNNN.png";
+    } else {
+      message = std::to_string(d.recorded_frames) + " frames in " + d.record_dir +
+                "; a video: ffmpeg -framerate 60 -i " + d.record_dir +
+                "/frame_%05d.png -pix_fmt yuv420p walk.mp4";
+    }
+  }
+  Record(widgets, "record");
+  ImGui::SetNextItemWidth(200);
+  ImGui::InputText("frames folder", d.record_dir, sizeof d.record_dir);
+  return message;
+}
+
+void DisplayPanel(App& app) {
+  const bool open = ImGui::CollapsingHeader("Display");
+  Record(app, "header:Display");
+  if (!open) return;
   bool lock = app.synth.foot_lock;
-  if (ImGui::Checkbox("foot locking", &lock)) {
+  const std::string message = DisplayControls(app.display, &lock, &app.widgets);
+  if (lock != app.synth.foot_lock) {
     app.synth.foot_lock = lock;
     app.walk.foot_lock = lock;
     app.fade_from.foot_lock = lock;
   }
-  ImGui::SameLine();
-  ImGui::Checkbox("contacts", &app.display.show_contacts);
-  ImGui::Checkbox("pelvis trail", &app.display.show_trail);
-  ImGui::SameLine();
-  ImGui::Checkbox("path handles", &app.display.show_handles);
-  ImGui::SameLine();
-  ImGui::Checkbox("follow camera", &app.display.camera.follow);
-  Record(app, "follow");
-  ImGui::Checkbox("footprints", &app.display.show_footprints);
-  Record(app, "footprints");
-  ImGui::SameLine();
-  if (ImGui::Button("Screenshot")) app.display.screenshot_request = true;
-  Record(app, "screenshot");
-  ImGui::SameLine();
-  if (ImGui::Button(app.display.recording ? "Stop recording" : "Record frames")) {
-    app.display.recording = !app.display.recording;
-    if (app.display.recording) {
-      app.display.recorded_frames = 0;
-      app.Message(std::string("recording every frame to ") + app.display.record_dir +
-                  "/frame_NNNNN.png");
-    } else {
-      app.Message(std::to_string(app.display.recorded_frames) + " frames in " +
-                  app.display.record_dir + "; a video: ffmpeg -framerate 60 -i " +
-                  app.display.record_dir + "/frame_%05d.png -pix_fmt yuv420p walk.mp4");
-    }
-  }
-  Record(app, "record");
-  ImGui::SetNextItemWidth(200);
-  ImGui::InputText("frames folder", app.display.record_dir, sizeof app.display.record_dir);
+  if (!message.empty()) app.Message(message);
   ImGui::Text("%.1f fps, %.2f ms/frame; pose %.0f us; last synthesis %.1f ms",
               app.frame_ms > 0 ? 1000.0 / app.frame_ms : 0.0, app.frame_ms, app.pose_us,
               app.synth_us / 1000.0);
