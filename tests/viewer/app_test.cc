@@ -1031,6 +1031,22 @@ TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
   s = state();
   ASSERT_EQ(s["crowd"].size(), 25u);
   EXPECT_GE(s["crowd_closest"]["walkers"].get<double>(), kBodyWidth);
+  // Steered through them at a walking pace (Up tapped: the speed slider's 1.3 m/s), turning now
+  // and then (the track ahead is their obstacle): still clear.
+  ASSERT_TRUE(app.StartSteering(&err)) << err;
+  App::SteerKeys keys;
+  for (int k = 0; k < 20 * 30; ++k) {
+    keys.up = k < 3;
+    keys.left = (k / 90) % 2 == 1;
+    app.Steer(keys, 1.0 / 30);
+    app.Update(1.0 / 30);
+  }
+  EXPECT_GE(app.crowd.wanderers.closest_to_obstacle(), kBodyWidth)
+      << "a wanderer walked through the steered walker";
+  std::printf("steered through 24 wanderers for 20 s: closest hips %.2f m from the walker\n",
+              app.crowd.wanderers.closest_to_obstacle());
+  EXPECT_GE(app.crowd.wanderers.closest(), kBodyWidth);
+  app.StopSteering();
   // More than the planner keeps up with: clamped, and said.
   app.SetCrowd(5000);
   EXPECT_EQ(app.CrowdOthers(), App::kMaxWander);

@@ -1441,8 +1441,17 @@ void App::SetWalkerObstacle(double now) {
   track.clear();
   if (walk_ok) {
     if (steer.on) {
-      for (size_t k = 0; k < steer.track.size(); ++k)
-        track.push_back({now + 0.1 * static_cast<double>(k), BodyScale() * steer.track[k]});
+      // Where it is drawn now, then the track ahead, which starts where the cascade is (the
+      // stream's look ahead, a few tenths of a second later in walk time).
+      Eigen::Vector3d g;
+      double heading;
+      walk.SampleGround(play.time, &g, &heading);
+      track.push_back({now, BodyScale() * Eigen::Vector2d(g.x(), g.z())});
+      const double ahead = std::max(0.0, steer.state.time - play.time);
+      for (size_t k = 0; k < steer.track.size(); ++k) {
+        const double t = now + ahead + 0.1 * static_cast<double>(k);
+        if (t > track.back().time) track.push_back({t, BodyScale() * steer.track[k]});
+      }
     } else {
       for (int k = 0; k <= 40; ++k) {
         Eigen::Vector3d g;
