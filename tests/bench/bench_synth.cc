@@ -63,15 +63,20 @@ BENCHMARK(BM_BatchStep)
     ->Arg(10000)
     ->Unit(benchmark::kMicrosecond);
 
+// The streaming core's model, or the benchmark skipped with why.
+bool BuildLoco(benchmark::State& state, stride::LocomotionModel* loco) {
+  std::string err;
+  if (stride::BuildLocomotion(Model(), loco, &err)) return true;
+  state.SkipWithError(err.c_str());
+  return false;
+}
+
 // The streaming core (engine/locomotion.h): N steered walkers, one model step each per call
 // (cascade, grounding, foot planner, keys made final); counters give character-steps per second.
 void BM_StreamStep(benchmark::State& state) {
   stride::LocomotionModel loco;
+  if (!BuildLoco(state, &loco)) return;
   std::string err;
-  if (!stride::BuildLocomotion(Model(), &loco, &err)) {
-    state.SkipWithError(err.c_str());
-    return;
-  }
   const int n = static_cast<int>(state.range(0));
   std::vector<stride::CharacterState> walkers(n);
   std::vector<stride::Walk> recordings(n);
@@ -95,14 +100,11 @@ BENCHMARK(BM_StreamStep)->Arg(1)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicros
 
 // The wandering crowd: one frame (1/30 s) of N walkers planning their way and stepping, on one
 // per 5 m^2 (what the viewer's wander mode does each frame); counters give walker-frames per
-// second and the share of a 33 ms frame it takes.
+// second.
 void BM_WanderFrame(benchmark::State& state) {
   stride::LocomotionModel loco;
+  if (!BuildLoco(state, &loco)) return;
   std::string err;
-  if (!stride::BuildLocomotion(Model(), &loco, &err)) {
-    state.SkipWithError(err.c_str());
-    return;
-  }
   const int n = static_cast<int>(state.range(0));
   stride::WanderOptions o;
   o.radius = std::sqrt(n * 5.0 / 3.14159265358979323846);

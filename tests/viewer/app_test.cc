@@ -1000,8 +1000,6 @@ TEST(ViewerApp, SteeringWithKeysFromWhereTheWalkerIs) {
 namespace stride::viewer {
 namespace {
 
-// Issue 11: a crowd around the path. The state JSON lists every character (the walker first),
-// the crowd walks, follows a path edit once the drag has ended, and its count is clamped.
 // Issue 11's wander mode: the others wander a disk about the path without walking through each
 // other or through the walker (who follows the path and gives way to no one).
 TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
@@ -1058,6 +1056,8 @@ TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
   EXPECT_EQ(state()["crowd_mode"], "lanes");
 }
 
+// Issue 11: a crowd around the path. The state JSON lists every character (the walker first),
+// the crowd walks, follows a path edit once the drag has ended, and its count is clamped.
 TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {
   App app;
   std::string err;
