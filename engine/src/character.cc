@@ -837,6 +837,10 @@ void HoldRigFeet(const Character& c, const std::array<double, 2>& weight,
   }
 }
 
+// The walk a rig plays has its swing feet steered onto their plants already (the mannequin's
+// ramp in): the rig's plants only mend its own proportions, so they come in over a few frames.
+constexpr int kRigRampIn = kFootRampOut;
+
 void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out) {
   out->fps = clip.fps;
@@ -882,10 +886,11 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
         laps[i] = {l.hip + shift, l.ankle + shift, l.toe + shift};
       }
       const std::vector<FootLock> all =
-          PlanFootLocks(laps, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
+          PlanFootLocks(laps, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale, kRigRampIn);
       locks[f].assign(all.begin() + period, all.begin() + 2 * period + 1);
     } else {
-      locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale);
+      locks[f] =
+          PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale, kRigRampIn);
     }
   }
   for (size_t k = 0; k < n; ++k) {

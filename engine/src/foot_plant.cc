@@ -14,15 +14,16 @@ bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double l
 }  // namespace
 
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
-                                    double dt, double speed, double toe_floor,
-                                    double length_scale) {
+                                    double dt, double speed, double toe_floor, double length_scale,
+                                    int ramp_in) {
   std::vector<FootLock> locks;
-  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks);
+  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks, ramp_in);
   return locks;
 }
 
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
-                   double toe_floor, double length_scale, std::vector<FootLock>* out) {
+                   double toe_floor, double length_scale, std::vector<FootLock>* out, int ramp_in) {
+  ramp_in = std::max(0, ramp_in);
   const int n = static_cast<int>(legs.size());
   std::vector<FootLock>& locks = *out;
   locks.assign(n, FootLock());
@@ -42,7 +43,6 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
   for (int k = 1; k + 2 < n; ++k) {
     if (c[k - 1] && !c[k] && (c[k + 1] || c[k + 2])) c[k] = 1;
   }
-  constexpr int kRamp = 3;
   for (int k = 0; k < n;) {
     if (!c[k]) {
       ++k;
@@ -83,14 +83,24 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       e = e1;
       plant = plant_of(k, e);
     }
-    for (int i = std::max(0, k - kRamp); i <= std::min(n - 1, e + kRamp); ++i) {
-      const double w = i < k ? 1.0 - double(k - i) / (kRamp + 1)
-                             : (i > e ? 1.0 - double(i - e) / (kRamp + 1) : 1.0);
+    // Before the contact the foot is in the air: it is steered onto the plant's place at its own
+    // height (smoothstep), so that it comes down where it will stand. After it, the hold on the
+    // floor is let go linearly as the toe lifts (a toe held down a little longer pushes off).
+    for (int i = std::max(0, k - ramp_in); i <= std::min(n - 1, e + kFootRampOut); ++i) {
+      double w = 1.0;
+      Eigen::Vector3d target = plant;
+      if (i < k) {
+        const double x = 1.0 - double(k - i) / (ramp_in + 1);
+        w = x * x * (3.0 - 2.0 * x);
+        target.y() = std::max(toe_floor, legs[i].toe.y());
+      } else if (i > e) {
+        w = 1.0 - double(i - e) / (kFootRampOut + 1);
+      }
       FootLock& lock = locks[i];
       if (i >= k && i <= e) lock.contact = true;
       if (w > lock.weight) {
         lock.weight = w;
-        lock.target = plant;
+        lock.target = target;
       }
     }
     k = e0 + 1;

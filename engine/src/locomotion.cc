@@ -254,7 +254,7 @@ namespace {
 // The key at `i` becomes final: its foot locks from the planner run over the keys around it (the
 // look back and what is grounded ahead); a plant already holding a foot keeps its place.
 void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grounded_end,
-              Walk* recording) {
+              bool flush, Walk* recording) {
   CharacterState::Pending& p = s->keys[i];
   if (s->options.foot_lock) {
     const size_t from = i > static_cast<size_t>(s->options.lookback) ? i - s->options.lookback : 0;
@@ -264,20 +264,26 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
     for (int foot = 0; foot < 2; ++foot) {
       for (size_t k = from; k < grounded_end; ++k) legs[k - from] = s->keys[k].legs[foot];
       const double dt = s->keys[i].dt;
+      // The planner sees the keys up to grounded_end: a contact counts from its third frame, so
+      // the ramp in starts at most that far ahead of a contact it sees (a foot steered onto a
+      // plant it has not seen yet would jump onto it). Flushing, no more keys come.
+      const int seen = flush ? kFootRampIn : static_cast<int>(grounded_end - i) - 3;
       PlanFootLocks(legs, m.leg_length[foot], dt > 0 ? dt : m.StepSeconds(s->speed), s->speed,
-                    m.toe_floor, 1.0, &locks);
+                    m.toe_floor, 1.0, &locks, std::min(kFootRampIn, seen));
       const FootLock& lock = locks[i - from];
       p.key.contact[foot] = lock.contact;
       p.key.lock_weight[foot] = lock.weight;
       p.key.lock_target[foot] = lock.target;
-      // The plant decided when the lock began holds while it holds: the planner, seeing more of
-      // the contact now, would move it (a foot sliding under a held toe).
-      if (i > 0 && lock.weight > 0.0) {
-        const WalkKey& before = s->keys[i - 1].key;
-        if (before.lock_weight[foot] > 0.0 &&
-            (before.lock_target[foot] - lock.target).norm() < 0.10)
-          p.key.lock_target[foot] = before.lock_target[foot];
+      // The plant decided when the foot came down holds while it holds: the planner, seeing more
+      // of the contact now, would move it (a foot sliding under a held toe). Before that the foot
+      // is in the air, steered onto the plant as the planner sees it.
+      bool same = false;
+      if (i > 0 && s->keys[i - 1].held[foot] && lock.weight > 0.0) {
+        const Eigen::Vector3d& held = s->keys[i - 1].key.lock_target[foot];
+        same = (held - lock.target).norm() < 0.10;
+        if (same) p.key.lock_target[foot] = held;
       }
+      p.held[foot] = lock.weight > 0.0 && (lock.contact || same);
     }
   }
   p.final = true;
@@ -318,7 +324,7 @@ void Advance(const LocomotionModel& m, CharacterState* s, bool flush, Walk* reco
   const size_t ahead = flush ? 0 : static_cast<size_t>(s->options.lookahead);
   for (size_t i = 0; i < grounded_end; ++i) {
     if (s->keys[i].final || i + ahead >= n) continue;
-    Finalize(m, s, i, grounded_end, recording);
+    Finalize(m, s, i, grounded_end, flush, recording);
   }
   // Forget final keys the planner no longer looks back over (kept: the look back and the
   // grounding's radius).

@@ -331,8 +331,29 @@ void Walk::Sample(double t, Pose* pose) const {
       // Walking, the easing starts at 97 % of the reach (a stepping leg never snaps straight);
       // standing (the walk weight falling to 0 at a path's end), at 99.9 %, so that a standing
       // leg, nearly straight and still, is held as it stands, not eased into a crouch.
-      SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false,
-                 0.97 + 0.029 * (1.0 - walk_weight));
+      const double soft = 0.97 + 0.029 * (1.0 - walk_weight);
+      SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
+      // The solve keeps the foot's pitch in the world: as the body passes over a planted foot,
+      // the shank tilts over it further than the animation's did, and a foot kept flat would
+      // bend the ankle past anything walked (+27 % on the ankle's range at 1.75 m/s). Where the
+      // animation's own ankle angle on the solved shank lifts the heel, the foot rolls up over
+      // its toe instead (heel off), and the leg is solved again with the foot so pitched. Only
+      // on the floor: a foot steered onto its plant in the air keeps the animation's pitch.
+      if (target[foot].y() <= toe_floor + 1e-9) {
+        const Eigen::Vector3d& toe_offset = skeleton.offsets[toe];
+        const Eigen::Quaterniond flat = solved_world.rotation[toe - 1];
+        const Eigen::Quaterniond rolled = solved_world.rotation[toe - 2] * pose->local[toe - 1];
+        // How far the heel would lift (the toe's drop below the ankle), eased in over 2 cm so
+        // that the foot turns continuously as the roll begins.
+        const double lift = (flat * toe_offset).y() - (rolled * toe_offset).y();
+        if (lift > 0.0) {
+          const double r = std::min(1.0, lift / 0.02);
+          const Eigen::Quaterniond foot = flat.slerp(walk_weight * r, rolled);
+          solved.local[toe - 1] = (solved_world.rotation[toe - 2].conjugate() * foot).normalized();
+          ForwardKinematics(skeleton, solved, &solved_world);
+          SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
+        }
+      }
       for (int joint = toe - 3; joint <= toe - 1; ++joint)
         pose->local[joint] = pose->local[joint].slerp(w, solved.local[joint]);
       ForwardKinematics(skeleton, *pose, &world);

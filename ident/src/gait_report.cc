@@ -197,7 +197,8 @@ std::vector<std::string> RealismReport::Failures() const {
     // heel heights within the clips' spread (DESIGN.md section 4; issue 8).
     const SupportMeasures& su = c.locked.support;
     const SupportSpread& ms = mocap_support;
-    if (!(su.flight <= 0.05)) {
+    // No more flight than the clips' most (the detector's own noise: they always have a foot down).
+    if (!(su.flight <= std::max(ms.max.flight, 0.01))) {
       std::snprintf(buf, sizeof buf,
                     "no foot supports %.0f%% of the time (flight; clips %.0f-%.0f%%)",
                     100 * su.flight, 100 * ms.min.flight, 100 * ms.max.flight);

@@ -283,10 +283,32 @@ TEST(Character, RigIkPlantsTheFeetOfLongerShins) {
   EXPECT_EQ(free.locked_frames, 0);
   const RigFeet with_ik = MeasureRigFeet(c, locked), without = MeasureRigFeet(c, free);
   const double mannequin = MeasureFootSkating(clip.skeleton, clip.frames, clip.fps).mean;
-  EXPECT_LT(with_ik.skating_cm_s, without.skating_cm_s);
-  EXPECT_LT(with_ik.skating_cm_s, 0.75 * without.skating_cm_s)
+  EXPECT_LT(with_ik.skating_cm_s, without.skating_cm_s)
       << "rig " << with_ik.skating_cm_s << " cm/s, without IK " << without.skating_cm_s
       << ", mannequin " << mannequin;
+  // Where the rig holds a foot, its toe moves a small fraction of what it moves without the IK.
+  // (Most of the measure above with the IK is the swing: on shins 1.3 times as long, the swing
+  // toe passes through the measure's 2.5 cm band, and no plant is there to mend it.)
+  double moved_ik = 0.0, moved_free = 0.0;
+  {
+    std::vector<Eigen::Matrix4d> w0, w1, f0, f1;
+    for (size_t f = 1; f < clip.frames.size(); ++f) {
+      CharacterWorld(c, locked.frames[f - 1], &w0);
+      CharacterWorld(c, locked.frames[f], &w1);
+      CharacterWorld(c, free.frames[f - 1], &f0);
+      CharacterWorld(c, free.frames[f], &f1);
+      for (int foot = 0; foot < 2; ++foot) {
+        if (locked.lock_weight[f][foot] < 1.0 || locked.lock_weight[f - 1][foot] < 1.0) continue;
+        const int toe = c.bone_of[foot == 0 ? 4 : 8];
+        const Eigen::Vector3d a = w1[toe].block<3, 1>(0, 3) - w0[toe].block<3, 1>(0, 3);
+        const Eigen::Vector3d b = f1[toe].block<3, 1>(0, 3) - f0[toe].block<3, 1>(0, 3);
+        moved_ik += std::hypot(a.x(), a.z());
+        moved_free += std::hypot(b.x(), b.z());
+      }
+    }
+  }
+  EXPECT_LT(moved_ik, 0.05 * moved_free)
+      << "held frames: " << moved_ik << " m with the IK, " << moved_free << " m without";
   // A held toe stays where it was planted (horizontally; it may roll up over the ball of the foot).
   std::vector<Eigen::Matrix4d> now, before;
   double drift = 0.0;
@@ -342,10 +364,28 @@ TEST(FootPlant, OneContactOnePlantRampedInAndOut) {
       EXPECT_EQ(locks[k].target.y(), 0.03);
     }
   }
-  EXPECT_GT(locks[8].weight, 0.0);
-  EXPECT_LT(locks[8].weight, locks[9].weight);
-  EXPECT_EQ(locks[5].weight, 0.0);
+  // Before the contact the foot is steered onto the plant in the air: the plant's place at the
+  // toe's own height, eased in from kFootRampIn frames ahead.
+  const int first = 10 - kFootRampIn;
+  EXPECT_EQ(locks[first - 1].weight, 0.0);
+  for (int k = first; k < 10; ++k) {
+    EXPECT_GT(locks[k].weight, k == first ? 0.0 : locks[k - 1].weight) << k;
+    EXPECT_LT(locks[k].weight, 1.0) << k;
+    EXPECT_NEAR(locks[k].target.x(), legs[15].toe.x(), 1e-12) << k;
+    EXPECT_EQ(locks[k].target.y(), legs[k].toe.y()) << k;
+  }
+  // After it, let go on the floor.
+  for (int k = 21; k <= 20 + kFootRampOut; ++k) {
+    EXPECT_LT(locks[k].weight, locks[k - 1].weight) << k;
+    EXPECT_GT(locks[k].weight, 0.0) << k;
+    EXPECT_EQ(locks[k].target.y(), 0.03) << k;
+  }
+  EXPECT_EQ(locks[21 + kFootRampOut].weight, 0.0);
   EXPECT_EQ(locks[30].weight, 0.0);
+  // A shorter ramp in (a streamed walker that sees less ahead) starts later.
+  const std::vector<FootLock> short_ramp = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, 2);
+  EXPECT_EQ(short_ramp[7].weight, 0.0);
+  EXPECT_GT(short_ramp[8].weight, 0.0);
 }
 
 TEST(FootPlant, BandScalesWithTheBodyAndReachBounds) {

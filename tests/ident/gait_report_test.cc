@@ -35,29 +35,13 @@ TEST(GaitReport, EveryRealismBoundHolds) {
   ASSERT_TRUE(GaitRealism(model, TrainingClips(model), 3600.0, &report, &err)) << err;
   report.Print(std::cout);
   ASSERT_EQ(report.cases.size(), 6u);
-  // Every bound of DESIGN.md section 4 and of issue 8 holds at 1.03 and 1.39 m/s: cadence, the
-  // ranges of motion (shoulder swing included: the arms are speed-scheduled), left/right phase,
-  // skating, no foot below the ground, a foot always down, each foot's stance share and heel
-  // height within the clips', the published skating measure (Ling et al.). Known misses at the
-  // brisk end (1.75 m/s; README, "Gait realism"): the ankle's range on the circle, a flight phase
-  // of 5 %, the right foot's stance share (46 % against the clips' 48 % at least), the published
-  // skating measure. They are held at the figures reached so that they cannot get worse unseen.
-  for (const std::string& f : report.Failures()) {
-    const bool brisk = f.find("at 1.75 m/s") != std::string::npos;
-    const bool known = f.find("ankle_flexion") != std::string::npos ||
-                       f.find("flight") != std::string::npos ||
-                       f.find("a foot supports") != std::string::npos ||
-                       f.find("Ling et al.") != std::string::npos;
-    if (!(brisk && known)) ADD_FAILURE() << f;
-  }
-  for (const RealismCase& c : report.cases) {
-    if (c.speed < 1.7) continue;
-    EXPECT_LT(c.locked.range_deg[2] / c.mocap.range_deg[2], 1.30) << c.path;
-    EXPECT_LT(c.locked.support.flight, 0.07) << c.path;
-    EXPECT_GT(std::min(c.locked.support.stance_left, c.locked.support.stance_right), 0.44)
-        << c.path;
-    EXPECT_LT(c.locked.published_skating, 0.06) << c.path;
-  }
+  // Every bound of DESIGN.md section 4 and of issue 8 holds at every speed: cadence, the ranges
+  // of motion (shoulder swing included: the arms are speed-scheduled; the ankle with the foot
+  // rolling over its toe), left/right phase, skating, no foot below the ground, a foot always
+  // down (no more flight than the clips' detector noise), each foot's stance share and heel
+  // height within the clips', the published skating measure (Ling et al.) no worse than the
+  // clips'.
+  for (const std::string& f : report.Failures()) ADD_FAILURE() << f;
   // Locking helps, and the mocap baseline is what DESIGN.md says (~25 cm/s).
   for (const RealismCase& c : report.cases)
     EXPECT_LT(c.locked.skating.mean, c.unlocked.skating.mean);

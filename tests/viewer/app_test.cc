@@ -1017,15 +1017,23 @@ TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
   nlohmann::json s = state();
   EXPECT_EQ(s["characters"], 25);
   EXPECT_EQ(s["crowd_mode"], "wander");
-  std::vector<Eigen::Vector3f> start;
-  for (int i = 0; i < 24; ++i) start.push_back(app.CrowdJoint(i, 0));
-  for (int k = 0; k < 40 * 30; ++k) app.Update(1.0 / 30);  // 40 s
+  // How far each walks (its hips, horizontally): a wanderer may come back near where it began.
+  std::vector<Eigen::Vector3f> last;
+  std::vector<double> walked(24, 0.0);
+  for (int i = 0; i < 24; ++i) last.push_back(app.CrowdJoint(i, 0));
+  for (int k = 0; k < 40 * 30; ++k) {  // 40 s
+    app.Update(1.0 / 30);
+    for (int i = 0; i < 24; ++i) {
+      const Eigen::Vector3f now = app.CrowdJoint(i, 0);
+      walked[i] += std::hypot(now.x() - last[i].x(), now.z() - last[i].z());
+      last[i] = now;
+    }
+  }
   EXPECT_GE(app.crowd.wanderers.closest(), kBodyWidth);
   EXPECT_GE(app.crowd.wanderers.closest_to_obstacle(), kBodyWidth)
       << "a wanderer walked through the walker";
   EXPECT_LT(app.crowd.wanderers.closest_to_obstacle(), 5.0) << "the walker was among them";
-  for (int i = 0; i < 24; ++i)
-    EXPECT_GT((app.CrowdJoint(i, 0) - start[i]).norm(), 1.0) << "wanderer " << i << " stayed put";
+  for (int i = 0; i < 24; ++i) EXPECT_GT(walked[i], 10.0) << "wanderer " << i << " stayed put";
   s = state();
   ASSERT_EQ(s["crowd"].size(), 25u);
   EXPECT_GE(s["crowd_closest"]["walkers"].get<double>(), kBodyWidth);

@@ -1,6 +1,9 @@
 // Foot plants from a foot's own trajectory: when a toe is down and slow it is in contact; each
 // contact becomes one plant (the toe's mean place there, on its floor), held where the leg can
-// reach it and ramped in and out over a few frames. The walk's synthesizer plans its mannequin's
+// reach it. The swing foot is steered onto its plant in the air before it lands (the ramp in: the
+// plant's place at the animation's own toe height, eased in over kFootRampIn frames), so that it
+// lands where it stays instead of sliding there along the floor; after the contact the hold is
+// let go over kFootRampOut frames as the toe lifts. The walk's synthesizer plans its mannequin's
 // plants with it, and retargeting plans a character's on the character's own legs.
 #ifndef STRIDE_ENGINE_FOOT_PLANT_H_
 #define STRIDE_ENGINE_FOOT_PLANT_H_
@@ -18,8 +21,11 @@ struct LegSample {
   double dt = 0.0, speed = 0.0;
 };
 
+// Frames over which a swing foot is steered onto its plant before it lands, and let go after.
+inline constexpr int kFootRampIn = 7, kFootRampOut = 3;
+
 // One foot's lock at one frame: whether the toe is in contact, and how strongly (0..1) it is held
-// at `target` (its toe position).
+// at `target` (its toe position; before the contact, the plant's place at the toe's own height).
 struct FootLock {
   bool contact = false;
   double weight = 0.0;
@@ -30,13 +36,15 @@ struct FootLock {
 // horizontally than max(0.3, 0.6 * speed) m/s (times `length_scale`); short gaps are filled and
 // contacts shorter than 3 frames dropped. A contact is kept only where the target is within
 // `leg_length` of the hip (ankle-to-toe offset allowed for). `dt`: seconds between samples;
-// `length_scale`: the body's size over the mannequin's (1 for the mannequin).
+// `length_scale`: the body's size over the mannequin's (1 for the mannequin); `ramp_in`: frames of
+// the ramp in (fewer where a streamed walker sees less of what comes).
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor,
-                                    double length_scale = 1.0);
+                                    double length_scale = 1.0, int ramp_in = kFootRampIn);
 // The same into `locks` (resized to legs.size()), reusing its storage.
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
-                   double toe_floor, double length_scale, std::vector<FootLock>* locks);
+                   double toe_floor, double length_scale, std::vector<FootLock>* locks,
+                   int ramp_in = kFootRampIn);
 
 }  // namespace stride
 

@@ -143,8 +143,9 @@ class PathFollower {
 
 struct StreamOptions {
   // Steps between a key made and a key final (at least kGroundRadius + 3). The default, about a
-  // quarter of a second, plants a foot on the first part of its contact.
-  int lookahead = 10;
+  // third of a second, sees a contact as the swing foot's ramp in (kFootRampIn) begins and plants
+  // the foot on the first part of its contact; a shorter one steers the foot on later.
+  int lookahead = kFootRampIn + 5;
   // Steps of final keys the foot planner looks back over (a contact's start).
   int lookback = 48;
   double blend_seconds = 0.8;    // standing to walking and back
@@ -171,6 +172,9 @@ struct CharacterState {
     double dt = 0.0;     // the model step that made it
     double speed = 0.0;  // and its gait speed
     bool grounded = false, final = false;
+    // Per foot: the lock holds the toe on a plant on the floor (in its contact or letting go
+    // after it), not steering it in the air before it lands.
+    std::array<bool, 2> held{false, false};
     std::array<LegSample, 2> legs;
   };
   std::deque<Pending> keys;
