@@ -256,7 +256,7 @@ WalkBody WalkBodyOf(const WalkModel& model) {
     ForwardKinematics(walk.skeleton, key.pose, &world);
     for (int f = 0; f < 2; ++f) {
       const int foot = f == 0 ? 3 : 7;
-      if (key.lock_weight[f] >= 1.0)
+      if (key.contact[f])  // planted (held on the floor, not stepped)
         pitch[f].push_back(PitchOf(world.position[foot + 1] - world.position[foot]));
     }
   }
@@ -849,6 +849,7 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
   const size_t n = clip.frames.size();
   out->frames.resize(n);
   out->lock_weight.assign(n, {0.0, 0.0});
+  out->planted.assign(n, {false, false});
   std::vector<std::vector<Eigen::Matrix4d>> world(n);
   for (size_t k = 0; k < n; ++k) {
     RetargetPose(c, clip.skeleton, clip.frames[k], &out->frames[k]);
@@ -863,6 +864,15 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
     walked += std::hypot(d.x(), d.z());
   }
   const double speed = walked / ((n - 1) / clip.fps);
+  // A clip that starts (ends) with the walker standing still: the hips do not move over its first
+  // (last) three frames. There the rig's feet are planted where they stand, and stepped rather
+  // than drawn along the floor (PlanFootLocks' stands_at_start, stands_at_end).
+  auto still = [&](size_t a, size_t b) {
+    const Eigen::Vector3d d = PositionOf(world[b], hips) - PositionOf(world[a], hips);
+    return std::hypot(d.x(), d.z()) < 0.005 * c.scale;
+  };
+  const bool starts = !clip.loop && n > 4 && still(0, 3);
+  const bool ends = !clip.loop && n > 4 && still(n - 4, n - 1);
   std::array<std::vector<FootLock>, 2> locks;
   for (int f = 0; f < 2; ++f) {
     const int hip = f == 0 ? 1 : 5;
@@ -889,13 +899,14 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
           PlanFootLocks(laps, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale, kRigRampIn);
       locks[f].assign(all.begin() + period, all.begin() + 2 * period + 1);
     } else {
-      locks[f] =
-          PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale, kRigRampIn);
+      locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale,
+                               kRigRampIn, starts, ends);
     }
   }
   for (size_t k = 0; k < n; ++k) {
     const std::array<double, 2> weight = {locks[0][k].weight, locks[1][k].weight};
     out->lock_weight[k] = weight;
+    out->planted[k] = {locks[0][k].contact, locks[1][k].contact};
     HoldRigFeet(c, weight, {locks[0][k].target, locks[1][k].target}, &out->frames[k], &world[k]);
     if (weight[0] > 0 || weight[1] > 0) ++out->locked_frames;
   }

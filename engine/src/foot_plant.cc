@@ -7,22 +7,135 @@ namespace stride {
 
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double leg_length) {
   return (toe_target - (leg.toe - leg.ankle) - leg.hip).norm() <= leg_length;
+}
+
+double Apart(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::hypot(a.x() - b.x(), a.z() - b.z());
+}
+
+// A plant held on the floor at frame i (not a steered target).
+bool Held(const FootLock& l) { return l.contact && l.weight >= 1.0 && !l.steer; }
+
+// Steps the foot from the plant held at frame q to the one held from frame s: fully steered
+// (weight 1), the target eased from one plant to the other and lifted over the floor by up to
+// 6 cm (a third of the step's length), never below the animation's own toe.
+void StepBetween(const std::vector<LegSample>& legs, int q, int s, double toe_floor,
+                 double length_scale, std::vector<FootLock>* out) {
+  std::vector<FootLock>& locks = *out;
+  const Eigen::Vector3d from = locks[q].target, to = locks[s].target;
+  const double lift = std::clamp(0.3 * Apart(from, to), 0.02 * length_scale, 0.06 * length_scale);
+  for (int i = q + 1; i < s; ++i) {
+    const double x = double(i - q) / (s - q), ease = x * x * (3.0 - 2.0 * x);
+    Eigen::Vector3d target = from + ease * (to - from);
+    target.y() = std::max(toe_floor + lift * std::sin(kPi * x), legs[i].toe.y());
+    locks[i] = {false, 1.0, target, true};
+  }
+}
+
+// Whether the foot stays low from frame q to frame s (below `height` over its floor): it would be
+// drawn along the floor rather than step.
+bool StaysLow(const std::vector<LegSample>& legs, int q, int s, double floor) {
+  for (int i = q + 1; i < s; ++i)
+    if (!(legs[i].toe.y() < floor)) return false;
+  return true;
+}
+
+// The last frame stands still: its toe is a plant (see PlanFootLocks' `stands_at_end`).
+void StandAtEnd(const std::vector<LegSample>& legs, double toe_floor, double length_scale,
+                int ramp_in, std::vector<FootLock>* out) {
+  std::vector<FootLock>& locks = *out;
+  const int n = static_cast<int>(legs.size());
+  if (n < 4) return;
+  const Eigen::Vector3d& last = legs[n - 1].toe;
+  if (last.y() > toe_floor + 0.04 * length_scale) return;  // not standing on this foot
+  // Held there already (a contact the planner found; from its start), or held from where the
+  // toe comes to rest (within 1.5 cm of where it stands).
+  Eigen::Vector3d plant(last.x(), toe_floor, last.z());
+  int s = n - 1;
+  const bool found = Held(locks[n - 1]) && Apart(locks[n - 1].target, plant) < 0.02 * length_scale;
+  if (found) {
+    plant = locks[n - 1].target;
+    while (s > 0 && locks[s - 1].contact && locks[s - 1].target == plant) --s;
+  } else {
+    // From where the toe comes to rest, and over the whole of a contact the planner found there.
+    while (s > 0 && Apart(legs[s - 1].toe, plant) < 0.015 * length_scale) --s;
+    if (Held(locks[n - 1])) {
+      const Eigen::Vector3d last_plant = locks[n - 1].target;
+      while (s > 0 && Held(locks[s - 1]) && locks[s - 1].target == last_plant) --s;
+    }
+    for (int i = s; i < n; ++i) locks[i] = {true, 1.0, plant, false};
+  }
+  // How it gets there: from its last plant, if the foot never left the floor since (a drag),
+  // stepped; else (a swing) steered onto the plant before it lands.
+  int q = s - 1;
+  while (q >= 0 && !Held(locks[q])) --q;
+  if (q >= 0 && s - q - 1 >= 2 && StaysLow(legs, q, s, toe_floor + 0.05 * length_scale)) {
+    StepBetween(legs, q, s, toe_floor, length_scale, &locks);
+    return;
+  }
+  if (found) return;  // steered on by the planner
+  for (int i = std::max(0, s - ramp_in); i < s; ++i) {
+    const double x = 1.0 - double(s - i) / (ramp_in + 1), w = x * x * (3.0 - 2.0 * x);
+    if (!(w > locks[i].weight)) continue;
+    locks[i] = {false, w,
+                Eigen::Vector3d(plant.x(), std::max(toe_floor, legs[i].toe.y()), plant.z()), true};
+  }
+}
+
+constexpr int kStartSteps = 2;  // the steps of each foot made while the walk blends in
+
+// The first frame stands still (a walk's start): its toe is a plant, held while the toe stays
+// within 1.5 cm of it. The first steps, made while the walk blends in from standing, are low;
+// from plant to plant, as long as the toe stays within 8 cm of the floor between them, the foot
+// is stepped from one to the next instead of being drawn along the floor.
+
+void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double length_scale,
+                  std::vector<FootLock>* out) {
+  std::vector<FootLock>& locks = *out;
+  const int n = static_cast<int>(legs.size());
+  if (n < 4 || legs[0].toe.y() > toe_floor + 0.04 * length_scale) return;
+  const Eigen::Vector3d plant(legs[0].toe.x(), toe_floor, legs[0].toe.z());
+  int q = 0;
+  if (Held(locks[0]) && Apart(locks[0].target, plant) < 0.02 * length_scale) {
+    while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == locks[0].target) ++q;
+  } else {
+    // From the first frame to where the toe leaves it, and over the whole of a contact the
+    // planner found there (its plant, the mean, would otherwise take over with a jump).
+    while (q + 1 < n && Apart(legs[q + 1].toe, plant) < 0.015 * length_scale) ++q;
+    if (Held(locks[0])) {
+      const Eigen::Vector3d first = locks[0].target;
+      while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == first) ++q;
+    }
+    for (int i = 0; i <= q; ++i) locks[i] = {true, 1.0, plant, false};
+  }
+  for (int steps = 0; steps < kStartSteps; ++steps) {
+    int s = q + 1;
+    while (s < n && !Held(locks[s])) ++s;
+    if (s >= n || !StaysLow(legs, q, s, toe_floor + 0.08 * length_scale)) break;
+    if (s - q - 1 >= 1) StepBetween(legs, q, s, toe_floor, length_scale, &locks);
+    q = s;
+    while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == locks[s].target) ++q;
+  }
 }
 
 }  // namespace
 
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor, double length_scale,
-                                    int ramp_in) {
+                                    int ramp_in, bool stands_at_start, bool stands_at_end) {
   std::vector<FootLock> locks;
-  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks, ramp_in);
+  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks, ramp_in,
+                stands_at_start, stands_at_end);
   return locks;
 }
 
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
-                   double toe_floor, double length_scale, std::vector<FootLock>* out, int ramp_in) {
+                   double toe_floor, double length_scale, std::vector<FootLock>* out, int ramp_in,
+                   bool stands_at_start, bool stands_at_end) {
   ramp_in = std::max(0, ramp_in);
   const int n = static_cast<int>(legs.size());
   std::vector<FootLock>& locks = *out;
@@ -88,11 +201,13 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
     // floor is let go linearly as the toe lifts (a toe held down a little longer pushes off).
     for (int i = std::max(0, k - ramp_in); i <= std::min(n - 1, e + kFootRampOut); ++i) {
       double w = 1.0;
+      bool steer = false;
       Eigen::Vector3d target = plant;
       if (i < k) {
         const double x = 1.0 - double(k - i) / (ramp_in + 1);
         w = x * x * (3.0 - 2.0 * x);
         target.y() = std::max(toe_floor, legs[i].toe.y());
+        steer = true;
       } else if (i > e) {
         w = 1.0 - double(i - e) / (kFootRampOut + 1);
       }
@@ -101,10 +216,13 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       if (w > lock.weight) {
         lock.weight = w;
         lock.target = target;
+        lock.steer = steer;
       }
     }
     k = e0 + 1;
   }
+  if (stands_at_start) StandAtStart(legs, toe_floor, length_scale, &locks);
+  if (stands_at_end) StandAtEnd(legs, toe_floor, length_scale, ramp_in, &locks);
 }
 
 }  // namespace stride

@@ -268,8 +268,19 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
       // the ramp in starts at most that far ahead of a contact it sees (a foot steered onto a
       // plant it has not seen yet would jump onto it). Flushing, no more keys come.
       const int seen = flush ? kFootRampIn : static_cast<int>(grounded_end - i) - 3;
+      // The steps out of and into standing (PlanFootLocks' stands_at_start, stands_at_end) span
+      // a stride or so of keys: they are planned only where the planner sees two strides ahead
+      // (a look ahead that long, or the stream flushed), so that they are seen whole (keys made
+      // final before would be half stepped, half not: a jump). The window starts standing when
+      // it holds the walk's first key and the walker started standing, and ends standing when
+      // the walker stands at the newest key it has grounded.
+      const bool whole =
+          flush || grounded_end - i >= 2 * static_cast<size_t>(std::max(m.samples_per_stride, 1));
+      const bool starts = whole && from == 0 && s->made == static_cast<long>(s->keys.size()) &&
+                          s->keys[0].key.walk_weight <= 1e-9;
+      const bool ends = whole && s->keys[grounded_end - 1].key.walk_weight <= 1e-9;
       PlanFootLocks(legs, m.leg_length[foot], dt > 0 ? dt : m.StepSeconds(s->speed), s->speed,
-                    m.toe_floor, 1.0, &locks, std::min(kFootRampIn, seen));
+                    m.toe_floor, 1.0, &locks, std::min(kFootRampIn, seen), starts, ends);
       const FootLock& lock = locks[i - from];
       p.key.contact[foot] = lock.contact;
       p.key.lock_weight[foot] = lock.weight;
@@ -278,12 +289,12 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
       // of the contact now, would move it (a foot sliding under a held toe). Before that the foot
       // is in the air, steered onto the plant as the planner sees it.
       bool same = false;
-      if (i > 0 && s->keys[i - 1].held[foot] && lock.weight > 0.0) {
+      if (i > 0 && s->keys[i - 1].held[foot] && lock.weight > 0.0 && !lock.steer) {
         const Eigen::Vector3d& held = s->keys[i - 1].key.lock_target[foot];
         same = (held - lock.target).norm() < 0.10;
         if (same) p.key.lock_target[foot] = held;
       }
-      p.held[foot] = lock.weight > 0.0 && (lock.contact || same);
+      p.held[foot] = lock.weight > 0.0 && !lock.steer && (lock.contact || same);
     }
   }
   p.final = true;

@@ -298,7 +298,7 @@ TEST(Character, RigIkPlantsTheFeetOfLongerShins) {
       CharacterWorld(c, free.frames[f - 1], &f0);
       CharacterWorld(c, free.frames[f], &f1);
       for (int foot = 0; foot < 2; ++foot) {
-        if (locked.lock_weight[f][foot] < 1.0 || locked.lock_weight[f - 1][foot] < 1.0) continue;
+        if (!locked.planted[f][foot] || !locked.planted[f - 1][foot]) continue;
         const int toe = c.bone_of[foot == 0 ? 4 : 8];
         const Eigen::Vector3d a = w1[toe].block<3, 1>(0, 3) - w0[toe].block<3, 1>(0, 3);
         const Eigen::Vector3d b = f1[toe].block<3, 1>(0, 3) - f0[toe].block<3, 1>(0, 3);
@@ -315,7 +315,7 @@ TEST(Character, RigIkPlantsTheFeetOfLongerShins) {
   int held = 0;
   for (size_t f = 1; f < clip.frames.size(); ++f) {
     for (int foot = 0; foot < 2; ++foot) {
-      if (locked.lock_weight[f][foot] < 1.0 || locked.lock_weight[f - 1][foot] < 1.0) continue;
+      if (!locked.planted[f][foot] || !locked.planted[f - 1][foot]) continue;
       CharacterWorld(c, locked.frames[f], &now);
       CharacterWorld(c, locked.frames[f - 1], &before);
       const int toe = c.bone_of[foot == 0 ? 4 : 8];
@@ -398,6 +398,52 @@ TEST(FootPlant, BandScalesWithTheBodyAndReachBounds) {
   // A leg too short to reach its plant keeps no lock.
   const auto short_leg = PlanFootLocks(StepTrajectory(0.03, 10, 20), 0.2, 1.0 / 30.0, 1.0, 0.03);
   for (const FootLock& l : short_leg) EXPECT_EQ(l.weight, 0.0);
+}
+
+// A toe standing at x = 0 (frames 0-9), drawn along the floor to x = 0.3 m (10-19), standing
+// there (20-29): a walk's start or end, where the blend from or into standing moves the foot.
+std::vector<LegSample> DrawnAlongTheFloor() {
+  std::vector<LegSample> legs;
+  for (int k = 0; k < 30; ++k) {
+    const double x = 0.3 * std::clamp((k - 9) / 11.0, 0.0, 1.0);
+    LegSample s;
+    s.toe = Eigen::Vector3d(x, 0.03 + 0.005 * (k > 9 && k < 20), 0.0);
+    s.ankle = s.toe + Eigen::Vector3d(-0.1, 0.05, 0.0);
+    s.hip = Eigen::Vector3d(0.15, 0.85, 0.0);
+    legs.push_back(s);
+  }
+  return legs;
+}
+
+TEST(FootPlant, AFootDrawnAlongTheFloorIsSteppedFromPlantToPlant) {
+  const std::vector<LegSample> legs = DrawnAlongTheFloor();
+  for (const bool at_end : {true, false}) {
+    const auto locks = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn,
+                                     !at_end, at_end);
+    const std::string where = at_end ? "standing at the end" : "standing at the start";
+    // Held where it stands, first and last.
+    for (int k : {0, 5, 9, 20, 25, 29}) {
+      EXPECT_TRUE(locks[k].contact) << where << " " << k;
+      EXPECT_EQ(locks[k].weight, 1.0) << where << " " << k;
+      EXPECT_NEAR(locks[k].target.x(), k < 10 ? 0.0 : 0.3, 1e-9) << where << " " << k;
+      EXPECT_EQ(locks[k].target.y(), 0.03) << where << " " << k;
+    }
+    // Between, stepped: fully steered from one plant to the other, lifted over the floor.
+    double top = 0.0;
+    for (int k = 10; k < 20; ++k) {
+      EXPECT_TRUE(locks[k].steer) << where << " " << k;
+      EXPECT_FALSE(locks[k].contact) << where << " " << k;
+      EXPECT_EQ(locks[k].weight, 1.0) << where << " " << k;
+      EXPECT_GT(locks[k].target.x(), locks[k - 1].target.x()) << where << " " << k;
+      EXPECT_GE(locks[k].target.y(), legs[k].toe.y()) << where << " " << k;
+      top = std::max(top, locks[k].target.y() - 0.03);
+    }
+    EXPECT_GT(top, 0.05) << where;  // a third of the 0.3 m step, at most 6 cm
+    EXPECT_LE(top, 0.06 + 1e-12) << where;
+  }
+  // Walking (neither end standing), the same toe is not stepped.
+  const auto walking = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  for (int k = 12; k < 18; ++k) EXPECT_FALSE(walking[k].steer && walking[k].weight >= 1.0) << k;
 }
 
 TEST(FootPlant, EveryHeldFrameReachesItsPlant) {

@@ -63,7 +63,7 @@ TEST(Locomotion, TheStreamRemakesTheBakedWalkKeyForKey) {
     ASSERT_TRUE(SynthesizeWalk(Model(), path, o, &baked, &err)) << err;
     const WalkKey& first = baked.keys.front();
     StreamOptions so;
-    so.lookahead = 60;
+    so.lookahead = 70;  // more than a contact, and two strides (the steps out of standing)
     so.lookback = 80;
     CharacterState state;
     Walk rec;

@@ -243,6 +243,46 @@ TEST(Synthesizer, LegIkReachesTheTargetAndKeepsTheFootOrientation) {
   EXPECT_TRUE(Finite(p));
 }
 
+// Issue 8: a walk starts from standing and stops standing without drawing a foot along the floor.
+// The blend from standing drew the first step's foot off low, and the blend into standing drew
+// the trailing foot forward to its standing place (its last plant behind the body, out of reach):
+// whole walks skated 11-22 cm/s, twice their steady part. The feet now step there, lifted.
+TEST(Synthesizer, AWalkStartsAndStopsWithStepsNotDrags) {
+  for (const char* preset : {"line", "s-curve"}) {
+    for (double speed : {1.0, 1.3, 1.75}) {
+      const Walk w = Synth(preset, speed, 0.0);
+      std::vector<Pose> frames;
+      Pose p;
+      for (double t = 0.0; t <= w.duration; t += 1.0 / 30.0) {
+        w.Sample(t, &p);
+        frames.push_back(p);
+      }
+      const std::string where = std::string(preset) + " at " + std::to_string(speed) + " m/s";
+      EXPECT_LT(MeasureFootSkating(w.skeleton, frames, 30.0).mean, 8.0) << where;
+      // Frames where a toe is within 2.5 cm of the floor and moves faster than 0.5 m/s.
+      int dragged = 0;
+      WorldPose a, b;
+      for (size_t i = 1; i < frames.size(); ++i) {
+        ForwardKinematics(w.skeleton, frames[i - 1], &a);
+        ForwardKinematics(w.skeleton, frames[i], &b);
+        for (int toe : {kLeftToeJoint, kRightToeJoint}) {
+          const Eigen::Vector3d d = b.position[toe] - a.position[toe];
+          dragged += b.position[toe].y() < w.toe_floor + 0.025 &&
+                     std::hypot(d.x(), d.z()) * 30.0 > 0.5;
+        }
+      }
+      EXPECT_LT(dragged, 10) << where;
+      // Standing at the end, each foot where the standing pose puts it, held (a plant).
+      const WalkKey& last = w.keys.back();
+      EXPECT_EQ(last.walk_weight, 0.0) << where;
+      for (int f = 0; f < 2; ++f) {
+        EXPECT_TRUE(last.contact[f]) << where << " foot " << f;
+        EXPECT_EQ(last.lock_weight[f], 1.0) << where << " foot " << f;
+      }
+    }
+  }
+}
+
 TEST(Synthesizer, FootLockingHoldsPlantedToesAndReducesSkating) {
   const Walk w = Synth("circle", 1.3, 30.0);
   std::vector<Pose> locked, free;

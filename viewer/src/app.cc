@@ -273,7 +273,11 @@ void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) c
   walk.SampleLocks(play.time, &weight, &target);
   for (int f = 0; f < 2; ++f) {
     weight[f] *= fading ? fade_blend : 1.0;
+    // Grown with the rig; a target over the floor (a foot steered in the air) as far over the
+    // rig's own floor.
+    const double over = target[f].y() - walk.toe_floor;
     target[f] *= character.scale;
+    target[f].y() = character.toe_floor + over * character.scale;
   }
   HoldRigFeet(character, weight, target, &bones, world);
 }
@@ -780,8 +784,9 @@ void App::AnalyzeWalk() {
     const WalkKey& before = walk.keys[k - 1];
     if (key.contact[0] && !before.contact[0]) walk_onsets.push_back(key.time);
     for (int f = 0; f < 2; ++f) {
-      // A plant: fully held, at a place other than the last print of that foot.
-      if (key.lock_weight[f] < 1.0) continue;
+      // A plant: held on the floor (not a foot stepped through the air), at a place other than
+      // the last print of that foot.
+      if (!key.contact[f]) continue;
       const Eigen::Vector3d at = BodyScale() * key.lock_target[f];
       bool same = false;
       for (auto it = footprints.rbegin(); it != footprints.rend(); ++it) {

@@ -116,6 +116,9 @@ struct CharacterClip {
   std::vector<BonePose> frames;
   int locked_frames = 0;  // frames with at least one foot held by the rig's IK
   std::vector<std::array<double, 2>> lock_weight;  // per frame (left, right): 1 held, 0 free
+  // Per frame (left, right): the foot is planted (held on a plant on the floor, not steered in
+  // the air onto one or stepped from one to the next).
+  std::vector<std::array<bool, 2>> planted;
   std::string generator = "Stride";
   // In place (the clip was sampled in place): the root motion (the path's point, scaled to the
   // rig, and heading) is on `root_bone`, the topmost skin joint above the hips (a game rig's

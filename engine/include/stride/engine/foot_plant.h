@@ -30,6 +30,9 @@ struct FootLock {
   bool contact = false;
   double weight = 0.0;
   Eigen::Vector3d target = Eigen::Vector3d::Zero();
+  // The foot is steered in the air (onto a plant before it lands, or stepped from one plant to
+  // the next), not held on the floor: its target may move from frame to frame.
+  bool steer = false;
 };
 
 // A toe is in contact while it is within 4 cm (times `length_scale`) of `toe_floor` and slower
@@ -38,13 +41,24 @@ struct FootLock {
 // `leg_length` of the hip (ankle-to-toe offset allowed for). `dt`: seconds between samples;
 // `length_scale`: the body's size over the mannequin's (1 for the mannequin); `ramp_in`: frames of
 // the ramp in (fewer where a streamed walker sees less of what comes).
+//
+// `stands_at_start`, `stands_at_end`: the first (last) frame is the walker standing still (a
+// walk's start, end). The toe there is a plant, held while it stays within 1.5 cm of it. At the
+// end, a foot that reaches it along the floor (the blend into the standing pose draws a trailing
+// foot forward, and its last plant, behind the standing body, is out of reach) is stepped there
+// from its last plant instead, lifted over the floor (a steered target, `FootLock::steer`), and
+// a foot that swings there is steered onto it as onto any plant. At the start, the first steps
+// (made while the walk blends in from standing, low) are stepped from plant to plant while the
+// toe stays within 8 cm of the floor between them.
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor,
-                                    double length_scale = 1.0, int ramp_in = kFootRampIn);
+                                    double length_scale = 1.0, int ramp_in = kFootRampIn,
+                                    bool stands_at_start = false, bool stands_at_end = false);
 // The same into `locks` (resized to legs.size()), reusing its storage.
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
                    double toe_floor, double length_scale, std::vector<FootLock>* locks,
-                   int ramp_in = kFootRampIn);
+                   int ramp_in = kFootRampIn, bool stands_at_start = false,
+                   bool stands_at_end = false);
 
 }  // namespace stride
 
