@@ -173,7 +173,10 @@ ModelOptions SeedFaithfulOptions() {
   o.trial_offsets = false;
   o.speed_harmonics = -1;
   o.velocity_inputs = false;
+  o.turn_input = false;
   o.bd_method = "eq9";
+  o.max_pole_radius = 0.5;  // the paper's configuration, whatever the defaults
+  o.bd_ridge = 0.01;
   return o;
 }
 

@@ -183,6 +183,8 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
          "S");
   cmd->add_flag_callback("--turn-input", [&m] { m.turn_input = true; },
                          "the main path's turn rate (rad/s) as SP's input");
+  cmd->add_flag_callback("--no-turn-input", [&m] { m.turn_input = false; },
+                         "no turn rate input (the default)");
   AddInt(cmd, "--phase-lift", &m.phase_lift, [](int v) { return v >= 0 && v <= 4; },
          "an integer in [0, 4]",
          "phase-varying maps: the driving rotation also times sin/cos of L phase harmonics "

@@ -28,19 +28,6 @@ const LocomotionModel& Loco() {
 }
 
 // The input the path follower gave key k of a baked walk (what the stream is fed to remake it).
-StepInput InputOf(const Walk& w, int k) {
-  const WalkKey& key = w.keys[k];
-  StepInput in;
-  in.time = key.time;
-  in.dt = w.step_seconds;
-  in.arc = key.arc;
-  in.ground = Eigen::Vector2d(key.ground.x(), key.ground.z());
-  in.heading = key.heading;
-  in.speed = w.speed;
-  in.walk_weight = key.walk_weight;
-  return in;
-}
-
 double MaxJointDistance(const Skeleton& skeleton, const Pose& a, const Pose& b) {
   WorldPose wa, wb;
   ForwardKinematics(skeleton, a, &wa);
@@ -67,10 +54,17 @@ TEST(Locomotion, TheStreamRemakesTheBakedWalkKeyForKey) {
     so.lookback = 80;
     CharacterState state;
     Walk rec;
-    ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(first.ground.x(), first.ground.z()),
-                               first.heading, baked.speed, false, so, 0.0, &state, &rec, &err))
-        << err;
-    for (int k = 0; k < baked.steps(); ++k) StepWith(Loco(), &state, InputOf(baked, k), &rec);
+    // Started as the baked walk starts (the cascade pre-rolled on the path's first input, its turn
+    // rate included), then fed the path follower's inputs as the baked walk had them.
+    PathFollower follower;
+    ASSERT_TRUE(follower.Build(Loco(), path, o, &err)) << err;
+    ASSERT_TRUE(StartOnPath(Loco(), follower, so, 0, &state, &rec, &err)) << err;
+    ASSERT_EQ(state.ground.x(), first.ground.x());
+    for (int k = 0; k < baked.steps(); ++k) {
+      const StepInput in = follower.Input(baked.keys[k].time, baked.step_seconds);
+      ASSERT_EQ(in.ground.x(), baked.keys[k].ground.x()) << k;
+      StepWith(Loco(), &state, in, &rec);
+    }
     Flush(Loco(), &state, &rec);
     ASSERT_EQ(rec.steps(), baked.steps()) << preset;
     double root = 0.0, rot = 0.0, target = 0.0;
