@@ -111,6 +111,11 @@ PY
     "$mocap/02_01.bvh" "$mocap/05_01.bvh" "$mocap/07_01.bvh" "$mocap/07_03.bvh"
   cp "$tmp/out" "$tmp/select.txt"
   check "select table" grep -q "rule: beat the reference on the mean and on at least 2 subjects" "$tmp/select.txt"
+  # More inputs per chain on so few clips lower a fold's alpha below what a default order needs:
+  # the order follows it down (it was an error, "order 8 is outside [1, 5] for alpha = 2").
+  check "select, more inputs, few clips" "$stride" select --quiet --candidate "" \
+    --candidate "--speed-harmonics 2 --turn-input --max-radius 0.7 --bd-ridge 0.03" \
+    "$mocap/02_01.bvh" "$mocap/05_01.bvh" "$mocap/07_01.bvh" "$mocap/07_03.bvh"
   refuse "select needs a candidate" "at least one --candidate" "$stride" select "$mocap/07_01.bvh"
   refuse "select rejects a bad candidate" "not a model option" "$stride" select --candidate "--bogus" \
     "$mocap/07_01.bvh"

@@ -57,7 +57,18 @@ std::vector<Subsystem> FitSubsystems(const TrainingData& data, const FitOptions&
     SubsystemIdent ident = PrepareSubsystem(data, opts.model, name,
                                             a != opts.alphas.end() ? a->second : alphas.at(name));
     int order = o != opts.orders.end() ? o->second : orders.at(name);
-    if (opts.cap_orders) order = std::min(order, ident.factorisation.MaxOrder());
+    // A small training set (few clips, or a held-out fold of them) lowers alpha, and with it the
+    // largest order: a default order follows it down; an order asked for is refused, clearly.
+    const int most = ident.factorisation.MaxOrder();
+    if (order > most) {
+      if (!opts.cap_orders && o != opts.orders.end()) {
+        throw std::invalid_argument(
+            name + ": order " + std::to_string(order) + " needs more training data: these clips " +
+            "allow at most " + std::to_string(most) + " (alpha " +
+            std::to_string(ident.subsystem.alpha) + "); ask for a lower order or add clips");
+      }
+      order = most;
+    }
     IdentifyOrder(&ident, opts.model, order);
     subs.push_back(std::move(ident.subsystem));
   }

@@ -23,8 +23,9 @@ struct FitOptions {
   std::map<std::string, int> orders;  // per subsystem; missing names take DefaultOrders()
   std::map<std::string, int> alphas;  // per subsystem; missing names take DefaultAlphas()
   bool held_out = true;               // leave-one-subject-out evaluation
-  // Orders above what a small training set allows are lowered to the largest it allows (instead
-  // of an error); for learning curves on a few clips.
+  // Orders above what a small training set allows are lowered to the largest it allows. A default
+  // order always is; an order in `orders` is refused (an error naming it) unless this is set, as
+  // for learning curves on a few clips.
   bool cap_orders = false;
   // Called with a fraction in [0, 1] and what is being done.
   std::function<void(double, const std::string&)> progress;
