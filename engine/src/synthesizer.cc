@@ -328,10 +328,13 @@ void Walk::Sample(double t, Pose* pose) const {
       plant.y() = std::max(plant.y(), toe_floor);
       Pose solved = *pose;
       WorldPose solved_world = world;
-      // Walking, the easing starts at 97 % of the reach (a stepping leg never snaps straight);
-      // standing (the walk weight falling to 0 at a path's end), at 99.9 %, so that a standing
-      // leg, nearly straight and still, is held as it stands, not eased into a crouch.
-      const double soft = 0.97 + 0.029 * (1.0 - walk_weight);
+      // Walking, the easing starts at 98 % of the reach (a stepping leg never snaps straight; at
+      // 97 % it never straightened past about 14 degrees, and the knee's range was 21 % under the
+      // clips'; at 99 % the toe of a nearly straight leg at 1 m/s fell short of its plant more
+      // often: skating 7.3-8.1 cm/s over whole walks against 6.7 now); standing (the walk weight
+      // falling to 0 at a path's end), at 99.9 %, so that a standing leg, nearly straight and
+      // still, is held as it stands, not eased into a crouch.
+      const double soft = 0.98 + 0.019 * (1.0 - walk_weight);
       SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
       // The solve keeps the foot's pitch in the world: as the body passes over a planted foot,
       // the shank tilts over it further than the animation's did, and a foot kept flat would
