@@ -17,7 +17,7 @@ double Apart(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::hypot(a.x() - b.x(), a.z() - b.z());
 }
 
-// A plant held on the floor at frame i (not a steered target).
+// A lock that holds its foot on a plant on the floor (not a steered target).
 bool Held(const FootLock& l) { return l.contact && l.weight >= 1.0 && !l.steer; }
 
 // Steps the foot from the plant held at frame q to the one held from frame s: fully steered
@@ -36,11 +36,11 @@ void StepBetween(const std::vector<LegSample>& legs, int q, int s, double toe_fl
   }
 }
 
-// Whether the foot stays low from frame q to frame s (below `height` over its floor): it would be
-// drawn along the floor rather than step.
-bool StaysLow(const std::vector<LegSample>& legs, int q, int s, double floor) {
+// Whether the toe stays below the height `below` between frames q and s: the foot would be drawn
+// along the floor rather than step.
+bool StaysLow(const std::vector<LegSample>& legs, int q, int s, double below) {
   for (int i = q + 1; i < s; ++i)
-    if (!(legs[i].toe.y() < floor)) return false;
+    if (!(legs[i].toe.y() < below)) return false;
   return true;
 }
 
