@@ -806,6 +806,15 @@ void MakeInPlace(const Character& c, const AnimationClip& clip, CharacterClip* o
 
 }  // namespace
 
+void RigFootTargets(const Character& c, double walk_toe_floor,
+                    std::array<Eigen::Vector3d, 2>* targets) {
+  for (Eigen::Vector3d& t : *targets) {
+    const double over = t.y() - walk_toe_floor;
+    t *= c.scale;
+    t.y() = c.toe_floor + over * c.scale;
+  }
+}
+
 void HoldRigFeet(const Character& c, const std::array<double, 2>& weight,
                  const std::array<Eigen::Vector3d, 2>& toe_target, BonePose* pose,
                  std::vector<Eigen::Matrix4d>* world) {

@@ -181,7 +181,7 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
     std::array<double, 2> weight;
     std::array<Eigen::Vector3d, 2> target;
     walk.SampleLocks(s["time"].get<double>(), &weight, &target);
-    for (auto& t : target) t *= character.scale;
+    stride::RigFootTargets(character, walk.toe_floor, &target);
     stride::HoldRigFeet(character, weight, target, &bones, &bw);
     for (int j = 0; j < stride::kNumJoints; ++j) {
       const int b = character.bone_of[j];

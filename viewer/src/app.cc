@@ -271,14 +271,8 @@ void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) c
   std::array<double, 2> weight;
   std::array<Eigen::Vector3d, 2> target;
   walk.SampleLocks(play.time, &weight, &target);
-  for (int f = 0; f < 2; ++f) {
-    weight[f] *= fading ? fade_blend : 1.0;
-    // Grown with the rig; a target over the floor (a foot steered in the air) as far over the
-    // rig's own floor.
-    const double over = target[f].y() - walk.toe_floor;
-    target[f] *= character.scale;
-    target[f].y() = character.toe_floor + over * character.scale;
-  }
+  for (int f = 0; f < 2; ++f) weight[f] *= fading ? fade_blend : 1.0;
+  RigFootTargets(character, walk.toe_floor, &target);
   HoldRigFeet(character, weight, target, &bones, world);
 }
 

@@ -129,6 +129,12 @@ struct CharacterClip {
 void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out);
 
+// The walk's foot lock targets (Walk::SampleLocks: the mannequin's toe, in metres over a floor at
+// y = 0, planted at `walk_toe_floor`) as the rig's: grown with the rig, and a target over the
+// walk's toe floor (a foot steered in the air) as far over the rig's own toe floor.
+void RigFootTargets(const Character& character, double walk_toe_floor,
+                    std::array<Eigen::Vector3d, 2>* targets);
+
 // Holds the rig's feet (left, right) on toe targets by its leg IK, each blended in by its weight
 // (0: as posed, 1: on the target), as RetargetClip does with the plants it finds; `world`, when
 // given, is the pose's CharacterWorld and is kept up to date. The viewer holds the live rig's
