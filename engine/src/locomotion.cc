@@ -261,24 +261,24 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
     std::vector<LegSample>& legs = s->plan_legs;
     std::vector<FootLock>& locks = s->plan_locks;
     legs.resize(grounded_end - from);
+    // The planner sees the keys up to grounded_end: a contact counts from its third frame, so
+    // the ramp in starts at most that far ahead of a contact it sees (a foot steered onto a
+    // plant it has not seen yet would jump onto it). Flushing, no more keys come.
+    const int seen = flush ? kFootRampIn : static_cast<int>(grounded_end - i) - 3;
+    // The steps out of and into standing (PlanFootLocks' stands_at_start, stands_at_end) span
+    // a stride or so of keys: they are planned only where the planner sees two strides ahead
+    // (a look ahead that long, or the stream flushed), so that they are seen whole (keys made
+    // final before would be half stepped, half not: a jump). The window starts standing when
+    // it holds the walk's first key and the walker started standing, and ends standing when
+    // the walker stands at the newest key it has grounded.
+    const bool whole =
+        flush || grounded_end - i >= 2 * static_cast<size_t>(std::max(m.samples_per_stride, 1));
+    const bool starts = whole && from == 0 && s->made == static_cast<long>(s->keys.size()) &&
+                        s->keys[0].key.walk_weight <= 1e-9;
+    const bool ends = whole && s->keys[grounded_end - 1].key.walk_weight <= 1e-9;
     for (int foot = 0; foot < 2; ++foot) {
       for (size_t k = from; k < grounded_end; ++k) legs[k - from] = s->keys[k].legs[foot];
       const double dt = s->keys[i].dt;
-      // The planner sees the keys up to grounded_end: a contact counts from its third frame, so
-      // the ramp in starts at most that far ahead of a contact it sees (a foot steered onto a
-      // plant it has not seen yet would jump onto it). Flushing, no more keys come.
-      const int seen = flush ? kFootRampIn : static_cast<int>(grounded_end - i) - 3;
-      // The steps out of and into standing (PlanFootLocks' stands_at_start, stands_at_end) span
-      // a stride or so of keys: they are planned only where the planner sees two strides ahead
-      // (a look ahead that long, or the stream flushed), so that they are seen whole (keys made
-      // final before would be half stepped, half not: a jump). The window starts standing when
-      // it holds the walk's first key and the walker started standing, and ends standing when
-      // the walker stands at the newest key it has grounded.
-      const bool whole =
-          flush || grounded_end - i >= 2 * static_cast<size_t>(std::max(m.samples_per_stride, 1));
-      const bool starts = whole && from == 0 && s->made == static_cast<long>(s->keys.size()) &&
-                          s->keys[0].key.walk_weight <= 1e-9;
-      const bool ends = whole && s->keys[grounded_end - 1].key.walk_weight <= 1e-9;
       PlanFootLocks(legs, m.leg_length[foot], dt > 0 ? dt : m.StepSeconds(s->speed), s->speed,
                     m.toe_floor, 1.0, &locks, std::min(kFootRampIn, seen), starts, ends);
       const FootLock& lock = locks[i - from];

@@ -582,11 +582,11 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
       }
     }
   }
+  // A walk that starts (an open path's: ends) standing still: the feet are planted where they
+  // stand, and stepped rather than drawn along the floor.
+  const bool starts = !w.keys.empty() && w.keys.front().walk_weight <= 1e-9;
+  const bool ends = !w.keys.empty() && w.keys.back().walk_weight <= 1e-9;
   for (int foot = 0; foot < 2; ++foot) {
-    // A walk that starts (an open path's: ends) standing still: the feet are planted where they
-    // stand, and stepped rather than drawn along the floor.
-    const bool starts = !w.keys.empty() && w.keys.front().walk_weight <= 1e-9;
-    const bool ends = !w.keys.empty() && w.keys.back().walk_weight <= 1e-9;
     const std::vector<FootLock> locks =
         PlanFootLocks(leg_keys[foot], loco.leg_length[foot], dt, w.speed, w.toe_floor, 1.0,
                       kFootRampIn, starts, ends);

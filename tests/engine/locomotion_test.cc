@@ -27,7 +27,6 @@ const LocomotionModel& Loco() {
   return loco;
 }
 
-// The input the path follower gave key k of a baked walk (what the stream is fed to remake it).
 double MaxJointDistance(const Skeleton& skeleton, const Pose& a, const Pose& b) {
   WorldPose wa, wb;
   ForwardKinematics(skeleton, a, &wa);
