@@ -16,42 +16,78 @@ constexpr int kOsc = 6;  // the oscillator's index in the cascade
 // An output this far from the mean (radians, or metres for the oscillator) is a blow-up.
 constexpr double kBlownUp = 100.0;
 
-void InitRunner(const Subsystem& s, bool oscillator, CascadeState::Runner* r) {
-  r->state.Reset(s.model);
-  if (oscillator && s.reference_state.size() == s.order()) {
-    r->state.x = s.reference_state;
-  } else if (s.state_mean.size() == s.order()) {
-    r->state.x = s.state_mean;
+// One step of subsystem `s` for every walker of `c`, their absolute inputs already in the lower
+// rows of xu[s]: on the deviations from the means, [x'; y] = [A B; C D] [x; u] for all walkers
+// in one product, the outputs made absolute. A walker whose state leaves the finite numbers, or
+// whose output strays absurdly far from the mean (an unstable model, a NaN input), is reset to
+// the reference state and given the mean output, and counted.
+void RunBlock(const LocomotionModel& m, int s, CascadeState* c) {
+  const Subsystem& sub = *m.cascade.subsystems[s];
+  const int order = sub.order(), inputs = sub.model.inputs();
+  Eigen::MatrixXd& x = c->x[s];
+  Eigen::MatrixXd& y = c->y[s];
+  Eigen::MatrixXd& xu = c->xu[s];
+  Eigen::MatrixXd& xy = c->xy[s];
+  xu.topRows(order) = x;
+  if (inputs > 0) xu.bottomRows(inputs).colwise() -= sub.input_mean;
+  xy.noalias() = m.stacked[s] * xu;
+  x = xy.topRows(order);
+  y = xy.bottomRows(y.rows());
+  const int n = c->size();
+  for (int i = 0; i < n; ++i) {
+    if (!x.col(i).allFinite() || !y.col(i).allFinite() ||
+        y.col(i).cwiseAbs().maxCoeff() > kBlownUp) {
+      x.col(i) = c->x_reference[s];
+      y.col(i).setZero();
+      ++c->reset_count(s, i);
+    }
   }
-  r->x_reference = r->state.x;
-  r->u.setZero(s.model.inputs());
-  r->y.setZero(s.model.outputs());
-  r->resets = 0;
+  y.colwise() += sub.output_mean;
 }
 
-// Steps with the absolute input `u` already written; y becomes absolute. A step that leaves the
-// finite numbers, or whose output strays absurdly far from the mean (an unstable model, a NaN
-// input), resets the state to its reference and gives the mean output, and is counted.
-void Run(const Subsystem& s, CascadeState::Runner* r) {
-  assert(r->u.size() == s.model.inputs() && "input size is not the model's");
-  if (r->u.size() > 0) r->u -= s.input_mean;
-  const bool finite = Step(s.model, &r->state, r->u, r->y);
-  if (!finite || !r->y.allFinite() || r->y.cwiseAbs().maxCoeff() > kBlownUp) {
-    r->state.x = r->x_reference;
-    r->y.setZero();
-    ++r->resets;
-  }
-  r->y += s.output_mean;
+// Walker i's input rows of subsystem s's [x; u].
+Eigen::Ref<Eigen::VectorXd> InputOf(const LocomotionModel& m, int s, int i, CascadeState* c) {
+  const int order = m.cascade.subsystems[s]->order();
+  return c->xu[s].col(i).tail(c->xu[s].rows() - order);
 }
 
-void AdvanceOscillator(const LocomotionModel& m, CascadeState* c) {
-  CascadeState::Runner& osc = c->runners[kOsc];
-  c->sway_prev = c->sway_cur;
-  c->sway_cur = c->sway_next;
-  c->x_cur = c->x_next;
-  c->x_next = osc.state.x;
-  Run(*m.cascade.subsystems[kOsc], &osc);
-  c->sway_next = osc.y.head<3>();
+// The oscillator one step on for every walker (it runs a step ahead: the sway of the next step,
+// for the central difference).
+void AdvanceOscillators(const LocomotionModel& m, CascadeState* c) {
+  c->sway_prev.swap(c->sway_cur);
+  c->sway_cur.swap(c->sway_next);
+  c->x_cur.swap(c->x_next);
+  c->x_next = c->x[kOsc];
+  RunBlock(m, kOsc, c);
+  c->sway_next = c->y[kOsc].topRows<3>();
+}
+
+// Sizes `c` for n walkers of the model (allocating only when it grows); contents unset.
+void SizeCascade(const LocomotionModel& m, int n, CascadeState* c) {
+  for (int s = 0; s < 7; ++s) {
+    const Subsystem& sub = *m.cascade.subsystems[s];
+    const int order = sub.order(), outputs = sub.model.outputs(), inputs = sub.model.inputs();
+    c->x[s].resize(order, n);
+    c->y[s].resize(outputs, n);
+    c->xu[s].resize(order + inputs, n);
+    c->xy[s].resize(order + outputs, n);
+    Eigen::VectorXd& ref = c->x_reference[s];
+    ref.setZero(order);
+    if (s == kOsc && sub.reference_state.size() == order) {
+      ref = sub.reference_state;
+    } else if (sub.state_mean.size() == order) {
+      ref = sub.state_mean;
+    }
+  }
+  const int order = m.cascade.subsystems[kOsc]->order();
+  c->x_cur.resize(order, n);
+  c->x_next.resize(order, n);
+  c->sway_prev.resize(3, n);
+  c->sway_cur.resize(3, n);
+  c->sway_next.resize(3, n);
+  c->steps.resize(n);
+  c->reset_count.resize(7, n);
+  if (static_cast<int>(c->features.size()) < n) c->features.resize(n);
 }
 
 double SmoothStep(double x) {
@@ -67,10 +103,24 @@ double LocomotionModel::StepSeconds(double speed) const {
   return samples_per_stride > 0 ? 1.0 / (hz * samples_per_stride) : 1.0 / model->options.rate_hz;
 }
 
-int CascadeState::resets() const {
-  int n = 0;
-  for (const Runner& r : runners) n += r.resets;
-  return n;
+int CascadeState::resets() const { return reset_count.size() > 0 ? reset_count.sum() : 0; }
+int CascadeState::resets(int s) const {
+  return reset_count.cols() > 0 ? reset_count.row(s).sum() : 0;
+}
+int CascadeState::walker_resets(int i) const { return reset_count.col(i).sum(); }
+
+void CopyCascadeColumn(const CascadeState& a, int from, CascadeState* b, int to) {
+  for (int s = 0; s < 7; ++s) {
+    b->x[s].col(to) = a.x[s].col(from);
+    b->y[s].col(to) = a.y[s].col(from);
+  }
+  b->reset_count.col(to) = a.reset_count.col(from);
+  b->x_cur.col(to) = a.x_cur.col(from);
+  b->x_next.col(to) = a.x_next.col(from);
+  b->sway_prev.col(to) = a.sway_prev.col(from);
+  b->sway_cur.col(to) = a.sway_cur.col(from);
+  b->sway_next.col(to) = a.sway_next.col(from);
+  b->steps(to) = a.steps(from);
 }
 
 bool BuildLocomotion(const WalkModel& model, LocomotionModel* out, std::string* error) {
@@ -86,6 +136,12 @@ bool BuildLocomotion(const WalkModel& model, LocomotionModel* out, std::string* 
                                             : static_cast<int>(std::lround(model.options.rate_hz)));
   m.min_speed = model.cadence.min_speed;
   m.max_speed = model.cadence.max_speed;
+  for (int s = 0; s < 7; ++s) {
+    const StateSpaceModel& ss = m.cascade.subsystems[s]->model;
+    Eigen::MatrixXd& k = m.stacked[s];
+    k.resize(ss.order() + ss.outputs(), ss.order() + ss.inputs());
+    k << ss.A, ss.B, ss.C, ss.D;
+  }
   StandingPose(model, &m.standing);
   // The ankle's floor: its height above the toe's in the mean pose (foot flat), above the toe's
   // floor.
@@ -108,87 +164,135 @@ bool BuildLocomotion(const WalkModel& model, LocomotionModel* out, std::string* 
 
 void InitCascade(const LocomotionModel& m, long start_step, const StepInput& first,
                  CascadeState* c) {
+  InitCascades(m, 1, &start_step, &first, c);
+}
+
+void InitCascades(const LocomotionModel& m, int n, const long* start_steps, const StepInput* firsts,
+                  CascadeState* c) {
   const auto& subs = m.cascade.subsystems;
-  for (int i = 0; i < 7; ++i) InitRunner(*subs[i], i == kOsc, &c->runners[i]);
+  SizeCascade(m, n, c);
+  for (int s = 0; s < 7; ++s) {
+    c->x[s].colwise() = c->x_reference[s];
+    c->y[s].colwise() = subs[s]->output_mean;
+  }
+  c->reset_count.setZero();
   // The driven models run for the pre-roll before the first key, so that their states have left
   // the prior mean and follow the gait; the oscillator starts as many steps earlier, and further
   // on by start_step (a continued walk keeps its gait phase).
-  CascadeState::Runner& osc = c->runners[kOsc];
-  {
-    const long period = m.samples_per_stride > 0 ? m.samples_per_stride : 1000000;
-    const long start = start_step > 0 ? start_step % period : 0;
+  const long period = m.samples_per_stride > 0 ? m.samples_per_stride : 1000000;
+  for (int i = 0; i < n; ++i) {
+    const long start = start_steps[i] > 0 ? start_steps[i] % period : 0;
     const long advance = ((start - m.preroll) % period + period) % period;
-    for (long i = 0; i < advance; ++i) osc.state.x = subs[kOsc]->model.A * osc.state.x;
+    Eigen::VectorXd x = c->x[kOsc].col(i);
+    for (long k = 0; k < advance; ++k) x = subs[kOsc]->model.A * x;
+    c->x[kOsc].col(i) = x;
   }
   // The oscillator runs one step ahead for a central difference of the sway; the gait phase
   // comes from its own state (the quantity the models were identified with, read off the pelvis).
-  c->x_cur = osc.state.x;
-  Run(*subs[kOsc], &osc);
-  c->sway_cur = osc.y.head<3>();
-  c->x_next = osc.state.x;
-  Run(*subs[kOsc], &osc);
-  c->sway_next = osc.y.head<3>();
+  // Two advances from rest give the sway now and next; the one before is extrapolated.
+  c->x_next = c->x[kOsc];
+  c->sway_next.setZero();
+  c->sway_cur.setZero();
+  AdvanceOscillators(m, c);
+  AdvanceOscillators(m, c);
   c->sway_prev = c->sway_cur - (c->sway_next - c->sway_cur);
-  c->steps = 0;
-  WalkKey scratch;
-  for (int k = 0; k < m.preroll; ++k) StepCascade(m, first, c, &scratch);
+  c->steps.setZero();
+  std::vector<WalkKey> scratch(n);
+  std::vector<WalkKey*> keys(n);
+  for (int i = 0; i < n; ++i) keys[i] = &scratch[i];
+  for (int k = 0; k < m.preroll; ++k) StepCascades(m, firsts, c, keys.data());
 }
 
 void StepCascade(const LocomotionModel& m, const StepInput& in, CascadeState* c, WalkKey* key) {
+  assert(c->size() == 1 && "StepCascade steps a state of one walker");
+  WalkKey* keys[1] = {key};
+  StepCascades(m, &in, c, keys);
+}
+
+void StepCascades(const LocomotionModel& m, const StepInput* in, CascadeState* c,
+                  WalkKey* const* keys) {
+  const int n = c->size();
+  if (n <= 0) return;
   const auto& subs = m.cascade.subsystems;
   const ModelOptions& mo = m.model->options;
-  auto& r = c->runners;
-  key->time = in.time;
-  key->arc = in.arc;
-  key->walk_weight = std::clamp(in.walk_weight, 0.0, 1.0);
-  key->ground = Eigen::Vector3d(in.ground.x(), 0.0, in.ground.y());
-  key->heading = in.heading;
-  key->contact = {false, false};
-  key->lock_weight = {0.0, 0.0};
-  // Inputs of steady walking at the gait speed (the models never see a standing start).
-  PelvisFeatures f;
-  const double dt = in.dt > 0.0 ? in.dt : m.StepSeconds(in.speed);
-  f.velocity = Eigen::Vector3d(0.0, 0.0, in.speed) + (c->sway_next - c->sway_prev) / (2.0 * dt);
-  f.height = m.pelvis_height + c->sway_cur.y();
-  if (!OscillatorPhase(*subs[kOsc], c->x_cur, &f.phase))
-    f.phase = kTwoPi * c->steps / std::max(m.samples_per_stride, 1);
-  f.speed = in.speed;
-  f.turn_rate = in.turn_rate;
   const Eigen::Vector3d no_neck = Eigen::Vector3d::Zero();
-  [[maybe_unused]] bool ok = SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, r[0].u);
-  assert(ok && "SP's input size is not the layout of its model options");
-  Run(*subs[0], &r[0]);
-  f.rotation = r[0].y.head<3>();
-  for (int i = 1; i <= 3; ++i) {
-    ok = SubsystemInput(mo, SubsystemKind::kPelvisDriven, f, no_neck, r[i].u);
+  // SP: the inputs of steady walking at the gait speed (the models never see a standing start),
+  // the pelvis velocity from the oscillator's sway, the gait phase off its own state.
+  for (int i = 0; i < n; ++i) {
+    PelvisFeatures& f = c->features[i];
+    const double dt = in[i].dt > 0.0 ? in[i].dt : m.StepSeconds(in[i].speed);
+    f.velocity = Eigen::Vector3d(0.0, 0.0, in[i].speed) +
+                 (c->sway_next.col(i) - c->sway_prev.col(i)) / (2.0 * dt);
+    f.height = m.pelvis_height + c->sway_cur(1, i);
+    if (!OscillatorPhase(*subs[kOsc], c->x_cur.col(i), &f.phase))
+      f.phase = kTwoPi * c->steps(i) / std::max(m.samples_per_stride, 1);
+    f.speed = in[i].speed;
+    f.turn_rate = in[i].turn_rate;
+    [[maybe_unused]] const bool ok =
+        SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, InputOf(m, 0, i, c));
+    assert(ok && "SP's input size is not the layout of its model options");
+  }
+  RunBlock(m, 0, c);
+  // Legs and spine: SP's pelvis rotation with the same path inputs (one layout for the three).
+  for (int i = 0; i < n; ++i) {
+    PelvisFeatures& f = c->features[i];
+    f.rotation = c->y[0].col(i).head<3>();
+    [[maybe_unused]] const bool ok =
+        SubsystemInput(mo, SubsystemKind::kPelvisDriven, f, no_neck, InputOf(m, 1, i, c));
     assert(ok && "a pelvis-driven input size is not the layout of the model options");
-    Run(*subs[i], &r[i]);
   }
-  const Eigen::Vector3d neck = r[3].y.segment<3>(m.cascade.neck_row);
-  for (int i = 4; i <= 5; ++i) {
-    ok = SubsystemInput(mo, SubsystemKind::kNeckDriven, f, neck, r[i].u);
+  for (int s = 2; s <= 3; ++s)
+    c->xu[s].bottomRows(c->xu[1].rows() - subs[1]->order()) =
+        c->xu[1].bottomRows(c->xu[1].rows() - subs[1]->order());
+  for (int s = 1; s <= 3; ++s) RunBlock(m, s, c);
+  // Arms: the spine's Neck.
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d neck = c->y[3].col(i).segment<3>(m.cascade.neck_row);
+    [[maybe_unused]] const bool ok =
+        SubsystemInput(mo, SubsystemKind::kNeckDriven, c->features[i], neck, InputOf(m, 4, i, c));
     assert(ok && "an arm's input size is not the layout of the model options");
-    Run(*subs[i], &r[i]);
   }
-  // The pose: chains' joint rotations, pelvis in the world, blended with standing.
-  const Eigen::Quaterniond heading = QuatFromYaw(in.heading);
-  const double ww = key->walk_weight;
-  std::array<Eigen::Quaterniond, kNumJoints> walking;
-  for (auto& q : walking) q.setIdentity();
-  walking[0] = heading * QuatFromExpMap(f.rotation);
-  for (int i = 1; i <= 5; ++i) {
-    const std::vector<int>& joints = subs[i]->joints;
-    for (size_t j = 0; j < joints.size(); ++j)
-      walking[joints[j]] = QuatFromExpMap(r[i].y.segment<3>(3 * j));
+  c->xu[5].bottomRows(c->xu[4].rows() - subs[4]->order()) =
+      c->xu[4].bottomRows(c->xu[4].rows() - subs[4]->order());
+  for (int s = 4; s <= 5; ++s) RunBlock(m, s, c);
+  // Each walker's pose: the chains' joint rotations, the pelvis in the world, blended with
+  // standing by the walk weight.
+  for (int i = 0; keys != nullptr && i < n; ++i) {
+    WalkKey* key = keys[i];
+    key->time = in[i].time;
+    key->arc = in[i].arc;
+    key->walk_weight = std::clamp(in[i].walk_weight, 0.0, 1.0);
+    key->ground = Eigen::Vector3d(in[i].ground.x(), 0.0, in[i].ground.y());
+    key->heading = in[i].heading;
+    key->contact = {false, false};
+    key->lock_weight = {0.0, 0.0};
+    const Eigen::Quaterniond heading = QuatFromYaw(in[i].heading);
+    const double ww = key->walk_weight;
+    std::array<Eigen::Quaterniond, kNumJoints> walking;
+    for (auto& q : walking) q.setIdentity();
+    walking[0] = heading * QuatFromExpMap(c->features[i].rotation);
+    for (int s = 1; s <= 5; ++s) {
+      const std::vector<int>& joints = subs[s]->joints;
+      for (size_t j = 0; j < joints.size(); ++j)
+        walking[joints[j]] = QuatFromExpMap(c->y[s].block<3, 1>(3 * j, i));
+    }
+    for (int j = 0; j < kNumJoints; ++j) {
+      const Eigen::Quaterniond stand = j == 0 ? heading * m.standing.local[0] : m.standing.local[j];
+      if (ww >= 1.0) {
+        // Walking: the slerp's end, which is the walking rotation on the standing one's side
+        // (slerp(1, q) is exactly that; its acos and sines are saved).
+        key->pose.local[j] =
+            stand.dot(walking[j]) < 0.0 ? Eigen::Quaterniond(-walking[j].coeffs()) : walking[j];
+        key->pose.local[j].normalize();
+      } else {
+        key->pose.local[j] = stand.slerp(ww, walking[j]).normalized();
+      }
+    }
+    key->pose.root = Eigen::Vector3d(in[i].ground.x(), m.pelvis_height, in[i].ground.y()) +
+                     ww * (heading * c->sway_cur.col(i));
   }
-  for (int j = 0; j < kNumJoints; ++j) {
-    const Eigen::Quaterniond stand = j == 0 ? heading * m.standing.local[0] : m.standing.local[j];
-    key->pose.local[j] = stand.slerp(ww, walking[j]).normalized();
-  }
-  key->pose.root =
-      Eigen::Vector3d(in.ground.x(), m.pelvis_height, in.ground.y()) + ww * (heading * c->sway_cur);
-  AdvanceOscillator(m, c);
-  ++c->steps;
+  AdvanceOscillators(m, c);
+  c->steps += 1;
 }
 
 double GroundClearance(const LocomotionModel& m, const Pose& pose, WorldPose* world) {
@@ -350,16 +454,26 @@ void Advance(const LocomotionModel& m, CharacterState* s, bool flush, Walk* reco
 
 }  // namespace
 
-void StepWith(const LocomotionModel& m, CharacterState* s, const StepInput& in, Walk* recording) {
-  s->keys.emplace_back();
+namespace {
+
+// After the cascade made walker s's newest key from `in`: the key's clearance over the floor for
+// the grounding, then the keys that became final.
+void EndStep(const LocomotionModel& m, CharacterState* s, const StepInput& in, Walk* recording) {
   CharacterState::Pending& p = s->keys.back();
-  StepCascade(m, in, &s->cascade, &p.key);
   p.dt = in.dt > 0.0 ? in.dt : m.StepSeconds(in.speed);
   p.speed = in.speed;
   p.clearance = GroundClearance(m, p.key.pose, &s->scratch);
   ++s->made;
   recording->model_resets = s->cascade.resets();
   Advance(m, s, false, recording);
+}
+
+}  // namespace
+
+void StepWith(const LocomotionModel& m, CharacterState* s, const StepInput& in, Walk* recording) {
+  s->keys.emplace_back();
+  StepCascade(m, in, &s->cascade, &s->keys.back().key);
+  EndStep(m, s, in, recording);
 }
 
 bool StartOnPath(const LocomotionModel& m, const PathFollower& follower,
@@ -460,23 +574,69 @@ void AdvanceMotion(const LocomotionModel& m, const StreamOptions& o, const Steer
   s->turn_rate += (want - s->turn_rate) * std::min(1.0, dt / std::max(o.turn_smoothing, 1e-3));
 }
 
+namespace {
+
+// What a steered walker's recording says of its speed and step, after a step with `in`.
+void RecordSteering(const LocomotionModel& m, const CharacterState& s, const StepInput& in,
+                    Walk* recording) {
+  recording->speed = s.speed;
+  recording->min_speed = std::min(recording->min_speed, s.speed);
+  recording->max_speed = std::max(recording->max_speed, s.speed);
+  recording->step_seconds = in.dt;
+  recording->stride_hz = m.model->cadence.StrideFrequency(s.speed);
+}
+
+}  // namespace
+
 void Step(const LocomotionModel& m, CharacterState* s, const SteerControl& control,
           Walk* recording) {
   SteerMotion motion = MotionOf(*s);
   const StepInput in = SteerInput(m, s->options, &motion, control);
   SetMotion(motion, s);
   StepWith(m, s, in, recording);
-  recording->speed = s->speed;
-  recording->min_speed = std::min(recording->min_speed, s->speed);
-  recording->max_speed = std::max(recording->max_speed, s->speed);
-  recording->step_seconds = in.dt;
-  recording->stride_hz = m.model->cadence.StrideFrequency(s->speed);
+  RecordSteering(m, *s, in, recording);
+}
+
+void Step(const LocomotionModel& m, int n, CharacterState* const* states,
+          const SteerControl* controls, Walk* const* recordings, StepBatch* batch) {
+  if (n <= 0) return;
+  // Each walker's steering input and a new key; its cascade gathered into the batch's column;
+  // the cascade for all of them at once and given back; then each walker's grounding and planner.
+  std::vector<StepInput>& in = batch->inputs;
+  std::vector<WalkKey*>& keys = batch->keys;
+  in.resize(n);
+  keys.resize(n);
+  SizeCascade(m, n, &batch->cascade);
+  for (int i = 0; i < n; ++i) {
+    CharacterState* s = states[i];
+    SteerMotion motion = MotionOf(*s);
+    in[i] = SteerInput(m, s->options, &motion, controls[i]);
+    SetMotion(motion, s);
+    s->keys.emplace_back();
+    keys[i] = &s->keys.back().key;
+    CopyCascadeColumn(s->cascade, 0, &batch->cascade, i);
+  }
+  StepCascades(m, in.data(), &batch->cascade, keys.data());
+  for (int i = 0; i < n; ++i) {
+    CopyCascadeColumn(batch->cascade, i, &states[i]->cascade, 0);
+    EndStep(m, states[i], in[i], recordings[i]);
+    RecordSteering(m, *states[i], in[i], recordings[i]);
+  }
 }
 
 void Step(const LocomotionModel& m, std::vector<CharacterState>* states,
-          const std::vector<SteerControl>& controls, std::vector<Walk>* recordings) {
-  const size_t n = std::min({states->size(), controls.size(), recordings->size()});
-  for (size_t i = 0; i < n; ++i) Step(m, &(*states)[i], controls[i], &(*recordings)[i]);
+          const std::vector<SteerControl>& controls, std::vector<Walk>* recordings,
+          StepBatch* batch) {
+  const int n = static_cast<int>(std::min({states->size(), controls.size(), recordings->size()}));
+  std::vector<CharacterState*>& s = batch->characters;
+  std::vector<Walk*>& r = batch->recordings;
+  s.resize(n);
+  r.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s[i] = &(*states)[i];
+    r[i] = &(*recordings)[i];
+  }
+  Step(m, n, s.data(), controls.data(), r.data(), batch);
 }
 
 void PredictTrack(const LocomotionModel& m, const CharacterState& state,

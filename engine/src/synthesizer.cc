@@ -538,7 +538,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   }
   w.distance = distance(duration);
   for (int i = 0; i < 7; ++i) {
-    const int resets = state.runners[i].resets;
+    const int resets = state.resets(i);
     if (resets == 0) continue;
     w.model_resets += resets;
     w.messages.push_back(subs[i]->name + ": its state blew up or was not a number in " +

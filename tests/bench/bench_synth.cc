@@ -86,9 +86,13 @@ void BM_StreamStep(benchmark::State& state) {
                            stride::StreamOptions(), 0.0, &walkers[i], &recordings[i], &err);
     controls[i] = {0.1 * i + 0.5, 1.3};
   }
+  stride::StepBatch batch;
+  // Past the start (two strides): keys become final and the planner runs, as in a walk.
+  for (int k = 0; k < 64; ++k) stride::Step(loco, &walkers, controls, &recordings, &batch);
+  for (stride::Walk& w : recordings) w.keys.clear();
   long steps = 0;
   for (auto _ : state) {
-    stride::Step(loco, &walkers, controls, &recordings);
+    stride::Step(loco, &walkers, controls, &recordings, &batch);
     ++steps;
     if (steps % 300 == 0)  // the recordings would grow for ever: a viewer keeps what it shows
       for (stride::Walk& w : recordings) w.keys.clear();

@@ -54,7 +54,7 @@ TEST(BatchSynthesizer, MatchesTheSynthesizerCharacterForCharacter) {
     }
   }
   EXPECT_GE(checked.size(), 7u);
-  EXPECT_LT(worst, 1e-3);
+  EXPECT_LT(worst, 1e-5) << worst;  // the cascade in double, the crowd's FK in float
   // The skinning matrices map the bind pose's joint to the joint's world position.
   WorldPose bind;
   BindPose(model.skeleton, &bind);
@@ -127,6 +127,66 @@ TEST(BatchSynthesizer, LanesAroundThePathFeetOnTheFloorAndAnOpenPathAgain) {
   EXPECT_GT(lowest_z, -0.5);
   EXPECT_LT(highest_z, 10.5) << "past the line's end a character starts again at its start";
   EXPECT_EQ(batch.model_resets(), 0);
+}
+
+}  // namespace
+}  // namespace stride
+
+namespace stride {
+namespace {
+
+// Issue 11: characters on paths of their own, each at its own speed (and cadence), advanced by
+// the crowd's clock.
+TEST(BatchSynthesizer, MembersWalkTheirOwnPathsAtTheirOwnSpeeds) {
+  const WalkModel& model = testing::DefaultModel();
+  std::string err;
+  BezierPath line, circle;
+  ASSERT_TRUE(PathPreset("line", &line));
+  ASSERT_TRUE(PathPreset("circle", &circle));
+  std::vector<CrowdMember> members(4);
+  members[0] = {0, 0.0, 0.0, 1.0, 0};
+  members[1] = {0, 1.0, 0.0, 1.6, 5};
+  members[2] = {1, 0.0, 0.0, 1.3, 9};
+  members[3] = {1, -1.0, 3.0, 1.3, 2};
+  BatchSynthesizer batch;
+  ASSERT_TRUE(batch.Init(model, {line, circle}, members, &err)) << err;
+  EXPECT_NEAR(batch.speed(0), 1.0, 1e-12);
+  EXPECT_GT(batch.step_seconds(0), batch.step_seconds(1)) << "a faster walker steps more often";
+  const Eigen::Vector3f start0 = batch.JointPosition(0, 0), start1 = batch.JointPosition(1, 0);
+  ArcLengthPath circle_arc;
+  ASSERT_TRUE(circle_arc.Build(circle, &err));
+  double off_circle = 0.0;
+  for (int f = 0; f < 5 * 30; ++f) {  // 5 s at 30 frames a second
+    batch.Advance(1.0 / 30);
+    for (int i : {2, 3}) {
+      // The circle walkers keep to their lanes around it (its centre and radius from its arc).
+      const Eigen::Vector3f p = batch.JointPosition(i, 0);
+      double nearest = 1e9;
+      for (double s = 0.0; s < circle_arc.length(); s += 0.05)
+        nearest = std::min(nearest,
+                           (circle_arc.Sample(s).position - Eigen::Vector2d(p.x(), p.z())).norm());
+      off_circle = std::max(off_circle, std::abs(nearest - (i == 3 ? 1.0 : 0.0)));
+    }
+  }
+  EXPECT_NEAR(batch.time(), 5.0, 1e-9);
+  // Along the line (+z): each walked its own speed for 5 s (less a model step), within the sway.
+  EXPECT_NEAR(batch.JointPosition(0, 0).z() - start0.z(), 5.0 * 1.0, 0.15);
+  EXPECT_NEAR(batch.JointPosition(1, 0).z() - start1.z(), 5.0 * 1.6, 0.15);
+  EXPECT_NEAR(batch.JointPosition(1, 0).x() - batch.JointPosition(0, 0).x(), 1.0, 0.1)
+      << "the second walks a metre to the left of the line";
+  EXPECT_LT(off_circle, 0.12) << "metres off their lane around the circle";
+  EXPECT_EQ(batch.model_resets(), 0);
+  // Bad members are refused, naming which.
+  std::vector<CrowdMember> bad = members;
+  bad[2].path = 2;
+  EXPECT_FALSE(batch.Init(model, {line, circle}, bad, &err));
+  EXPECT_NE(err.find("crowd member 3 walks path 3"), std::string::npos) << err;
+  bad = members;
+  bad[1].speed = std::nan("");
+  EXPECT_FALSE(batch.Init(model, {line, circle}, bad, &err));
+  EXPECT_NE(err.find("crowd member 2"), std::string::npos) << err;
+  EXPECT_FALSE(batch.Init(model, {line, BezierPath()}, members, &err));
+  EXPECT_NE(err.find("crowd path 2"), std::string::npos) << err;
 }
 
 }  // namespace

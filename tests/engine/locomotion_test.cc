@@ -271,11 +271,15 @@ TEST(Locomotion, ASteeringChangeMovesThePoseNoMoreThanTheWalkItself) {
 
 TEST(Locomotion, ManyWalkersInOneCallStepAsEachAlone) {
   if (Model().subsystems.empty()) return;
-  std::vector<CharacterState> states(3);
-  std::vector<Walk> recs(3);
-  std::vector<SteerControl> controls(3);
+  // Five walkers in one call, their cascade one matrix-matrix product per subsystem: the third
+  // steps as it does alone, to the rounding of the products (a product over five columns sums in
+  // another order than one over one).
+  constexpr int kWalkers = 5;
+  std::vector<CharacterState> states(kWalkers);
+  std::vector<Walk> recs(kWalkers);
+  std::vector<SteerControl> controls(kWalkers);
   std::string err;
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < kWalkers; ++i) {
     ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(2.0 * i, 0.0), 0.3 * i, 1.0 + 0.2 * i, true,
                                StreamOptions(), 0.0, &states[i], &recs[i], &err))
         << err;
@@ -285,14 +289,56 @@ TEST(Locomotion, ManyWalkersInOneCallStepAsEachAlone) {
   Steered alone;
   ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(4.0, 0.0), 0.6, 1.4, true, StreamOptions(),
                              0.0, &alone.state, &alone.rec, &err));
+  StepBatch batch;
   for (int k = 0; k < 200; ++k) {
-    Step(Loco(), &states, controls, &recs);
+    Step(Loco(), &states, controls, &recs, &batch);
     Step(Loco(), &alone.state, controls[2], &alone.rec);
   }
   ASSERT_EQ(recs[2].steps(), alone.rec.steps());
-  for (int k = 0; k < alone.rec.steps(); ++k)
-    EXPECT_EQ(recs[2].keys[k].pose.root, alone.rec.keys[k].pose.root) << k;
-  EXPECT_GT((recs[0].keys.back().ground - recs[1].keys.back().ground).norm(), 1.0);
+  ASSERT_GT(alone.rec.steps(), 150);
+  double worst = 0.0;
+  for (int k = 0; k < alone.rec.steps(); ++k) {
+    const WalkKey& a = recs[2].keys[k];
+    const WalkKey& b = alone.rec.keys[k];
+    worst = std::max(worst, (a.pose.root - b.pose.root).norm());
+    for (int j = 0; j < kNumJoints; ++j)
+      worst = std::max(worst, a.pose.local[j].angularDistance(b.pose.local[j]));
+    EXPECT_EQ(a.contact, b.contact) << k;
+  }
+  EXPECT_LT(worst, 1e-9) << "metres or radians";
+  for (int i = 1; i < kWalkers; ++i)
+    EXPECT_GT((recs[i - 1].keys.back().ground - recs[i].keys.back().ground).norm(), 1.0) << i;
+}
+
+TEST(Locomotion, ABlownUpWalkerInABatchLeavesTheOthersAlone) {
+  if (Model().subsystems.empty()) return;
+  // One walker's state poisoned in the middle of a batch: it is reset to its reference (and
+  // counted), the others step as they did.
+  std::vector<CharacterState> states(3), clean(3);
+  std::vector<Walk> recs(3), clean_recs(3);
+  std::vector<SteerControl> controls(3, SteerControl{0.2, 1.3});
+  std::string err;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(StartCharacter(Loco(), Eigen::Vector2d(3.0 * i, 0.0), 0.0, 1.3, true,
+                               StreamOptions(), 0.0, &states[i], &recs[i], &err));
+    clean[i] = states[i];
+    clean_recs[i] = recs[i];
+  }
+  StepBatch batch, clean_batch;
+  for (int k = 0; k < 60; ++k) {
+    if (k == 20) states[1].cascade.x[1].setConstant(std::nan(""));
+    Step(Loco(), &states, controls, &recs, &batch);
+    Step(Loco(), &clean, controls, &clean_recs, &clean_batch);
+  }
+  EXPECT_GT(states[1].cascade.resets(), 0);
+  EXPECT_EQ(states[0].cascade.resets(), 0);
+  EXPECT_EQ(states[2].cascade.resets(), 0);
+  for (int i : {0, 2}) {
+    ASSERT_EQ(recs[i].steps(), clean_recs[i].steps());
+    for (int k = 0; k < recs[i].steps(); ++k)
+      EXPECT_EQ(recs[i].keys[k].pose.root, clean_recs[i].keys[k].pose.root) << i << " " << k;
+  }
+  for (const WalkKey& key : recs[1].keys) EXPECT_TRUE(key.pose.root.allFinite());
 }
 
 TEST(Locomotion, BadStartsAreRefusedAndBadControlsStayFinite) {

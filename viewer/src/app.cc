@@ -995,13 +995,9 @@ void App::Update(double dt) {
     }
   } else if (crowd.ok && play.playing) {
     const auto t0 = Clock::now();
-    crowd.pending += step * play.rate;
-    // At most a few model steps a frame (a frame that took long does not make the next longer).
-    for (int k = 0; k < 4 && crowd.pending >= crowd.batch.step_seconds(); ++k) {
-      crowd.batch.Step();
-      crowd.pending -= crowd.batch.step_seconds();
-    }
-    crowd.pending = std::min(crowd.pending, crowd.batch.step_seconds());
+    // Each character by its own model steps, at most a few a frame (a frame that took long does
+    // not make the next longer).
+    crowd.batch.Advance(step * play.rate, 4);
     crowd.step_us = Us(t0, Clock::now());
     if (frame > 30) {  // as the frame times: past the first frames
       crowd.step_ms_sum += crowd.step_us / 1000.0;
@@ -1379,7 +1375,6 @@ void App::SetCrowd(int count) {
   crowd.dirty = false;
   crowd.ok = false;
   crowd.error.clear();
-  crowd.pending = 0.0;
   crowd.drawn_near = crowd.drawn_far = 0;
   crowd.step_ms_sum = crowd.draw_ms_sum = 0.0;
   crowd.timed_frames = 0;
@@ -1594,7 +1589,7 @@ void App::AdvancePathStream() {
   walk.model_resets = path_stream.state.cascade.resets();
   // A subsystem that blew up is named once per stream, as a baked walk names it.
   for (size_t i = 0; i < path_stream.reported.size(); ++i) {
-    const int resets = path_stream.state.cascade.runners[i].resets;
+    const int resets = path_stream.state.cascade.resets(i);
     if (resets == 0 || path_stream.reported[i]) continue;
     path_stream.reported[i] = true;
     const std::string m =

@@ -227,7 +227,6 @@ struct App {
     std::vector<std::vector<TrackPoint>> obstacles;
     bool ok = false;
     bool dirty = false;    // the path or the model changed: rebuilt when no drag is going on
-    double pending = 0.0;  // walk time not yet stepped
     std::string error;
     // The crowd's mannequins: near (2.6k triangles) and far from the eye (460): the walker's has
     // 17k.

@@ -1,19 +1,21 @@
-// Many characters walking at once: the same cascade as the synthesizer, for a crowd stepped
-// together, so that each subsystem's matrix-vector products become one matrix-matrix product per
-// step (single precision). Inputs are built by SubsystemInput, as the synthesizer does, for any
-// input layout of the model file; the gait phase is read off each character's oscillator.
-// Steady walking only (no blends, no foot locking; the feet are put on the floor step by step);
-// each step gives every character's pose, its forward kinematics and the 23 skinning matrices.
+// Many characters walking at once, for a crowd: each on a path of its own (or in lanes around
+// one), at its own speed and point of its gait cycle. Their cascades run together in the
+// streaming core's one cascade (StepCascades: each subsystem's products one matrix-matrix
+// product over the characters); the inputs are SubsystemInput's, for any input layout of the
+// model file. Steady walking only (no blends, no foot locking; the lowest foot is put on the
+// floor step by step); each step gives every character's pose, its forward kinematics and the
+// 23 skinning matrices (single precision, for the GPU).
 #ifndef STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
 #define STRIDE_ENGINE_BATCH_SYNTHESIZER_H_
 
 #include <Eigen/Core>
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "stride/engine/bezier_path.h"
-#include "stride/engine/gait_inputs.h"
+#include "stride/engine/locomotion.h"
 #include "stride/engine/mannequin.h"
 #include "stride/engine/walk_model.h"
 
@@ -26,17 +28,39 @@ struct CrowdLayout {
   double lane_spacing = 0.9;
 };
 
+// One character of a crowd: the path it walks (a closed one round and round; at an open one's end
+// it starts again at its start), where on it, how fast.
+struct CrowdMember {
+  int path = 0;            // index into the crowd's paths
+  double lateral = 0.0;    // metres to the left of the path
+  double start_arc = 0.0;  // metres along the path where it starts
+  double speed = 1.3;      // m/s (clamped to the model's walking range)
+  int start_step = 0;      // model steps along its gait cycle at the start (SynthOptions')
+};
+
 class BatchSynthesizer {
  public:
-  // `count` characters spread along `path` (a closed path is walked round and round; at an open
-  // path's end a character starts again at its start), each at a different point of its gait
-  // cycle. Returns false with `error` on a bad model or path.
+  // Each member on its own path. False with `error` on a bad model, path or member (a path index
+  // out of range, a number that is not finite).
+  bool Init(const WalkModel& model, const std::vector<BezierPath>& paths,
+            const std::vector<CrowdMember>& members, std::string* error);
+  // `count` characters in lanes around `path` at one speed, spread along it and each at a
+  // different point of its gait cycle: character i starts at arc L i / count, (7 i mod the
+  // stride's samples) steps along its cycle.
   bool Init(const WalkModel& model, const BezierPath& path, int count, double speed,
             std::string* error, const CrowdLayout& layout = CrowdLayout());
-  // One model step for every character: cascade, FK, skinning matrices. Never allocates.
+  // One model step for every character (each its own step: the cadence at its speed). Allocates
+  // nothing once the first has run.
   void Step();
-  int count() const { return count_; }
-  double step_seconds() const { return dt_; }
+  // Every character on by whole model steps of its own, until its clock has caught up with the
+  // crowd's, `seconds` on (at most `max_steps` each: a long frame is not a leap). Characters of one
+  // speed share a model step and step together.
+  void Advance(double seconds, int max_steps = 4);
+  int count() const { return static_cast<int>(walkers_.size()); }
+  double time() const { return time_; }  // the crowd's clock (Advance), seconds
+  // The model step of character i (seconds) and its speed (m/s).
+  double step_seconds(int i = 0) const { return walkers_[i].input.dt; }
+  double speed(int i) const { return walkers_[i].input.speed; }
   // Character-steps whose subsystem state or output was not finite or had blown up, each reset
   // to the subsystem's reference state (counted per subsystem, since Init).
   long model_resets() const;
@@ -45,40 +69,42 @@ class BatchSynthesizer {
   // World position of joint j of character i.
   Eigen::Vector3f JointPosition(int i, int j) const { return pos_[i * kNumJoints + j]; }
   // Heading (yaw, radians) of character i after the last Step.
-  double Heading(int i) const { return heading_[i]; }
+  double Heading(int i) const { return walkers_[i].heading; }
 
  private:
-  struct Block {
-    Eigen::MatrixXf A, B, C, D;
-    Eigen::VectorXf u_mean, y_mean;
-    Eigen::MatrixXf X, Xn, U, Y;  // states, inputs, outputs: one column per character
-    Eigen::VectorXf x0;           // reference state
-    long resets = 0;
-    std::vector<int> joints;
+  struct Route {
+    ArcLengthPath arc;
+    std::vector<FollowedPath> followed;  // one per distinct speed on it
+    std::vector<double> speeds;
   };
-  void InitBlock(const Subsystem& s, Block* b, bool oscillator);
-  static void Run(Block* b);
-  void PhaseOf(int i, double* phase) const;
-  void StepModels(bool advance);  // one step; `advance` false: the path position stays
+  struct Walker {
+    StepInput input;  // of its next step
+    int route = 0, followed = 0;
+    double lateral = 0.0, heading = 0.0;
+    float lift = 0.0f;  // the root's grounding, m
+  };
+  // The walkers of one speed: one model step, stepped together, their cascades in one state.
+  struct Group {
+    double speed = 0.0, dt = 0.0, clock = 0.0;
+    std::vector<int> walkers;
+    CascadeState cascade;           // a column per walker
+    std::vector<StepInput> inputs;  // of the step being made
+  };
+  void KeyOf(const Group& g, int k);     // walker k of g's pose from its cascade's outputs
+  void PoseOf(int i);                    // FK, grounding and skinning of walker i's pose
+  void NextInput(Walker* w, bool move);  // walker w's next step's input (moved along its path)
+  void StepGroup(Group* g);
 
-  int count_ = 0;
-  double dt_ = 0.0, speed_ = 0.0, height_ = 0.0, phase_step_ = 0.0;
-  ModelOptions options_;
-  Eigen::MatrixXf readout_;                 // the oscillator's phase readout (2 x order)
-  std::vector<double> phase_, next_phase_;  // gait phase of each character, now and next step
-  Eigen::VectorXd u_[3];                    // scratch inputs: sp, pelvis-driven, neck-driven
-  int neck_row_ = 0;
-  ArcLengthPath path_;
-  FollowedPath followed_;  // what the characters walk (as the synthesizer)
-  Skeleton skeleton_;
+  std::shared_ptr<const WalkModel> model_;  // the copy the locomotion model points into
+  LocomotionModel loco_;
+  std::vector<Route> routes_;
+  std::vector<Walker> walkers_;
+  std::vector<Group> groups_;
+  double time_ = 0.0;
   std::array<Eigen::Matrix4f, kNumJoints> inverse_bind_;
-  Block sp_, legs_[2], spine_, arms_[2], osc_;
-  Eigen::MatrixXf sway_prev_, sway_cur_;          // 3 x count
-  std::vector<double> arc_, heading_, lateral_;   // per character: along, heading, lane offset
-  float toe_floor_ = 0.03f, ankle_floor_ = 0.1f;  // the grounding's floors (LocomotionModel's)
-  std::vector<float> lift_;                       // per character: the root's grounding, m
-  std::vector<PelvisFeatures> features_;          // per character, this step
-  std::vector<Eigen::Quaternionf> local_;         // count x 23
+  std::array<Eigen::Vector3f, kNumJoints> offsets_;
+  std::vector<Eigen::Quaternionf> local_;  // count x 23: each walker's pose
+  std::vector<Eigen::Vector3f> root_;      // and its root (not grounded)
   std::vector<Eigen::Vector3f> pos_;
   std::vector<Eigen::Matrix4f> skin_;
 };

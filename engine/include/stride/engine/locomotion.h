@@ -42,6 +42,9 @@ struct LocomotionModel {
   std::array<double, 2> leg_length{0.0, 0.0};  // thigh + shank, left and right
   int samples_per_stride = 32;                 // canonical gait time (0: real time)
   int preroll = 64;  // cascade steps run before a walk's first key (two strides)
+  // Per subsystem (SubsystemNames() order), its matrices stacked [A B; C D]: one product of it
+  // with [x; u] gives [x'; y].
+  std::array<Eigen::MatrixXd, 7> stacked;
   // The model step (seconds) at a walking speed: one stride's samples at the model's cadence.
   double StepSeconds(double speed) const;
   double min_speed = 0.5, max_speed = 2.0;  // the cadence relation's range, m/s
@@ -62,33 +65,62 @@ struct StepInput {
   double walk_weight = 1.0;  // 1 walking, 0 standing
 };
 
-// The cascade's state for one walker: every subsystem's state, the oscillator one step ahead
-// (for the central difference of the sway), scratch inputs and outputs.
+// The cascade's state for n walkers of one model, a column each (structure of arrays): every
+// subsystem's state and last output, the oscillator one step ahead (for the central difference of
+// the sway), and the scratch of a step, so that a step is one matrix-matrix product per subsystem
+// (C X + D U and A X + B U) over all of them. A walker alone is one column (a CharacterState
+// holds one); a crowd holds all of its walkers in one. Grows to the largest n it has held, and
+// allocates nothing once it has.
 struct CascadeState {
-  struct Runner {
-    SimState state;
-    Eigen::VectorXd u, y, x_reference;
-    int resets = 0;
-  };
-  std::array<Runner, 7> runners;  // SubsystemNames() order: sp, five chains, oscillator
-  Eigen::VectorXd x_cur, x_next;  // oscillator state now and one step ahead
-  Eigen::Vector3d sway_prev = Eigen::Vector3d::Zero(), sway_cur = Eigen::Vector3d::Zero(),
-                  sway_next = Eigen::Vector3d::Zero();
-  long steps = 0;  // cascade steps made (pre-roll included)
-  int resets() const;
+  // Per subsystem, SubsystemNames() order (sp, five chains, oscillator).
+  std::array<Eigen::MatrixXd, 7> x;            // states, order x n
+  std::array<Eigen::MatrixXd, 7> y;            // last outputs (absolute), outputs x n
+  std::array<Eigen::VectorXd, 7> x_reference;  // where a blown-up state is reset to
+  Eigen::ArrayXXi reset_count;                 // 7 x n: steps reset to the reference
+  Eigen::MatrixXd x_cur, x_next;               // oscillator state now and one step ahead
+  Eigen::Matrix3Xd sway_prev, sway_cur, sway_next;
+  Eigen::Array<long, Eigen::Dynamic, 1> steps;  // cascade steps made (pre-roll included)
+  // Scratch of a step, per subsystem: [x; u] (the state and the input of each walker; the input
+  // written absolute, made a deviation from the mean for the product) and [x'; y]; the pelvis
+  // features of each walker.
+  std::array<Eigen::MatrixXd, 7> xu, xy;
+  std::vector<PelvisFeatures> features;
+
+  int size() const { return static_cast<int>(steps.size()); }
+  int resets() const;                   // all subsystems, all walkers
+  int resets(int subsystem) const;      // one subsystem, all walkers
+  int walker_resets(int walker) const;  // one walker, all subsystems
 };
 
-// Sets the cascade at rest, the oscillator `start_step` steps along its cycle less the pre-roll
-// (a continued walk keeps its gait phase), then runs the pre-roll with `first`.
+// Copies walker `from` of `a` into column `to` of `b` (of the same model and size), and back: an
+// N-walker Step gathers its walkers' cascades into one state and gives them back after.
+void CopyCascadeColumn(const CascadeState& a, int from, CascadeState* b, int to);
+
+// Sets the cascade of one walker at rest (`state` becomes one column), the oscillator
+// `start_step` steps along its cycle less the pre-roll (a continued walk keeps its gait phase),
+// then runs the pre-roll with `first`.
 void InitCascade(const LocomotionModel& model, long start_step, const StepInput& first,
                  CascadeState* state);
+// The same for n walkers in one state: walker i starts start_steps[i] along, its pre-roll on
+// firsts[i] (the pre-roll's steps made for all together).
+void InitCascades(const LocomotionModel& model, int n, const long* start_steps,
+                  const StepInput* firsts, CascadeState* state);
 
 // One model step of the cascade: SP -> pelvis rotation -> legs and spine -> neck -> arms, the
 // pose blended with standing by the walk weight. Writes the key's time, arc, weight, ground,
 // heading and pose (root at the nominal pelvis height plus the sway: not yet grounded; no
-// contacts or locks). Never allocates.
+// contacts or locks). Never allocates. For a state of one walker.
 void StepCascade(const LocomotionModel& model, const StepInput& in, CascadeState* state,
                  WalkKey* key);
+
+// The same step for every walker of `state` in one call: walker i steps with in[i] into *keys[i],
+// each subsystem's products made for all of them at once. This is the cascade's one
+// implementation (StepCascade is it with one walker); walker i's key is what StepCascade would
+// make, to the rounding of the products' order. With `keys` null, no pose is made: the outputs
+// are in state->y (and the sway of the step in state->sway_prev), for a caller that makes its
+// own (a crowd's, in single precision for the GPU).
+void StepCascades(const LocomotionModel& model, const StepInput* in, CascadeState* state,
+                  WalkKey* const* keys);
 
 // How far the lowest foot of `pose` is above its floor: its toe above the toe floor, or its ankle
 // above the ankle floor (metres; negative when below). The grounding lowers the root by it,
@@ -215,9 +247,23 @@ void StepPath(const LocomotionModel& model, const PathFollower& follower, Charac
 // only what there is).
 void Flush(const LocomotionModel& model, CharacterState* state, Walk* recording);
 
-// N walkers in one call (each its own control); recordings[i] gets walker i's final keys.
+// What an N-walker Step gathers its walkers into (scratch; allocates nothing once it has grown).
+struct StepBatch {
+  CascadeState cascade;
+  std::vector<StepInput> inputs;
+  std::vector<WalkKey*> keys;
+  std::vector<CharacterState*> characters;
+  std::vector<Walk*> recordings;
+};
+
+// N walkers in one call (each its own control); recordings[i] gets walker i's final keys. The
+// cascade runs for all of them together (StepCascades, gathered into `batch`); the grounding and
+// the foot planner per walker. Each walker steps as it would alone, to the products' rounding.
+void Step(const LocomotionModel& model, int n, CharacterState* const* states,
+          const SteerControl* controls, Walk* const* recordings, StepBatch* batch);
 void Step(const LocomotionModel& model, std::vector<CharacterState>* states,
-          const std::vector<SteerControl>& controls, std::vector<Walk>* recordings);
+          const std::vector<SteerControl>& controls, std::vector<Walk>* recordings,
+          StepBatch* batch);
 
 // The steering controller's part of a walker alone, without its cascade: what PredictTrack and a
 // crowd's planner roll forward.

@@ -20,7 +20,7 @@
 namespace stride {
 
 struct SynthOptions {
-  double speed = 1.3;          // walking speed along the path, m/s (clamped to the model's range)
+  double speed = 1.3;  // walking speed along the path, m/s (clamped to the model's range)
   // Slowing down in curves: the lateral acceleration (m/s^2) a curve may ask at most, so that
   // the speed there is at most sqrt(curve_accel / |curvature|); 0 walks curves at full speed.
   // With this or a path point's own speed (PathPoint::speed) the speed changes along the path,
@@ -63,9 +63,9 @@ struct Walk {
   double speed = 0.0;         // after clamping, m/s (a path with its own speeds: the walk's
                               // speed where a point has none; see min_speed, max_speed)
   double min_speed = 0.0, max_speed = 0.0;  // the slowest and fastest the walk goes, m/s
-  double stride_hz = 0.0;     // from the model's cadence relation at that speed
-  double distance = 0.0;      // walked along the path, metres
-  double toe_floor = 0.03;    // toe joint height when planted, metres (ground at y = 0)
+  double stride_hz = 0.0;                   // from the model's cadence relation at that speed
+  double distance = 0.0;                    // walked along the path, metres
+  double toe_floor = 0.03;  // toe joint height when planted, metres (ground at y = 0)
   bool foot_lock = true;
   // Keys every step_seconds from time 0 (a baked walk); false: each key at its own time, in
   // increasing order (a recording of the stream, whose step changes with the speed).
