@@ -28,6 +28,28 @@ Eigen::Quaternionf QuatFromExpMapF(float x, float y, float z) {
 
 }  // namespace
 
+std::vector<CrowdMember> SpreadCrowd(const std::vector<double>& lengths, int count, double speed,
+                                     const CrowdLayout& layout, int samples_per_stride) {
+  std::vector<CrowdMember> members(std::max(count, 0));
+  const int paths = std::max(1, static_cast<int>(lengths.size()));
+  const int lanes = std::clamp(layout.lanes, 1, 1000);
+  const double spacing = std::isfinite(layout.lane_spacing) ? layout.lane_spacing : 0.9;
+  const double spread = std::isfinite(layout.speed_spread) ? layout.speed_spread : 0.0;
+  const int spp = std::max(1, samples_per_stride);
+  for (int i = 0; i < count; ++i) {
+    CrowdMember& c = members[i];
+    c.path = i % paths;
+    const int on_path = (count - c.path + paths - 1) / paths;  // characters on this path
+    const int k = i / paths;                                  // this one's index among them
+    c.lateral = spacing * ((k % lanes) - 0.5 * (lanes - 1));
+    const double length = c.path < static_cast<int>(lengths.size()) ? lengths[c.path] : 0.0;
+    c.start_arc = length * k / on_path;
+    c.speed = speed * (1.0 + spread * 0.5 * ((i * 3) % 5 - 2));
+    c.start_step = (i * 7) % spp;
+  }
+  return members;
+}
+
 bool BatchSynthesizer::Init(const WalkModel& model, const std::vector<BezierPath>& paths,
                             const std::vector<CrowdMember>& members, std::string* error) {
   std::string dummy;
@@ -146,16 +168,8 @@ bool BatchSynthesizer::Init(const WalkModel& model, const BezierPath& path, int 
   }
   ArcLengthPath arc;
   if (!arc.Build(path, error)) return false;
-  const int lanes = std::clamp(layout.lanes, 1, 1000);
-  const double spacing = std::isfinite(layout.lane_spacing) ? layout.lane_spacing : 0.9;
-  const int spp = std::max(1, model.options.samples_per_stride);
-  std::vector<CrowdMember> members(count);
-  for (int i = 0; i < count; ++i) {
-    members[i].lateral = spacing * ((i % lanes) - 0.5 * (lanes - 1));
-    members[i].start_arc = arc.length() * i / count;
-    members[i].speed = speed;
-    members[i].start_step = (i * 7) % spp;
-  }
+  const std::vector<CrowdMember> members = SpreadCrowd(
+      {arc.length()}, count, speed, layout, std::max(1, model.options.samples_per_stride));
   return Init(model, std::vector<BezierPath>{path}, members, error);
 }
 

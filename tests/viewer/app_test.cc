@@ -1064,6 +1064,61 @@ TEST(ViewerApp, AWanderingCrowdKeepsClearOfItselfAndOfTheWalker) {
   EXPECT_EQ(state()["crowd_mode"], "lanes");
 }
 
+// Issue 11: a crowd on paths of its own. The drawn path is added to the crowd's paths twice
+// (a circle, then a line far from it): character i walks path i mod 2, each at its own speed
+// within the spread, and the state says so.
+TEST(ViewerApp, ACrowdWalksPathsOfItsOwn) {
+  App app;
+  std::string err;
+  ASSERT_TRUE(app.LoadModel(kModel, &err)) << err;
+  app.autosave_file.clear();
+  app.play.fixed_step = 1.0 / 30;
+  app.crowd.own_paths = true;
+  app.SetCrowd(9);
+  EXPECT_FALSE(app.crowd.ok) << "no paths of its own yet";
+  EXPECT_NE(app.crowd.error.find("--crowd-path"), std::string::npos) << app.crowd.error;
+  app.SetPath(Preset("circle"));
+  app.AddCrowdPath();
+  BezierPath line = Preset("line");
+  for (PathPoint& p : line.points) {
+    p.anchor.x() += 20.0;
+    p.handle_in.x() += 20.0;
+    p.handle_out.x() += 20.0;
+  }
+  app.SetPath(line);
+  app.AddCrowdPath();
+  app.crowd.lanes = 1;
+  app.crowd.speed_spread = 0.2f;
+  app.SetCrowd(9);
+  ASSERT_TRUE(app.crowd.ok) << app.crowd.error;
+  auto state = [&] { return nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720)); };
+  EXPECT_EQ(state()["crowd_mode"], "paths");
+  EXPECT_EQ(state()["crowd_paths"], 2);
+  ASSERT_EQ(app.crowd.batch.count(), 8);
+  double slowest = 1e9, fastest = 0.0;
+  for (int i = 0; i < 8; ++i) {
+    slowest = std::min(slowest, app.crowd.batch.speed(i));
+    fastest = std::max(fastest, app.crowd.batch.speed(i));
+  }
+  EXPECT_NEAR(slowest, app.synth.speed * 0.8, 0.02);
+  EXPECT_NEAR(fastest, app.synth.speed * 1.2, 0.02);
+  for (int f = 0; f < 90; ++f) app.Update(1.0 / 30);
+  const nlohmann::json s = state();
+  ASSERT_EQ(s["crowd"].size(), 9u);
+  for (int i = 0; i < 8; ++i) {
+    const double x = s["crowd"][i + 1][0].get<double>(), z = s["crowd"][i + 1][1].get<double>();
+    if (i % 2 == 0) {
+      EXPECT_NEAR(std::hypot(x, z), 3.0, 0.2) << "character " << i << " walks the circle";
+    } else {
+      EXPECT_NEAR(x, line.points.front().anchor.x(), 0.2) << "character " << i << " walks the line";
+    }
+  }
+  // Back to lanes: the walker's path again.
+  app.crowd.own_paths = false;
+  app.SetCrowd(9);
+  EXPECT_EQ(state()["crowd_mode"], "lanes");
+}
+
 // Issue 11: a crowd around the path. The state JSON lists every character (the walker first),
 // the crowd walks, follows a path edit once the drag has ended, and its count is clamped.
 TEST(ViewerApp, ACrowdWalksAroundThePathAndFollowsItsEdits) {

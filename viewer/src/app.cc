@@ -1176,7 +1176,8 @@ std::string App::StateJson(const glm::mat4& vp, int width, int height) const {
       {"steering", steer_json},
       {"characters", crowd_json.size()},
       {"crowd", crowd_json},
-      {"crowd_mode", crowd.wander ? "wander" : "lanes"},
+      {"crowd_mode", CrowdMode()},
+      {"crowd_paths", crowd.paths.size()},
       {"crowd_closest", crowd.ok && crowd.wander
                             ? json{{"walkers", crowd.wanderers.closest()},
                                    {"walker", crowd.wanderers.closest_to_obstacle()}}
@@ -1414,6 +1415,32 @@ void App::SetCrowd(int count) {
   CrowdLayout layout;
   layout.lanes = std::clamp(crowd.lanes, 1, 100);
   layout.lane_spacing = crowd.lane_spacing;
+  layout.speed_spread = std::clamp(crowd.speed_spread, 0.0f, 0.4f);
+  if (crowd.own_paths) {
+    if (crowd.paths.empty()) {
+      crowd.error =
+          "the crowd has no paths of its own yet: add the drawn path (Crowd > add the drawn "
+          "path), or start with --crowd-path FILE";
+      Message("crowd: " + crowd.error);
+      return;
+    }
+    std::vector<double> lengths;
+    for (const BezierPath& p : crowd.paths) {
+      ArcLengthPath arc;
+      lengths.push_back(arc.Build(p, &crowd.error) ? arc.length() : 0.0);
+    }
+    layout.lanes = std::clamp(crowd.path_lanes, 1, 100);
+    crowd.lanes_used = layout.lanes;
+    const std::vector<CrowdMember> members =
+        SpreadCrowd(lengths, crowd.count - 1, synth.speed, layout,
+                    std::max(1, model.options.samples_per_stride));
+    if (!crowd.batch.Init(model, crowd.paths, members, &crowd.error)) {
+      Message("crowd: " + crowd.error);
+      return;
+    }
+    crowd.ok = true;
+    return;
+  }
   // More lanes when the path is too short for the crowd: a metre at least between two characters
   // of one lane.
   ArcLengthPath arc;
@@ -1427,6 +1454,14 @@ void App::SetCrowd(int count) {
     return;
   }
   crowd.ok = true;
+}
+
+void App::AddCrowdPath() {
+  crowd.paths.push_back(doc.path);
+  crowd.own_paths = true;
+  crowd.wander = false;
+  Message("crowd: " + std::to_string(crowd.paths.size()) + " paths of its own");
+  if (crowd.count > 1) SetCrowd(crowd.count);
 }
 
 void App::SetWalkerObstacle(double now) {

@@ -223,10 +223,16 @@ struct App {
     WalkModel wander_source;   // the model they walk by, as it was when they were made
     LocomotionModel wander_model;
     WanderCrowd wanderers;
+    // On paths of their own instead (the drawn path added to them, or --crowd-path): character
+    // i on path i mod P, `path_lanes` lanes around each, speeds spread about the walker's.
+    bool own_paths = false;
+    std::vector<BezierPath> paths;
+    int path_lanes = 1;         // lanes around each of them
+    float speed_spread = 0.0f;  // 0 .. 0.4: each character's speed within +-this of the walker's
     std::vector<TrackPoint> walker_track;  // scratch: the walker's ground ahead, each frame
     std::vector<std::vector<TrackPoint>> obstacles;
     bool ok = false;
-    bool dirty = false;    // the path or the model changed: rebuilt when no drag is going on
+    bool dirty = false;  // the path or the model changed: rebuilt when no drag is going on
     std::string error;
     // The crowd's mannequins: near (2.6k triangles) and far from the eye (460): the walker's has
     // 17k.
@@ -251,8 +257,13 @@ struct App {
   Eigen::Vector3f CrowdJoint(int i, int j) const;
   double CrowdHeading(int i) const;
   // Sets the number of characters (clamped to 1..kMaxCrowd) and builds the crowd on the drawn
-  // path at the speed slider's speed; 1: the walker alone.
+  // path (or its own paths) at the speed slider's speed; 1: the walker alone.
   void SetCrowd(int count);
+  // The drawn path becomes one of the crowd's own paths (and the crowd walks its own paths).
+  void AddCrowdPath();
+  const char* CrowdMode() const {
+    return crowd.wander ? "wander" : crowd.own_paths ? "paths" : "lanes";
+  }
   bool dragging = false;  // a drag is moving the path (DragPath .. EndDrag)
 
   // A mocap clip played beside the walk.

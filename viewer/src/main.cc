@@ -364,6 +364,7 @@ int main(int argc, char** argv) {
   app.autosave_file = DefaultAutosave();
   app.echo_messages = true;
   std::string path_arg, screenshot, character_file, clip_file;
+  std::vector<std::string> crowd_paths;
   bool steer = false;
   int crowd = 1;
   int frames = 60, exit_after = -1, width = 1280, height = 720, msaa = 4;
@@ -396,6 +397,10 @@ int main(int argc, char** argv) {
     cli.add_flag("--wander", app.crowd.wander,
                  "with --crowd N: the others wander a region around the path, keeping clear of "
                  "each other and of the walker (at most 500), instead of walking lanes");
+    cli.add_option("--crowd-path", crowd_paths,
+                   "with --crowd N: the others walk paths of their own, character i the i-th "
+                   "path (round), instead of lanes around the walker's; repeat for more paths")
+        ->type_name("FILE|preset:NAME");
     cli.add_flag("--steer", steer,
                  "start steering the walker with the keys (or a gamepad) instead of the path");
     cli.add_option("--shaders", app.shader_dir, "GLSL folder (default: the bundled shaders/)")
@@ -459,17 +464,29 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::snprintf(app.model_input, sizeof app.model_input, "%s", model_file.c_str());
-  stride::BezierPath start;
-  if (!path_arg.empty()) {
-    if (path_arg.rfind("preset:", 0) == 0) {
-      if (!stride::PathPreset(path_arg.substr(7), &start)) {
-        std::fprintf(stderr, "stride-viewer: unknown preset '%s'\n", path_arg.c_str());
-        return 2;
-      }
-    } else if (!stride::LoadPath(path_arg, &start, &error)) {
-      std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
-      return 1;
+  // A path argument: a file, or preset:NAME; false with the exit status in `status`.
+  auto read_path = [&error](const std::string& arg, stride::BezierPath* path, int* status) {
+    if (arg.rfind("preset:", 0) == 0) {
+      if (stride::PathPreset(arg.substr(7), path)) return true;
+      std::fprintf(stderr, "stride-viewer: unknown preset '%s'\n", arg.c_str());
+      *status = 2;
+      return false;
     }
+    if (stride::LoadPath(arg, path, &error)) return true;
+    std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
+    *status = 1;
+    return false;
+  };
+  int read_status = 0;
+  stride::BezierPath start;
+  for (const std::string& arg : crowd_paths) {
+    stride::BezierPath p;
+    if (!read_path(arg, &p, &read_status)) return read_status;
+    app.crowd.paths.push_back(p);
+    app.crowd.own_paths = true;
+  }
+  if (!path_arg.empty()) {
+    if (!read_path(path_arg, &start, &read_status)) return read_status;
   } else if (!app.RestoreAutosave(&start) &&
              app.status.find("autosaved path") == std::string::npos) {
     stride::PathPreset("figure-eight", &start);  // no autosave yet: a preset to start from

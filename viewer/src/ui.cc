@@ -625,15 +625,21 @@ void CrowdPanel(App& app) {
   Record(app, "crowd_count");
   // Rebuilt when the slider is let go (ten thousand characters take a moment).
   if (ImGui::IsItemDeactivatedAfterEdit()) app.SetCrowd(app.crowd.count);
-  // Lanes along the path, or wandering a region about it without walking through each other.
-  int mode = app.crowd.wander ? 1 : 0;
+  // Lanes along the path, wandering a region about it without walking through each other, or
+  // paths of their own.
+  int mode = app.crowd.wander ? 1 : app.crowd.own_paths ? 2 : 0;
   const bool lanes_picked = ImGui::RadioButton("lanes", &mode, 0);
   Record(app, "crowd_lanes");
   ImGui::SameLine();
   const bool wander_picked = ImGui::RadioButton("wander", &mode, 1);
   Record(app, "crowd_wander");
-  if ((lanes_picked || wander_picked) && app.crowd.wander != (mode == 1)) {
+  ImGui::SameLine();
+  const bool paths_picked = ImGui::RadioButton("own paths", &mode, 2);
+  Record(app, "crowd_own_paths");
+  const int was = app.crowd.wander ? 1 : app.crowd.own_paths ? 2 : 0;
+  if ((lanes_picked || wander_picked || paths_picked) && mode != was) {
     app.crowd.wander = mode == 1;
+    app.crowd.own_paths = mode == 2;
     app.SetCrowd(app.crowd.count);
   }
   if (app.crowd.wander) {
@@ -643,9 +649,25 @@ void CrowdPanel(App& app) {
       ImGui::Text("closest hips: %.2f m apart, %.2f m from the walker",
                   app.crowd.wanderers.closest(), app.crowd.wanderers.closest_to_obstacle());
   } else {
-    if (ImGui::SliderInt("lanes", &app.crowd.lanes, 1, 20)) app.crowd.dirty = app.crowd.count > 1;
+    if (app.crowd.own_paths) {
+      ImGui::Text("%d paths of its own", static_cast<int>(app.crowd.paths.size()));
+      if (ImGui::Button("add the drawn path")) app.AddCrowdPath();
+      Record(app, "crowd_add_path");
+      ImGui::SameLine();
+      if (ImGui::Button("forget them")) {
+        app.crowd.paths.clear();
+        app.crowd.dirty = app.crowd.count > 1;
+      }
+      Record(app, "crowd_forget_paths");
+    }
+    if (ImGui::SliderInt(app.crowd.own_paths ? "lanes each" : "lanes",
+                         app.crowd.own_paths ? &app.crowd.path_lanes : &app.crowd.lanes, 1, 20))
+      app.crowd.dirty = app.crowd.count > 1;
     if (ImGui::SliderFloat("lane spacing m", &app.crowd.lane_spacing, 0.5f, 3.0f, "%.2f"))
       app.crowd.dirty = app.crowd.count > 1;
+    if (ImGui::SliderFloat("speeds +-", &app.crowd.speed_spread, 0.0f, 0.4f, "%.2f"))
+      app.crowd.dirty = app.crowd.count > 1;
+    Record(app, "crowd_speed_spread");
   }
   ImGui::SliderFloat("far beyond m", &app.crowd.far_metres, 2.0f, 100.0f, "%.0f");
   if (app.crowd.ok && !app.crowd.wander && app.crowd.lanes_used != app.crowd.lanes)

@@ -26,6 +26,9 @@ namespace stride {
 struct CrowdLayout {
   int lanes = 1;
   double lane_spacing = 0.9;
+  // Each character's speed: the crowd's times 1 + spread x one of -1, -1/2, 0, 1/2, 1 (five
+  // speeds, so that the characters of each step together).
+  double speed_spread = 0.0;
 };
 
 // One character of a crowd: the path it walks (a closed one round and round; at an open one's end
@@ -38,15 +41,20 @@ struct CrowdMember {
   int start_step = 0;      // model steps along its gait cycle at the start (SynthOptions')
 };
 
+// `count` characters over paths of `lengths` metres: character i on path i mod P, the characters
+// of one path in the layout's lanes around it and spread along it, each at a different point of
+// its gait cycle (7 i mod the stride's samples steps along), at `speed` and the layout's spread.
+std::vector<CrowdMember> SpreadCrowd(const std::vector<double>& lengths, int count, double speed,
+                                     const CrowdLayout& layout, int samples_per_stride);
+
 class BatchSynthesizer {
  public:
   // Each member on its own path. False with `error` on a bad model, path or member (a path index
   // out of range, a number that is not finite).
   bool Init(const WalkModel& model, const std::vector<BezierPath>& paths,
             const std::vector<CrowdMember>& members, std::string* error);
-  // `count` characters in lanes around `path` at one speed, spread along it and each at a
-  // different point of its gait cycle: character i starts at arc L i / count, (7 i mod the
-  // stride's samples) steps along its cycle.
+  // `count` characters in lanes around `path` (SpreadCrowd on one path): character i starts at
+  // arc L i / count, (7 i mod the stride's samples) steps along its cycle.
   bool Init(const WalkModel& model, const BezierPath& path, int count, double speed,
             std::string* error, const CrowdLayout& layout = CrowdLayout());
   // One model step for every character (each its own step: the cadence at its speed). Allocates
