@@ -415,6 +415,7 @@ struct App {
   // below its height in the training clips, a joint turned far from its mean pose. Shown under
   // the order sliders; empty when the walk looks like walking.
   std::vector<std::string> walk_warnings;
+  std::vector<int> max_orders_scratch;  // the Model panel's slider ranges, each frame
   void CheckWalk();
   // Heavier changes on the worker thread: alpha of one subsystem (from the pack), rate or cutoff
   // (from the clips).

@@ -103,97 +103,137 @@ void SignalPlot(const App& app) {
   ImGui::TextDisabled("true (white) vs model (blue), warm-up 0.5 s then free simulation");
 }
 
-void PathPanel(App& app) {
+// What the Path panel's user asked for this frame (ApplyPathAsks carries it out on the App).
+struct PathAsks {
+  bool set_closed = false, closed = false;
+  bool clear = false, undo = false, redo = false, delete_point = false;
+  bool move_anchor = false;
+  Eigen::Vector2d anchor = Eigen::Vector2d::Zero();
+  bool set_point_speed = false;
+  double point_speed = 0.0;  // 0: the walk's speed
+  bool load_preset = false, save = false, open = false;
+};
+
+// The Path panel, a function of the document alone (its selection, preset, file name and point
+// speed slider are the document's own): `speeds` is the point speed slider's range, `walk_speed`
+// a point's speed when it first gets its own, `walk_error` shown when not empty.
+PathAsks PathPanel(Document& doc, std::pair<double, double> speeds, double walk_speed,
+                   const std::string& walk_error, std::map<std::string, WidgetRect>* widgets) {
+  PathAsks asks;
   const bool open = ImGui::CollapsingHeader("Path", ImGuiTreeNodeFlags_DefaultOpen);
-  Record(app, "header:Path");
-  if (!open) return;
+  Record(widgets, "header:Path");
+  if (!open) return asks;
   ImGui::TextWrapped(
       "Click the ground to add a point (Shift+click on the path: insert one there); drag points "
       "and handles (Alt: break the handle into a corner); right-click or Delete removes the "
       "selected point. Arrows show the way, a green ring the start.");
-  ImGui::Text("%zu points, %s", app.doc.path.points.size(),
-              app.doc.path.closed ? "closed" : "open");
-  bool closed = app.doc.path.closed;
+  ImGui::Text("%zu points, %s", doc.path.points.size(), doc.path.closed ? "closed" : "open");
+  bool closed = doc.path.closed;
   if (ImGui::Checkbox("closed", &closed)) {
-    BezierPath p = app.doc.path;
-    p.closed = closed;
-    app.SetPath(p);
+    asks.set_closed = true;
+    asks.closed = closed;
   }
-  Record(app, "closed");
+  Record(widgets, "closed");
   ImGui::SameLine();
-  if (ImGui::Button("Clear")) app.ClearPath();
-  Record(app, "clear");
+  asks.clear = ImGui::Button("Clear");
+  Record(widgets, "clear");
   ImGui::SameLine();
-  ImGui::BeginDisabled(app.doc.undo.empty());
-  if (ImGui::Button("Undo")) app.Undo();
+  ImGui::BeginDisabled(doc.undo.empty());
+  asks.undo = ImGui::Button("Undo");
   ImGui::EndDisabled();
-  Record(app, "undo");
+  Record(widgets, "undo");
   ImGui::SameLine();
-  ImGui::BeginDisabled(app.doc.redo.empty());
-  if (ImGui::Button("Redo")) app.Redo();
+  ImGui::BeginDisabled(doc.redo.empty());
+  asks.redo = ImGui::Button("Redo");
   ImGui::EndDisabled();
-  Record(app, "redo");
+  Record(widgets, "redo");
   ImGui::SameLine();
-  ImGui::BeginDisabled(app.doc.selected < 0);
-  if (ImGui::Button("Delete point")) app.DeletePoint(app.doc.selected);
+  ImGui::BeginDisabled(doc.selected < 0);
+  asks.delete_point = ImGui::Button("Delete point");
   ImGui::EndDisabled();
-  if (app.doc.selected >= 0 && app.doc.selected < static_cast<int>(app.doc.path.points.size())) {
+  if (doc.selected >= 0 && doc.selected < static_cast<int>(doc.path.points.size())) {
     // The selected point's place, typed in metres (applied on Enter or when the field is left).
-    const Eigen::Vector2d& a = app.doc.path.points[app.doc.selected].anchor;
+    const Eigen::Vector2d& a = doc.path.points[doc.selected].anchor;
     float xz[2] = {static_cast<float>(a.x()), static_cast<float>(a.y())};
     ImGui::SetNextItemWidth(200);
     ImGui::InputFloat2("point x, z (m)", xz, "%.3f");
-    Record(app, "point_xz");
-    if (ImGui::IsItemDeactivatedAfterEdit())
-      app.MoveAnchor(
-          app.doc.selected,
+    Record(widgets, "point_xz");
+    if (ImGui::IsItemDeactivatedAfterEdit()) {
+      asks.move_anchor = true;
+      asks.anchor =
           Eigen::Vector2d(std::clamp<double>(xz[0], -kMaxPathCoordinate, kMaxPathCoordinate),
-                          std::clamp<double>(xz[1], -kMaxPathCoordinate, kMaxPathCoordinate)));
+                          std::clamp<double>(xz[1], -kMaxPathCoordinate, kMaxPathCoordinate));
+    }
     // Its own walking speed (eased along the segments either side), or the walk's.
-    const double own_speed = app.doc.path.points[app.doc.selected].speed;
+    const double own_speed = doc.path.points[doc.selected].speed;
     bool own = own_speed > 0.0;
-    if (ImGui::Checkbox("own speed", &own))
-      app.SetPointSpeed(app.doc.selected, own ? app.synth.speed : 0.0);
-    Record(app, "point_own_speed");
+    if (ImGui::Checkbox("own speed", &own)) {
+      asks.set_point_speed = true;
+      asks.point_speed = own ? walk_speed : 0.0;
+    }
+    Record(widgets, "point_own_speed");
     if (own) {
       ImGui::SameLine();
-      if (!app.doc.point_speed_active) app.doc.point_speed_edit = static_cast<float>(own_speed);
+      if (!doc.point_speed_active) doc.point_speed_edit = static_cast<float>(own_speed);
       ImGui::SetNextItemWidth(120);
-      const double scale = app.BodyScale();
-      ImGui::SliderFloat("m/s##point", &app.doc.point_speed_edit,
-                         static_cast<float>(app.model.cadence.min_speed * scale),
-                         static_cast<float>(app.model.cadence.max_speed * scale), "%.2f");
-      app.doc.point_speed_active = ImGui::IsItemActive();
+      ImGui::SliderFloat("m/s##point", &doc.point_speed_edit, static_cast<float>(speeds.first),
+                         static_cast<float>(speeds.second), "%.2f");
+      doc.point_speed_active = ImGui::IsItemActive();
       // Applied when the slider is let go: one undo step and one walk for the whole drag.
-      if (ImGui::IsItemDeactivatedAfterEdit())
-        app.SetPointSpeed(app.doc.selected, app.doc.point_speed_edit);
-      Record(app, "point_speed");
+      if (ImGui::IsItemDeactivatedAfterEdit()) {
+        asks.set_point_speed = true;
+        asks.point_speed = doc.point_speed_edit;
+      }
+      Record(widgets, "point_speed");
     }
   }
   const auto& names = PathPresetNames();
   std::vector<const char*> items;
   for (const std::string& n : names) items.push_back(n.c_str());
   ImGui::SetNextItemWidth(140);
-  ImGui::Combo("##preset", &app.doc.preset, items.data(), static_cast<int>(items.size()));
+  ImGui::Combo("##preset", &doc.preset, items.data(), static_cast<int>(items.size()));
   ImGui::SameLine();
-  if (ImGui::Button("Load preset")) {
+  asks.load_preset = ImGui::Button("Load preset");
+  Record(widgets, "load_preset");
+  ImGui::SetNextItemWidth(200);
+  ImGui::InputText("##pathfile", doc.file, sizeof doc.file);
+  ImGui::SameLine();
+  asks.save = ImGui::Button("Save");
+  ImGui::SameLine();
+  asks.open = ImGui::Button("Open");
+  if (!walk_error.empty()) {  // wrapped: a long message is read whole at any panel width
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1, 0.6f, 0.3f, 1));
+    ImGui::TextWrapped("%s", walk_error.c_str());
+    ImGui::PopStyleColor();
+  }
+  return asks;
+}
+
+void ApplyPathAsks(App& app, const PathAsks& asks) {
+  if (asks.set_closed) {
+    BezierPath p = app.doc.path;
+    p.closed = asks.closed;
+    app.SetPath(p);
+  }
+  if (asks.clear) app.ClearPath();
+  if (asks.undo) app.Undo();
+  if (asks.redo) app.Redo();
+  if (asks.delete_point) app.DeletePoint(app.doc.selected);
+  if (asks.move_anchor) app.MoveAnchor(app.doc.selected, asks.anchor);
+  if (asks.set_point_speed) app.SetPointSpeed(app.doc.selected, asks.point_speed);
+  if (asks.load_preset) {
     BezierPath p;
-    if (PathPreset(names[app.doc.preset], &p)) {
+    if (PathPreset(PathPresetNames()[app.doc.preset], &p)) {
       app.SetPath(p);
       app.FramePath();
     }
   }
-  Record(app, "load_preset");
-  ImGui::SetNextItemWidth(200);
-  ImGui::InputText("##pathfile", app.doc.file, sizeof app.doc.file);
-  ImGui::SameLine();
-  if (ImGui::Button("Save")) {
+  if (asks.save) {
     std::string err;
     app.Message(SavePath(app.doc.path, app.doc.file, &err) ? std::string("saved ") + app.doc.file
                                                            : "save failed: " + err);
   }
-  ImGui::SameLine();
-  if (ImGui::Button("Open")) {
+  if (asks.open) {
     BezierPath p;
     std::string err;
     if (LoadPath(app.doc.file, &p, &err)) {
@@ -203,78 +243,163 @@ void PathPanel(App& app) {
       app.Message("open failed: " + err);
     }
   }
-  if (!app.walk_ok) {  // wrapped: a long message is read whole at any panel width
-    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1, 0.6f, 0.3f, 1));
-    ImGui::TextWrapped("%s", app.walk_error.c_str());
-    ImGui::PopStyleColor();
-  }
 }
 
-void PlaybackPanel(App& app) {
+// What the Playback panel shows of the walk (the App fills it).
+struct PlaybackView {
+  bool walk_ok = false, steering = false;
+  double start = 0.0, duration = 0.0;  // the time slider's range (a stream's recording starts on)
+  double speed = 1.3, min_speed = 0.5, max_speed = 2.0;  // the speed slider
+  double curve_accel = 0.0;                              // 0: no slowing in curves
+  std::string summary;                                   // the walk in a line
+};
+
+// What the Playback panel's user asked for (ApplyPlaybackAsks carries it out).
+struct PlaybackAsks {
+  bool restart = false, steer_changed = false, steer = false;
+  int frames = 0;   // frames to step, back (< 0) or on
+  int camera = -1;  // an App::CameraView
+  bool set_time = false, set_speed = false, set_curve = false;
+  double time = 0.0, speed = 0.0, curve_accel = 0.0;
+};
+
+// The Playback panel, a function of the playback (play, loop, rate are its own) and the camera's
+// follow flag.
+PlaybackAsks PlaybackPanel(Playback& play, bool& follow, const PlaybackView& view,
+                           std::map<std::string, WidgetRect>* widgets) {
+  PlaybackAsks asks;
   const bool open = ImGui::CollapsingHeader("Playback", ImGuiTreeNodeFlags_DefaultOpen);
-  Record(app, "header:Playback");
-  if (!open) return;
-  if (ImGui::Button(app.play.playing ? "Pause" : "Play")) app.play.playing = !app.play.playing;
-  Record(app, "play");
+  Record(widgets, "header:Playback");
+  if (!open) return asks;
+  if (ImGui::Button(play.playing ? "Pause" : "Play")) play.playing = !play.playing;
+  Record(widgets, "play");
   ImGui::SameLine();
-  if (ImGui::Button("Restart")) app.Restart();
+  asks.restart = ImGui::Button("Restart");
   ImGui::SameLine();
-  ImGui::Checkbox("loop", &app.play.loop);
+  ImGui::Checkbox("loop", &play.loop);
   ImGui::SameLine();
-  if (ImGui::Button("<")) app.StepFrame(-1);
-  Record(app, "frame_back");
+  if (ImGui::Button("<")) asks.frames = -1;
+  Record(widgets, "frame_back");
   ImGui::SameLine();
-  if (ImGui::Button(">")) app.StepFrame(1);
-  Record(app, "frame_forward");
+  if (ImGui::Button(">")) asks.frames = 1;
+  Record(widgets, "frame_forward");
   ImGui::SameLine();
   ImGui::TextDisabled("frame (, .)");
-  bool steering = app.steer.on;
+  bool steering = view.steering;
   if (ImGui::Checkbox("steer with the keys", &steering)) {
+    asks.steer_changed = true;
+    asks.steer = steering;
+  }
+  Record(widgets, "steer");
+  ImGui::SameLine();
+  ImGui::TextDisabled(view.steering ? "arrows/WASD, G: path" : "(G)");
+  ImGui::Text("camera:");
+  const std::pair<const char*, App::CameraView> views[] = {{"side", App::CameraView::kSide},
+                                                           {"front", App::CameraView::kFront},
+                                                           {"top", App::CameraView::kTop}};
+  for (const auto& [name, v] : views) {
+    ImGui::SameLine();
+    if (ImGui::Button(name)) asks.camera = static_cast<int>(v);
+    Record(widgets, std::string("camera_") + name);
+  }
+  ImGui::SameLine();
+  ImGui::Checkbox("follow", &follow);
+  ImGui::SameLine();
+  ImGui::TextDisabled("(1 2 3 F)");
+  float t = static_cast<float>(play.time);
+  const float t0 = static_cast<float>(view.start);
+  const float d = view.walk_ok ? static_cast<float>(view.duration) : 0.0f;
+  if (ImGui::SliderFloat("time (s)", &t, t0, std::max(d, t0 + 0.01f), "%.2f")) {
+    asks.set_time = true;
+    asks.time = t;
+  }
+  Record(widgets, "time");
+  float rate = static_cast<float>(play.rate);
+  if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) play.rate = rate;
+  float speed = static_cast<float>(view.speed);
+  if (ImGui::SliderFloat("speed m/s", &speed, static_cast<float>(view.min_speed),
+                         static_cast<float>(view.max_speed), "%.2f")) {
+    asks.set_speed = true;
+    asks.speed = speed;
+  }
+  Record(widgets, "speed");
+  // Slowing down in curves: the lateral acceleration a curve may ask (1 m/s^2 walks a 2 m
+  // radius at 1.41 m/s).
+  bool slow = view.curve_accel > 0.0;
+  if (ImGui::Checkbox("slow in curves", &slow)) {
+    asks.set_curve = true;
+    asks.curve_accel = slow ? 1.0 : 0.0;
+  }
+  Record(widgets, "slow_in_curves");
+  if (slow) {
+    ImGui::SameLine();
+    float a = static_cast<float>(view.curve_accel);
+    ImGui::SetNextItemWidth(120);
+    if (ImGui::SliderFloat("m/s2##curve", &a, 0.3f, 3.0f, "%.2f")) {
+      asks.set_curve = true;
+      asks.curve_accel = std::clamp<double>(a, 0.3, 3.0);
+    }
+    Record(widgets, "curve_accel");
+  }
+  if (!view.summary.empty()) ImGui::TextUnformatted(view.summary.c_str());
+  return asks;
+}
+
+PlaybackView PlaybackViewOf(const App& app) {
+  PlaybackView v;
+  v.walk_ok = app.walk_ok;
+  v.steering = app.steer.on;
+  v.duration = app.walk_ok ? app.walk.duration : 0.0;
+  // (A steered walk's recording starts where steering did, and drops keys older than it keeps;
+  // so does a closed path's stream, past twenty minutes.)
+  v.start = app.walk_ok && !app.walk.keys.empty() && (app.steer.on || app.path_stream.on)
+                ? app.walk.keys.front().time
+                : 0.0;
+  v.speed = app.synth.speed;
+  v.min_speed = app.model.cadence.min_speed;
+  v.max_speed = app.model.cadence.max_speed;
+  v.curve_accel = app.synth.curve_accel;
+  char line[256] = "";
+  if (app.walk_ok && !app.steer.on && app.walk.max_speed > app.walk.min_speed)
+    std::snprintf(line, sizeof line,
+                  "speed %.2f to %.2f m/s along the path; now %.2f, cadence %.2f strides/s",
+                  app.walk.min_speed * app.BodyScale(), app.walk.max_speed * app.BodyScale(),
+                  app.WalkSpeedNow(),
+                  app.model.cadence.StrideFrequency(app.WalkSpeedNow() / app.BodyScale()));
+  v.summary = line;
+  if (app.walk_ok && app.steer.on)
+    std::snprintf(
+        line, sizeof line, "steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
+        app.steer.state.speed * app.BodyScale(), app.steer.control.speed * app.BodyScale(),
+        app.walk.distance * app.BodyScale(), app.walk.stride_hz);
+  else if (app.walk_ok && app.path_stream.on)
+    std::snprintf(line, sizeof line, "round and round, for ever; cadence %.2f strides/s",
+                  app.walk.stride_hz);
+  else if (app.walk_ok)
+    std::snprintf(line, sizeof line, "%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance,
+                  app.walk.duration, app.walk.stride_hz);
+  if (app.walk_ok) v.summary += (v.summary.empty() ? "" : "\n") + std::string(line);
+  return v;
+}
+
+void ApplyPlaybackAsks(App& app, const PlaybackAsks& asks) {
+  if (asks.restart) app.Restart();
+  if (asks.frames != 0) app.StepFrame(asks.frames);
+  if (asks.steer_changed) {
     std::string err;
-    if (!steering)
+    if (!asks.steer)
       app.StopSteering();
     else if (!app.StartSteering(&err))
       app.Message("cannot steer: " + err);
   }
-  Record(app, "steer");
-  ImGui::SameLine();
-  if (app.steer.on)
-    ImGui::TextDisabled("arrows/WASD, G: path");
-  else
-    ImGui::TextDisabled("(G)");
-  ImGui::Text("camera:");
-  ImGui::SameLine();
-  if (ImGui::Button("side")) app.SetCameraView(App::CameraView::kSide);
-  Record(app, "camera_side");
-  ImGui::SameLine();
-  if (ImGui::Button("front")) app.SetCameraView(App::CameraView::kFront);
-  Record(app, "camera_front");
-  ImGui::SameLine();
-  if (ImGui::Button("top")) app.SetCameraView(App::CameraView::kTop);
-  Record(app, "camera_top");
-  ImGui::SameLine();
-  ImGui::Checkbox("follow", &app.display.camera.follow);
-  ImGui::SameLine();
-  ImGui::TextDisabled("(1 2 3 F)");
-  float t = static_cast<float>(app.play.time);
-  const float d = app.walk_ok ? static_cast<float>(app.walk.duration) : 0.0f;
-  // (A steered walk's recording starts where steering did, and drops keys older than it keeps.)
-  // (So does a closed path's stream, past twenty minutes.)
-  const float t0 = app.walk_ok && !app.walk.keys.empty() && (app.steer.on || app.path_stream.on)
-                       ? static_cast<float>(app.walk.keys.front().time)
-                       : 0.0f;
-  if (ImGui::SliderFloat("time (s)", &t, t0, std::max(d, t0 + 0.01f), "%.2f")) {
-    app.play.time = t;
+  if (asks.camera >= 0) app.SetCameraView(static_cast<App::CameraView>(asks.camera));
+  if (asks.set_time) {
+    app.play.time = asks.time;
     app.fading = false;
     app.display.trail.clear();
   }
-  Record(app, "time");
-  float rate = static_cast<float>(app.play.rate);
-  if (ImGui::SliderFloat("playback rate", &rate, 0.0f, 4.0f, "%.2fx")) app.play.rate = rate;
-  float speed = static_cast<float>(app.synth.speed);
-  if (ImGui::SliderFloat("speed m/s", &speed, static_cast<float>(app.model.cadence.min_speed),
-                         static_cast<float>(app.model.cadence.max_speed), "%.2f")) {
-    app.synth.speed = speed;
+  if (asks.set_speed) {
+    app.synth.speed = asks.speed;
     if (app.steer.on) {  // the speed asked of the steered walker
       app.steer.control.speed = app.SynthesisOptions().speed;
       app.steer.control.heading = app.steer.state.heading;
@@ -282,98 +407,89 @@ void PlaybackPanel(App& app) {
       app.Resynthesize();
     }
   }
-  Record(app, "speed");
-  // Slowing down in curves: the lateral acceleration a curve may ask (1 m/s^2 walks a 2 m
-  // radius at 1.41 m/s).
-  bool slow = app.synth.curve_accel > 0.0;
-  if (ImGui::Checkbox("slow in curves", &slow)) {
-    app.synth.curve_accel = slow ? 1.0 : 0.0;
+  if (asks.set_curve) {
+    app.synth.curve_accel = asks.curve_accel;
     app.Resynthesize();
   }
-  Record(app, "slow_in_curves");
-  if (slow) {
-    ImGui::SameLine();
-    float a = static_cast<float>(app.synth.curve_accel);
-    ImGui::SetNextItemWidth(120);
-    if (ImGui::SliderFloat("m/s2##curve", &a, 0.3f, 3.0f, "%.2f")) {
-      app.synth.curve_accel = std::clamp<double>(a, 0.3, 3.0);
-      app.Resynthesize();
-    }
-    Record(app, "curve_accel");
-  }
-  if (app.walk_ok && !app.steer.on && app.walk.max_speed > app.walk.min_speed)
-    ImGui::Text("speed %.2f to %.2f m/s along the path; now %.2f, cadence %.2f strides/s",
-                app.walk.min_speed * app.BodyScale(), app.walk.max_speed * app.BodyScale(),
-                app.WalkSpeedNow(),
-                app.model.cadence.StrideFrequency(app.WalkSpeedNow() / app.BodyScale()));
-  if (app.walk_ok && app.steer.on)
-    ImGui::Text("steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
-                app.steer.state.speed * app.BodyScale(), app.steer.control.speed * app.BodyScale(),
-                app.walk.distance * app.BodyScale(), app.walk.stride_hz);
-  else if (app.walk_ok && app.path_stream.on)
-    ImGui::Text("round and round, for ever; cadence %.2f strides/s", app.walk.stride_hz);
-  else if (app.walk_ok)
-    ImGui::Text("%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance, app.walk.duration,
-                app.walk.stride_hz);
 }
 
-void ModelPanel(App& app) {
+// What the Model orders panel's user asked for (ApplyModelAsks carries it out).
+struct ModelAsks {
+  int order_subsystem = -1, order = 0;  // an order change, applied when the slider is let go
+  bool reset = false, suggested = false;
+};
+
+// The Model orders panel, a function of the live identification (its slider edits, queue and
+// plotted subsystem are its own) and the model it shows: `max_orders` per subsystem, the model's
+// file and the walk's warnings shown.
+ModelAsks ModelPanel(LiveIdent& live, const WalkModel& model, const std::vector<int>& max_orders,
+                     const std::string& model_file, const std::vector<std::string>& warnings,
+                     std::map<std::string, WidgetRect>* widgets) {
+  ModelAsks asks;
   const bool open = ImGui::CollapsingHeader("Model orders", ImGuiTreeNodeFlags_DefaultOpen);
-  Record(app, "header:Model orders");
-  if (!open) return;
-  ImGui::TextWrapped("%s", app.model_file.c_str());
-  if (!app.live.has_pack) {
+  Record(widgets, "header:Model orders");
+  if (!open) return asks;
+  ImGui::TextWrapped("%s", model_file.c_str());
+  if (!live.has_pack) {
     ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "no training pack: order sliders off");
-  } else if (!app.live.idents_ready) {
+  } else if (!live.idents_ready) {
     ImGui::TextDisabled("preparing factorisations...");
   }
   // The sliders stay live while the worker runs: a change applies when the slider is released
   // (or a typed order is entered), queued behind the worker's job if it is busy.
-  ImGui::BeginDisabled(!app.live.idents_ready);
-  for (int i = 0; i < static_cast<int>(app.model.subsystems.size()); ++i) {
-    Subsystem& s = app.model.subsystems[i];
-    const auto editing = app.live.order_edit.find(i);
-    const auto queued = app.live.queued_orders.find(i);
-    int n = editing != app.live.order_edit.end()     ? editing->second
-            : queued != app.live.queued_orders.end() ? queued->second
-                                                     : s.order();
+  ImGui::BeginDisabled(!live.idents_ready);
+  for (int i = 0; i < static_cast<int>(model.subsystems.size()); ++i) {
+    const Subsystem& s = model.subsystems[i];
+    const auto editing = live.order_edit.find(i);
+    const auto queued = live.queued_orders.find(i);
+    int n = editing != live.order_edit.end()     ? editing->second
+            : queued != live.queued_orders.end() ? queued->second
+                                                 : s.order();
     ImGui::SetNextItemWidth(160);
     char label[64];
     std::snprintf(label, sizeof label, "%s##order", s.name.c_str());
     ImGui::PushID(i);
-    if (ImGui::SliderInt(label, &n, 1, MaxOrder(app, i), "order %d")) app.live.order_edit[i] = n;
+    if (ImGui::SliderInt(label, &n, 1, max_orders[i], "order %d")) live.order_edit[i] = n;
     if (ImGui::IsItemDeactivated()) {
-      const auto it = app.live.order_edit.find(i);
-      if (it != app.live.order_edit.end()) {
+      const auto it = live.order_edit.find(i);
+      if (it != live.order_edit.end()) {
         if (it->second != s.order()) {
-          app.RequestOrder(i, it->second);
+          asks.order_subsystem = i;
+          asks.order = it->second;
         } else {
-          app.live.queued_orders.erase(i);  // back to the order it has: nothing to wait for
+          live.queued_orders.erase(i);  // back to the order it has: nothing to wait for
         }
-        app.live.order_edit.erase(it);
+        live.order_edit.erase(it);
       }
     }
-    Record(app, "order:" + s.name);
+    Record(widgets, "order:" + s.name);
     ImGui::SameLine();
-    if (ImGui::RadioButton("##plot", app.live.plot_subsystem == i)) {
-      app.live.plot_subsystem = i;
-      app.live.plot_signal = 0;
-      app.live.plot_dirty = true;
+    if (ImGui::RadioButton("##plot", live.plot_subsystem == i)) {
+      live.plot_subsystem = i;
+      live.plot_signal = 0;
+      live.plot_dirty = true;
     }
     ImGui::PopID();
   }
-  if (ImGui::Button("Reset orders")) app.ResetOrders();
-  Record(app, "reset_orders");
+  asks.reset = ImGui::Button("Reset orders");
+  Record(widgets, "reset_orders");
   ImGui::SameLine();
-  if (ImGui::Button("Suggested orders")) app.SuggestedOrders();
-  Record(app, "suggested_orders");
+  asks.suggested = ImGui::Button("Suggested orders");
+  Record(widgets, "suggested_orders");
   ImGui::EndDisabled();
-  for (const std::string& w : app.walk_warnings) {
+  for (const std::string& w : warnings) {
     ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.55f, 0.3f, 1.0f));
     ImGui::TextWrapped("%s", w.c_str());
     ImGui::PopStyleColor();
   }
   ImGui::TextDisabled("the dot picks the subsystem shown under 'Model details'");
+  return asks;
+}
+
+void ApplyModelAsks(App& app, const ModelAsks& asks) {
+  if (asks.order_subsystem >= 0) app.RequestOrder(asks.order_subsystem, asks.order);
+  if (asks.reset) app.ResetOrders();
+  if (asks.suggested) app.SuggestedOrders();
 }
 
 void ModelDetailsPanel(App& app) {
@@ -730,9 +846,18 @@ void DrawPanels(App& app, int width, int height) {
                            ImGuiCond_Always);
   ImGui::Begin("Stride", nullptr,
                ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
-  PathPanel(app);
-  PlaybackPanel(app);
-  ModelPanel(app);
+  // The panels are functions of the App's parts; what their user asks for is carried out after.
+  ApplyPathAsks(app, PathPanel(app.doc,
+                               {app.model.cadence.min_speed * app.BodyScale(),
+                                app.model.cadence.max_speed * app.BodyScale()},
+                               app.synth.speed, app.walk_ok ? "" : app.walk_error, &app.widgets));
+  ApplyPlaybackAsks(
+      app, PlaybackPanel(app.play, app.display.camera.follow, PlaybackViewOf(app), &app.widgets));
+  std::vector<int>& max_orders = app.max_orders_scratch;
+  max_orders.resize(app.model.subsystems.size());
+  for (size_t i = 0; i < max_orders.size(); ++i) max_orders[i] = MaxOrder(app, static_cast<int>(i));
+  ApplyModelAsks(app, ModelPanel(app.live, app.model, max_orders, app.model_file, app.walk_warnings,
+                                 &app.widgets));
   if (ExportPanel(app.export_form, !app.worker.busy() && app.walk_ok, &app.widgets)) app.Export();
   DisplayPanel(app);
   CrowdPanel(app);
