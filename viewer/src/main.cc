@@ -482,6 +482,11 @@ int main(int argc, char** argv) {
   for (const std::string& arg : crowd_paths) {
     stride::BezierPath p;
     if (!read_path(arg, &p, &read_status)) return read_status;
+    stride::ArcLengthPath walkable;  // refused now, not when the crowd is made
+    if (!walkable.Build(p, &error)) {
+      std::fprintf(stderr, "stride-viewer: --crowd-path %s: %s\n", arg.c_str(), error.c_str());
+      return 1;
+    }
     app.crowd.paths.push_back(p);
     app.crowd.own_paths = true;
   }
