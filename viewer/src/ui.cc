@@ -766,7 +766,8 @@ void CrowdPanel(App& app) {
                   app.crowd.wanderers.closest(), app.crowd.wanderers.closest_to_obstacle());
   } else {
     if (app.crowd.own_paths) {
-      ImGui::Text("%d paths of its own", static_cast<int>(app.crowd.paths.size()));
+      const int paths = static_cast<int>(app.crowd.paths.size());
+      ImGui::Text("%d path%s of its own", paths, paths == 1 ? "" : "s");
       if (ImGui::Button("add the drawn path")) app.AddCrowdPath();
       Record(app, "crowd_add_path");
       ImGui::SameLine();
@@ -786,7 +787,8 @@ void CrowdPanel(App& app) {
     Record(app, "crowd_speed_spread");
   }
   ImGui::SliderFloat("far beyond m", &app.crowd.far_metres, 2.0f, 100.0f, "%.0f");
-  if (app.crowd.ok && !app.crowd.wander && app.crowd.lanes_used != app.crowd.lanes)
+  if (app.crowd.ok && !app.crowd.wander && !app.crowd.own_paths &&
+      app.crowd.lanes_used != app.crowd.lanes)
     ImGui::TextDisabled("%d lanes: a metre along a lane for each", app.crowd.lanes_used);
   if (app.crowd.ok)
     ImGui::TextWrapped("drawn: %d near, %d far (low-poly); step %.2f ms, draw %.2f ms",
