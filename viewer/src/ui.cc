@@ -73,8 +73,8 @@ void PolePlot(const Subsystem& s, float max_radius) {
   ImGui::TextDisabled("poles, unit circle (white), radius limit (olive)");
 }
 
-void SignalPlot(const App& app) {
-  const int n = static_cast<int>(app.live.plot_true.size());
+void SignalPlot(const LiveIdent& live) {
+  const int n = static_cast<int>(live.plot_true.size());
   ImDrawList* dl = ImGui::GetWindowDrawList();
   const ImVec2 p = ImGui::GetCursorScreenPos();
   const float w = ImGui::GetContentRegionAvail().x, h = 110.0f;
@@ -82,17 +82,17 @@ void SignalPlot(const App& app) {
   if (n >= 2) {
     float lo = 1e30f, hi = -1e30f;
     for (int i = 0; i < n; ++i) {
-      lo = std::min({lo, app.live.plot_true[i], app.live.plot_model[i]});
-      hi = std::max({hi, app.live.plot_true[i], app.live.plot_model[i]});
+      lo = std::min({lo, live.plot_true[i], live.plot_model[i]});
+      hi = std::max({hi, live.plot_true[i], live.plot_model[i]});
     }
     if (hi - lo < 1e-3f) hi = lo + 1e-3f;
     auto pt = [&](int i, float v) {
       return ImVec2(p.x + w * i / (n - 1), p.y + h - 4 - (v - lo) / (hi - lo) * (h - 8));
     };
     for (int i = 1; i < n; ++i) {
-      dl->AddLine(pt(i - 1, app.live.plot_true[i - 1]), pt(i, app.live.plot_true[i]),
+      dl->AddLine(pt(i - 1, live.plot_true[i - 1]), pt(i, live.plot_true[i]),
                   IM_COL32(230, 230, 230, 255));
-      dl->AddLine(pt(i - 1, app.live.plot_model[i - 1]), pt(i, app.live.plot_model[i]),
+      dl->AddLine(pt(i - 1, live.plot_model[i - 1]), pt(i, live.plot_model[i]),
                   IM_COL32(90, 170, 250, 255));
     }
     char range[64];
@@ -492,87 +492,107 @@ void ApplyModelAsks(App& app, const ModelAsks& asks) {
   if (asks.suggested) app.SuggestedOrders();
 }
 
-void ModelDetailsPanel(App& app) {
+// What the Model details panel's user asked for (ApplyModelDetailsAsks carries it out).
+struct ModelDetailsAsks {
+  bool score = false, realpha = false, refit = false, replot = false;
+};
+
+// The Model details panel, a function of the live identification (the alpha, rate and cutoff
+// inputs and the plot's picks are its own) and the model it shows; `busy`: the worker is running.
+ModelDetailsAsks ModelDetailsPanel(LiveIdent& live, const WalkModel& model, bool busy,
+                                   std::map<std::string, WidgetRect>* widgets) {
+  ModelDetailsAsks asks;
   const bool open = ImGui::CollapsingHeader("Model details");
-  Record(app, "header:Model details");
-  if (!open) return;
-  if (app.model.subsystems.empty()) return;
-  const int ps =
-      std::clamp(app.live.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
-  Subsystem& s = app.model.subsystems[ps];
+  Record(widgets, "header:Model details");
+  if (!open || model.subsystems.empty()) return asks;
+  const int ps = std::clamp(live.plot_subsystem, 0, static_cast<int>(model.subsystems.size()) - 1);
+  const Subsystem& s = model.subsystems[ps];
+  auto figure = [&s](const char* name) {
+    const auto it = s.held_out.find(name);
+    return it == s.held_out.end() ? std::nan("") : it->second;
+  };
   ImGui::Separator();
   ImGui::TextWrapped("%s: order %d, alpha %d, suggested %d", s.name.c_str(), s.order(), s.alpha,
                      s.suggested_order);
-  const auto fit = s.held_out.find("fit_measured");
-  if (fit != s.held_out.end()) {
-    ImGui::TextWrapped("held out (measured inputs): fit %.1f %% (B=0 %.1f %%)", fit->second,
-                       s.held_out["fit_b0_measured"]);
-    const auto err = s.held_out.find("angle_err_measured_deg");
-    if (err != s.held_out.end())
-      ImGui::TextWrapped("joint error %.1f deg (mean pose %.1f deg)", err->second,
-                         s.held_out["mean_pose_err_deg"]);
-    const auto cerr = s.held_out.find("angle_err_cascade_deg");
-    if (cerr != s.held_out.end()) ImGui::TextWrapped("in the cascade: %.1f deg", cerr->second);
+  if (s.held_out.count("fit_measured") > 0) {
+    ImGui::TextWrapped("held out (measured inputs): fit %.1f %% (B=0 %.1f %%)",
+                       figure("fit_measured"), figure("fit_b0_measured"));
+    if (s.held_out.count("angle_err_measured_deg") > 0)
+      ImGui::TextWrapped("joint error %.1f deg (mean pose %.1f deg)",
+                         figure("angle_err_measured_deg"), figure("mean_pose_err_deg"));
+    if (s.held_out.count("angle_err_cascade_deg") > 0)
+      ImGui::TextWrapped("in the cascade: %.1f deg", figure("angle_err_cascade_deg"));
   } else {
     ImGui::TextDisabled("held out: not scored at this order yet");
   }
-  ImGui::BeginDisabled(!app.live.has_pack || app.worker.busy());
-  if (ImGui::Button("Score held out (leave one subject out)")) app.ScoreHeldOut(ps);
+  ImGui::BeginDisabled(!live.has_pack || busy);
+  asks.score = ImGui::Button("Score held out (leave one subject out)");
   ImGui::EndDisabled();
-  Record(app, "score_held_out");
+  Record(widgets, "score_held_out");
   SingularValuePlot(s, s.suggested_order);
   PolePlot(s, s.kind == SubsystemKind::kOscillator
                   ? 1.0f
-                  : static_cast<float>(app.model.options.max_pole_radius));
+                  : static_cast<float>(model.options.max_pole_radius));
   // alpha, rate and cutoff: heavier, on the worker thread.
-  if (app.live.alpha_input_for != ps) {  // another subsystem shown, or re-identified: its own alpha
-    app.live.alpha_input = s.alpha;
-    app.live.alpha_input_for = ps;
+  if (live.alpha_input_for != ps) {  // another subsystem shown, or re-identified: its own alpha
+    live.alpha_input = s.alpha;
+    live.alpha_input_for = ps;
   }
   ImGui::SetNextItemWidth(100);
-  ImGui::InputInt("alpha", &app.live.alpha_input);
-  app.live.alpha_input = std::clamp(app.live.alpha_input, 2, 60);
+  ImGui::InputInt("alpha", &live.alpha_input);
+  live.alpha_input = std::clamp(live.alpha_input, 2, 60);
   ImGui::SameLine();
-  ImGui::BeginDisabled(!app.live.has_pack || app.worker.busy());
-  if (ImGui::Button("Re-identify")) app.SetAlpha(ps, app.live.alpha_input);
+  ImGui::BeginDisabled(!live.has_pack || busy);
+  asks.realpha = ImGui::Button("Re-identify");
   ImGui::EndDisabled();
-  Record(app, "alpha_apply");
-  if (app.live.rate_input <= 0) {  // after a model load: the model's own
-    app.live.rate_input = static_cast<float>(app.model.options.rate_hz);
-    app.live.cutoff_input = static_cast<float>(app.model.options.path_cutoff_hz);
+  Record(widgets, "alpha_apply");
+  if (live.rate_input <= 0) {  // after a model load: the model's own
+    live.rate_input = static_cast<float>(model.options.rate_hz);
+    live.cutoff_input = static_cast<float>(model.options.path_cutoff_hz);
   }
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("rate (Hz)", &app.live.rate_input, 10.0f, 60.0f, "%.0f");
+  ImGui::SliderFloat("rate (Hz)", &live.rate_input, 10.0f, 60.0f, "%.0f");
   ImGui::SetNextItemWidth(120);
-  ImGui::SliderFloat("path cutoff (Hz)", &app.live.cutoff_input, 0.1f, 1.0f, "%.2f");
-  ImGui::BeginDisabled(app.worker.busy());
-  if (ImGui::Button("Refit from the clips")) app.Refit(app.live.rate_input, app.live.cutoff_input);
+  ImGui::SliderFloat("path cutoff (Hz)", &live.cutoff_input, 0.1f, 1.0f, "%.2f");
+  ImGui::BeginDisabled(busy);
+  asks.refit = ImGui::Button("Refit from the clips");
   ImGui::EndDisabled();
   ImGui::TextDisabled("(rate and cutoff re-sample the clips: needs the mocap)");
   // True vs model on a training clip.
-  if (app.live.has_pack && !app.live.pack.clips.empty()) {
+  if (live.has_pack && !live.pack.clips.empty()) {
     std::vector<const char*> clips;
-    for (const SampledClip& c : app.live.pack.clips) clips.push_back(c.name.c_str());
+    for (const SampledClip& c : live.pack.clips) clips.push_back(c.name.c_str());
     ImGui::SetNextItemWidth(100);
-    if (ImGui::Combo("clip", &app.live.plot_clip, clips.data(), static_cast<int>(clips.size())))
-      app.live.plot_dirty = true;
+    if (ImGui::Combo("clip", &live.plot_clip, clips.data(), static_cast<int>(clips.size())))
+      live.plot_dirty = true;
     ImGui::SameLine();
     ImGui::SetNextItemWidth(140);
     const int signals =
         s.kind == SubsystemKind::kOscillator ? 3 : 3 * static_cast<int>(s.joints.size());
     std::string label;
     if (s.kind == SubsystemKind::kOscillator) {
-      label = std::string("sway ") + "xyz"[std::clamp(app.live.plot_signal, 0, 2)] + " (cm)";
+      label = std::string("sway ") + "xyz"[std::clamp(live.plot_signal, 0, 2)] + " (cm)";
     } else {
       const int j =
-          s.joints[std::clamp(app.live.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
-      label = std::string(kJointNames[j]) + " " + "xyz"[app.live.plot_signal % 3] + " (deg)";
+          s.joints[std::clamp(live.plot_signal / 3, 0, static_cast<int>(s.joints.size()) - 1)];
+      label = std::string(kJointNames[j]) + " " + "xyz"[live.plot_signal % 3] + " (deg)";
     }
-    if (ImGui::SliderInt("signal", &app.live.plot_signal, 0, signals - 1, label.c_str()))
-      app.live.plot_dirty = true;
-    if (app.live.plot_dirty) app.UpdatePlot();
-    SignalPlot(app);
+    if (ImGui::SliderInt("signal", &live.plot_signal, 0, signals - 1, label.c_str()))
+      live.plot_dirty = true;
+    asks.replot = live.plot_dirty;
+    SignalPlot(live);
   }
+  return asks;
+}
+
+void ApplyModelDetailsAsks(App& app, const ModelDetailsAsks& asks) {
+  if (app.model.subsystems.empty()) return;
+  const int ps =
+      std::clamp(app.live.plot_subsystem, 0, static_cast<int>(app.model.subsystems.size()) - 1);
+  if (asks.score) app.ScoreHeldOut(ps);
+  if (asks.realpha) app.SetAlpha(ps, app.live.alpha_input);
+  if (asks.refit) app.Refit(app.live.rate_input, app.live.cutoff_input);
+  if (asks.replot) app.UpdatePlot();  // drawn from the next frame
 }
 
 // The Display part's own controls: draw mode, overlays, follow camera, footprints, screenshot and
@@ -863,7 +883,8 @@ void DrawPanels(App& app, int width, int height) {
   if (ExportPanel(app.export_form, !app.worker.busy() && app.walk_ok, &app.widgets)) app.Export();
   DisplayPanel(app);
   CrowdPanel(app);
-  ModelDetailsPanel(app);
+  ApplyModelDetailsAsks(app,
+                        ModelDetailsPanel(app.live, app.model, app.worker.busy(), &app.widgets));
   FilesPanel(app);
   MessagesPanel(app);
   ImGui::End();
