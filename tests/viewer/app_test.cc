@@ -443,7 +443,7 @@ TEST(ViewerApp, AStrideBvhLoadsBackAtItsSize) {
   ASSERT_TRUE(app.ClipPose(&a));
   EXPECT_NEAR(a.root.y(), app.walk.keys[0].pose.root.y(), 0.15);  // hips at the walker's height
   // A unit set in the panel is used as it is.
-  app.clip_unit_scale = 0.02f;
+  app.files.clip_unit_scale = 0.02f;
   ASSERT_TRUE(app.LoadClipFile(bvh, &err)) << err;
   EXPECT_NEAR(LegLength(app.clip.skeleton) / want, 2.0, 0.02);
 }

@@ -677,7 +677,7 @@ bool App::LoadClipFile(const std::string& file, std::string* error) {
   Clip c;
   // The clip's unit: as set in the Files panel, or read off its skeleton (a CMU clip, a BVH that
   // Stride or Blender wrote in centimetres or metres).
-  if (!LoadClip(file, JointMap::Cmu(), clip_unit_scale > 0 ? clip_unit_scale : 0.0, &c, error))
+  if (!LoadClip(file, JointMap::Cmu(), files.clip_unit_scale > 0 ? files.clip_unit_scale : 0.0, &c, error))
     return false;
   if (c.frames.empty()) {
     *error = file + ": no frames";

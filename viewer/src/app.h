@@ -87,6 +87,15 @@ struct ExportForm {
   bool in_place = false;
 };
 
+// The Files form: a model, a rig and a clip typed or picked in the UI, the clip's units, and the
+// clips listed from the mocap folder.
+struct FilesForm {
+  char model[512] = "", character[512] = "", clip[512] = "";
+  float clip_unit_scale = 0.0f;    // metres per BVH unit of a loaded clip; 0: detected
+  std::vector<std::string> clips;  // the .bvh files in the mocap folder
+  std::string clips_dir;           // the folder they were listed from
+};
+
 // Live identification: the training pack, each subsystem's stored factorisation, the model
 // file's own orders and figures, order requests waiting for the worker, the Model panels' inputs
 // and plots, and how long the last order change took to reach the screen.
@@ -129,8 +138,7 @@ struct App {
   Display display;
   ExportForm export_form;
   LiveIdent live;
-  // Files typed in the UI (a model to load, a clip to play).
-  char model_input[512] = "", clip_input[512] = "";
+  FilesForm files;
 
   // The model.
   WalkModel model;
@@ -284,9 +292,7 @@ struct App {
     std::vector<Eigen::Vector2d> ground;
     std::vector<double> heading, onsets;
   } ghost;
-  std::vector<double> walk_onsets;       // the walk's left-foot contact onsets (seconds)
-  std::vector<std::string> mocap_clips;  // the .bvh files in mocap_dir (the Files panel's list)
-  std::string mocap_clips_dir;           // the folder they were listed from
+  std::vector<double> walk_onsets;  // the walk's left-foot contact onsets (seconds)
   // The clip's time shown with walk time t (aligned: the stride-matched time).
   double ClipTime(double t) const;
   void PrepareClipGhost();
@@ -330,7 +336,6 @@ struct App {
   bool has_character = false;
   CharacterMesh character_mesh;
   bool character_mesh_dirty = false;
-  char character_input[512] = "";
   double walk_scale = 1.0;  // the body scale the current walk was made at
   double BodyScale() const { return has_character ? character.scale : 1.0; }
   // The path and options the walk is synthesized with (the drawn ones, shrunk by BodyScale()).
@@ -425,7 +430,6 @@ struct App {
   void ScoreHeldOut(int subsystem);
   void Refit(double rate_hz, double cutoff_hz);
   bool LoadClipFile(const std::string& file, std::string* error);
-  float clip_unit_scale = 0.0f;  // metres per BVH unit of a loaded clip; 0: detected
   void Export();
   // Back to the start of the path, standing (steering: where steering began).
   void Restart();

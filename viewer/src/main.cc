@@ -463,7 +463,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
     return 1;
   }
-  std::snprintf(app.model_input, sizeof app.model_input, "%s", model_file.c_str());
+  std::snprintf(app.files.model, sizeof app.files.model, "%s", model_file.c_str());
   // A path argument: a file, or preset:NAME; false with the exit status in `status`.
   auto read_path = [&error](const std::string& arg, stride::BezierPath* path, int* status) {
     if (arg.rfind("preset:", 0) == 0) {
@@ -503,7 +503,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
       return 1;
     }
-    std::snprintf(app.character_input, sizeof app.character_input, "%s", character_file.c_str());
+    std::snprintf(app.files.character, sizeof app.files.character, "%s", character_file.c_str());
     app.Message("walking " + character_file);
   }
   if (!clip_file.empty()) {
@@ -511,7 +511,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "stride-viewer: %s\n", error.c_str());
       return 1;
     }
-    std::snprintf(app.clip_input, sizeof app.clip_input, "%s", clip_file.c_str());
+    std::snprintf(app.files.clip, sizeof app.files.clip, "%s", clip_file.c_str());
     app.Message("playing " + clip_file + " beside the walker");
   }
   if (crowd > 1) app.SetCrowd(crowd);

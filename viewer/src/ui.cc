@@ -18,8 +18,6 @@ void Record(std::map<std::string, WidgetRect>* widgets, const std::string& name)
   (*widgets)[name] = {a.x, a.y, b.x, b.y};
 }
 
-void Record(App& app, const std::string& name) { Record(&app.widgets, name); }
-
 // Singular values (log10) as bars with the chosen order marked.
 void SingularValuePlot(const Subsystem& s, int suggested) {
   const Eigen::VectorXd& sv = s.singular_values;
@@ -639,191 +637,250 @@ std::string DisplayControls(Display& d, bool* foot_lock,
   return message;
 }
 
-void DisplayPanel(App& app) {
+// What the Display panel's user asked for, beyond its own controls (ApplyDisplayAsks).
+struct DisplayAsks {
+  bool foot_lock_changed = false, foot_lock = true, frame_path = false;
+  std::string message;  // what to tell the person
+};
+
+// The frame's figures the Display panel shows.
+struct FrameFigures {
+  double frame_ms = 0.0, pose_us = 0.0, synth_us = 0.0;
+  double reident_compute_ms = 0.0, reident_ms = -1.0;  // the last order change (< 0: none yet)
+};
+
+// The Display panel, a function of the Display part (DisplayControls) with the walk's foot
+// locking and the frame's figures.
+DisplayAsks DisplayPanel(Display& display, bool foot_lock, const FrameFigures& figures,
+                         std::map<std::string, WidgetRect>* widgets) {
+  DisplayAsks asks;
   const bool open = ImGui::CollapsingHeader("Display");
-  Record(app, "header:Display");
-  if (!open) return;
-  bool lock = app.synth.foot_lock;
-  const std::string message = DisplayControls(app.display, &lock, &app.widgets);
-  if (lock != app.synth.foot_lock) {
-    app.synth.foot_lock = lock;
-    app.walk.foot_lock = lock;
-    app.fade_from.foot_lock = lock;
-  }
-  if (!message.empty()) app.Message(message);
+  Record(widgets, "header:Display");
+  if (!open) return asks;
+  bool lock = foot_lock;
+  asks.message = DisplayControls(display, &lock, widgets);
+  asks.foot_lock_changed = lock != foot_lock;
+  asks.foot_lock = lock;
   ImGui::Text("%.1f fps, %.2f ms/frame; pose %.0f us; last synthesis %.1f ms",
-              app.frame_ms > 0 ? 1000.0 / app.frame_ms : 0.0, app.frame_ms, app.pose_us,
-              app.synth_us / 1000.0);
-  if (ImGui::Button("Frame the path")) app.FramePath();
-  if (app.live.reident_ms >= 0)
+              figures.frame_ms > 0 ? 1000.0 / figures.frame_ms : 0.0, figures.frame_ms,
+              figures.pose_us, figures.synth_us / 1000.0);
+  asks.frame_path = ImGui::Button("Frame the path");
+  if (figures.reident_ms >= 0)
     ImGui::Text("order change: %.2f ms to re-identify, %.1f ms to the first new frame",
-                app.live.last_reident_compute_ms, app.live.reident_ms);
+                figures.reident_compute_ms, figures.reident_ms);
+  return asks;
 }
 
-void FilesPanel(App& app) {
+void ApplyDisplayAsks(App& app, const DisplayAsks& asks) {
+  if (asks.foot_lock_changed) {
+    app.synth.foot_lock = asks.foot_lock;
+    app.walk.foot_lock = asks.foot_lock;
+    app.fade_from.foot_lock = asks.foot_lock;
+  }
+  if (!asks.message.empty()) app.Message(asks.message);
+  if (asks.frame_path) app.FramePath();
+}
+
+// What the Files panel's user asked for (ApplyFilesAsks carries it out).
+struct FilesAsks {
+  bool load_model = false, load_character = false, mannequin = false;
+  bool load_clip = false, hide_clip = false;
+  std::string picked_clip;  // a clip picked from the mocap folder's list (its file name)
+};
+
+// The Files panel, a function of the Files form (the typed files, the clip's units, the listed
+// clips) and the clip ghost's placement; `mocap_dir` is listed when it changes.
+FilesAsks FilesPanel(FilesForm& form, App::ClipGhost& ghost, const std::string& mocap_dir,
+                     bool has_character, bool has_clip,
+                     std::map<std::string, WidgetRect>* widgets) {
+  FilesAsks asks;
   const bool open = ImGui::CollapsingHeader("Files");
-  Record(app, "header:Files");
-  if (!open) return;
+  Record(widgets, "header:Files");
+  if (!open) return asks;
   ImGui::SetNextItemWidth(220);
-  ImGui::InputText("##model", app.model_input, sizeof app.model_input);
+  ImGui::InputText("##model", form.model, sizeof form.model);
   ImGui::SameLine();
-  if (ImGui::Button("Load model")) {
+  asks.load_model = ImGui::Button("Load model");
+  ImGui::SetNextItemWidth(220);
+  ImGui::InputText("##character", form.character, sizeof form.character);
+  Record(widgets, "character_file");
+  ImGui::SameLine();
+  asks.load_character = ImGui::Button("Load character");
+  Record(widgets, "load_character");
+  if (has_character) {
+    ImGui::SameLine();
+    asks.mannequin = ImGui::Button("Mannequin");
+  }
+  // The clips in the mocap folder, to pick from (or a path typed below).
+  if (form.clips_dir != mocap_dir) {
+    form.clips_dir = mocap_dir;
+    form.clips.clear();
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(mocap_dir, ec))
+      if (e.path().extension() == ".bvh") form.clips.push_back(e.path().filename().string());
+    std::sort(form.clips.begin(), form.clips.end());
+  }
+  ImGui::SetNextItemWidth(220);
+  if (ImGui::BeginCombo("##cliplist",
+                        form.clips.empty() ? "(no .bvh in the mocap folder)" : "mocap clips ...")) {
+    for (const std::string& c : form.clips)
+      if (ImGui::Selectable(c.c_str())) asks.picked_clip = c;
+    ImGui::EndCombo();
+  }
+  Record(widgets, "clip_list");
+  ImGui::SetNextItemWidth(220);
+  ImGui::InputText("##clip", form.clip, sizeof form.clip);
+  ImGui::SameLine();
+  asks.load_clip = ImGui::Button("Load BVH");
+  ImGui::SetNextItemWidth(90);
+  ImGui::InputFloat("clip: metres per unit (0 = detect)", &form.clip_unit_scale, 0.0f, 0.0f,
+                    "%.6f");
+  form.clip_unit_scale = std::clamp(form.clip_unit_scale, 0.0f, 10.0f);
+  if (has_clip) {
+    ImGui::SameLine();
+    asks.hide_clip = ImGui::Button("Hide clip");
+    ImGui::Checkbox("clip with the walker (stride-matched)", &ghost.aligned);
+    ImGui::SetNextItemWidth(140);
+    ImGui::SliderFloat("clip beside (m, 0 = over)", &ghost.offset, -3.0f, 3.0f, "%.2f");
+    ghost.offset = std::clamp(ghost.offset, -10.0f, 10.0f);
+  }
+  return asks;
+}
+
+void ApplyFilesAsks(App& app, const FilesAsks& asks) {
+  FilesForm& form = app.files;
+  if (asks.load_model) {
     std::string err;
-    if (app.LoadModel(app.model_input, &err))
-      app.Message(std::string("loaded ") + app.model_input);
+    if (app.LoadModel(form.model, &err))
+      app.Message(std::string("loaded ") + form.model);
     else
       app.Message("model not loaded (the previous one stays): " + err);
   }
-  ImGui::SetNextItemWidth(220);
-  ImGui::InputText("##character", app.character_input, sizeof app.character_input);
-  Record(app, "character_file");
-  ImGui::SameLine();
-  if (ImGui::Button("Load character")) {
+  if (asks.load_character) {
     std::string err;
-    if (app.LoadCharacterFile(app.character_input, &err)) {
+    if (app.LoadCharacterFile(form.character, &err)) {
       char what[160];
       std::snprintf(what, sizeof what, " (%d of 23 joints by the %s names, legs %.2f x)",
                     app.character.mapped(), app.character.scheme.c_str(), app.character.scale);
-      app.Message(std::string("walking ") + app.character_input + what);
+      app.Message(std::string("walking ") + form.character + what);
     } else {
       app.Message("character not loaded: " + err);
     }
   }
-  Record(app, "load_character");
-  if (app.has_character) {
-    ImGui::SameLine();
-    if (ImGui::Button("Mannequin")) {
-      app.UnloadCharacter();
-      app.Message("walking the mannequin");
-    }
+  if (asks.mannequin) {
+    app.UnloadCharacter();
+    app.Message("walking the mannequin");
   }
-  // The clips in the mocap folder, to pick from (or a path typed below).
-  std::vector<std::string>& clips = app.mocap_clips;
-  if (app.mocap_clips_dir != app.mocap_dir) {
-    app.mocap_clips_dir = app.mocap_dir;
-    clips.clear();
-    std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(app.mocap_dir, ec))
-      if (e.path().extension() == ".bvh") clips.push_back(e.path().filename().string());
-    std::sort(clips.begin(), clips.end());
-  }
-  ImGui::SetNextItemWidth(220);
-  if (ImGui::BeginCombo("##cliplist",
-                        clips.empty() ? "(no .bvh in the mocap folder)" : "mocap clips ...")) {
-    for (const std::string& c : clips) {
-      if (!ImGui::Selectable(c.c_str())) continue;
-      std::snprintf(app.clip_input, sizeof app.clip_input, "%s/%s", app.mocap_dir.c_str(),
-                    c.c_str());
-      std::string err;
-      app.Message(app.LoadClipFile(app.clip_input, &err)
-                      ? std::string("playing ") + c + " beside the walker"
-                      : "clip not loaded: " + err);
-    }
-    ImGui::EndCombo();
-  }
-  Record(app, "clip_list");
-  ImGui::SetNextItemWidth(220);
-  ImGui::InputText("##clip", app.clip_input, sizeof app.clip_input);
-  ImGui::SameLine();
-  if (ImGui::Button("Load BVH")) {
+  if (!asks.picked_clip.empty()) {
+    std::snprintf(form.clip, sizeof form.clip, "%s/%s", app.mocap_dir.c_str(),
+                  asks.picked_clip.c_str());
     std::string err;
-    if (app.LoadClipFile(app.clip_input, &err)) {
+    app.Message(app.LoadClipFile(form.clip, &err)
+                    ? std::string("playing ") + asks.picked_clip + " beside the walker"
+                    : "clip not loaded: " + err);
+  }
+  if (asks.load_clip) {
+    std::string err;
+    if (app.LoadClipFile(form.clip, &err)) {
       char units[96];
       std::snprintf(units, sizeof units, " (%.6g m per unit, %s)", app.clip.unit_scale,
-                    app.clip_unit_scale > 0 ? "as set" : "read off its skeleton");
-      app.Message(std::string("playing ") + app.clip_input + " beside the walk" + units);
+                    form.clip_unit_scale > 0 ? "as set" : "read off its skeleton");
+      app.Message(std::string("playing ") + form.clip + " beside the walk" + units);
     } else {
       app.Message("clip not loaded: " + err);
     }
   }
-  ImGui::SetNextItemWidth(90);
-  ImGui::InputFloat("clip: metres per unit (0 = detect)", &app.clip_unit_scale, 0.0f, 0.0f, "%.6f");
-  app.clip_unit_scale = std::clamp(app.clip_unit_scale, 0.0f, 10.0f);
-  if (app.has_clip) {
-    ImGui::SameLine();
-    if (ImGui::Button("Hide clip")) app.has_clip = false;
-    ImGui::Checkbox("clip with the walker (stride-matched)", &app.ghost.aligned);
-    ImGui::SetNextItemWidth(140);
-    ImGui::SliderFloat("clip beside (m, 0 = over)", &app.ghost.offset, -3.0f, 3.0f, "%.2f");
-    app.ghost.offset = std::clamp(app.ghost.offset, -10.0f, 10.0f);
+  if (asks.hide_clip) app.has_clip = false;
+}
+
+// What the Crowd panel's user asked for (ApplyCrowdAsks carries it out).
+struct CrowdAsks {
+  bool rebuild = false, add_path = false;
+};
+
+// Issue 11: the Crowd panel, a function of the crowd's part (its count, mode, lanes, paths,
+// speeds, what it drew and its figures).
+CrowdAsks CrowdPanel(App::Crowd& crowd, std::map<std::string, WidgetRect>* widgets) {
+  CrowdAsks asks;
+  const bool open = ImGui::CollapsingHeader("Crowd");
+  Record(widgets, "header:Crowd");
+  if (!open) return asks;
+  int n = crowd.count;
+  if (ImGui::SliderInt("characters", &n, 1, App::kMaxCrowd, "%d", ImGuiSliderFlags_Logarithmic))
+    crowd.count = std::clamp(n, 1, App::kMaxCrowd);
+  Record(widgets, "crowd_count");
+  // Rebuilt when the slider is let go (ten thousand characters take a moment).
+  if (ImGui::IsItemDeactivatedAfterEdit()) asks.rebuild = true;
+  // Lanes along the path, wandering a region about it without walking through each other, or
+  // paths of their own.
+  int mode = crowd.wander ? 1 : crowd.own_paths ? 2 : 0;
+  const bool lanes_picked = ImGui::RadioButton("lanes", &mode, 0);
+  Record(widgets, "crowd_lanes");
+  ImGui::SameLine();
+  const bool wander_picked = ImGui::RadioButton("wander", &mode, 1);
+  Record(widgets, "crowd_wander");
+  ImGui::SameLine();
+  const bool paths_picked = ImGui::RadioButton("own paths", &mode, 2);
+  Record(widgets, "crowd_own_paths");
+  const int was = crowd.wander ? 1 : crowd.own_paths ? 2 : 0;
+  if ((lanes_picked || wander_picked || paths_picked) && mode != was) {
+    crowd.wander = mode == 1;
+    crowd.own_paths = mode == 2;
+    asks.rebuild = true;
   }
+  if (crowd.wander) {
+    if (ImGui::SliderFloat("m2 each", &crowd.wander_area, 2.5f, 50.0f, "%.1f"))
+      crowd.dirty = crowd.count > 1;
+    if (crowd.ok)
+      ImGui::Text("closest hips: %.2f m apart, %.2f m from the walker", crowd.wanderers.closest(),
+                  crowd.wanderers.closest_to_obstacle());
+  } else {
+    if (crowd.own_paths) {
+      const int paths = static_cast<int>(crowd.paths.size());
+      ImGui::Text("%d path%s of its own", paths, paths == 1 ? "" : "s");
+      asks.add_path = ImGui::Button("add the drawn path");
+      Record(widgets, "crowd_add_path");
+      ImGui::SameLine();
+      if (ImGui::Button("forget them")) {
+        crowd.paths.clear();
+        crowd.dirty = crowd.count > 1;
+      }
+      Record(widgets, "crowd_forget_paths");
+    }
+    if (ImGui::SliderInt(crowd.own_paths ? "lanes each" : "lanes",
+                         crowd.own_paths ? &crowd.path_lanes : &crowd.lanes, 1, 20))
+      crowd.dirty = crowd.count > 1;
+    if (ImGui::SliderFloat("lane spacing m", &crowd.lane_spacing, 0.5f, 3.0f, "%.2f"))
+      crowd.dirty = crowd.count > 1;
+    if (ImGui::SliderFloat("speeds +-", &crowd.speed_spread, 0.0f, 0.4f, "%.2f"))
+      crowd.dirty = crowd.count > 1;
+    Record(widgets, "crowd_speed_spread");
+  }
+  ImGui::SliderFloat("far beyond m", &crowd.far_metres, 2.0f, 100.0f, "%.0f");
+  if (crowd.ok && !crowd.wander && !crowd.own_paths && crowd.lanes_used != crowd.lanes)
+    ImGui::TextDisabled("%d lanes: a metre along a lane for each", crowd.lanes_used);
+  if (crowd.ok)
+    ImGui::TextWrapped("drawn: %d near, %d far (low-poly); step %.2f ms, draw %.2f ms",
+                       crowd.drawn_near, crowd.drawn_far, crowd.step_us / 1000.0,
+                       crowd.draw_us / 1000.0);
+  else if (!crowd.error.empty())
+    ImGui::TextWrapped("%s", crowd.error.c_str());
+  return asks;
+}
+
+void ApplyCrowdAsks(App& app, const CrowdAsks& asks) {
+  if (asks.add_path) app.AddCrowdPath();
+  if (asks.rebuild) app.SetCrowd(app.crowd.count);
 }
 
 // The last messages, newest first (the status line shows the latest few).
-// Issue 11: the crowd around the path.
-void CrowdPanel(App& app) {
-  const bool open = ImGui::CollapsingHeader("Crowd");
-  Record(app, "header:Crowd");
-  if (!open) return;
-  int n = app.crowd.count;
-  if (ImGui::SliderInt("characters", &n, 1, App::kMaxCrowd, "%d", ImGuiSliderFlags_Logarithmic))
-    app.crowd.count = std::clamp(n, 1, App::kMaxCrowd);
-  Record(app, "crowd_count");
-  // Rebuilt when the slider is let go (ten thousand characters take a moment).
-  if (ImGui::IsItemDeactivatedAfterEdit()) app.SetCrowd(app.crowd.count);
-  // Lanes along the path, wandering a region about it without walking through each other, or
-  // paths of their own.
-  int mode = app.crowd.wander ? 1 : app.crowd.own_paths ? 2 : 0;
-  const bool lanes_picked = ImGui::RadioButton("lanes", &mode, 0);
-  Record(app, "crowd_lanes");
-  ImGui::SameLine();
-  const bool wander_picked = ImGui::RadioButton("wander", &mode, 1);
-  Record(app, "crowd_wander");
-  ImGui::SameLine();
-  const bool paths_picked = ImGui::RadioButton("own paths", &mode, 2);
-  Record(app, "crowd_own_paths");
-  const int was = app.crowd.wander ? 1 : app.crowd.own_paths ? 2 : 0;
-  if ((lanes_picked || wander_picked || paths_picked) && mode != was) {
-    app.crowd.wander = mode == 1;
-    app.crowd.own_paths = mode == 2;
-    app.SetCrowd(app.crowd.count);
-  }
-  if (app.crowd.wander) {
-    if (ImGui::SliderFloat("m2 each", &app.crowd.wander_area, 2.5f, 50.0f, "%.1f"))
-      app.crowd.dirty = app.crowd.count > 1;
-    if (app.crowd.ok)
-      ImGui::Text("closest hips: %.2f m apart, %.2f m from the walker",
-                  app.crowd.wanderers.closest(), app.crowd.wanderers.closest_to_obstacle());
-  } else {
-    if (app.crowd.own_paths) {
-      const int paths = static_cast<int>(app.crowd.paths.size());
-      ImGui::Text("%d path%s of its own", paths, paths == 1 ? "" : "s");
-      if (ImGui::Button("add the drawn path")) app.AddCrowdPath();
-      Record(app, "crowd_add_path");
-      ImGui::SameLine();
-      if (ImGui::Button("forget them")) {
-        app.crowd.paths.clear();
-        app.crowd.dirty = app.crowd.count > 1;
-      }
-      Record(app, "crowd_forget_paths");
-    }
-    if (ImGui::SliderInt(app.crowd.own_paths ? "lanes each" : "lanes",
-                         app.crowd.own_paths ? &app.crowd.path_lanes : &app.crowd.lanes, 1, 20))
-      app.crowd.dirty = app.crowd.count > 1;
-    if (ImGui::SliderFloat("lane spacing m", &app.crowd.lane_spacing, 0.5f, 3.0f, "%.2f"))
-      app.crowd.dirty = app.crowd.count > 1;
-    if (ImGui::SliderFloat("speeds +-", &app.crowd.speed_spread, 0.0f, 0.4f, "%.2f"))
-      app.crowd.dirty = app.crowd.count > 1;
-    Record(app, "crowd_speed_spread");
-  }
-  ImGui::SliderFloat("far beyond m", &app.crowd.far_metres, 2.0f, 100.0f, "%.0f");
-  if (app.crowd.ok && !app.crowd.wander && !app.crowd.own_paths &&
-      app.crowd.lanes_used != app.crowd.lanes)
-    ImGui::TextDisabled("%d lanes: a metre along a lane for each", app.crowd.lanes_used);
-  if (app.crowd.ok)
-    ImGui::TextWrapped("drawn: %d near, %d far (low-poly); step %.2f ms, draw %.2f ms",
-                       app.crowd.drawn_near, app.crowd.drawn_far, app.crowd.step_us / 1000.0,
-                       app.crowd.draw_us / 1000.0);
-  else if (!app.crowd.error.empty())
-    ImGui::TextWrapped("%s", app.crowd.error.c_str());
-}
-
-void MessagesPanel(App& app) {
+void MessagesPanel(const std::vector<std::string>& log,
+                   std::map<std::string, WidgetRect>* widgets) {
   const bool open = ImGui::CollapsingHeader("Messages");
-  Record(app, "header:Messages");
+  Record(widgets, "header:Messages");
   if (!open) return;
-  const int n = static_cast<int>(app.log.size());
-  for (int i = n - 1; i >= std::max(0, n - 20); --i) ImGui::TextWrapped("%s", app.log[i].c_str());
+  const int n = static_cast<int>(log.size());
+  for (int i = n - 1; i >= std::max(0, n - 20); --i) ImGui::TextWrapped("%s", log[i].c_str());
 }
 
 // The export form alone: true when "Export the walk" is pressed (and `can_export`).
@@ -881,12 +938,15 @@ void DrawPanels(App& app, int width, int height) {
   ApplyModelAsks(app, ModelPanel(app.live, app.model, max_orders, app.model_file, app.walk_warnings,
                                  &app.widgets));
   if (ExportPanel(app.export_form, !app.worker.busy() && app.walk_ok, &app.widgets)) app.Export();
-  DisplayPanel(app);
-  CrowdPanel(app);
+  const FrameFigures figures{app.frame_ms, app.pose_us, app.synth_us,
+                             app.live.last_reident_compute_ms, app.live.reident_ms};
+  ApplyDisplayAsks(app, DisplayPanel(app.display, app.synth.foot_lock, figures, &app.widgets));
+  ApplyCrowdAsks(app, CrowdPanel(app.crowd, &app.widgets));
   ApplyModelDetailsAsks(app,
                         ModelDetailsPanel(app.live, app.model, app.worker.busy(), &app.widgets));
-  FilesPanel(app);
-  MessagesPanel(app);
+  ApplyFilesAsks(app, FilesPanel(app.files, app.ghost, app.mocap_dir, app.has_character,
+                                 app.has_clip, &app.widgets));
+  MessagesPanel(app.log, &app.widgets);
   ImGui::End();
   // Status line.
   ImGui::SetNextWindowPos(ImVec2(0, std::max(0.0f, height - kStatusHeight)), ImGuiCond_Always);
