@@ -33,10 +33,11 @@ void RunBlock(const LocomotionModel& m, int s, CascadeState* c) {
   xy.noalias() = m.stacked[s] * xu;
   x = xy.topRows(order);
   y = xy.bottomRows(y.rows());
+  // (A NaN fails every comparison: |y| <= kBlownUp holds only for finite outputs in bounds.)
   const int n = c->size();
-  for (int i = 0; i < n; ++i) {
-    if (!x.col(i).allFinite() || !y.col(i).allFinite() ||
-        y.col(i).cwiseAbs().maxCoeff() > kBlownUp) {
+  const bool all_well = x.allFinite() && (y.array().abs() <= kBlownUp).all();  // the usual case
+  for (int i = 0; !all_well && i < n; ++i) {
+    if (!x.col(i).allFinite() || !(y.col(i).array().abs() <= kBlownUp).all()) {
       x.col(i) = c->x_reference[s];
       y.col(i).setZero();
       ++c->reset_count(s, i);
