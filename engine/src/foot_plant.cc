@@ -36,6 +36,25 @@ void StepBetween(const std::vector<LegSample>& legs, int q, int s, double toe_fl
   }
 }
 
+// The swing from the plant held at frame q to the one held from frame s clears the floor by the
+// arc a stepped foot would make (StepBetween's): where the toe, as the animation and any steering
+// onto the plant put it, passes lower than that, its target is lifted there (fully steered, its
+// place on the ground kept). The toe held down as it lets go of its plant is left as it is.
+void ClearSwing(const std::vector<LegSample>& legs, int q, int s, double toe_floor,
+                double length_scale, std::vector<FootLock>* out) {
+  std::vector<FootLock>& locks = *out;
+  const double lift = std::clamp(0.3 * Apart(locks[q].target, locks[s].target), 0.02 * length_scale,
+                                 0.06 * length_scale);
+  for (int i = q + 1; i < s; ++i) {
+    FootLock& lock = locks[i];
+    if (lock.weight > 0.0 && !lock.steer) continue;  // letting go of its plant
+    const double x = double(i - q) / (s - q), arc = toe_floor + lift * std::sin(kPi * x);
+    const Eigen::Vector3d at = lock.weight * lock.target + (1.0 - lock.weight) * legs[i].toe;
+    if (!(at.y() < arc)) continue;
+    lock = {false, 1.0, Eigen::Vector3d(at.x(), arc, at.z()), true};
+  }
+}
+
 // Whether the toe stays below the height `below` between frames q and s: the foot would be drawn
 // along the floor rather than step.
 bool StaysLow(const std::vector<LegSample>& legs, int q, int s, double below) {
@@ -77,13 +96,18 @@ void StandAtEnd(const std::vector<LegSample>& legs, double toe_floor, double len
     StepBetween(legs, q, s, toe_floor, length_scale, &locks);
     return;
   }
-  if (found) return;  // steered on by the planner
-  for (int i = std::max(0, s - ramp_in); i < s; ++i) {
-    const double x = 1.0 - double(s - i) / (ramp_in + 1), w = x * x * (3.0 - 2.0 * x);
-    if (!(w > locks[i].weight)) continue;
-    locks[i] = {false, w,
-                Eigen::Vector3d(plant.x(), std::max(toe_floor, legs[i].toe.y()), plant.z()), true};
+  if (!found) {  // else steered on by the planner
+    for (int i = std::max(0, s - ramp_in); i < s; ++i) {
+      const double x = 1.0 - double(s - i) / (ramp_in + 1), w = x * x * (3.0 - 2.0 * x);
+      if (!(w > locks[i].weight)) continue;
+      locks[i] = {false, w,
+                  Eigen::Vector3d(plant.x(), std::max(toe_floor, legs[i].toe.y()), plant.z()),
+                  true};
+    }
   }
+  // The last swing is made while the walk blends into standing, whose straight legs bring the
+  // swinging toe down toward the floor while it still moves at walking speed.
+  if (q >= 0 && s - q - 1 >= 2) ClearSwing(legs, q, s, toe_floor, length_scale, &locks);
 }
 
 constexpr int kStartSteps = 2;  // the steps of each foot made while the walk blends in

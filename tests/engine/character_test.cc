@@ -418,8 +418,8 @@ std::vector<LegSample> DrawnAlongTheFloor() {
 TEST(FootPlant, AFootDrawnAlongTheFloorIsSteppedFromPlantToPlant) {
   const std::vector<LegSample> legs = DrawnAlongTheFloor();
   for (const bool at_end : {true, false}) {
-    const auto locks = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn,
-                                     !at_end, at_end);
+    const auto locks =
+        PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn, !at_end, at_end);
     const std::string where = at_end ? "standing at the end" : "standing at the start";
     // Held where it stands, first and last.
     for (int k : {0, 5, 9, 20, 25, 29}) {
@@ -444,6 +444,58 @@ TEST(FootPlant, AFootDrawnAlongTheFloorIsSteppedFromPlantToPlant) {
   // Walking (neither end standing), the same toe is not stepped.
   const auto walking = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
   for (int k = 12; k < 18; ++k) EXPECT_FALSE(walking[k].steer && walking[k].weight >= 1.0) << k;
+}
+
+// A walk's last swing, made as the walk blends into standing: a toe planted at x = 0 (frames
+// 0-9), swung 0.9 m (10-24) only 1.2 cm over the floor at its lowest, standing at x = 0.9 (25-39).
+// Its straightening leg brings the swinging toe down to the floor at walking speed: it is lifted
+// to the arc of a step there, its place on the ground kept; before the last swing it is not.
+TEST(FootPlant, TheLastSwingClearsTheFloor) {
+  std::vector<LegSample> legs;
+  for (int k = 0; k < 40; ++k) {
+    const double x = 0.9 * std::clamp((k - 9) / 16.0, 0.0, 1.0);
+    const double swing = k > 9 && k < 25 ? (k - 9) / 16.0 : 0.0;
+    LegSample s;
+    // High after it leaves the floor and as it comes down, low in the middle.
+    s.toe = Eigen::Vector3d(
+        x, 0.03 + (swing > 0.0 ? 0.012 + 0.08 * std::pow(2.0 * swing - 1.0, 4) : 0.0), 0.0);
+    s.ankle = s.toe + Eigen::Vector3d(-0.1, 0.05, 0.0);
+    s.hip = Eigen::Vector3d(x > 0.45 ? 0.9 : 0.0, 0.85, 0.0);
+    legs.push_back(s);
+  }
+  const auto plain = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  const auto ending =
+      PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn, false, true);
+  int lifted = 0;
+  for (int k = 10; k < 25; ++k) {
+    // Where the planner lets go of the plant (the toe held down as it lifts), it is as walking.
+    if (plain[k].weight > 0.0 && !plain[k].steer) {
+      EXPECT_EQ(ending[k].target, plain[k].target) << k;
+      EXPECT_EQ(ending[k].weight, plain[k].weight) << k;
+      continue;
+    }
+    // Elsewhere the toe goes where it went, or lifted straight up from there, fully steered.
+    const Eigen::Vector3d at =
+        plain[k].weight * plain[k].target + (1.0 - plain[k].weight) * legs[k].toe;
+    const Eigen::Vector3d now =
+        ending[k].weight * ending[k].target + (1.0 - ending[k].weight) * legs[k].toe;
+    EXPECT_NEAR(now.x(), at.x(), 1e-12) << k;
+    EXPECT_NEAR(now.z(), at.z(), 1e-12) << k;
+    EXPECT_GE(now.y(), at.y() - 1e-12) << k;
+    if (now.y() > at.y() + 1e-9) {
+      ++lifted;
+      EXPECT_TRUE(ending[k].steer) << k;
+      EXPECT_EQ(ending[k].weight, 1.0) << k;
+    }
+    // Through the middle of the swing, 4 cm over the floor at least (the arc of a 0.9 m step:
+    // 6 cm at its top).
+    if (k >= 14 && k <= 20) {
+      EXPECT_GT(now.y(), 0.03 + 0.04) << k;
+    }
+  }
+  EXPECT_GE(lifted, 5) << "the low middle of the swing";
+  // The stance frames are held as they were.
+  for (int k : {3, 30, 39}) EXPECT_TRUE(ending[k].contact) << k;
 }
 
 TEST(FootPlant, EveryHeldFrameReachesItsPlant) {
