@@ -40,7 +40,7 @@ std::vector<CrowdMember> SpreadCrowd(const std::vector<double>& lengths, int cou
     CrowdMember& c = members[i];
     c.path = i % paths;
     const int on_path = (count - c.path + paths - 1) / paths;  // characters on this path
-    const int k = i / paths;                                  // this one's index among them
+    const int k = i / paths;                                   // this one's index among them
     c.lateral = spacing * ((k % lanes) - 0.5 * (lanes - 1));
     const double length = c.path < static_cast<int>(lengths.size()) ? lengths[c.path] : 0.0;
     c.start_arc = length * k / on_path;

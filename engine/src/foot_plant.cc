@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stride/engine/smooth_step.h"
+
 namespace stride {
 
 namespace {
@@ -20,6 +22,14 @@ double Apart(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 // A lock that holds its foot on a plant on the floor (not a steered target).
 bool Held(const FootLock& l) { return l.contact && l.weight >= 1.0 && !l.steer; }
 
+// The height over the floor of a step's arc from one plant to another, a share x (0..1) of the
+// way: lifted by a third of the step's length, 2 to 6 cm at the top.
+double StepArc(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double x, double toe_floor,
+               double length_scale) {
+  const double lift = std::clamp(0.3 * Apart(from, to), 0.02 * length_scale, 0.06 * length_scale);
+  return toe_floor + lift * std::sin(kPi * x);
+}
+
 // Steps the foot from the plant held at frame q to the one held from frame s: fully steered
 // (weight 1), the target eased from one plant to the other and lifted over the floor by up to
 // 6 cm (a third of the step's length), never below the animation's own toe.
@@ -27,11 +37,10 @@ void StepBetween(const std::vector<LegSample>& legs, int q, int s, double toe_fl
                  double length_scale, std::vector<FootLock>* out) {
   std::vector<FootLock>& locks = *out;
   const Eigen::Vector3d from = locks[q].target, to = locks[s].target;
-  const double lift = std::clamp(0.3 * Apart(from, to), 0.02 * length_scale, 0.06 * length_scale);
   for (int i = q + 1; i < s; ++i) {
-    const double x = double(i - q) / (s - q), ease = x * x * (3.0 - 2.0 * x);
+    const double x = double(i - q) / (s - q), ease = SmoothStep(x);
     Eigen::Vector3d target = from + ease * (to - from);
-    target.y() = std::max(toe_floor + lift * std::sin(kPi * x), legs[i].toe.y());
+    target.y() = std::max(StepArc(from, to, x, toe_floor, length_scale), legs[i].toe.y());
     locks[i] = {false, 1.0, target, true};
   }
 }
@@ -43,12 +52,11 @@ void StepBetween(const std::vector<LegSample>& legs, int q, int s, double toe_fl
 void ClearSwing(const std::vector<LegSample>& legs, int q, int s, double toe_floor,
                 double length_scale, std::vector<FootLock>* out) {
   std::vector<FootLock>& locks = *out;
-  const double lift = std::clamp(0.3 * Apart(locks[q].target, locks[s].target), 0.02 * length_scale,
-                                 0.06 * length_scale);
+  const Eigen::Vector3d from = locks[q].target, to = locks[s].target;
   for (int i = q + 1; i < s; ++i) {
     FootLock& lock = locks[i];
     if (lock.weight > 0.0 && !lock.steer) continue;  // letting go of its plant
-    const double x = double(i - q) / (s - q), arc = toe_floor + lift * std::sin(kPi * x);
+    const double arc = StepArc(from, to, double(i - q) / (s - q), toe_floor, length_scale);
     const Eigen::Vector3d at = lock.weight * lock.target + (1.0 - lock.weight) * legs[i].toe;
     if (!(at.y() < arc)) continue;
     lock = {false, 1.0, Eigen::Vector3d(at.x(), arc, at.z()), true};
@@ -98,7 +106,7 @@ void StandAtEnd(const std::vector<LegSample>& legs, double toe_floor, double len
   }
   if (!found) {  // else steered on by the planner
     for (int i = std::max(0, s - ramp_in); i < s; ++i) {
-      const double x = 1.0 - double(s - i) / (ramp_in + 1), w = x * x * (3.0 - 2.0 * x);
+      const double w = SmoothStep(1.0 - double(s - i) / (ramp_in + 1));
       if (!(w > locks[i].weight)) continue;
       locks[i] = {false, w,
                   Eigen::Vector3d(plant.x(), std::max(toe_floor, legs[i].toe.y()), plant.z()),
@@ -228,8 +236,7 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       bool steer = false;
       Eigen::Vector3d target = plant;
       if (i < k) {
-        const double x = 1.0 - double(k - i) / (ramp_in + 1);
-        w = x * x * (3.0 - 2.0 * x);
+        w = SmoothStep(1.0 - double(k - i) / (ramp_in + 1));
         target.y() = std::max(toe_floor, legs[i].toe.y());
         steer = true;
       } else if (i > e) {

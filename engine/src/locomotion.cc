@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "stride/engine/exp_map.h"
+#include "stride/engine/smooth_step.h"
 
 namespace stride {
 
@@ -91,11 +92,6 @@ void SizeCascade(const LocomotionModel& m, int n, CascadeState* c) {
   if (static_cast<int>(c->features.size()) < n) c->features.resize(n);
 }
 
-double SmoothStep(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * (3.0 - 2.0 * x);
-}
-
 }  // namespace
 
 double LocomotionModel::StepSeconds(double speed) const {
@@ -108,7 +104,6 @@ int CascadeState::resets() const { return reset_count.size() > 0 ? reset_count.s
 int CascadeState::resets(int s) const {
   return reset_count.cols() > 0 ? reset_count.row(s).sum() : 0;
 }
-int CascadeState::walker_resets(int i) const { return reset_count.col(i).sum(); }
 
 void CopyCascadeColumn(const CascadeState& a, int from, CascadeState* b, int to) {
   for (int s = 0; s < 7; ++s) {

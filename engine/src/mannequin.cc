@@ -3,16 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stride/engine/smooth_step.h"
+
 namespace stride {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-double SmoothStep(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * (3.0 - 2.0 * x);
-}
 
 // One body of revolution from p0 to p1 (extended by elliptic caps), radii r0 -> r1, cross-section
 // stretched by `depth` along the second frame axis; driven by `joint`, blended with `parent` near

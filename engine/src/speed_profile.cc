@@ -3,14 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stride/engine/smooth_step.h"
+
 namespace stride {
 
 namespace {
-
-double Ease(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * (3.0 - 2.0 * x);
-}
 
 // Half-width of the stretch a curve's curvature is averaged over, metres: about a step, so that
 // a corner slows the walker over the steps that turn it.
@@ -49,7 +46,7 @@ void SpeedProfile::Build(const BezierPath& path, const ArcLengthPath& arc, const
     const double va = anchor_speed(seg), vb = anchor_speed(seg + 1);
     for (; g < n && (g * step_ <= b + 1e-9 || seg + 1 == segments); ++g) {
       const double x = b - a > 1e-9 ? (g * step_ - a) / (b - a) : 1.0;
-      v_[g] = va + (vb - va) * Ease(x);
+      v_[g] = va + (vb - va) * SmoothStep(x);
     }
   }
   // Slower in curves: a lateral acceleration of at most `lateral_accel`.

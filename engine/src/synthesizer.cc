@@ -10,6 +10,7 @@
 #include "stride/engine/gait_inputs.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/locomotion.h"
+#include "stride/engine/smooth_step.h"
 #include "stride/engine/speed_profile.h"
 #include "stride/engine/state_space_model.h"
 
@@ -21,11 +22,6 @@ constexpr double kTwoPi = 6.283185307179586;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kToes[2] = {kLeftToeJoint, kRightToeJoint};
 constexpr int kHeadJoint = 14;  // kJointNames[14], "Head"
-
-double SmoothStep(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * (3.0 - 2.0 * x);
-}
 
 // Integral of the smooth ramp from 0 to t (ramp time tb; a unit step when tb == 0).
 double RampIntegral(double t, double tb) {

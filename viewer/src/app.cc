@@ -12,6 +12,7 @@
 #include "stride/engine/gait_inputs.h"
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/model_file.h"
+#include "stride/engine/smooth_step.h"
 #include "stride/engine/walk_export.h"
 #include "stride/ident/evaluate.h"
 #include "stride/ident/signals.h"
@@ -677,7 +678,8 @@ bool App::LoadClipFile(const std::string& file, std::string* error) {
   Clip c;
   // The clip's unit: as set in the Files panel, or read off its skeleton (a CMU clip, a BVH that
   // Stride or Blender wrote in centimetres or metres).
-  if (!LoadClip(file, JointMap::Cmu(), files.clip_unit_scale > 0 ? files.clip_unit_scale : 0.0, &c, error))
+  if (!LoadClip(file, JointMap::Cmu(), files.clip_unit_scale > 0 ? files.clip_unit_scale : 0.0, &c,
+                error))
     return false;
   if (c.frames.empty()) {
     *error = file + ": no frames";
@@ -1027,7 +1029,7 @@ void App::Update(double dt) {
   if (fading) {
     fade_elapsed += play.fixed_step > 0 ? play.fixed_step : dt;
     const double w = std::clamp(fade_elapsed / std::max(fade_length, 1e-6), 0.0, 1.0);
-    fade_blend = w * w * (3 - 2 * w);
+    fade_blend = SmoothStep(w);
     if (w >= 1.0) fading = false;
   }
   Pose p;

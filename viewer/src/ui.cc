@@ -249,7 +249,7 @@ struct PlaybackView {
   double start = 0.0, duration = 0.0;  // the time slider's range (a stream's recording starts on)
   double speed = 1.3, min_speed = 0.5, max_speed = 2.0;  // the speed slider
   double curve_accel = 0.0;                              // 0: no slowing in curves
-  std::string summary;                                   // the walk in a line
+  char summary[320] = "";  // the walk in a line or two (no allocation in the frame)
 };
 
 // What the Playback panel's user asked for (ApplyPlaybackAsks carries it out).
@@ -339,7 +339,7 @@ PlaybackAsks PlaybackPanel(Playback& play, bool& follow, const PlaybackView& vie
     }
     Record(widgets, "curve_accel");
   }
-  if (!view.summary.empty()) ImGui::TextUnformatted(view.summary.c_str());
+  if (view.summary[0] != '\0') ImGui::TextUnformatted(view.summary);
   return asks;
 }
 
@@ -357,26 +357,26 @@ PlaybackView PlaybackViewOf(const App& app) {
   v.min_speed = app.model.cadence.min_speed;
   v.max_speed = app.model.cadence.max_speed;
   v.curve_accel = app.synth.curve_accel;
-  char line[256] = "";
+  // Appends a formatted line to the summary.
+  auto add = [&v](const char* format, auto... args) {
+    size_t used = std::strlen(v.summary);
+    if (used > 0 && used + 1 < sizeof v.summary) v.summary[used++] = '\n';
+    std::snprintf(v.summary + used, sizeof v.summary - used, format, args...);
+  };
   if (app.walk_ok && !app.steer.on && app.walk.max_speed > app.walk.min_speed)
-    std::snprintf(line, sizeof line,
-                  "speed %.2f to %.2f m/s along the path; now %.2f, cadence %.2f strides/s",
-                  app.walk.min_speed * app.BodyScale(), app.walk.max_speed * app.BodyScale(),
-                  app.WalkSpeedNow(),
-                  app.model.cadence.StrideFrequency(app.WalkSpeedNow() / app.BodyScale()));
-  v.summary = line;
+    add("speed %.2f to %.2f m/s along the path; now %.2f, cadence %.2f strides/s",
+        app.walk.min_speed * app.BodyScale(), app.walk.max_speed * app.BodyScale(),
+        app.WalkSpeedNow(),
+        app.model.cadence.StrideFrequency(app.WalkSpeedNow() / app.BodyScale()));
   if (app.walk_ok && app.steer.on)
-    std::snprintf(
-        line, sizeof line, "steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
+    add("steering: %.2f m/s (asked %.2f), %.1f m walked; cadence %.2f strides/s",
         app.steer.state.speed * app.BodyScale(), app.steer.control.speed * app.BodyScale(),
         app.walk.distance * app.BodyScale(), app.walk.stride_hz);
   else if (app.walk_ok && app.path_stream.on)
-    std::snprintf(line, sizeof line, "round and round, for ever; cadence %.2f strides/s",
-                  app.walk.stride_hz);
+    add("round and round, for ever; cadence %.2f strides/s", app.walk.stride_hz);
   else if (app.walk_ok)
-    std::snprintf(line, sizeof line, "%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance,
-                  app.walk.duration, app.walk.stride_hz);
-  if (app.walk_ok) v.summary += (v.summary.empty() ? "" : "\n") + std::string(line);
+    add("%.1f m, %.1f s; cadence %.2f strides/s", app.walk.distance, app.walk.duration,
+        app.walk.stride_hz);
   return v;
 }
 

@@ -69,8 +69,8 @@ struct StepInput {
 // subsystem's state and last output, the oscillator one step ahead (for the central difference of
 // the sway), and the scratch of a step, so that a step is one matrix-matrix product per subsystem
 // (C X + D U and A X + B U) over all of them. A walker alone is one column (a CharacterState
-// holds one); a crowd holds all of its walkers in one. Grows to the largest n it has held, and
-// allocates nothing once it has.
+// holds one); a crowd holds all of its walkers in one. A step allocates nothing; sizing it for
+// another n does.
 struct CascadeState {
   // Per subsystem, SubsystemNames() order (sp, five chains, oscillator).
   std::array<Eigen::MatrixXd, 7> x;            // states, order x n
@@ -87,9 +87,8 @@ struct CascadeState {
   std::vector<PelvisFeatures> features;
 
   int size() const { return static_cast<int>(steps.size()); }
-  int resets() const;                   // all subsystems, all walkers
-  int resets(int subsystem) const;      // one subsystem, all walkers
-  int walker_resets(int walker) const;  // one walker, all subsystems
+  int resets() const;               // all subsystems, all walkers
+  int resets(int subsystem) const;  // one subsystem, all walkers
 };
 
 // Copies walker `from` of `a` into column `to` of `b` (of the same model and size), and back: an
@@ -247,7 +246,8 @@ void StepPath(const LocomotionModel& model, const PathFollower& follower, Charac
 // only what there is).
 void Flush(const LocomotionModel& model, CharacterState* state, Walk* recording);
 
-// What an N-walker Step gathers its walkers into (scratch; allocates nothing once it has grown).
+// What an N-walker Step gathers its walkers into (scratch: a step allocates nothing while the
+// number of walkers stays the same).
 struct StepBatch {
   CascadeState cascade;
   std::vector<StepInput> inputs;
