@@ -143,6 +143,12 @@ void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double l
       while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == first) ++q;
     }
     for (int i = 0; i <= q; ++i) locks[i] = {true, 1.0, plant, false};
+    // The toe lets go of the plant it stood on, not of the one the planner found there.
+    for (int i = q + 1; i < n && !locks[i].contact && !locks[i].steer && locks[i].weight > 0.0;
+         ++i) {
+      locks[i].target.x() = plant.x();
+      locks[i].target.z() = plant.z();
+    }
   }
   for (int steps = 0; steps < kStartSteps; ++steps) {
     int s = q + 1;
@@ -228,10 +234,29 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       e = e1;
       plant = plant_of(k, e);
     }
+    // The toe lifts off at its plant: while the animation's toe, lifting, is still behind the
+    // plant (an animated stance foot slides back under the body), the toe is held over the plant
+    // at the animation's height, up to kFootHoldOut frames and while the leg reaches; letting go
+    // of a plant the toe is behind would draw it back along the floor, then forward.
+    int hold = e;
+    {
+      const int ahead = std::min(n - 1, e + kFootRampOut + 3);
+      Eigen::Vector3d d = legs[ahead].toe - legs[e].toe;
+      d.y() = 0.0;
+      if (d.norm() > 1e-6) {
+        d.normalize();
+        while (hold + 1 < n && hold - e < kFootHoldOut) {
+          const LegSample& leg = legs[hold + 1];
+          if ((leg.toe - plant).dot(d) >= 0.0 || !Reachable(leg, plant, leg_length)) break;
+          ++hold;
+        }
+      }
+    }
     // Before the contact the foot is in the air: it is steered onto the plant's place at its own
-    // height (smoothstep), so that it comes down where it will stand. After it, the hold on the
-    // floor is let go linearly as the toe lifts (a toe held down a little longer pushes off).
-    for (int i = std::max(0, k - ramp_in); i <= std::min(n - 1, e + kFootRampOut); ++i) {
+    // height (smoothstep), so that it comes down where it will stand. After it (and the hold), it
+    // is let go linearly, its target the plant's place at the toe's own height, so that the toe
+    // lifts with the animation instead of being drawn low along the floor.
+    for (int i = std::max(0, k - ramp_in); i <= std::min(n - 1, hold + kFootRampOut); ++i) {
       double w = 1.0;
       bool steer = false;
       Eigen::Vector3d target = plant;
@@ -240,7 +265,10 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
         target.y() = std::max(toe_floor, legs[i].toe.y());
         steer = true;
       } else if (i > e) {
-        w = 1.0 - double(i - e) / (kFootRampOut + 1);
+        if (i > hold) {
+          w = 1.0 - double(i - hold) / (kFootRampOut + 1);
+          target.y() = std::max(toe_floor, legs[i].toe.y());
+        }
       }
       FootLock& lock = locks[i];
       if (i >= k && i <= e) lock.contact = true;

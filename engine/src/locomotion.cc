@@ -387,12 +387,16 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
       p.key.lock_target[foot] = lock.target;
       // The plant decided when the foot came down holds while it holds: the planner, seeing more
       // of the contact now, would move it (a foot sliding under a held toe). Before that the foot
-      // is in the air, steered onto the plant as the planner sees it.
+      // is in the air, steered onto the plant as the planner sees it. Letting go, the toe keeps
+      // the plant's place at its own height (the lock's).
       bool same = false;
       if (i > 0 && s->keys[i - 1].held[foot] && lock.weight > 0.0 && !lock.steer) {
         const Eigen::Vector3d& held = s->keys[i - 1].key.lock_target[foot];
-        same = (held - lock.target).norm() < 0.10;
-        if (same) p.key.lock_target[foot] = held;
+        same = std::hypot(held.x() - lock.target.x(), held.z() - lock.target.z()) < 0.10;
+        if (same) {
+          p.key.lock_target[foot].x() = held.x();
+          p.key.lock_target[foot].z() = held.z();
+        }
       }
       p.held[foot] = lock.weight > 0.0 && !lock.steer && (lock.contact || same);
     }

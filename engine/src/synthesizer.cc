@@ -302,6 +302,50 @@ void Walk::SampleLocks(double t, std::array<double, 2>* weight,
   }
 }
 
+namespace {
+
+// The most a held foot's heel rises (the foot turned down about its toe) to reach its plant.
+constexpr double kMaxHeelRise = 25.0 * kPi / 180.0;
+// Where it starts: the ankle's target past this share of the straight leg. Nearer, the solve's
+// easing (from 98 % of the reach) leaves the toe within 2 cm of its plant; rising from 100 % held
+// the stance knee bent (its range 25 % under the clips' at 1.39 m/s, against 17 % from 102 %).
+constexpr double kRiseFrom = 1.02;
+
+// A leg solved onto a plant on the floor that still cannot reach it (the body high over a plant
+// held while it turns and speeds up: the models' pelvis rises over the standing leg) lifts its
+// heel further, the foot turning down about its toe until the ankle is back within kRiseFrom of
+// the straight leg, by up to kMaxHeelRise, and is solved again: the toe stays near its plant, as a
+// walker's rises on its toe, where it was left 3.7 cm off it.
+void RiseOnTheToe(const Skeleton& skeleton, int toe, const Eigen::Vector3d& plant, double soft,
+                  Pose* solved, WorldPose* world) {
+  const int foot = toe - 1, knee = toe - 2, hip = toe - 3;
+  const Eigen::Vector3d& h = world->position[hip];
+  const double reach = kRiseFrom * ((world->position[knee] - h).norm() +
+                                    (world->position[foot] - world->position[knee]).norm());
+  const Eigen::Vector3d& toe_offset = skeleton.offsets[toe];
+  const Eigen::Quaterniond flat = world->rotation[foot];
+  const Eigen::Vector3d axis = (flat * Eigen::Vector3d::UnitX()).normalized();
+  auto ankle = [&](double angle) {
+    return Eigen::Vector3d(plant - Eigen::AngleAxisd(angle, axis) * (flat * toe_offset));
+  };
+  auto out = [&](double angle) { return (ankle(angle) - h).norm() > reach; };
+  if (!out(0.0)) return;
+  const double sign = ankle(0.01).y() > ankle(0.0).y() ? 1.0 : -1.0;  // the heel up
+  double lo = 0.0, hi = sign * kMaxHeelRise;
+  if (!out(hi)) {
+    for (int i = 0; i < 24; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (out(mid) ? lo : hi) = mid;
+    }
+  }
+  const Eigen::Quaterniond rose = Eigen::AngleAxisd(hi, axis) * flat;
+  solved->local[foot] = (world->rotation[knee].conjugate() * rose).normalized();
+  ForwardKinematics(skeleton, *solved, world);
+  SolveLegIk(skeleton, toe, plant, solved, world, false, soft);
+}
+
+}  // namespace
+
 void Walk::Sample(double t, Pose* pose) const {
   SampleUnlocked(t, pose);
   if (!foot_lock || keys.empty()) return;
@@ -352,6 +396,7 @@ void Walk::Sample(double t, Pose* pose) const {
           ForwardKinematics(skeleton, solved, &solved_world);
           SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
         }
+        RiseOnTheToe(skeleton, toe, plant, soft, &solved, &solved_world);
       }
       for (int joint = toe - 3; joint <= toe - 1; ++joint)
         pose->local[joint] = pose->local[joint].slerp(w, solved.local[joint]);

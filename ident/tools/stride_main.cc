@@ -179,12 +179,12 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
   AddInt(cmd, "--speed-harmonics", &m.speed_harmonics, [](int v) { return v >= -1 && v <= 6; },
          "an integer in [-1, 6]",
          "walking speed as an input, and its products with sin/cos of S phase harmonics (-1 = no "
-         "speed input; default 1), clamped to the training clips' speed range",
+         "speed input; default 2), clamped to the training clips' speed range",
          "S");
   cmd->add_flag_callback("--turn-input", [&m] { m.turn_input = true; },
-                         "the main path's turn rate (rad/s) as SP's input");
+                         "the main path's turn rate (rad/s) as SP's input (the default)");
   cmd->add_flag_callback("--no-turn-input", [&m] { m.turn_input = false; },
-                         "no turn rate input (the default)");
+                         "no turn rate input");
   AddInt(cmd, "--phase-lift", &m.phase_lift, [](int v) { return v >= 0 && v <= 4; },
          "an integer in [0, 4]",
          "phase-varying maps: the driving rotation also times sin/cos of L phase harmonics "
@@ -198,9 +198,9 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
             "B and D by least squares (default) or by the paper's eq. 9");
   AddDouble(cmd, "--bd-ridge", &m.bd_ridge, [](double v) { return v >= 0 && v < 1; },
             "a number in [0, 1)",
-            "ridge of the B, D least squares, relative to its mean diagonal (default 0.01)", "R");
+            "ridge of the B, D least squares, relative to its mean diagonal (default 0.03)", "R");
   AddDouble(cmd, "--max-radius", &m.max_pole_radius, [](double v) { return v > 0 && v < 1; },
-            "a number in (0, 1)", "pole radius limit of driven models (default 0.5)", "R");
+            "a number in (0, 1)", "pole radius limit of driven models (default 0.7)", "R");
   AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
             "a frequency in Hz between 0.05 and 2",
             "low-pass cutoff of the main pelvis path (default 0.25)", "HZ");

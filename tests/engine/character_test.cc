@@ -374,11 +374,13 @@ TEST(FootPlant, OneContactOnePlantRampedInAndOut) {
     EXPECT_NEAR(locks[k].target.x(), legs[15].toe.x(), 1e-12) << k;
     EXPECT_EQ(locks[k].target.y(), legs[k].toe.y()) << k;
   }
-  // After it, let go on the floor.
+  // After it, let go over the plant's place at the toe's own height: the toe lifts as the
+  // animation lifts it, instead of being drawn low along the floor.
   for (int k = 21; k <= 20 + kFootRampOut; ++k) {
     EXPECT_LT(locks[k].weight, locks[k - 1].weight) << k;
     EXPECT_GT(locks[k].weight, 0.0) << k;
-    EXPECT_EQ(locks[k].target.y(), 0.03) << k;
+    EXPECT_NEAR(locks[k].target.x(), legs[15].toe.x(), 1e-12) << k;
+    EXPECT_EQ(locks[k].target.y(), legs[k].toe.y()) << k;
   }
   EXPECT_EQ(locks[21 + kFootRampOut].weight, 0.0);
   EXPECT_EQ(locks[30].weight, 0.0);
@@ -386,6 +388,44 @@ TEST(FootPlant, OneContactOnePlantRampedInAndOut) {
   const std::vector<FootLock> short_ramp = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, 2);
   EXPECT_EQ(short_ramp[7].weight, 0.0);
   EXPECT_GT(short_ramp[8].weight, 0.0);
+}
+
+// Issue 8: an animated stance toe slides back under the body and lifts off behind its plant. Let
+// go at once, the held toe was drawn back along the floor, then forward (0.6 m/s at 1 cm over
+// the floor, once a stride at 1.75 m/s). It is held on its plant until the animation's toe passes
+// it, then let go: the toe leaves its plant forward.
+TEST(FootPlant, AToeLiftingOffBehindItsPlantLeavesItForward) {
+  std::vector<LegSample> legs;
+  double x = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const bool stopped = k >= 10 && k <= 20;
+    x += stopped ? -0.01 : 1.0 / 30.0;  // stance: 1 cm back per frame (0.3 m/s, still a contact)
+    LegSample s;
+    s.toe = Eigen::Vector3d(x, stopped ? 0.03 : 0.05, 0.0);
+    s.ankle = s.toe + Eigen::Vector3d(-0.1, 0.05, 0.0);
+    s.hip = s.toe + Eigen::Vector3d(-0.1, 0.8, 0.0);
+    legs.push_back(s);
+  }
+  const std::vector<FootLock> locks = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  ASSERT_TRUE(locks[20].contact && !locks[21].contact);
+  const double plant = locks[20].target.x();
+  ASSERT_LT(legs[21].toe.x(), plant);  // lifted off behind it
+  ASSERT_GT(legs[22].toe.x(), plant);  // and past it a frame later
+  EXPECT_EQ(locks[21].weight, 1.0);
+  EXPECT_EQ(locks[21].target.x(), plant);
+  double last = plant;
+  for (int k = 21; k <= 21 + kFootRampOut + 1; ++k) {
+    const double at = locks[k].weight * locks[k].target.x() + (1.0 - locks[k].weight) * legs[k].toe.x();
+    EXPECT_GE(at, last - 1e-12) << k;
+    last = at;
+  }
+  EXPECT_GT(locks[21 + kFootRampOut].weight, 0.0);
+  EXPECT_EQ(locks[22 + kFootRampOut].weight, 0.0);
+  // Never longer than kFootHoldOut frames: a toe that stays behind is let go after them.
+  for (int k = 21; k < 40; ++k) legs[k].toe = Eigen::Vector3d(plant - 0.05 + 0.001 * k, 0.12, 0.0);
+  const std::vector<FootLock> behind = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  EXPECT_EQ(behind[20 + kFootHoldOut].weight, 1.0);
+  EXPECT_LT(behind[21 + kFootHoldOut].weight, 1.0);
 }
 
 TEST(FootPlant, BandScalesWithTheBodyAndReachBounds) {

@@ -7,7 +7,10 @@ A foot is compared by its turn from its own flat pose: the ankle-to-toe line of 
 differently when the sole is flat (CMU's about -20 degrees, Blender's metarig about -8), and the
 rig's sole is to be flat where the mannequin's is, so each foot's pitch is taken from its own flat
 pitch (`flat_foot_pitch_deg` of the file) before the angle is measured; its world angle is printed
-beside it.
+beside it. The pitch is taken off in the foot's own plane of flexion (the plane of the shank and
+the foot, turned toward the shank), not about the world's vertical: a foot pointing nearly
+straight down at push-off has no well-defined heading, and turning it up in the vertical plane of
+that heading turned a constant rest offset of 13.6 degrees into 31.
 usage: compare_directions.py JOINTS.json [BOUND_DEG]"""
 import json
 import math
@@ -28,11 +31,20 @@ for side in ("Right",):
 flat = rig.get("flat_foot_pitch_deg")
 
 
-def from_flat(d, pitch_deg):
-    """d with its pitch measured from a flat foot's (heading kept)."""
-    h = math.hypot(d[0], d[2])
-    p = math.atan2(d[1], h) - math.radians(pitch_deg)
-    return [d[0] / h * math.cos(p), math.sin(p), d[2] / h * math.cos(p)]
+def from_flat(d, shank, pitch_deg):
+    """Foot direction d with its pitch measured from a flat foot's: turned by -pitch_deg (a flat
+    foot slopes down, pitch < 0) toward the shank's upward direction, in the plane of the two."""
+    n = math.dist(d, [0, 0, 0])
+    f = [x / n for x in d]
+    up = [-x for x in shank]
+    along = sum(x * y for x, y in zip(up, f))
+    u = [x - along * y for x, y in zip(up, f)]
+    un = math.dist(u, [0, 0, 0])
+    if un < 1e-9:
+        return f
+    u = [x / un for x in u]
+    t = -math.radians(pitch_deg)
+    return [math.cos(t) * x + math.sin(t) * y for x, y in zip(f, u)]
 
 
 def angle(r, m):
@@ -54,7 +66,10 @@ for seg, (a, b) in segments.items():
         m = [q - p for p, q in zip(man["joints"][a][k], man["joints"][b][k])]
         world.append(angle(r, m))
         if is_foot:
-            r, m = from_flat(r, flat["rig"][side]), from_flat(m, flat["mannequin"][side])
+            knee = a.replace("Foot", "Leg")
+            rs = [q - p for p, q in zip(rig["joints"][names[knee]][k], rig["joints"][names[a]][k])]
+            ms = [q - p for p, q in zip(man["joints"][knee][k], man["joints"][a][k])]
+            r, m = from_flat(r, rs, flat["rig"][side]), from_flat(m, ms, flat["mannequin"][side])
         angles.append(angle(r, m))
     mean = sum(angles) / len(angles)
     worst = max(worst, mean)

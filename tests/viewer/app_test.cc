@@ -862,13 +862,41 @@ TEST(ViewerApp, OrdersThatBreakTheWalkAreNamedAndReset) {
   app.Update(0.0);
   for (const Subsystem& s : app.model.subsystems) EXPECT_EQ(s.order(), before[s.name]) << s.name;
   EXPECT_TRUE(app.walk_warnings.empty());
-  const int osc = static_cast<int>(app.model.subsystems.size()) - 1;
-  ASSERT_EQ(app.model.subsystems[osc].name, "oscillator");
-  app.SetOrder(osc, 20);
-  ASSERT_FALSE(app.walk_warnings.empty()) << "the oscillator at 20";
-  for (const std::string& w : app.walk_warnings) std::printf("  oscillator 20: %s\n", w.c_str());
-  const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
-  EXPECT_EQ(s["walk_warnings"].size(), app.walk_warnings.size());
+  // The sliders' far ends, each subsystem in turn (the model's own orders elsewhere): with the
+  // previous default model the oscillator at 20 folded the legs; this one walks at every one of
+  // them (its poles are held inside 0.7), so the checks are also shown to name walks broken by
+  // hand: legs folded, a joint turned far from anything walked, feet that never plant.
+  for (int s = static_cast<int>(app.model.subsystems.size()) - 1; s >= 0; --s) {
+    for (const int order : {MaxOrder(app, s), 20, 1}) {
+      if (order < 1 || order > MaxOrder(app, s)) continue;
+      app.SetOrder(s, order);
+      ASSERT_TRUE(app.walk_ok) << app.model.subsystems[s].name << " at " << order;
+      for (const std::string& w : app.walk_warnings)
+        std::printf("  %s at %d: %s\n", app.model.subsystems[s].name.c_str(), order, w.c_str());
+    }
+    app.SetOrder(s, before[app.model.subsystems[s].name]);
+  }
+  EXPECT_TRUE(app.walk_warnings.empty());
+  const Walk walked = app.walk;
+  auto named = [&](const char* what) {
+    app.CheckWalk();
+    const nlohmann::json s = nlohmann::json::parse(app.StateJson(glm::mat4(1.0f), 1280, 720));
+    EXPECT_EQ(s["walk_warnings"].size(), app.walk_warnings.size());
+    const bool found = std::any_of(app.walk_warnings.begin(), app.walk_warnings.end(),
+                                   [&](const std::string& w) { return w.find(what) != std::string::npos; });
+    for (const std::string& w : app.walk_warnings) std::printf("  %s\n", w.c_str());
+    app.walk = walked;
+    return found;
+  };
+  // Legs folded: the pelvis walks a fifth lower.
+  for (WalkKey& k : app.walk.keys) k.pose.root.y() *= 0.8;
+  EXPECT_TRUE(named("the legs fold"));
+  // A knee bent back 90 degrees.
+  for (WalkKey& k : app.walk.keys)
+    k.pose.local[2] = k.pose.local[2] * Eigen::AngleAxisd(1.6, Eigen::Vector3d::UnitX());
+  EXPECT_TRUE(named("from its mean pose"));
+  app.CheckWalk();
+  EXPECT_TRUE(app.walk_warnings.empty()) << app.walk_warnings.front();
   // A walk whose feet never plant: stepping stopped.
   Walk glide = app.walk;
   for (WalkKey& k : app.walk.keys) k.contact = {false, false};

@@ -22,7 +22,9 @@ struct LegSample {
 };
 
 // Frames over which a swing foot is steered onto its plant before it lands, and let go after.
-inline constexpr int kFootRampIn = 7, kFootRampOut = 3;
+inline constexpr int kFootRampIn = 9, kFootRampOut = 3;
+// Frames at most that a lifting toe is held over its plant while the animation's toe is behind it.
+inline constexpr int kFootHoldOut = 3;
 
 // One foot's lock at one frame: whether the toe is in contact, and how strongly (0..1) it is held
 // at `target` (its toe position; before the contact, the plant's place at the toe's own height).

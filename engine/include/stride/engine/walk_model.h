@@ -26,19 +26,19 @@ struct ModelOptions {
   double path_cutoff_hz = 0.25;  // low-pass cutoff splitting the pelvis path into main + sway
   int phase_harmonics = 2;       // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
   bool velocity_inputs = true;   // pelvis velocity and height (heading frame) as inputs
-  double max_pole_radius = 0.5;  // poles of driven models are pulled inside this radius
+  double max_pole_radius = 0.7;  // poles of driven models are pulled inside this radius
   std::string bd_method = "ls";  // "ls" (least squares, one x0 per trial) or "eq9"
   // Ridge of the B, D least squares, relative to the mean diagonal of its normal equations.
-  double bd_ridge = 0.01;
+  double bd_ridge = 0.03;
   double unit_scale = 0.056444;  // metres per BVH length unit (CMU: 1/0.45 inch)
   // Speed scheduling: the walking speed (main path, m/s, minus kReferenceSpeed) as an input, and
   // its products with sin/cos(h*phase), h = 1..speed_harmonics, so that amplitudes can change
   // with speed. -1 = no speed input at all.
-  int speed_harmonics = 1;
+  int speed_harmonics = 2;
   // The training clips' range of walking speed (m/s): the speed inputs are clamped to it, so that
   // a walk outside it does not extrapolate the speed products. Set by fitting.
   double speed_min = 0.0, speed_max = 0.0;
-  bool turn_input = false;  // the main path's turn rate (yaw rate, rad/s) as SP's input
+  bool turn_input = true;  // the main path's turn rate (yaw rate, rad/s) as SP's input
   // Phase-varying maps: the driving rotation (pelvis or neck) also enters multiplied by
   // sin/cos(h*phase), h = 1..phase_lift (u (x) [1, sin, cos, ...]; still linear in the lifted
   // input, so PO-MOESP identifies it). 0 = off.
