@@ -65,6 +65,11 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
   for (int k = 0; k < lags; ++k) {
     for (int l = 0; l < lags; ++l) mo.ruu[at(k, l)] += mo.ruu[at(k - 1, l - 1)];
   }
+  mo.ruu_pairs.resize(m * m, lags * (lags + 1) / 2);
+  int col = 0;
+  for (int k = 0; k < lags; ++k)
+    for (int l = k; l < lags; ++l, ++col)
+      mo.ruu_pairs.col(col) = mo.ruu[at(k, l)].reshaped() * (l == k ? 0.5 : 1.0);
   return mo;
 }
 
@@ -86,28 +91,52 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   std::vector<Eigen::MatrixXd> ca(lags);
   ca[0] = C;
   for (int k = 1; k < lags; ++k) ca[k] = ca[k - 1] * A;
-  std::vector<Eigen::MatrixXd> mkl(lags * lags);
-  for (int k = 0; k < lags; ++k) {
-    report(0.2 * k / lags);
-    for (int l = 0; l < lags; ++l) mkl[k * lags + l] = ca[k].transpose() * ca[l];
-  }
+  report(0.0);
+  // All the products at once: block (k, l) of psi^T psi, psi = [C, C A, ..., C A^(lags-1)].
+  Eigen::MatrixXd psi(p, n * lags);
+  for (int k = 0; k < lags; ++k) psi.middleCols(k * n, n) = ca[k];
+  report(0.1);
+  const Eigen::MatrixXd products = psi.transpose() * psi;
+  auto mkl = [&products, n](int k, int l) { return products.block(k * n, l * n, n, n); };
   const int nb = n * m, nd = p * m, shared = nb + nd;
   // Shared block [vec(B); vec(D)] of the normal equations and its right-hand side.
   Eigen::MatrixXd s = Eigen::MatrixXd::Zero(shared, shared);
   Eigen::VectorXd r = Eigen::VectorXd::Zero(shared);
-  for (int k = 0; k < lags; ++k) {
-    report(0.2 + 0.3 * k / lags);
-    for (int l = 0; l < lags; ++l) {
-      const Eigen::MatrixXd& ruu = mo.ruu[at(k, l)];
-      const Eigen::MatrixXd& mm = mkl[k * lags + l];
-      for (int a = 0; a < m; ++a)
-        for (int b = 0; b < m; ++b) s.block(a * n, b * n, n, n).noalias() += ruu(a, b) * mm;
+  // Its B block, sum over k, l of Ruu(k, l)(a, b) (C A^k)^T C A^l in block (a, b), as one matrix
+  // product over the pairs k <= l: row (k, l) of `ruu_rows` holds Ruu(k, l) (halved on the
+  // diagonal), of `m_rows` (C A^k)^T C A^l, flattened; the pairs l < k are the same products
+  // transposed (Ruu(l, k) = Ruu(k, l)^T). The sum as m^2 n^2 scaled n x n blocks took most of an
+  // order change: 59 ms for the left leg at n = 8 with 52 lags.
+  {
+    const int pairs = lags * (lags + 1) / 2;
+    if (mo.ruu_pairs.rows() != m * m || mo.ruu_pairs.cols() != pairs) {
+      throw std::invalid_argument("BdLeastSquaresFromMoments: moments without their pairs");
     }
-    const Eigen::MatrixXd& rud = mo.ruu[at(k, -1)];
-    for (int a = 0; a < m; ++a)
-      for (int b = 0; b < m; ++b)
-        s.block(a * n, nb + b * p, n, p).noalias() += rud(a, b) * ca[k].transpose();
-    r.head(nb).reshaped(n, m).noalias() += ca[k].transpose() * mo.ryu[k + 1];
+    Eigen::MatrixXd m_cols(n * n, pairs);  // one pair a column, as ruu_pairs
+    int col = 0;
+    for (int k = 0; k < lags; ++k)
+      for (int l = k; l < lags; ++l, ++col) m_cols.col(col).reshaped(n, n) = mkl(k, l);
+    report(0.3);
+    const Eigen::MatrixXd sum = mo.ruu_pairs * m_cols.transpose();  // (a + b m, i + j n)
+    for (int b = 0; b < m; ++b) {
+      for (int a = 0; a < m; ++a) {
+        s.block(a * n, b * n, n, n) +=
+            sum.row(a + b * m).reshaped(n, n) + sum.row(b + a * m).reshaped(n, n).transpose();
+      }
+    }
+  }
+  report(0.45);
+  // The B-D block, sum over k of Ruu(k, -1)(a, b) (C A^k)^T in block (a, b), one product too.
+  {
+    Eigen::MatrixXd rud_cols(m * m, lags), ca_cols(n * p, lags);
+    for (int k = 0; k < lags; ++k) {
+      rud_cols.col(k) = mo.ruu[at(k, -1)].reshaped();
+      ca_cols.col(k).reshaped(n, p) = ca[k].transpose();
+      r.head(nb).reshaped(n, m).noalias() += ca[k].transpose() * mo.ryu[k + 1];
+    }
+    const Eigen::MatrixXd sum = rud_cols * ca_cols.transpose();  // (a + b m, i + q n)
+    for (int b = 0; b < m; ++b)
+      for (int a = 0; a < m; ++a) s.block(a * n, nb + b * p, n, p) += sum.row(a + b * m).reshaped(n, p);
   }
   s.block(nb, 0, nd, nb) = s.block(0, nb, nb, nd).transpose();
   const Eigen::MatrixXd& r00 = mo.ruu[at(-1, -1)];
@@ -119,18 +148,32 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   std::vector<Eigen::MatrixXd> x_sh, z;
   std::vector<Eigen::VectorXd> rx;
   double diag_sum = s.diagonal().sum();
+  // The initial states' coupling to B, sum over k < t < T of (C A^t)^T C A^k u(t-1-k)(a): the
+  // input depends only on s = t-1-k, so it is the sum over s of u(s)(a) V_T(s), with V_T(s) the
+  // sum over t in (s, T) of (C A^t)^T C A^(t-1-s), one V for each head length T (every head is
+  // `lags` long but a shorter experiment's). Summed pair by pair it took 4 ms of the 15.
+  const int heads = static_cast<int>(mo.heads.size());
+  std::vector<Eigen::MatrixXd> v_of(lags + 1);  // by T: n^2 x (T - 1)
+  report(0.6);
   for (const Experiment& h : mo.heads) {
-    report(0.5 + 0.2 * x_sh.size() / std::max<size_t>(1, mo.heads.size()));
+    const int e = static_cast<int>(x_sh.size());
+    report(0.6 + 0.1 * e / std::max(1, heads));
     const int t_count = static_cast<int>(h.y.rows());
     Eigen::MatrixXd xs = Eigen::MatrixXd::Zero(n, shared), zz = Eigen::MatrixXd::Zero(n, n);
     Eigen::VectorXd rr = Eigen::VectorXd::Zero(n);
-    for (int t = 0; t < t_count; ++t) {
-      zz.noalias() += mkl[t * lags + t];
-      rr.noalias() += ca[t].transpose() * h.y.row(t).transpose();
-      for (int k = 0; k < t; ++k) {  // (C A^t)^T C A^k B u(t-1-k)
-        for (int a = 0; a < m; ++a)
-          xs.middleCols(a * n, n).noalias() += h.u(t - 1 - k, a) * mkl[t * lags + k];
+    if (t_count > 1) {
+      Eigen::MatrixXd& v = v_of[t_count];
+      if (v.size() == 0) {
+        v = Eigen::MatrixXd::Zero(n * n, t_count - 1);
+        for (int si = 0; si + 1 < t_count; ++si)
+          for (int t = si + 1; t < t_count; ++t) v.col(si).reshaped(n, n) += mkl(t, t - 1 - si);
       }
+      const Eigen::MatrixXd q = v * h.u.topRows(t_count - 1);  // (i + j n, a)
+      for (int a = 0; a < m; ++a) xs.middleCols(a * n, n) = q.col(a).reshaped(n, n);
+    }
+    for (int t = 0; t < t_count; ++t) {
+      zz += mkl(t, t);
+      rr.noalias() += ca[t].transpose() * h.y.row(t).transpose();
       for (int b = 0; b < m; ++b)
         xs.middleCols(nb + b * p, p).noalias() += h.u(t, b) * ca[t].transpose();
     }
@@ -142,15 +185,25 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   const double q = shared + static_cast<double>(n) * mo.heads.size();
   const double ridge = relative_ridge * std::max(diag_sum / q, 1e-300);
   s.diagonal().array() += ridge;
+  // S - sum of X_e^T Z_e^-1 X_e as one product: with Z_e = L_e L_e^T, the rows L_e^-1 X_e of
+  // every experiment stacked (Z_e holds the ridge: it is positive definite).
+  Eigen::MatrixXd stacked(n * z.size(), shared);
   for (size_t e = 0; e < z.size(); ++e) {
-    report(0.7 + 0.25 * e / z.size());
+    report(0.7 + 0.2 * e / z.size());
     z[e].diagonal().array() += ridge;
-    const Eigen::LDLT<Eigen::MatrixXd> ze(z[e]);
-    const Eigen::MatrixXd zx = ze.solve(x_sh[e]);  // Z^-1 X^T (n x shared)
-    s.noalias() -= x_sh[e].transpose() * zx;
-    r.noalias() -= zx.transpose() * rx[e];
+    const Eigen::LLT<Eigen::MatrixXd> ze(z[e]);
+    auto rows = stacked.middleRows(n * e, n);
+    rows = ze.matrixL().solve(x_sh[e]);
+    r.noalias() -= rows.transpose() * ze.matrixL().solve(rx[e]);
   }
-  const Eigen::VectorXd theta = s.ldlt().solve(r);
+  s.selfadjointView<Eigen::Lower>().rankUpdate(stacked.transpose(), -1.0);
+  report(0.9);
+  // (Only the lower triangle of s is up to date from here.)
+  const Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> s_llt(s);
+  const Eigen::VectorXd theta =
+      s_llt.info() == Eigen::Success
+          ? Eigen::VectorXd(s_llt.solve(r))
+          : Eigen::VectorXd(Eigen::LDLT<Eigen::MatrixXd, Eigen::Lower>(s).solve(r));
   *B = theta.head(nb).reshaped(n, m);
   *D = theta.tail(nd).reshaped(p, m);
   report(1.0);

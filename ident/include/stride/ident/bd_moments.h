@@ -15,7 +15,7 @@
 
 namespace stride {
 
-inline constexpr int kMaxBdLags = 40;
+inline constexpr int kMaxBdLags = 64;
 
 struct BdMoments {
   int lags = 0, m = 0, p = 0;
@@ -24,6 +24,9 @@ struct BdMoments {
   std::vector<Eigen::MatrixXd> ruu;
   // ryu[k + 1] = sum of y(t) u(t-1-k)^T, p x m.
   std::vector<Eigen::MatrixXd> ryu;
+  // ruu[(k, l)] for k <= l in [0, lags), flattened one pair a column (k-major), halved where
+  // k = l: the B block of the normal equations is then one matrix product per order change.
+  Eigen::MatrixXd ruu_pairs;
   // The first `lags` samples of each experiment (the initial-state terms).
   std::vector<Experiment> heads;
   bool empty() const { return lags == 0; }
