@@ -14,8 +14,31 @@ option(STRIDE_BUILD_TESTS "Build the tests and benchmarks" ON)
 option(STRIDE_BUILD_SLICOT_CHECK "Build the SLICOT cross-check test and benchmark" ON)
 option(STRIDE_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
 
+# x86-64-v3 (AVX2, FMA) where the machine that builds Stride runs it: the identification's and the
+# crowd's matrix products run about twice as fast (a viewer order change of the left leg at n = 10:
+# 13.0 -> 6.2 ms; bench_ident). The same instruction set on every such machine, so that results agree
+# between them; a machine without it builds for plain x86-64.
+option(STRIDE_X86_64_V3 "Build for x86-64-v3 (AVX2, FMA) when the build machine runs it" ON)
+if(STRIDE_X86_64_V3 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS "-march=x86-64-v3")
+  check_cxx_source_runs("int main() {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1;
+  }" STRIDE_RUNS_X86_64_V3)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(STRIDE_RUNS_X86_64_V3)
+    add_compile_options(-march=x86-64-v3)
+  endif()
+endif()
+
 # Warnings are errors on our own targets only (not on third-party sources).
 set(STRIDE_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-unused-parameter)
+if(STRIDE_RUNS_X86_64_V3 AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12's -Warray-bounds misreads Eigen's AVX packet loads of small fixed-size vectors (GCC bug
+  # 106247, Eigen issue 2506): still shown, not an error.
+  list(APPEND STRIDE_WARNINGS -Wno-error=array-bounds)
+endif()
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

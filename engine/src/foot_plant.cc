@@ -235,9 +235,9 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       plant = plant_of(k, e);
     }
     // The toe lifts off at its plant: while the animation's toe, lifting, is still behind the
-    // plant (an animated stance foot slides back under the body), the toe is held over the plant
-    // at the animation's height, up to kFootHoldOut frames and while the leg reaches; letting go
-    // of a plant the toe is behind would draw it back along the floor, then forward.
+    // plant (an animated stance foot slides back under the body), the toe is held on the plant,
+    // up to kFootHoldOut frames and while the leg reaches; letting go of a plant the toe is
+    // behind would draw it back along the floor, then forward.
     int hold = e;
     {
       const int ahead = std::min(n - 1, e + kFootRampOut + 3);

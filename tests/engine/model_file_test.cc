@@ -143,14 +143,17 @@ TEST(ModelFileTest, SaveIsAtomicAndFailsCleanly) {
 TEST(StateSpaceTest, StepMatchesSimulateAndRejectsBadSizes) {
   StateSpaceModel m;
   m.A = Eigen::Matrix2d{{0.9, 0.1}, {-0.1, 0.9}};
-  m.B = Eigen::Vector2d(1, 0);
-  m.C = Eigen::RowVector2d(1, 2);
+  m.B = Eigen::MatrixXd(2, 1);
+  m.B << 1, 0;
+  m.C = Eigen::MatrixXd(1, 2);
+  m.C << 1, 2;
   m.D = Eigen::MatrixXd::Constant(1, 1, 0.5);
   Eigen::MatrixXd u = Eigen::MatrixXd::Random(20, 1);
   const Eigen::MatrixXd y = Simulate(m, Eigen::Vector2d(1, -1), u, 20);
   SimState s;
   s.Reset(m);
-  s.x = Eigen::Vector2d(1, -1);
+  s.x = Eigen::VectorXd(2);
+  s.x << 1, -1;
   Eigen::VectorXd out(1);
   for (int t = 0; t < 20; ++t) {
     ASSERT_TRUE(Step(m, &s, u.row(t).transpose(), out));
@@ -161,7 +164,7 @@ TEST(StateSpaceTest, StepMatchesSimulateAndRejectsBadSizes) {
   EXPECT_THROW(Simulate(m, Eigen::Vector3d::Zero(), u, 20), std::invalid_argument);
   // Blow-up is detected and the state reset.
   m.A *= 1e300;
-  s.x = Eigen::Vector2d(1e300, 1e300);
+  s.x = Eigen::VectorXd::Constant(2, 1e300);
   EXPECT_FALSE(Step(m, &s, u.row(0).transpose(), out));
   EXPECT_TRUE(s.x.allFinite());
 }

@@ -62,7 +62,10 @@ TEST(WalkFitTest, RefitReproducesCommittedDefaultModel) {
     opts.alphas[s.name] = s.alpha;
   }
   const WalkModel refit = FitWalkModel(LoadNamed(committed.clips), opts, nullptr);
-  for (const Subsystem& s : committed.subsystems) ExpectSameSystem(*refit.Find(s.name), s, 1e-6);
+  // Built for the same instruction set the committed model was fitted with, the refit is the same
+  // to the last digit; rounding differs between x86-64 and x86-64-v3 builds (FMA), by up to 5e-6
+  // relative on these parameters, so the bound allows four times that.
+  for (const Subsystem& s : committed.subsystems) ExpectSameSystem(*refit.Find(s.name), s, 2e-5);
 }
 
 class WalkFitData : public ::testing::Test {

@@ -129,16 +129,16 @@ struct CharacterClip {
 void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out);
 
-// The walk's foot lock targets (Walk::SampleLocks: the mannequin's toe, in metres over a floor at
-// y = 0, planted at `walk_toe_floor`) as the rig's: grown with the rig, and a target over the
-// walk's toe floor (a foot steered in the air) as far over the rig's own toe floor.
+// Toe targets of the walk's mannequin (in metres over a floor at y = 0, planted at
+// `walk_toe_floor`: the toes of a sampled, foot-locked pose, or Walk::SampleLocks' plants) as the
+// rig's: grown with the rig, and a target over the walk's toe floor as far over the rig's own.
 void RigFootTargets(const Character& character, double walk_toe_floor,
                     std::array<Eigen::Vector3d, 2>* targets);
 
 // Holds the rig's feet (left, right) on toe targets by its leg IK, each blended in by its weight
 // (0: as posed, 1: on the target), as RetargetClip does with the plants it finds; `world`, when
 // given, is the pose's CharacterWorld and is kept up to date. The viewer holds the live rig's
-// feet on the walk's own plants with it.
+// feet with it where the walk's locks hold the mannequin's toes, on those toes.
 void HoldRigFeet(const Character& character, const std::array<double, 2>& weight,
                  const std::array<Eigen::Vector3d, 2>& toe_target, BonePose* pose,
                  std::vector<Eigen::Matrix4d>* world = nullptr);

@@ -2,8 +2,10 @@
 // contact becomes one plant (the toe's mean place there, on its floor), held where the leg can
 // reach it. The swing foot is steered onto its plant in the air before it lands (the ramp in: the
 // plant's place at the animation's own toe height, eased in over kFootRampIn frames), so that it
-// lands where it stays instead of sliding there along the floor; after the contact the hold is
-// let go over kFootRampOut frames as the toe lifts. The walk's synthesizer plans its mannequin's
+// lands where it stays instead of sliding there along the floor; after the contact the toe is
+// held on its plant while the animation's toe is still behind it (up to kFootHoldOut frames),
+// then let go over kFootRampOut frames toward the animation, its target the plant's place at the
+// toe's own height, so that it lifts off forward. The walk's synthesizer plans its mannequin's
 // plants with it, and retargeting plans a character's on the character's own legs.
 #ifndef STRIDE_ENGINE_FOOT_PLANT_H_
 #define STRIDE_ENGINE_FOOT_PLANT_H_
