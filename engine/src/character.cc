@@ -846,6 +846,18 @@ void HoldRigFeet(const Character& c, const std::array<double, 2>& weight,
   }
 }
 
+void HoldRigFeetOnPose(const Character& c, const Skeleton& walk_skeleton, const Pose& walk_pose,
+                       double walk_toe_floor, const std::array<double, 2>& weight, BonePose* pose,
+                       std::vector<Eigen::Matrix4d>* world) {
+  if (!(weight[0] > 0) && !(weight[1] > 0)) return;
+  WorldPose mannequin;
+  ForwardKinematics(walk_skeleton, walk_pose, &mannequin);
+  std::array<Eigen::Vector3d, 2> target = {mannequin.position[kLeftToeJoint],
+                                           mannequin.position[kRightToeJoint]};
+  RigFootTargets(c, walk_toe_floor, &target);
+  HoldRigFeet(c, weight, target, pose, world);
+}
+
 // The walk a rig plays has its swing feet steered onto their plants already (the mannequin's
 // ramp in): the rig's plants only mend its own proportions, so they come in over a few frames.
 constexpr int kRigRampIn = kFootRampOut;

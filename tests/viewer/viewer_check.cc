@@ -176,13 +176,12 @@ bool LoadFrame(const std::string& state_file, const std::string& png, Frame* f) 
     std::vector<Eigen::Matrix4d> bw;
     stride::RetargetPose(character, walk.skeleton, pose, &bones);
     stride::CharacterWorld(character, bones, &bw);
-    // Its feet held by its own leg IK on the walk's plants, grown with the rig (not mid-fade:
-    // checked above).
+    // Its feet held by its own leg IK where the walk's locks hold the mannequin's toes, on them,
+    // grown with the rig (not mid-fade: checked above).
     std::array<double, 2> weight;
-    std::array<Eigen::Vector3d, 2> target;
-    walk.SampleLocks(s["time"].get<double>(), &weight, &target);
-    stride::RigFootTargets(character, walk.toe_floor, &target);
-    stride::HoldRigFeet(character, weight, target, &bones, &bw);
+    std::array<Eigen::Vector3d, 2> plant;
+    walk.SampleLocks(s["time"].get<double>(), &weight, &plant);
+    stride::HoldRigFeetOnPose(character, walk.skeleton, pose, walk.toe_floor, weight, &bones, &bw);
     for (int j = 0; j < stride::kNumJoints; ++j) {
       const int b = character.bone_of[j];
       world.position[j] = b >= 0 ? Eigen::Vector3d(bw[b].block<3, 1>(0, 3))

@@ -266,23 +266,14 @@ void App::CharacterPose(const Pose& pose, std::vector<Eigen::Matrix4d>* world) c
   BonePose bones;
   RetargetPose(character, walk.skeleton, pose, &bones);
   CharacterWorld(character, bones, world);
-  // The rig's own feet held by its leg IK where the walk's locks hold the mannequin's (grown with
-  // the rig), the new walk's only, faded in with it. The target is the mannequin's toe as the
-  // pose has it, not the lock's plant: the pose is steered onto its plants already, and steering
-  // the rig onto them again, by the same weight, applied the ramp in twice (the swing knee
-  // straightened early and the rig's toe passed 2 cm over the floor at 5 m/s).
+  // The rig's own feet held by its leg IK where the walk's locks hold the mannequin's, on its toes
+  // (grown with the rig), the new walk's only, faded in with it.
   if (!walk_ok) return;
   std::array<double, 2> weight;
-  std::array<Eigen::Vector3d, 2> target;
-  walk.SampleLocks(play.time, &weight, &target);
-  WorldPose mannequin;
-  ForwardKinematics(walk.skeleton, pose, &mannequin);
-  for (int f = 0; f < 2; ++f) {
-    weight[f] *= fading ? fade_blend : 1.0;
-    target[f] = mannequin.position[f == 0 ? kLeftToeJoint : kRightToeJoint];
-  }
-  RigFootTargets(character, walk.toe_floor, &target);
-  HoldRigFeet(character, weight, target, &bones, world);
+  std::array<Eigen::Vector3d, 2> plant;
+  walk.SampleLocks(play.time, &weight, &plant);
+  for (int f = 0; f < 2; ++f) weight[f] *= fading ? fade_blend : 1.0;
+  HoldRigFeetOnPose(character, walk.skeleton, pose, walk.toe_floor, weight, &bones, world);
 }
 
 void App::DrawnJoints(const Pose& pose, WorldPose* world,

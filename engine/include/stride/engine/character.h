@@ -137,11 +137,20 @@ void RigFootTargets(const Character& character, double walk_toe_floor,
 
 // Holds the rig's feet (left, right) on toe targets by its leg IK, each blended in by its weight
 // (0: as posed, 1: on the target), as RetargetClip does with the plants it finds; `world`, when
-// given, is the pose's CharacterWorld and is kept up to date. The viewer holds the live rig's
-// feet with it where the walk's locks hold the mannequin's toes, on those toes.
+// given, is the pose's CharacterWorld and is kept up to date.
 void HoldRigFeet(const Character& character, const std::array<double, 2>& weight,
                  const std::array<Eigen::Vector3d, 2>& toe_target, BonePose* pose,
                  std::vector<Eigen::Matrix4d>* world = nullptr);
+
+// The live rig's feet (the viewer's): held by its leg IK where the walk's locks hold the
+// mannequin's toes, each by its lock's `weight` (Walk::SampleLocks, times any fade), on those toes
+// as `walk_pose` has them (the walk's sampled pose, foot-locked: steered onto its plants already;
+// steered onto the plants a second time, by the same weights, the swing knee straightened early),
+// grown with the rig. `world`, when given, is the pose's CharacterWorld and is kept up to date.
+void HoldRigFeetOnPose(const Character& character, const Skeleton& walk_skeleton,
+                       const Pose& walk_pose, double walk_toe_floor,
+                       const std::array<double, 2>& weight, BonePose* pose,
+                       std::vector<Eigen::Matrix4d>* world = nullptr);
 
 // The rig's feet over a retargeted clip: foot skating by the independent measure of
 // gait_metrics.h on the rig's own toes (scaled to the reference leg), and how far the lowest toe
