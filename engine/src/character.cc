@@ -806,15 +806,6 @@ void MakeInPlace(const Character& c, const AnimationClip& clip, CharacterClip* o
 
 }  // namespace
 
-void RigFootTargets(const Character& c, double walk_toe_floor,
-                    std::array<Eigen::Vector3d, 2>* targets) {
-  for (Eigen::Vector3d& t : *targets) {
-    const double over = t.y() - walk_toe_floor;
-    t *= c.scale;
-    t.y() = c.toe_floor + over * c.scale;
-  }
-}
-
 void HoldRigFeet(const Character& c, const std::array<double, 2>& weight,
                  const std::array<Eigen::Vector3d, 2>& toe_target, BonePose* pose,
                  std::vector<Eigen::Matrix4d>* world) {
@@ -845,6 +836,21 @@ void HoldRigFeet(const Character& c, const std::array<double, 2>& weight,
     }
   }
 }
+
+namespace {
+
+// Toe targets of the walk's mannequin (metres over a floor at y = 0, planted at `walk_toe_floor`)
+// as the rig's: grown with the rig, and a target over the walk's toe floor as far over the rig's.
+void RigFootTargets(const Character& c, double walk_toe_floor,
+                    std::array<Eigen::Vector3d, 2>* targets) {
+  for (Eigen::Vector3d& t : *targets) {
+    const double over = t.y() - walk_toe_floor;
+    t *= c.scale;
+    t.y() = c.toe_floor + over * c.scale;
+  }
+}
+
+}  // namespace
 
 void HoldRigFeetOnPose(const Character& c, const Skeleton& walk_skeleton, const Pose& walk_pose,
                        double walk_toe_floor, const std::array<double, 2>& weight, BonePose* pose,

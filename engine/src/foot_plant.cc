@@ -240,7 +240,9 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
     // behind would draw it back along the floor, then forward.
     int hold = e;
     {
-      const int ahead = std::min(n - 1, e + kFootRampOut + 3);
+      // The way the toe leaves: the animation's toe from the contact's end to a few frames past
+      // the longest hold and let-go.
+      const int ahead = std::min(n - 1, e + kFootHoldOut + kFootRampOut);
       Eigen::Vector3d d = legs[ahead].toe - legs[e].toe;
       d.y() = 0.0;
       if (d.norm() > 1e-6) {

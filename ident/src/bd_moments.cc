@@ -87,14 +87,13 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
                                 " rows, and moments");
   }
   auto at = [w](int k, int l) { return (k + 1) * w + (l + 1); };
-  // C A^k and the products (C A^k)^T (C A^l).
-  std::vector<Eigen::MatrixXd> ca(lags);
-  ca[0] = C;
-  for (int k = 1; k < lags; ++k) ca[k] = ca[k - 1] * A;
   report(0.0);
-  // All the products at once: block (k, l) of psi^T psi, psi = [C, C A, ..., C A^(lags-1)].
+  // psi = [C, C A, ..., C A^(lags-1)], and all the products (C A^k)^T C A^l at once: block (k, l)
+  // of psi^T psi.
   Eigen::MatrixXd psi(p, n * lags);
-  for (int k = 0; k < lags; ++k) psi.middleCols(k * n, n) = ca[k];
+  psi.leftCols(n) = C;
+  for (int k = 1; k < lags; ++k) psi.middleCols(k * n, n) = psi.middleCols((k - 1) * n, n) * A;
+  auto ca = [&psi, n](int k) { return psi.middleCols(k * n, n); };
   report(0.1);
   const Eigen::MatrixXd products = psi.transpose() * psi;
   auto mkl = [&products, n](int k, int l) { return products.block(k * n, l * n, n, n); };
@@ -103,10 +102,10 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   Eigen::MatrixXd s = Eigen::MatrixXd::Zero(shared, shared);
   Eigen::VectorXd r = Eigen::VectorXd::Zero(shared);
   // Its B block, sum over k, l of Ruu(k, l)(a, b) (C A^k)^T C A^l in block (a, b), as one matrix
-  // product over the pairs k <= l: row (k, l) of `ruu_rows` holds Ruu(k, l) (halved on the
-  // diagonal), of `m_rows` (C A^k)^T C A^l, flattened; the pairs l < k are the same products
-  // transposed (Ruu(l, k) = Ruu(k, l)^T). The sum as m^2 n^2 scaled n x n blocks took most of an
-  // order change: 59 ms for the left leg at n = 8 with 52 lags.
+  // product over the pairs k <= l: column (k, l) of the moments' `ruu_pairs` holds Ruu(k, l)
+  // (halved on the diagonal), of `m_cols` (C A^k)^T C A^l, flattened; the pairs l < k are the same
+  // products transposed (Ruu(l, k) = Ruu(k, l)^T). The sum as m^2 n^2 scaled n x n blocks took
+  // most of an order change: 59 ms for the left leg at n = 8 with 52 lags.
   {
     const int pairs = lags * (lags + 1) / 2;
     if (mo.ruu_pairs.rows() != m * m || mo.ruu_pairs.cols() != pairs) {
@@ -131,8 +130,8 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     Eigen::MatrixXd rud_cols(m * m, lags), ca_cols(n * p, lags);
     for (int k = 0; k < lags; ++k) {
       rud_cols.col(k) = mo.ruu[at(k, -1)].reshaped();
-      ca_cols.col(k).reshaped(n, p) = ca[k].transpose();
-      r.head(nb).reshaped(n, m).noalias() += ca[k].transpose() * mo.ryu[k + 1];
+      ca_cols.col(k).reshaped(n, p) = ca(k).transpose();
+      r.head(nb).reshaped(n, m).noalias() += ca(k).transpose() * mo.ryu[k + 1];
     }
     const Eigen::MatrixXd sum = rud_cols * ca_cols.transpose();  // (a + b m, i + q n)
     for (int b = 0; b < m; ++b)
@@ -173,9 +172,9 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     }
     for (int t = 0; t < t_count; ++t) {
       zz += mkl(t, t);
-      rr.noalias() += ca[t].transpose() * h.y.row(t).transpose();
+      rr.noalias() += ca(t).transpose() * h.y.row(t).transpose();
       for (int b = 0; b < m; ++b)
-        xs.middleCols(nb + b * p, p).noalias() += h.u(t, b) * ca[t].transpose();
+        xs.middleCols(nb + b * p, p).noalias() += h.u(t, b) * ca(t).transpose();
     }
     diag_sum += zz.diagonal().sum();
     x_sh.push_back(std::move(xs));

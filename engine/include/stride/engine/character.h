@@ -129,12 +129,6 @@ struct CharacterClip {
 void RetargetClip(const Character& character, const AnimationClip& clip, bool foot_lock,
                   CharacterClip* out);
 
-// Toe targets of the walk's mannequin (in metres over a floor at y = 0, planted at
-// `walk_toe_floor`: the toes of a sampled, foot-locked pose, or Walk::SampleLocks' plants) as the
-// rig's: grown with the rig, and a target over the walk's toe floor as far over the rig's own.
-void RigFootTargets(const Character& character, double walk_toe_floor,
-                    std::array<Eigen::Vector3d, 2>* targets);
-
 // Holds the rig's feet (left, right) on toe targets by its leg IK, each blended in by its weight
 // (0: as posed, 1: on the target), as RetargetClip does with the plants it finds; `world`, when
 // given, is the pose's CharacterWorld and is kept up to date.
