@@ -900,7 +900,13 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
   };
   const bool starts = !clip.loop && n > 4 && still(0, 3);
   const bool ends = !clip.loop && n > 4 && still(n - 4, n - 1);
-  std::array<std::vector<FootLock>, 2> locks;
+  // Each foot's samples (a loop: over three laps end to end, each moved on by the loop's
+  // advance, the middle one kept, so that a plant across the seam is one plant and the loop
+  // stays closed), then the plan of each with the other's contacts (a foot always down).
+  const bool laps = clip.loop && n > 3;
+  const size_t period = n - 1;
+  std::array<std::vector<LegSample>, 2> samples;
+  std::array<double, 2> leg_length{};
   for (int f = 0; f < 2; ++f) {
     const int hip = f == 0 ? 1 : 5;
     const int toe = c.bone_of[hip + 3] >= 0 ? hip + 3 : hip + 2;
@@ -909,26 +915,31 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
       legs[k] = {PositionOf(world[k], c.bone_of[hip]), PositionOf(world[k], c.bone_of[hip + 2]),
                  PositionOf(world[k], c.bone_of[toe])};
     const auto rest = [&](int j) { return c.bones[c.bone_of[j]].rest_world.block<3, 1>(0, 3); };
-    const double leg_length =
-        (rest(hip + 1) - rest(hip)).norm() + (rest(hip + 2) - rest(hip + 1)).norm();
-    if (clip.loop && n > 3) {
-      // A loop: planned over three laps end to end (each moved on by the loop's advance), the
-      // middle one kept, so that a plant across the seam is one plant and the loop stays closed.
-      const size_t period = n - 1;
+    leg_length[f] = (rest(hip + 1) - rest(hip)).norm() + (rest(hip + 2) - rest(hip + 1)).norm();
+    if (laps) {
       const Eigen::Vector3d advance = PositionOf(world[n - 1], hips) - PositionOf(world[0], hips);
-      std::vector<LegSample> laps(3 * period + 1);
-      for (size_t i = 0; i < laps.size(); ++i) {
+      samples[f].resize(3 * period + 1);
+      for (size_t i = 0; i < samples[f].size(); ++i) {
         const Eigen::Vector3d shift = (static_cast<double>(i / period) - 1.0) * advance;
         const LegSample& l = legs[i % period];
-        laps[i] = {l.hip + shift, l.ankle + shift, l.toe + shift};
+        samples[f][i] = {l.hip + shift, l.ankle + shift, l.toe + shift};
       }
-      const std::vector<FootLock> all =
-          PlanFootLocks(laps, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale, kRigRampIn);
-      locks[f].assign(all.begin() + period, all.begin() + 2 * period + 1);
     } else {
-      locks[f] = PlanFootLocks(legs, leg_length, 1.0 / clip.fps, speed, c.toe_floor, c.scale,
-                               kRigRampIn, starts, ends);
+      samples[f] = std::move(legs);
     }
+  }
+  std::array<std::vector<char>, 2> down;
+  for (int f = 0; f < 2; ++f)
+    ToeContacts(samples[f], 1.0 / clip.fps, speed, c.toe_floor, c.scale, &down[f]);
+  std::array<std::vector<FootLock>, 2> locks;
+  for (int f = 0; f < 2; ++f) {
+    const std::vector<FootLock> all =
+        PlanFootLocks(samples[f], leg_length[f], 1.0 / clip.fps, speed, c.toe_floor, c.scale,
+                      kRigRampIn, !laps && starts, !laps && ends, &down[1 - f]);
+    if (laps)
+      locks[f].assign(all.begin() + period, all.begin() + 2 * period + 1);
+    else
+      locks[f] = all;
   }
   for (size_t k = 0; k < n; ++k) {
     const std::array<double, 2> weight = {locks[0][k].weight, locks[1][k].weight};

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 #include "stride/engine/smooth_step.h"
 
 namespace stride {
@@ -10,9 +12,26 @@ namespace stride {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// The heel's rise a toe held for support may ask for (the synthesizer's RiseOnTheToe allows 25°).
+// A toe is held for support only while the animation's is within this of the floor (metres):
+// holding one the animation lifted high bends the leg and pops the foot up when it lets go.
+constexpr double kSupportLift = 0.04;
+constexpr double kMaxToeRise = 14.0 * kPi / 180.0;
 
 bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double leg_length) {
   return (toe_target - (leg.toe - leg.ankle) - leg.hip).norm() <= leg_length;
+}
+
+// The same with the heel risen further, the foot turned down about its toe by up to
+// kMaxToeRise more (never past pointing straight down): how far a foot reaches on its toe.
+bool ReachableOnToe(const LegSample& leg, const Eigen::Vector3d& toe_target, double leg_length) {
+  const Eigen::Vector3d foot = leg.toe - leg.ankle, down(0.0, -1.0, 0.0);
+  const double angle = std::acos(std::clamp(foot.normalized().dot(down), -1.0, 1.0));
+  const Eigen::Vector3d axis = foot.cross(down);
+  Eigen::Vector3d turned = foot;
+  if (axis.norm() > 1e-9)
+    turned = Eigen::AngleAxisd(std::min(angle, kMaxToeRise), axis.normalized()) * foot;
+  return (toe_target - turned - leg.hip).norm() <= leg_length;
 }
 
 double Apart(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -162,24 +181,10 @@ void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double l
 
 }  // namespace
 
-std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
-                                    double dt, double speed, double toe_floor, double length_scale,
-                                    int ramp_in, bool stands_at_start, bool stands_at_end) {
-  std::vector<FootLock> locks;
-  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks, ramp_in,
-                stands_at_start, stands_at_end);
-  return locks;
-}
-
-void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
-                   double toe_floor, double length_scale, std::vector<FootLock>* out, int ramp_in,
-                   bool stands_at_start, bool stands_at_end) {
-  ramp_in = std::max(0, ramp_in);
+void ToeContacts(const std::vector<LegSample>& legs, double dt, double speed, double toe_floor,
+                 double length_scale, std::vector<char>* contacts) {
   const int n = static_cast<int>(legs.size());
-  std::vector<FootLock>& locks = *out;
-  locks.assign(n, FootLock());
-  // The contact flags, their storage kept per thread (a streamed walker plans at every step).
-  thread_local std::vector<char> c;
+  std::vector<char>& c = *contacts;
   c.assign(n, 0);
   for (int k = 0; k < n; ++k) {
     const int a = std::max(0, k - 1), b = std::min(n - 1, k + 1);
@@ -194,6 +199,37 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
   for (int k = 1; k + 2 < n; ++k) {
     if (c[k - 1] && !c[k] && (c[k + 1] || c[k + 2])) c[k] = 1;
   }
+  for (int k = 0; k < n;) {
+    int e = k;
+    while (e < n && c[e]) ++e;
+    if (e - k < 3) std::fill(c.begin() + k, c.begin() + e, 0);
+    k = e + 1;
+  }
+}
+
+std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
+                                    double dt, double speed, double toe_floor, double length_scale,
+                                    int ramp_in, bool stands_at_start, bool stands_at_end,
+                                    const std::vector<char>* other_contacts) {
+  std::vector<FootLock> locks;
+  PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks, ramp_in,
+                stands_at_start, stands_at_end, other_contacts);
+  return locks;
+}
+
+void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
+                   double toe_floor, double length_scale, std::vector<FootLock>* out, int ramp_in,
+                   bool stands_at_start, bool stands_at_end,
+                   const std::vector<char>* other_contacts) {
+  const std::vector<char>* other =
+      other_contacts != nullptr && other_contacts->size() == legs.size() ? other_contacts : nullptr;
+  ramp_in = std::max(0, ramp_in);
+  const int n = static_cast<int>(legs.size());
+  std::vector<FootLock>& locks = *out;
+  locks.assign(n, FootLock());
+  // The contact flags, their storage kept per thread (a streamed walker plans at every step).
+  thread_local std::vector<char> c;
+  ToeContacts(legs, dt, speed, toe_floor, length_scale, &c);
   for (int k = 0; k < n;) {
     if (!c[k]) {
       ++k;
@@ -237,7 +273,8 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
     // The toe lifts off at its plant: while the animation's toe, lifting, is still behind the
     // plant (an animated stance foot slides back under the body), the toe is held on the plant,
     // up to kFootHoldOut frames and while the leg reaches; letting go of a plant the toe is
-    // behind would draw it back along the floor, then forward.
+    // behind would draw it back along the floor, then forward. A walker always has a foot down:
+    // while the other foot has not come down yet (its contacts given), the toe is held too.
     int hold = e;
     {
       // The way the toe leaves: the animation's toe from the contact's end to a few frames past
@@ -245,19 +282,29 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       const int ahead = std::min(n - 1, e + kFootHoldOut + kFootRampOut);
       Eigen::Vector3d d = legs[ahead].toe - legs[e].toe;
       d.y() = 0.0;
-      if (d.norm() > 1e-6) {
-        d.normalize();
-        while (hold + 1 < n && hold - e < kFootHoldOut) {
-          const LegSample& leg = legs[hold + 1];
-          if ((leg.toe - plant).dot(d) >= 0.0 || !Reachable(leg, plant, leg_length)) break;
-          ++hold;
-        }
+      const bool leaves = d.norm() > 1e-6;
+      if (leaves) d.normalize();
+      int support = kFootHoldSupport;  // frames it may still be held for support alone
+      while (hold + 1 < n && hold - e < kFootHoldOut + kFootHoldSupport) {
+        const LegSample& leg = legs[hold + 1];
+        const bool behind = leaves && hold - e < kFootHoldOut &&
+                            (leg.toe - plant).dot(d) < 0.0 && Reachable(leg, plant, leg_length);
+        // Held for support: while the animation's toe is still near the floor, and the leg
+        // reaching its plant with the heel risen further if need be.
+        const bool alone = support > 0 && other != nullptr && !(*other)[hold] &&
+                           leg.toe.y() < toe_floor + kSupportLift * length_scale &&
+                           ReachableOnToe(leg, plant, leg_length);
+        if (!behind && !alone) break;
+        if (!behind) --support;
+        ++hold;
       }
     }
     // Before the contact the foot is in the air: it is steered onto the plant's place at its own
     // height (smoothstep), so that it comes down where it will stand. After it (and the hold), it
-    // is let go linearly, its target the plant's place at the toe's own height, so that the toe
-    // lifts with the animation instead of being drawn low along the floor.
+    // is let go linearly, its target the plant's place at the toe's own height (rising at most
+    // kMaxLiftSpeed), so that the toe lifts with the animation instead of being drawn low along
+    // the floor.
+    double lifted = toe_floor;  // the let-go target's height at the frame before
     for (int i = std::max(0, k - ramp_in); i <= std::min(n - 1, hold + kFootRampOut); ++i) {
       double w = 1.0;
       bool steer = false;
@@ -269,7 +316,12 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       } else if (i > e) {
         if (i > hold) {
           w = 1.0 - double(i - hold) / (kFootRampOut + 1);
-          target.y() = std::max(toe_floor, legs[i].toe.y());
+          // The target rises with the animation's toe, but no faster than a walker's toe leaves
+          // the floor: an animation that lifted its toe while it was held is not jumped to.
+          const double step = legs[i].dt > 0.0 ? legs[i].dt : dt;
+          lifted = std::min(std::max(toe_floor, legs[i].toe.y()),
+                            lifted + kMaxLiftSpeed * length_scale * step);
+          target.y() = lifted;
         }
       }
       FootLock& lock = locks[i];

@@ -358,9 +358,7 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
   CharacterState::Pending& p = s->keys[i];
   if (s->options.foot_lock) {
     const size_t from = i > static_cast<size_t>(s->options.lookback) ? i - s->options.lookback : 0;
-    std::vector<LegSample>& legs = s->plan_legs;
     std::vector<FootLock>& locks = s->plan_locks;
-    legs.resize(grounded_end - from);
     // The planner sees the keys up to grounded_end: a contact counts from its third frame, so
     // the ramp in starts at most that far ahead of a contact it sees (a foot steered onto a
     // plant it has not seen yet would jump onto it). Flushing, no more keys come.
@@ -376,11 +374,17 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
     const bool starts = whole && from == 0 && s->made == static_cast<long>(s->keys.size()) &&
                         s->keys[0].key.walk_weight <= 1e-9;
     const bool ends = whole && s->keys[grounded_end - 1].key.walk_weight <= 1e-9;
+    const double dt = s->keys[i].dt > 0 ? s->keys[i].dt : m.StepSeconds(s->speed);
     for (int foot = 0; foot < 2; ++foot) {
+      std::vector<LegSample>& legs = s->plan_legs[foot];
+      legs.resize(grounded_end - from);
       for (size_t k = from; k < grounded_end; ++k) legs[k - from] = s->keys[k].legs[foot];
-      const double dt = s->keys[i].dt;
-      PlanFootLocks(legs, m.leg_length[foot], dt > 0 ? dt : m.StepSeconds(s->speed), s->speed,
-                    m.toe_floor, 1.0, &locks, std::min(kFootRampIn, seen), starts, ends);
+      ToeContacts(legs, dt, s->speed, m.toe_floor, 1.0, &s->plan_contacts[foot]);
+    }
+    for (int foot = 0; foot < 2; ++foot) {
+      PlanFootLocks(s->plan_legs[foot], m.leg_length[foot], dt, s->speed, m.toe_floor, 1.0,
+                    &locks, std::min(kFootRampIn, seen), starts, ends,
+                    &s->plan_contacts[1 - foot]);
       const FootLock& lock = locks[i - from];
       p.key.contact[foot] = lock.contact;
       p.key.lock_weight[foot] = lock.weight;

@@ -145,7 +145,8 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"speed_max", o.speed_max},
                   {"turn_input", o.turn_input},
                   {"phase_lift", o.phase_lift},
-                  {"trial_offsets", o.trial_offsets}};
+                  {"trial_offsets", o.trial_offsets},
+                  {"mirror_training", o.mirror_training}};
   j["cadence"] = {{"intercept", m.cadence.intercept},
                   {"slope", m.cadence.slope},
                   {"min_speed", m.cadence.min_speed},
@@ -232,6 +233,7 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.turn_input = false;
     m.options.phase_lift = 0;
     m.options.trial_offsets = false;
+    m.options.mirror_training = false;
     if (o.contains("speed_harmonics"))
       m.options.speed_harmonics = Integer(o["speed_harmonics"], "options.speed_harmonics");
     if (o.contains("bd_ridge")) {
@@ -244,7 +246,8 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     if (o.contains("speed_min")) m.options.speed_min = Number(o["speed_min"], "options.speed_min");
     if (o.contains("speed_max")) m.options.speed_max = Number(o["speed_max"], "options.speed_max");
     for (auto [key, flag] : {std::pair<const char*, bool*>{"turn_input", &m.options.turn_input},
-                             {"trial_offsets", &m.options.trial_offsets}}) {
+                             {"trial_offsets", &m.options.trial_offsets},
+                             {"mirror_training", &m.options.mirror_training}}) {
       if (!o.contains(key)) continue;
       if (!o[key].is_boolean())
         throw SchemaError(std::string("options.") + key + ": expected true or false");

@@ -627,10 +627,13 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   // stand, and stepped rather than drawn along the floor.
   const bool starts = !w.keys.empty() && w.keys.front().walk_weight <= 1e-9;
   const bool ends = !w.keys.empty() && w.keys.back().walk_weight <= 1e-9;
+  std::array<std::vector<char>, 2> down;
+  for (int foot = 0; foot < 2; ++foot)
+    ToeContacts(leg_keys[foot], dt, w.speed, w.toe_floor, 1.0, &down[foot]);
   for (int foot = 0; foot < 2; ++foot) {
     const std::vector<FootLock> locks =
         PlanFootLocks(leg_keys[foot], loco.leg_length[foot], dt, w.speed, w.toe_floor, 1.0,
-                      kFootRampIn, starts, ends);
+                      kFootRampIn, starts, ends, &down[1 - foot]);
     for (size_t k = 0; k < w.keys.size(); ++k) {
       w.keys[k].contact[foot] = locks[k].contact;
       w.keys[k].lock_weight[foot] = locks[k].weight;

@@ -32,11 +32,14 @@ SubsystemKind KindOf(const std::string& name, std::vector<int>* joints) {
   throw std::invalid_argument("unknown subsystem '" + name + "'");
 }
 
-TrainingData Subset(const TrainingData& data, const std::string& subject, bool keep) {
+// The clips of `subject` (keep) or of every other subject; `originals`: mirrored clips left out.
+TrainingData Subset(const TrainingData& data, const std::string& subject, bool keep,
+                    bool originals = false) {
   TrainingData out;
   out.fs = data.fs;
   for (size_t i = 0; i < data.clips.size(); ++i) {
     if ((data.clips[i].subject == subject) != keep) continue;
+    if (originals && IsMirroredClip(data.clips[i].name)) continue;
     out.clips.push_back(data.clips[i]);
     out.stride_hz.push_back(data.stride_hz[i]);
     out.speed.push_back(data.speed[i]);
@@ -208,6 +211,25 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
     d.seconds.push_back(clip.duration());
   }
   return d;
+}
+
+TrainingData PrepareTrainingData(const std::vector<Clip>& clips, const ModelOptions& options) {
+  TrainingData d = PrepareClips(clips, options);
+  if (!options.mirror_training) return d;
+  std::vector<Clip> mirrored;
+  mirrored.reserve(clips.size());
+  for (const Clip& c : clips) mirrored.push_back(MirrorClip(c));
+  const TrainingData m = PrepareClips(mirrored, options);
+  d.clips.insert(d.clips.end(), m.clips.begin(), m.clips.end());
+  d.stride_hz.insert(d.stride_hz.end(), m.stride_hz.begin(), m.stride_hz.end());
+  d.speed.insert(d.speed.end(), m.speed.begin(), m.speed.end());
+  d.seconds.insert(d.seconds.end(), m.seconds.begin(), m.seconds.end());
+  return d;
+}
+
+bool IsMirroredClip(const std::string& name) {
+  const std::string tag = "~mirror";
+  return name.size() > tag.size() && name.compare(name.size() - tag.size(), tag.size(), tag) == 0;
 }
 
 ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
@@ -392,7 +414,7 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
 WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
                        Evaluation* held_out) {
   if (clips.empty()) throw std::invalid_argument("no clips to fit");
-  const TrainingData data = PrepareClips(clips, opts.model);
+  const TrainingData data = PrepareTrainingData(clips, opts.model);
   std::set<std::string> subjects;
   for (const Clip& c : clips) subjects.insert(c.subject);
   const bool folds = opts.held_out && subjects.size() >= 2;
@@ -406,13 +428,24 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
   model.options = OptionsFor(opts.model, data);
   model.program_version = STRIDE_VERSION;
   for (const Clip& c : clips) model.clips.push_back(c.name);
-  // Mean skeleton over the clips.
+  // Mean skeleton over the clips (and their mirrors when they are trained on: a symmetric one).
+  std::vector<const Skeleton*> skeletons;
+  std::vector<Clip> mirrors;
+  for (const Clip& c : clips) skeletons.push_back(&c.skeleton);
+  if (opts.model.mirror_training) {
+    for (const Clip& c : clips) {
+      Clip shape = c;
+      shape.frames.clear();
+      mirrors.push_back(MirrorClip(shape));
+    }
+    for (const Clip& c : mirrors) skeletons.push_back(&c.skeleton);
+  }
   for (int j = 0; j < kNumJoints; ++j) {
     model.skeleton.offsets[j].setZero();
     model.skeleton.end_offsets[j].setZero();
-    for (const Clip& c : clips) {
-      model.skeleton.offsets[j] += c.skeleton.offsets[j] / clips.size();
-      model.skeleton.end_offsets[j] += c.skeleton.end_offsets[j] / clips.size();
+    for (const Skeleton* s : skeletons) {
+      model.skeleton.offsets[j] += s->offsets[j] / skeletons.size();
+      model.skeleton.end_offsets[j] += s->end_offsets[j] / skeletons.size();
     }
   }
   model.cadence = FitCadence(data);
@@ -431,7 +464,8 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
       fold.subsystems = FitSubsystems(train, fold_opts, [&](const std::string& n) {
         report("held-out " + subject + ": " + n);
       });
-      eval.Add(Evaluate(fold, Subset(data, subject, true).clips, data.fs).clips);
+      // Scored on the subject's clips as recorded, never on their mirrors.
+      eval.Add(Evaluate(fold, Subset(data, subject, true, true).clips, data.fs).clips);
     }
     for (Subsystem& s : model.subsystems) {
       const SubsystemScores& sc = eval.subsystems[s.name];

@@ -194,6 +194,11 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
                          "each trial's own output mean is removed (the default)");
   cmd->add_flag_callback("--no-trial-offsets", [&m] { m.trial_offsets = false; },
                          "identify around the pooled means only");
+  cmd->add_flag_callback("--mirror", [&m] { m.mirror_training = true; },
+                         "every training clip also enters mirrored left to right (never the "
+                         "held-out ones)");
+  cmd->add_flag_callback("--no-mirror", [&m] { m.mirror_training = false; },
+                         "the training clips as recorded only");
   AddChoice(cmd, "--bd", &m.bd_method, {"ls", "eq9"},
             "B and D by least squares (default) or by the paper's eq. 9");
   AddDouble(cmd, "--bd-ridge", &m.bd_ridge, [](double v) { return v >= 0 && v < 1; },
@@ -267,7 +272,7 @@ int RunFit(FitArgs& a) {
   if (!stride::SaveWalkModel(out, model, &error)) return Fail(error);
   std::cout << "fitted " << loaded.size() << " clips; model written to " << out << "\n";
   if (!pack.empty()) {
-    if (!stride::SaveTrainingPack(stride::PrepareClips(loaded, opts.model), pack, &error))
+    if (!stride::SaveTrainingPack(stride::PrepareTrainingData(loaded, opts.model), pack, &error))
       return Fail(error);
     std::cout << "training pack (for live re-identification) written to " << pack << "\n";
   }

@@ -375,13 +375,17 @@ TEST(FootPlant, OneContactOnePlantRampedInAndOut) {
     EXPECT_EQ(locks[k].target.y(), legs[k].toe.y()) << k;
   }
   // After it, let go over the plant's place at the toe's own height: the toe lifts as the
-  // animation lifts it, instead of being drawn low along the floor.
+  // animation lifts it, instead of being drawn low along the floor, but no faster than
+  // kMaxLiftSpeed (this animation lifts it 7 cm in one frame: caught up with in three).
   for (int k = 21; k <= 20 + kFootRampOut; ++k) {
     EXPECT_LT(locks[k].weight, locks[k - 1].weight) << k;
     EXPECT_GT(locks[k].weight, 0.0) << k;
     EXPECT_NEAR(locks[k].target.x(), legs[15].toe.x(), 1e-12) << k;
-    EXPECT_EQ(locks[k].target.y(), legs[k].toe.y()) << k;
+    const double caught_up = std::min(legs[k].toe.y(), 0.03 + (k - 20) * kMaxLiftSpeed / 30.0);
+    EXPECT_NEAR(locks[k].target.y(), caught_up, 1e-12) << k;
   }
+  EXPECT_LT(locks[21].target.y(), legs[21].toe.y());
+  EXPECT_NEAR(locks[20 + kFootRampOut].target.y(), legs[20 + kFootRampOut].toe.y(), 1e-12);
   EXPECT_EQ(locks[21 + kFootRampOut].weight, 0.0);
   EXPECT_EQ(locks[30].weight, 0.0);
   // A shorter ramp in (a streamed walker that sees less ahead) starts later.
@@ -426,6 +430,47 @@ TEST(FootPlant, AToeLiftingOffBehindItsPlantLeavesItForward) {
   const std::vector<FootLock> behind = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
   EXPECT_EQ(behind[20 + kFootHoldOut].weight, 1.0);
   EXPECT_LT(behind[21 + kFootHoldOut].weight, 1.0);
+}
+
+// Issue 8, "no flight phase at any speed": at 1.75 m/s the trailing toe lifted off a frame before
+// the other foot came down (1 % of the time no foot supported). A toe lifting off is held on its
+// plant, one frame at most, while the other foot has not come down and its animation's toe is
+// still near the floor; not when the other foot stands already, nor once the animation lifted it.
+TEST(FootPlant, AToeIsHeldUntilTheOtherFootComesDown) {
+  std::vector<LegSample> legs;
+  double x = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const bool stopped = k >= 10 && k <= 20;
+    if (!stopped) x += 1.0 / 30.0;
+    LegSample s;
+    s.toe = Eigen::Vector3d(x, 0.03 + (k > 20 ? 0.01 * (k - 20) : stopped ? 0.0 : 0.08), 0.0);
+    s.ankle = s.toe + Eigen::Vector3d(-0.1, 0.05, 0.0);
+    s.hip = s.toe + Eigen::Vector3d(-0.1, 0.8, 0.0);
+    legs.push_back(s);
+  }
+  auto other_from = [](int first) {
+    std::vector<char> c(40, 0);
+    for (int k = first; k < 36; ++k) c[k] = 1;
+    return c;
+  };
+  const std::vector<FootLock> alone = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  ASSERT_TRUE(alone[20].contact && !alone[21].contact);
+  EXPECT_LT(alone[21].weight, 1.0) << "moving forward, not behind its plant: let go at once";
+  const std::vector<char> later = other_from(23);
+  const std::vector<FootLock> held =
+      PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn, false, false, &later);
+  EXPECT_EQ(held[21].weight, 1.0);
+  EXPECT_EQ(held[21].target.y(), 0.03) << "held on the floor";
+  EXPECT_EQ(held[21].target.x(), held[20].target.x());
+  EXPECT_LT(held[21 + kFootHoldSupport].weight, 1.0) << "never more than kFootHoldSupport frames";
+  const std::vector<char> standing = other_from(18);
+  const std::vector<FootLock> both =
+      PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn, false, false, &standing);
+  EXPECT_LT(both[21].weight, 1.0) << "the other foot stands: no need";
+  for (int k = 21; k < 40; ++k) legs[k].toe.y() += 0.04;  // the animation lifts it high at once
+  const std::vector<FootLock> lifted =
+      PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, kFootRampIn, false, false, &later);
+  EXPECT_LT(lifted[21].weight, 1.0) << "an animation's toe lifted high is not held down";
 }
 
 TEST(FootPlant, BandScalesWithTheBodyAndReachBounds) {

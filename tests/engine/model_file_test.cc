@@ -75,6 +75,18 @@ TEST(ModelFileTest, RoundTripIsExact) {
   EXPECT_EQ(back.clips, m.clips);
   EXPECT_EQ(back.skeleton.offsets[5], m.skeleton.offsets[5]);
   EXPECT_DOUBLE_EQ(back.Find("sp")->held_out.at("fit_cascade"), 12.5);
+  // Fit options travel with the model, mirror training (off by default) included.
+  EXPECT_FALSE(back.options.mirror_training);
+  WalkModel mirrored = m;
+  mirrored.options.mirror_training = true;
+  ASSERT_TRUE(WalkModelFromJson(WalkModelToJson(mirrored), "mem", &back, &err)) << err;
+  EXPECT_TRUE(back.options.mirror_training);
+  std::string text = WalkModelToJson(mirrored);
+  const size_t at = text.find("\"mirror_training\": true");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, std::string("\"mirror_training\": true").size(), "\"mirror_training\": 1");
+  EXPECT_FALSE(WalkModelFromJson(text, "m.json", &back, &err));
+  EXPECT_NE(err.find("options.mirror_training: expected true or false"), std::string::npos) << err;
 }
 
 TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -129,6 +130,65 @@ TEST_F(WalkFitData, HeldOutFoldsScoreEverySubsystem) {
       EXPECT_LT(s.cascade.angle_err_deg, 90.0) << name;
     }
   }
+}
+
+// Mirror training (ModelOptions::mirror_training): a clip's mirror is the walk a mirrored walker
+// makes (forward kinematics of the mirror is the mirror of forward kinematics, left for right),
+// a model fitted on clips and mirrors is left/right symmetric (its left leg scores on a clip as
+// its right leg on the clip's mirror), and held-out folds score the clips as recorded only.
+TEST_F(WalkFitData, MirrorTrainingIsTheMirroredWalkerAndAModelSymmetricLeftToRight) {
+  const Clip& clip = clips_[1];
+  const Clip mirror = MirrorClip(clip);
+  EXPECT_EQ(mirror.name, clip.name + "~mirror");
+  EXPECT_EQ(mirror.subject, clip.subject);
+  const std::array<int, kNumJoints> partner = {0,  5,  6,  7,  8,  1,  2,  3,  4,  9,  10, 11,
+                                               12, 13, 14, 19, 20, 21, 22, 15, 16, 17, 18};
+  WorldPose a, b;
+  double worst = 0.0;
+  for (size_t f = 0; f < clip.frames.size(); f += 11) {
+    ForwardKinematics(clip.skeleton, clip.frames[f], &a);
+    ForwardKinematics(mirror.skeleton, mirror.frames[f], &b);
+    for (int j = 0; j < kNumJoints; ++j) {
+      Eigen::Vector3d p = a.position[partner[j]];
+      p.x() = -p.x();
+      worst = std::max(worst, (p - b.position[j]).norm());
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+  FitOptions opts;
+  opts.model.mirror_training = true;
+  Evaluation eval;
+  const WalkModel m = FitWalkModel(clips_, opts, &eval);
+  EXPECT_TRUE(m.options.mirror_training);
+  ASSERT_EQ(eval.clips.size(), clips_.size()) << "held-out folds score recorded clips only";
+  for (const ClipEvaluation& c : eval.clips) EXPECT_FALSE(IsMirroredClip(c.name)) << c.name;
+  for (int j = 0; j < kNumJoints; ++j) {  // a symmetric skeleton
+    const Eigen::Vector3d& l = m.skeleton.offsets[j];
+    const Eigen::Vector3d& r = m.skeleton.offsets[partner[j]];
+    EXPECT_NEAR(l.x(), -r.x(), 1e-12) << kJointNames[j];
+    EXPECT_NEAR(l.y(), r.y(), 1e-12) << kJointNames[j];
+  }
+  const TrainingData both = PrepareClips({clip, mirror}, m.options);
+  Evaluation e;
+  e.Add(Evaluate(m, both.clips, both.fs).clips);
+  ASSERT_EQ(e.clips.size(), 2u);
+  const auto& on_clip = e.clips[0].subsystems;
+  const auto& on_mirror = e.clips[1].subsystems;
+  for (const auto& [l, r] : {std::pair<std::string, std::string>{"left_leg", "right_leg"},
+                             {"left_arm", "right_arm"}, {"sp", "sp"}, {"spine", "spine"}}) {
+    const double a_err = on_clip.at(l).cascade.angle_err_deg;
+    const double b_err = on_mirror.at(r).cascade.angle_err_deg;
+    EXPECT_NEAR(a_err, b_err, 1e-3 * a_err) << l << " on the clip, " << r << " on its mirror";
+  }
+  // Without it, the same model is not symmetric (the recorded walkers are not).
+  FitOptions plain;
+  plain.held_out = false;
+  const WalkModel p = FitWalkModel(clips_, plain, nullptr);
+  Evaluation pe;
+  pe.Add(Evaluate(p, both.clips, both.fs).clips);
+  EXPECT_GT(std::abs(pe.clips[0].subsystems.at("left_leg").cascade.angle_err_deg -
+                     pe.clips[1].subsystems.at("right_leg").cascade.angle_err_deg),
+            0.01);
 }
 
 // The phase that drives the models in synthesis (read off the oscillator's state) is the phase

@@ -654,7 +654,7 @@ void App::Refit(double rate_hz, double cutoff_hz) {
     FitOptions o = fo;
     o.progress = [p](double f, const std::string&) { *p = 0.3 + 0.5 * f; };
     auto m = std::make_shared<WalkModel>(FitWalkModel(clips, o, nullptr));
-    auto d = std::make_shared<TrainingData>(PrepareClips(clips, fo.model));
+    auto d = std::make_shared<TrainingData>(PrepareTrainingData(clips, fo.model));
     *p = 1.0;
     return std::function<void()>([this, m, d] {
       const std::string keep_file = model_file;

@@ -27,6 +27,13 @@ struct LegSample {
 inline constexpr int kFootRampIn = 9, kFootRampOut = 3;
 // Frames at most that a lifting toe is held over its plant while the animation's toe is behind it.
 inline constexpr int kFootHoldOut = 3;
+// Frames more that it is held while the other foot has not come down (no flight).
+inline constexpr int kFootHoldSupport = 1;
+// The most a let-go toe's target rises per second (m/s, times the body's scale): the clips' toes
+// leave the floor at up to 1.56 m/s at 1.75 m/s (1.1-1.3 m/s at 1.3 m/s); an animation that lifted
+// its toe while the toe was held (7.6 cm in one frame at 1.75 m/s: 2.3 m/s) is caught up with,
+// not jumped to.
+inline constexpr double kMaxLiftSpeed = 1.0;
 
 // One foot's lock at one frame: whether the toe is in contact, and how strongly (0..1) it is held
 // at `target` (its toe position; before the contact, the plant's place at the toe's own height).
@@ -54,15 +61,25 @@ struct FootLock {
 // a foot that swings there is steered onto it as onto any plant. At the start, the first steps
 // (made while the walk blends in from standing, low) are stepped from plant to plant while the
 // toe stays within 8 cm of the floor between them.
+//
+// `other_contacts` (optional, one flag per frame: ToeContacts of the other foot): a walker always
+// has a foot down, so a toe lifting off is also held on its plant (up to kFootHoldOut frames)
+// until the other foot has come down, one frame of double support at least.
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor,
                                     double length_scale = 1.0, int ramp_in = kFootRampIn,
-                                    bool stands_at_start = false, bool stands_at_end = false);
+                                    bool stands_at_start = false, bool stands_at_end = false,
+                                    const std::vector<char>* other_contacts = nullptr);
 // The same into `locks` (resized to legs.size()), reusing its storage.
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
                    double toe_floor, double length_scale, std::vector<FootLock>* locks,
                    int ramp_in = kFootRampIn, bool stands_at_start = false,
-                   bool stands_at_end = false);
+                   bool stands_at_end = false, const std::vector<char>* other_contacts = nullptr);
+
+// The contact flags PlanFootLocks starts from (the rule above, short gaps filled, contacts
+// shorter than 3 frames dropped), one per frame into `contacts`.
+void ToeContacts(const std::vector<LegSample>& legs, double dt, double speed, double toe_floor,
+                 double length_scale, std::vector<char>* contacts);
 
 }  // namespace stride
 

@@ -213,7 +213,8 @@ struct CharacterState {
   WorldPose scratch;
   // The foot planner's window and its plan, kept from step to step (a step allocates nothing
   // once they have grown).
-  std::vector<LegSample> plan_legs;
+  std::array<std::vector<LegSample>, 2> plan_legs;
+  std::array<std::vector<char>, 2> plan_contacts;
   std::vector<FootLock> plan_locks;
 };
 

@@ -46,6 +46,10 @@ struct ModelOptions {
   // Each training trial's own output mean is removed before identification (the warm-up then
   // estimates a walker's offset), instead of the pooled mean alone.
   bool trial_offsets = true;
+  // Each training clip also enters mirrored left to right (MirrorClip): twice the walks, the left
+  // and right chains learn from both sides, and turns come in both directions. Held-out clips are
+  // never mirrored.
+  bool mirror_training = false;
 };
 
 // Speed around which the speed inputs are centred, m/s.

@@ -55,6 +55,12 @@ double DetectUnitScale(const RawBvh& bvh, const JointMap& map, double preferred)
 bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,
               std::string* error);
 
+// The clip mirrored left to right in the world plane x = 0: left and right joints swap, each local
+// rotation R becomes M R M with M = diag(-1, 1, 1), the pelvis position and every bone offset are
+// reflected. The result is the walk a walker mirrored in that plane would make (forward kinematics
+// of the mirror equals the mirror of forward kinematics, joint for joint). Name gets "~mirror".
+Clip MirrorClip(const Clip& clip);
+
 // A BVH file's skeleton as a character to retarget onto (the walk exported as BVH in that
 // skeleton): its joints as bones at their rest offsets; `unit_scale` metres per unit, 0 to read it
 // off the legs. Errors name the file (and line, for a file that does not parse).

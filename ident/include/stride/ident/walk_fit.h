@@ -46,6 +46,12 @@ struct TrainingData {
 // Prepares clips; all must share one frame rate. Throws std::invalid_argument otherwise.
 TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& options);
 
+// The data a model is identified from: PrepareClips of the clips, followed by their mirrors
+// (MirrorClip, same subjects) when options.mirror_training.
+TrainingData PrepareTrainingData(const std::vector<Clip>& clips, const ModelOptions& options);
+// True for a clip name MirrorClip made.
+bool IsMirroredClip(const std::string& name);
+
 // `options` with the speed range of `data` (ModelOptions::speed_min/max), for fitting on it.
 ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data);
 
