@@ -339,6 +339,7 @@ bool StartCharacter(const LocomotionModel& m, const Eigen::Vector2d& ground, dou
   Walk w;
   w.skeleton = m.model->skeleton;
   w.toe_floor = m.toe_floor;
+  w.ankle_floor = m.ankle_floor;
   w.foot_lock = options.foot_lock;
   w.uniform_steps = false;
   w.speed = w.min_speed = w.max_speed = s->speed;

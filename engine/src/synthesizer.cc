@@ -311,6 +311,34 @@ constexpr double kMaxHeelRise = 25.0 * kPi / 180.0;
 // the stance knee bent (its range 25 % under the clips' at 1.39 m/s, against 17 % from 102 %).
 constexpr double kRiseFrom = 1.02;
 
+// How far under a flat foot's a planted heel may go, metres (the heel pad gives that much; held
+// at flat, the stance knee bent: its range 26 % under the clips' at 1.39 m/s, against 23 %).
+constexpr double kHeelSink = 0.01;
+
+// The foot of a leg solved onto `target`, pitched so far toe up that its ankle is under
+// `lowest_ankle` (its heel in the floor), turned down about its lateral axis until the ankle is
+// there (flat, on a target on the floor) and the leg solved again onto the target. A target
+// higher over the floor lets the foot keep more of its pitch: the turn is continuous in it.
+void KeepTheHeelUp(const Skeleton& skeleton, int toe, const Eigen::Vector3d& target, double soft,
+                   double lowest_ankle, Pose* solved, WorldPose* world) {
+  const int ankle = toe - 1;
+  const Eigen::Vector3d t = world->rotation[ankle] * skeleton.offsets[toe];  // ankle to toe
+  const double length = t.norm();
+  Eigen::Vector3d h(t.x(), 0.0, t.z());
+  const double most = target.y() - lowest_ankle;  // the highest the toe may be over the ankle
+  if (length < 1e-9 || h.norm() < 1e-9 || t.y() <= most) return;
+  h.normalize();
+  const double now = std::asin(std::clamp(t.y() / length, -1.0, 1.0));
+  const double to = std::asin(std::clamp(most / length, -1.0, 1.0));
+  // Turning about h x up by a positive angle raises h toward up: by to - now < 0, it lowers it.
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  const Eigen::Quaterniond down(Eigen::AngleAxisd(to - now, h.cross(up).normalized()));
+  const Eigen::Quaterniond foot = down * world->rotation[ankle];
+  solved->local[ankle] = (world->rotation[toe - 2].conjugate() * foot).normalized();
+  ForwardKinematics(skeleton, *solved, world);
+  SolveLegIk(skeleton, toe, target, solved, world, false, soft);
+}
+
 // A leg solved onto a plant on the floor that still cannot reach it (the body high over a plant
 // held while it turns and speeds up: the models' pelvis rises over the standing leg) lifts its
 // heel further, the foot turning down about its toe until the ankle is back within kRiseFrom of
@@ -376,6 +404,11 @@ void Walk::Sample(double t, Pose* pose) const {
       // still, is held as it stands, not eased into a crouch.
       const double soft = 0.98 + 0.019 * (1.0 - walk_weight);
       SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
+      // Heel strike: a foot pitched toe up (its heel lower than a flat foot's) whose toe is put
+      // on the floor pushes its heel into the floor (2.8-4.2 cm at worst, over 1 cm in 11-21 %
+      // of the frames of lines and s-curves at 1.0-1.75 m/s). It is pitched down about its toe
+      // until the heel is at most kHeelSink under a flat foot's, and solved again.
+      KeepTheHeelUp(skeleton, toe, plant, soft, ankle_floor - kHeelSink, &solved, &solved_world);
       // The solve keeps the foot's pitch in the world: as the body passes over a planted foot,
       // the shank tilts over it further than the animation's did, and a foot kept flat would
       // bend the ankle past anything walked (+27 % on the ankle's range at 1.75 m/s). Where the
@@ -542,6 +575,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   w.skeleton = model.skeleton;
   w.foot_lock = options.foot_lock;
   w.toe_floor = model.toe_floor_height;
+  w.ankle_floor = loco.ankle_floor;
   w.speed = follower.speed();
   w.stride_hz = model.cadence.StrideFrequency(w.speed);
   if (!(w.stride_hz > 0.2 && w.stride_hz < 5.0)) w.stride_hz = 0.9;

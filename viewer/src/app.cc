@@ -341,6 +341,7 @@ void App::Resynthesize() {
       const Walk& from = walk;
       fade_from.skeleton = from.skeleton;
       fade_from.toe_floor = from.toe_floor;
+      fade_from.ankle_floor = from.ankle_floor;
       fade_from.foot_lock = from.foot_lock;
       fade_from.uniform_steps = false;
       for (const WalkKey& key : from.keys)

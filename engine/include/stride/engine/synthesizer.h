@@ -66,6 +66,8 @@ struct Walk {
   double stride_hz = 0.0;                   // from the model's cadence relation at that speed
   double distance = 0.0;                    // walked along the path, metres
   double toe_floor = 0.03;  // toe joint height when planted, metres (ground at y = 0)
+  // Ankle height of a flat foot whose toe is on the toe floor (the mean pose's), metres.
+  double ankle_floor = 0.1;
   bool foot_lock = true;
   // Keys every step_seconds from time 0 (a baked walk); false: each key at its own time, in
   // increasing order (a recording of the stream, whose step changes with the speed).
