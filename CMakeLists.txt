@@ -44,6 +44,7 @@ include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(TinyGLTF REQUIRED)
+find_package(Threads REQUIRED)
 
 add_subdirectory(engine)
 add_subdirectory(ident)

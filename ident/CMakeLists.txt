@@ -18,7 +18,7 @@ set_target_properties(ident PROPERTIES OUTPUT_NAME stride_ident POSITION_INDEPEN
 target_include_directories(ident PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(ident PUBLIC engine Eigen3::Eigen)
+target_link_libraries(ident PUBLIC engine Eigen3::Eigen PRIVATE Threads::Threads)
 target_compile_definitions(ident PRIVATE STRIDE_VERSION="${PROJECT_VERSION}")
 target_compile_options(ident PRIVATE ${STRIDE_WARNINGS})
 

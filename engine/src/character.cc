@@ -945,7 +945,8 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
     const std::array<double, 2> weight = {locks[0][k].weight, locks[1][k].weight};
     out->lock_weight[k] = weight;
     out->planted[k] = {locks[0][k].contact, locks[1][k].contact};
-    HoldRigFeet(c, weight, {locks[0][k].target, locks[1][k].target}, &out->frames[k], &world[k]);
+    HoldRigFeet(c, weight, {locks[0][k].Placed(), locks[1][k].Placed()}, &out->frames[k],
+                &world[k]);
     if (weight[0] > 0 || weight[1] > 0) ++out->locked_frames;
   }
   if (clip.in_place()) MakeInPlace(c, clip, out);

@@ -1,9 +1,8 @@
 #include "stride/engine/foot_plant.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Geometry>
 
 #include "stride/engine/smooth_step.h"
 
@@ -149,8 +148,8 @@ void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double l
   std::vector<FootLock>& locks = *out;
   const int n = static_cast<int>(legs.size());
   if (n < 4 || legs[0].toe.y() > toe_floor + 0.04 * length_scale) return;
-  const Eigen::Vector3d plant(legs[0].toe.x(), toe_floor, legs[0].toe.z());
-  int q = 0;
+  Eigen::Vector3d plant(legs[0].toe.x(), toe_floor, legs[0].toe.z());
+  int q = 0, first_step = 0;
   if (Held(locks[0]) && Apart(locks[0].target, plant) < 0.02 * length_scale) {
     while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == locks[0].target) ++q;
   } else {
@@ -160,6 +159,13 @@ void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double l
     if (Held(locks[0])) {
       const Eigen::Vector3d first = locks[0].target;
       while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == first) ++q;
+    } else if (q + 1 < n && Held(locks[q + 1])) {
+      // A contact right after, the toe drawn back along the floor as the walk sets off (3.8 cm,
+      // without lifting): the toe stands on that contact's plant from the first frame, rather
+      // than jumping there (the stream, which keeps a held plant, did not: its plants differed).
+      plant = locks[q + 1].target;
+      while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == plant) ++q;
+      first_step = 1;  // that contact is the first of the kStartSteps, as it was
     }
     for (int i = 0; i <= q; ++i) locks[i] = {true, 1.0, plant, false};
     // The toe lets go of the plant it stood on, not of the one the planner found there.
@@ -169,7 +175,7 @@ void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double l
       locks[i].target.z() = plant.z();
     }
   }
-  for (int steps = 0; steps < kStartSteps; ++steps) {
+  for (int steps = first_step; steps < kStartSteps; ++steps) {
     int s = q + 1;
     while (s < n && !Held(locks[s])) ++s;
     if (s >= n || !StaysLow(legs, q, s, toe_floor + 0.08 * length_scale)) break;
@@ -287,8 +293,8 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
       int support = kFootHoldSupport;  // frames it may still be held for support alone
       while (hold + 1 < n && hold - e < kFootHoldOut + kFootHoldSupport) {
         const LegSample& leg = legs[hold + 1];
-        const bool behind = leaves && hold - e < kFootHoldOut &&
-                            (leg.toe - plant).dot(d) < 0.0 && Reachable(leg, plant, leg_length);
+        const bool behind = leaves && hold - e < kFootHoldOut && (leg.toe - plant).dot(d) < 0.0 &&
+                            Reachable(leg, plant, leg_length);
         // Held for support: while the animation's toe is still near the floor, and the leg
         // reaching its plant with the heel risen further if need be.
         const bool alone = support > 0 && other != nullptr && !(*other)[hold] &&
@@ -306,13 +312,18 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
     // the floor.
     double lifted = toe_floor;  // the let-go target's height at the frame before
     for (int i = std::max(0, k - ramp_in); i <= std::min(n - 1, hold + kFootRampOut); ++i) {
-      double w = 1.0;
+      double w = 1.0, lift = 0.0;
       bool steer = false;
       Eigen::Vector3d target = plant;
       if (i < k) {
         w = SmoothStep(1.0 - double(k - i) / (ramp_in + 1));
         target.y() = std::max(toe_floor, legs[i].toe.y());
         steer = true;
+      } else if (i < k + kFootSlap && i <= e) {
+        // The toe comes down over the contact's first frames (the heel is down: the foot
+        // slaps down over 0.1 s), not dropped onto the floor at once (up to 5 cm in a frame).
+        const double f = double(i - k + 1) / (kFootSlap + 1);
+        lift = (1.0 - f) * std::max(0.0, legs[i].toe.y() - toe_floor);
       } else if (i > e) {
         if (i > hold) {
           w = 1.0 - double(i - hold) / (kFootRampOut + 1);
@@ -330,6 +341,7 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
         lock.weight = w;
         lock.target = target;
         lock.steer = steer;
+        lock.lift = lift;
       }
     }
     k = e0 + 1;

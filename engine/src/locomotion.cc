@@ -383,13 +383,12 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
       ToeContacts(legs, dt, s->speed, m.toe_floor, 1.0, &s->plan_contacts[foot]);
     }
     for (int foot = 0; foot < 2; ++foot) {
-      PlanFootLocks(s->plan_legs[foot], m.leg_length[foot], dt, s->speed, m.toe_floor, 1.0,
-                    &locks, std::min(kFootRampIn, seen), starts, ends,
-                    &s->plan_contacts[1 - foot]);
+      PlanFootLocks(s->plan_legs[foot], m.leg_length[foot], dt, s->speed, m.toe_floor, 1.0, &locks,
+                    std::min(kFootRampIn, seen), starts, ends, &s->plan_contacts[1 - foot]);
       const FootLock& lock = locks[i - from];
       p.key.contact[foot] = lock.contact;
       p.key.lock_weight[foot] = lock.weight;
-      p.key.lock_target[foot] = lock.target;
+      p.key.lock_target[foot] = lock.Placed();
       // The plant decided when the foot came down holds while it holds: the planner, seeing more
       // of the contact now, would move it (a foot sliding under a held toe). Before that the foot
       // is in the air, steered onto the plant as the planner sees it. Letting go, the toe keeps

@@ -311,6 +311,10 @@ constexpr double kMaxHeelRise = 25.0 * kPi / 180.0;
 // the stance knee bent (its range 25 % under the clips' at 1.39 m/s, against 17 % from 102 %).
 constexpr double kRiseFrom = 1.02;
 
+// Height of a lock's target over the floor (metres) over which the floor's solve (the foot
+// rolled over its toe, risen on it) blends into the plain one.
+constexpr double kOffFloorBlend = 0.02;
+
 // How far under a flat foot's a planted heel may go, metres (the heel pad gives that much; held
 // at flat, the stance knee bent: its range 26 % under the clips' at 1.39 m/s, against 23 %).
 constexpr double kHeelSink = 0.01;
@@ -402,7 +406,7 @@ void Walk::Sample(double t, Pose* pose) const {
       // often: skating 7.3-8.1 cm/s over whole walks against 6.7 now); standing (the walk weight
       // falling to 0 at a path's end), at 99.9 %, so that a standing leg, nearly straight and
       // still, is held as it stands, not eased into a crouch.
-      const double soft = 0.98 + 0.019 * (1.0 - walk_weight);
+      const double soft = 0.98 + 0.015 * (1.0 - walk_weight);
       SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
       // Heel strike: a foot pitched toe up (its heel lower than a flat foot's) whose toe is put
       // on the floor pushes its heel into the floor (2.8-4.2 cm at worst, over 1 cm in 11-21 %
@@ -414,8 +418,13 @@ void Walk::Sample(double t, Pose* pose) const {
       // bend the ankle past anything walked (+27 % on the ankle's range at 1.75 m/s). Where the
       // animation's own ankle angle on the solved shank lifts the heel, the foot rolls up over
       // its toe instead (heel off), and the leg is solved again with the foot so pitched. Only
-      // on the floor: a foot steered onto its plant in the air keeps the animation's pitch.
-      if (target[foot].y() <= toe_floor + 1e-9) {
+      // on the floor: a foot steered onto its plant in the air keeps the animation's pitch. Over
+      // the last kOffFloorBlend above the floor the two are blended, so that a foot landing
+      // (and one let go) turns between them smoothly (at a stop's landing, the knee turned 3.5
+      // degrees in a 240 Hz frame).
+      const double on_floor = SmoothStep(1.0 - (target[foot].y() - toe_floor) / kOffFloorBlend);
+      const Pose plain = solved;
+      if (on_floor > 0.0) {
         const Eigen::Vector3d& toe_offset = skeleton.offsets[toe];
         const Eigen::Quaterniond flat = solved_world.rotation[toe - 1];
         const Eigen::Quaterniond rolled = solved_world.rotation[toe - 2] * pose->local[toe - 1];
@@ -430,6 +439,10 @@ void Walk::Sample(double t, Pose* pose) const {
           SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
         }
         RiseOnTheToe(skeleton, toe, plant, soft, &solved, &solved_world);
+        if (on_floor < 1.0) {
+          for (int joint = toe - 3; joint <= toe - 1; ++joint)
+            solved.local[joint] = plain.local[joint].slerp(on_floor, solved.local[joint]);
+        }
       }
       for (int joint = toe - 3; joint <= toe - 1; ++joint)
         pose->local[joint] = pose->local[joint].slerp(w, solved.local[joint]);
@@ -671,7 +684,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
     for (size_t k = 0; k < w.keys.size(); ++k) {
       w.keys[k].contact[foot] = locks[k].contact;
       w.keys[k].lock_weight[foot] = locks[k].weight;
-      w.keys[k].lock_target[foot] = locks[k].target;
+      w.keys[k].lock_target[foot] = locks[k].Placed();
     }
   }
   if (progress) progress(1.0);

@@ -185,7 +185,9 @@ Clip MirrorClip(const Clip& clip) {
     partner[15 + k] = 19 + k;
     partner[19 + k] = 15 + k;
   }
-  const auto reflect = [](const Eigen::Vector3d& v) { return Eigen::Vector3d(-v.x(), v.y(), v.z()); };
+  const auto reflect = [](const Eigen::Vector3d& v) {
+    return Eigen::Vector3d(-v.x(), v.y(), v.z());
+  };
   // M R M for the reflection M = diag(-1, 1, 1): the axis' x kept, y and z negated, same angle.
   const auto reflect_rotation = [](const Eigen::Quaterniond& q) {
     return Eigen::Quaterniond(q.w(), q.x(), -q.y(), -q.z());

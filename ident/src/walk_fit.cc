@@ -2,10 +2,14 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <complex>
+#include <exception>
+#include <mutex>
 #include <set>
 #include <stdexcept>
+#include <thread>
 
 #include "stride/engine/gait_inputs.h"
 #include "stride/ident/signal_scaling.h"
@@ -15,6 +19,36 @@ namespace stride {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
+
+// body(0), ..., body(count - 1), on as many threads as the machine has cores (each call
+// independent of the others; results are the same as in order). The first exception thrown is
+// rethrown once all are done.
+void ParallelFor(int count, const std::function<void(int)>& body) {
+  const int threads =
+      std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, std::max(count, 1));
+  if (threads <= 1) {
+    for (int i = 0; i < count; ++i) body(i);
+    return;
+  }
+  std::atomic<int> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto work = [&] {
+    for (int i = next++; i < count; i = next++) {
+      try {
+        body(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
 
 SubsystemKind KindOf(const std::string& name, std::vector<int>* joints) {
   joints->clear();
@@ -32,29 +66,20 @@ SubsystemKind KindOf(const std::string& name, std::vector<int>* joints) {
   throw std::invalid_argument("unknown subsystem '" + name + "'");
 }
 
-// The clips of `subject` (keep) or of every other subject; `originals`: mirrored clips left out.
-TrainingData Subset(const TrainingData& data, const std::string& subject, bool keep,
-                    bool originals = false) {
-  TrainingData out;
-  out.fs = data.fs;
-  for (size_t i = 0; i < data.clips.size(); ++i) {
-    if ((data.clips[i].subject == subject) != keep) continue;
-    if (originals && IsMirroredClip(data.clips[i].name)) continue;
-    out.clips.push_back(data.clips[i]);
-    out.stride_hz.push_back(data.stride_hz[i]);
-    out.speed.push_back(data.speed[i]);
-    out.seconds.push_back(data.seconds[i]);
-  }
-  return out;
-}
-
 // Every subsystem of a model fitted on `data`.
 std::vector<Subsystem> FitSubsystems(const TrainingData& data, const FitOptions& opts,
                                      const std::function<void(const std::string&)>& step) {
   const std::map<std::string, int> orders = DefaultOrders(), alphas = DefaultAlphas();
-  std::vector<Subsystem> subs;
-  for (const std::string& name : SubsystemNames()) {
-    if (step) step(name);
+  const std::vector<std::string>& names = SubsystemNames();
+  std::vector<Subsystem> subs(names.size());
+  std::mutex step_mutex;
+  // Each subsystem is identified from the same data independently of the others: in parallel.
+  ParallelFor(static_cast<int>(names.size()), [&](int i) {
+    const std::string& name = names[i];
+    if (step) {
+      std::lock_guard<std::mutex> lock(step_mutex);
+      step(name);
+    }
     const auto a = opts.alphas.find(name);
     const auto o = opts.orders.find(name);
     SubsystemIdent ident = PrepareSubsystem(data, opts.model, name,
@@ -73,8 +98,8 @@ std::vector<Subsystem> FitSubsystems(const TrainingData& data, const FitOptions&
       order = most;
     }
     IdentifyOrder(&ident, opts.model, order);
-    subs.push_back(std::move(ident.subsystem));
-  }
+    subs[i] = std::move(ident.subsystem);
+  });
   return subs;
 }
 
@@ -185,6 +210,7 @@ ModelOptions SeedFaithfulOptions() {
   o.samples_per_stride = 0;
   o.phase_harmonics = 0;
   o.trial_offsets = false;
+  o.mirror_training = false;
   o.speed_harmonics = -1;
   o.velocity_inputs = false;
   o.turn_input = false;
@@ -204,32 +230,48 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
                                   " Hz differs from the other clips' " + std::to_string(d.fs) +
                                   " Hz");
     }
-    const ClipSignals s = SignalsFromClip(clip, options);
-    d.clips.push_back(SampleClip(s, options));
-    d.stride_hz.push_back(s.stride_hz);
-    d.speed.push_back(s.speed);
-    d.seconds.push_back(clip.duration());
   }
+  const size_t n = clips.size();
+  d.clips.resize(n);
+  d.stride_hz.resize(n);
+  d.speed.resize(n);
+  d.seconds.resize(n);
+  ParallelFor(static_cast<int>(n), [&](int i) {
+    const ClipSignals s = SignalsFromClip(clips[i], options);
+    d.clips[i] = SampleClip(s, options);
+    d.stride_hz[i] = s.stride_hz;
+    d.speed[i] = s.speed;
+    d.seconds[i] = clips[i].duration();
+  });
   return d;
 }
 
 TrainingData PrepareTrainingData(const std::vector<Clip>& clips, const ModelOptions& options) {
-  TrainingData d = PrepareClips(clips, options);
-  if (!options.mirror_training) return d;
-  std::vector<Clip> mirrored;
-  mirrored.reserve(clips.size());
-  for (const Clip& c : clips) mirrored.push_back(MirrorClip(c));
-  const TrainingData m = PrepareClips(mirrored, options);
-  d.clips.insert(d.clips.end(), m.clips.begin(), m.clips.end());
-  d.stride_hz.insert(d.stride_hz.end(), m.stride_hz.begin(), m.stride_hz.end());
-  d.speed.insert(d.speed.end(), m.speed.begin(), m.speed.end());
-  d.seconds.insert(d.seconds.end(), m.seconds.begin(), m.seconds.end());
-  return d;
+  if (!options.mirror_training) return PrepareClips(clips, options);
+  std::vector<Clip> all = clips;
+  all.reserve(2 * clips.size());
+  for (const Clip& c : clips) all.push_back(MirrorClip(c));
+  return PrepareClips(all, options);
 }
 
 bool IsMirroredClip(const std::string& name) {
   const std::string tag = "~mirror";
   return name.size() > tag.size() && name.compare(name.size() - tag.size(), tag.size(), tag) == 0;
+}
+
+TrainingData SubjectClips(const TrainingData& data, const std::string& subject, bool keep,
+                          bool recorded) {
+  TrainingData out;
+  out.fs = data.fs;
+  for (size_t i = 0; i < data.clips.size(); ++i) {
+    if ((data.clips[i].subject == subject) != keep) continue;
+    if (recorded && IsMirroredClip(data.clips[i].name)) continue;
+    out.clips.push_back(data.clips[i]);
+    out.stride_hz.push_back(data.stride_hz[i]);
+    out.speed.push_back(data.speed[i]);
+    out.seconds.push_back(data.seconds[i]);
+  }
+  return out;
 }
 
 ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
@@ -251,6 +293,11 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   // Raw experiments, then deviations from the means, scaled to unit variance.
   std::vector<Experiment> raw;
   for (const SampledClip& c : data.clips) {
+    // The oscillator from the clips as recorded: a mirror's sway fundamental is its original's
+    // turned by half a stride against the same bob, so that the two together cancel the sway's
+    // covariance with the bob, and on 7 clips (walk_fit_test) the identified oscillator lost its
+    // fundamental (no mode within 0.05 of it: no phase readout).
+    if (sub.kind == SubsystemKind::kOscillator && IsMirroredClip(c.name)) continue;
     Experiment e;
     SubsystemData(c, options, sub.kind, sub.joints, nullptr, nullptr, &e.u, &e.y);
     raw.push_back(std::move(e));
@@ -458,14 +505,14 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
   if (folds) {
     for (const std::string& subject : subjects) {
       WalkModel fold = model;
-      const TrainingData train = Subset(data, subject, false);
+      const TrainingData train = SubjectClips(data, subject, false);
       FitOptions fold_opts = opts;
       fold_opts.model = fold.options = OptionsFor(opts.model, train);
       fold.subsystems = FitSubsystems(train, fold_opts, [&](const std::string& n) {
         report("held-out " + subject + ": " + n);
       });
       // Scored on the subject's clips as recorded, never on their mirrors.
-      eval.Add(Evaluate(fold, Subset(data, subject, true, true).clips, data.fs).clips);
+      eval.Add(Evaluate(fold, SubjectClips(data, subject, true, true).clips, data.fs).clips);
     }
     for (Subsystem& s : model.subsystems) {
       const SubsystemScores& sc = eval.subsystems[s.name];

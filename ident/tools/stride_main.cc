@@ -195,8 +195,8 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
   cmd->add_flag_callback("--no-trial-offsets", [&m] { m.trial_offsets = false; },
                          "identify around the pooled means only");
   cmd->add_flag_callback("--mirror", [&m] { m.mirror_training = true; },
-                         "every training clip also enters mirrored left to right (never the "
-                         "held-out ones)");
+                         "every training clip also enters mirrored left to right, never the "
+                         "held-out ones (the default)");
   cmd->add_flag_callback("--no-mirror", [&m] { m.mirror_training = false; },
                          "the training clips as recorded only");
   AddChoice(cmd, "--bd", &m.bd_method, {"ls", "eq9"},

@@ -419,7 +419,8 @@ TEST(FootPlant, AToeLiftingOffBehindItsPlantLeavesItForward) {
   EXPECT_EQ(locks[21].target.x(), plant);
   double last = plant;
   for (int k = 21; k <= 21 + kFootRampOut + 1; ++k) {
-    const double at = locks[k].weight * locks[k].target.x() + (1.0 - locks[k].weight) * legs[k].toe.x();
+    const double at =
+        locks[k].weight * locks[k].target.x() + (1.0 - locks[k].weight) * legs[k].toe.x();
     EXPECT_GE(at, last - 1e-12) << k;
     last = at;
   }

@@ -75,12 +75,21 @@ TEST(ModelFileTest, RoundTripIsExact) {
   EXPECT_EQ(back.clips, m.clips);
   EXPECT_EQ(back.skeleton.offsets[5], m.skeleton.offsets[5]);
   EXPECT_DOUBLE_EQ(back.Find("sp")->held_out.at("fit_cascade"), 12.5);
-  // Fit options travel with the model, mirror training (off by default) included.
-  EXPECT_FALSE(back.options.mirror_training);
+  // Fit options travel with the model, mirror training included (either way).
+  EXPECT_EQ(back.options.mirror_training, m.options.mirror_training);
   WalkModel mirrored = m;
-  mirrored.options.mirror_training = true;
-  ASSERT_TRUE(WalkModelFromJson(WalkModelToJson(mirrored), "mem", &back, &err)) << err;
-  EXPECT_TRUE(back.options.mirror_training);
+  for (bool on : {false, true}) {
+    mirrored.options.mirror_training = on;
+    ASSERT_TRUE(WalkModelFromJson(WalkModelToJson(mirrored), "mem", &back, &err)) << err;
+    EXPECT_EQ(back.options.mirror_training, on);
+  }
+  // A model written before the option existed was fitted on the clips as recorded.
+  std::string old = WalkModelToJson(mirrored);
+  const std::string key = ",\n  \"mirror_training\": true";
+  ASSERT_NE(old.find(key), std::string::npos) << old.substr(0, 800);
+  old.erase(old.find(key), key.size());
+  ASSERT_TRUE(WalkModelFromJson(old, "old.json", &back, &err)) << err;
+  EXPECT_FALSE(back.options.mirror_training);
   std::string text = WalkModelToJson(mirrored);
   const size_t at = text.find("\"mirror_training\": true");
   ASSERT_NE(at, std::string::npos);

@@ -20,7 +20,13 @@ TEST(TrainingPack, ReidentifiesTheDefaultModelWithoutMocap) {
   std::string err;
   ASSERT_TRUE(LoadWalkModel(kAssets + "/default_model.json", &model, &err)) << err;
   ASSERT_TRUE(LoadTrainingPack(kAssets + "/default_model.pack", &data, &err)) << err;
-  ASSERT_EQ(data.clips.size(), model.clips.size());
+  // The training clips and, with mirror training, their mirrors after them.
+  const size_t copies = model.options.mirror_training ? 2 : 1;
+  ASSERT_EQ(data.clips.size(), copies * model.clips.size());
+  for (size_t i = 0; i < data.clips.size(); ++i) {
+    const std::string& name = model.clips[i % model.clips.size()];
+    EXPECT_EQ(data.clips[i].name, i < model.clips.size() ? name : name + "~mirror");
+  }
   for (const Subsystem& s : model.subsystems) {
     SubsystemIdent ident = PrepareSubsystem(data, model.options, s.name, s.alpha);
     IdentifyOrder(&ident, model.options, s.order());

@@ -175,7 +175,9 @@ TEST_F(WalkFitData, MirrorTrainingIsTheMirroredWalkerAndAModelSymmetricLeftToRig
   const auto& on_clip = e.clips[0].subsystems;
   const auto& on_mirror = e.clips[1].subsystems;
   for (const auto& [l, r] : {std::pair<std::string, std::string>{"left_leg", "right_leg"},
-                             {"left_arm", "right_arm"}, {"sp", "sp"}, {"spine", "spine"}}) {
+                             {"left_arm", "right_arm"},
+                             {"sp", "sp"},
+                             {"spine", "spine"}}) {
     const double a_err = on_clip.at(l).cascade.angle_err_deg;
     const double b_err = on_mirror.at(r).cascade.angle_err_deg;
     EXPECT_NEAR(a_err, b_err, 1e-3 * a_err) << l << " on the clip, " << r << " on its mirror";
@@ -183,6 +185,7 @@ TEST_F(WalkFitData, MirrorTrainingIsTheMirroredWalkerAndAModelSymmetricLeftToRig
   // Without it, the same model is not symmetric (the recorded walkers are not).
   FitOptions plain;
   plain.held_out = false;
+  plain.model.mirror_training = false;
   const WalkModel p = FitWalkModel(clips_, plain, nullptr);
   Evaluation pe;
   pe.Add(Evaluate(p, both.clips, both.fs).clips);

@@ -584,15 +584,10 @@ void App::ScoreHeldOut(int s) {
             subjects.push_back(c.subject);
         Evaluation eval;
         for (size_t f = 0; f < subjects.size(); ++f) {
-          TrainingData train, test;
-          train.fs = test.fs = data->fs;
-          for (size_t i = 0; i < data->clips.size(); ++i) {
-            TrainingData& d = data->clips[i].subject == subjects[f] ? test : train;
-            d.clips.push_back(data->clips[i]);
-            d.stride_hz.push_back(data->stride_hz[i]);
-            d.speed.push_back(data->speed[i]);
-            d.seconds.push_back(data->seconds[i]);
-          }
+          // Trained on the other subjects (their mirrors too), scored on this one's clips as
+          // recorded, as `stride fit` does.
+          const TrainingData train = SubjectClips(*data, subjects[f], false);
+          const TrainingData test = SubjectClips(*data, subjects[f], true, true);
           WalkModel fold = *base;
           fold.options = OptionsFor(base->options, train);
           SubsystemIdent ident = PrepareSubsystem(train, fold.options, name, alpha);
@@ -782,7 +777,7 @@ void App::AnalyzeWalk() {
     for (int f = 0; f < 2; ++f) {
       // A plant: held on the floor (not a foot stepped through the air), at a place other than
       // the last print of that foot.
-      if (!key.contact[f]) continue;
+      if (!key.contact[f] || key.lock_target[f].y() > walk.toe_floor + 1e-9) continue;
       const Eigen::Vector3d at = BodyScale() * key.lock_target[f];
       bool same = false;
       for (auto it = footprints.rbegin(); it != footprints.rend(); ++it) {

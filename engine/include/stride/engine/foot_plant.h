@@ -25,6 +25,8 @@ struct LegSample {
 
 // Frames over which a swing foot is steered onto its plant before it lands, and let go after.
 inline constexpr int kFootRampIn = 9, kFootRampOut = 3;
+// Frames over which a landing toe comes down onto its plant at the contact's start.
+inline constexpr int kFootSlap = 2;
 // Frames at most that a lifting toe is held over its plant while the animation's toe is behind it.
 inline constexpr int kFootHoldOut = 3;
 // Frames more that it is held while the other foot has not come down (no flight).
@@ -44,6 +46,10 @@ struct FootLock {
   // The foot is steered in the air (onto a plant before it lands, or stepped from one plant to
   // the next), not held on the floor: its target may move from frame to frame.
   bool steer = false;
+  // Over the contact's first kFootSlap frames: the toe's height over `target` as it comes down
+  // (the place to put it is target + lift up; `target` stays the plant).
+  double lift = 0.0;
+  Eigen::Vector3d Placed() const { return target + Eigen::Vector3d(0.0, lift, 0.0); }
 };
 
 // A toe is in contact while it is within 4 cm (times `length_scale`) of `toe_floor` and slower

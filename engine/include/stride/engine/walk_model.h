@@ -48,8 +48,8 @@ struct ModelOptions {
   bool trial_offsets = true;
   // Each training clip also enters mirrored left to right (MirrorClip): twice the walks, the left
   // and right chains learn from both sides, and turns come in both directions. Held-out clips are
-  // never mirrored.
-  bool mirror_training = false;
+  // never mirrored. Model files written before it existed read as false.
+  bool mirror_training = true;
 };
 
 // Speed around which the speed inputs are centred, m/s.

@@ -51,6 +51,10 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
 TrainingData PrepareTrainingData(const std::vector<Clip>& clips, const ModelOptions& options);
 // True for a clip name MirrorClip made.
 bool IsMirroredClip(const std::string& name);
+// The clips of `subject` (keep) or of every other subject's (a fold's training data, mirrors
+// included); `recorded`: without mirrors (what a held-out fold scores).
+TrainingData SubjectClips(const TrainingData& data, const std::string& subject, bool keep,
+                          bool recorded = false);
 
 // `options` with the speed range of `data` (ModelOptions::speed_min/max), for fitting on it.
 ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data);
