@@ -387,6 +387,22 @@ TEST(FootPlant, OneContactOnePlantRampedInAndOut) {
   EXPECT_LT(locks[21].target.y(), legs[21].toe.y());
   EXPECT_NEAR(locks[20 + kFootRampOut].target.y(), legs[20 + kFootRampOut].toe.y(), 1e-12);
   EXPECT_EQ(locks[21 + kFootRampOut].weight, 0.0);
+  // The toe comes down over the contact's first kFootSlap frames: its plant the same, the lift
+  // over it falling to none (this animation's toe is on the floor already: no lift).
+  for (int k = 10; k <= 20; ++k) EXPECT_EQ(locks[k].lift, 0.0) << k;
+  std::vector<LegSample> landing = legs;
+  for (int k = 10; k < 10 + kFootSlap; ++k) landing[k].toe.y() = 0.03 + 0.02;
+  const std::vector<FootLock> slap = PlanFootLocks(landing, 0.9, 1.0 / 30.0, 1.0, 0.03);
+  ASSERT_TRUE(slap[10].contact);
+  double before = 0.02;
+  for (int k = 10; k < 10 + kFootSlap; ++k) {
+    EXPECT_EQ(slap[k].target.y(), 0.03) << k;
+    EXPECT_GT(slap[k].lift, 0.0) << k;
+    EXPECT_LT(slap[k].lift, before) << k;
+    EXPECT_NEAR(slap[k].Placed().y(), 0.03 + slap[k].lift, 1e-15) << k;
+    before = slap[k].lift;
+  }
+  EXPECT_EQ(slap[10 + kFootSlap].lift, 0.0);
   EXPECT_EQ(locks[30].weight, 0.0);
   // A shorter ramp in (a streamed walker that sees less ahead) starts later.
   const std::vector<FootLock> short_ramp = PlanFootLocks(legs, 0.9, 1.0 / 30.0, 1.0, 0.03, 1.0, 2);

@@ -325,6 +325,35 @@ TEST(Synthesizer, FootLockingHoldsPlantedToesAndReducesSkating) {
   EXPECT_LT(moved_sum / contact_keys, 4e-3) << "mean drift of a planted toe";
 }
 
+// Issue 8, the feet seen close up: a foot landing toe up (heel strike) was put on the floor by
+// its toe with its pitch kept, its heel 2.8-4.2 cm into the floor at worst and over 1 cm in 11-21 %
+// of the frames. A planted heel stays within 1 cm (kHeelSink) of a flat foot's height, at every
+// speed, on a line and a curve.
+TEST(Synthesizer, APlantedHeelStaysOutOfTheFloor) {
+  for (const char* preset : {"line", "s-curve"}) {
+    for (double speed : {1.0, 1.3, 1.75}) {
+      const Walk w = Synth(preset, speed, 0.0);
+      double worst = 0.0;
+      int locked = 0;
+      Pose p;
+      WorldPose world;
+      for (const WalkKey& k : w.keys) {
+        w.Sample(k.time, &p);
+        ForwardKinematics(w.skeleton, p, &world);
+        for (int f = 0; f < 2; ++f) {
+          if (!(k.lock_weight[f] == 1.0 && k.lock_target[f].y() <= w.toe_floor + 1e-9)) continue;
+          ++locked;
+          const int ankle = f == 0 ? kLeftToeJoint - 1 : kRightToeJoint - 1;
+          worst = std::max(worst, w.ankle_floor - world.position[ankle].y());
+        }
+      }
+      EXPECT_GT(locked, 50) << preset << " at " << speed;
+      EXPECT_LT(worst, 0.0101) << preset << " at " << speed << " m/s: the heel " << 100 * worst
+                               << " cm under a flat foot's";
+    }
+  }
+}
+
 // A 90 degree corner is turned over about two steps, as a walker does: no spin in one step, no
 // lunge, and the walk still ends where the path ends.
 TEST(Synthesizer, ACornerIsTurnedWithoutALungeOrASpin) {
