@@ -126,8 +126,11 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   }
   report(0.45);
   // The B-D block, sum over k of Ruu(k, -1)(a, b) (C A^k)^T in block (a, b), one product too.
+  // ca_cols: column k holds (C A^k)^T (n x p), flattened; as an n x (p lags) matrix, the blocks
+  // (C A^k)^T side by side.
+  Eigen::MatrixXd ca_cols(n * p, lags);
   {
-    Eigen::MatrixXd rud_cols(m * m, lags), ca_cols(n * p, lags);
+    Eigen::MatrixXd rud_cols(m * m, lags);
     for (int k = 0; k < lags; ++k) {
       rud_cols.col(k) = mo.ruu[at(k, -1)].reshaped();
       ca_cols.col(k).reshaped(n, p) = ca(k).transpose();
@@ -135,7 +138,8 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     }
     const Eigen::MatrixXd sum = rud_cols * ca_cols.transpose();  // (a + b m, i + q n)
     for (int b = 0; b < m; ++b)
-      for (int a = 0; a < m; ++a) s.block(a * n, nb + b * p, n, p) += sum.row(a + b * m).reshaped(n, p);
+      for (int a = 0; a < m; ++a)
+        s.block(a * n, nb + b * p, n, p) += sum.row(a + b * m).reshaped(n, p);
   }
   s.block(nb, 0, nd, nb) = s.block(0, nb, nb, nd).transpose();
   const Eigen::MatrixXd& r00 = mo.ruu[at(-1, -1)];
@@ -151,14 +155,19 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   // input depends only on s = t-1-k, so it is the sum over s of u(s)(a) V_T(s), with V_T(s) the
   // sum over t in (s, T) of (C A^t)^T C A^(t-1-s), one V for each head length T (every head is
   // `lags` long but a shorter experiment's). Summed pair by pair it took 4 ms of the 15.
+  // Per experiment, its coupling to D, sum over t of u(t)(b) (C A^t)^T, and its right-hand side,
+  // sum over t of (C A^t)^T y(t), are products with ca_cols too, and its Z, sum over t of
+  // (C A^t)^T C A^t, depends on its head's length only. (Term by term, they took 2.4 of the 10 ms
+  // of an order change with the mirrored clips' 32 experiments.)
   const int heads = static_cast<int>(mo.heads.size());
-  std::vector<Eigen::MatrixXd> v_of(lags + 1);  // by T: n^2 x (T - 1)
+  std::vector<Eigen::MatrixXd> v_of(lags + 1);   // by T: n^2 x (T - 1)
+  std::vector<Eigen::MatrixXd> zz_of(lags + 1);  // by T: n x n
   report(0.6);
   for (const Experiment& h : mo.heads) {
     const int e = static_cast<int>(x_sh.size());
     report(0.6 + 0.1 * e / std::max(1, heads));
     const int t_count = static_cast<int>(h.y.rows());
-    Eigen::MatrixXd xs = Eigen::MatrixXd::Zero(n, shared), zz = Eigen::MatrixXd::Zero(n, n);
+    Eigen::MatrixXd xs = Eigen::MatrixXd::Zero(n, shared);
     Eigen::VectorXd rr = Eigen::VectorXd::Zero(n);
     if (t_count > 1) {
       Eigen::MatrixXd& v = v_of[t_count];
@@ -170,15 +179,21 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
       const Eigen::MatrixXd q = v * h.u.topRows(t_count - 1);  // (i + j n, a)
       for (int a = 0; a < m; ++a) xs.middleCols(a * n, n) = q.col(a).reshaped(n, n);
     }
-    for (int t = 0; t < t_count; ++t) {
-      zz += mkl(t, t);
-      rr.noalias() += ca(t).transpose() * h.y.row(t).transpose();
-      for (int b = 0; b < m; ++b)
-        xs.middleCols(nb + b * p, p).noalias() += h.u(t, b) * ca(t).transpose();
+    Eigen::MatrixXd& zz = zz_of[t_count];
+    if (zz.size() == 0) {
+      zz = Eigen::MatrixXd::Zero(n, n);
+      for (int t = 0; t < t_count; ++t) zz += mkl(t, t);
+    }
+    if (t_count > 0) {
+      const auto cat = ca_cols.leftCols(t_count);
+      const Eigen::MatrixXd xd = cat * h.u.topRows(t_count);  // (i + q n, b)
+      for (int b = 0; b < m; ++b) xs.middleCols(nb + b * p, p) = xd.col(b).reshaped(n, p);
+      const Eigen::MatrixXd yt = h.y.topRows(t_count).transpose();  // p x T
+      rr.noalias() = cat.reshaped(n, p * t_count) * yt.reshaped();
     }
     diag_sum += zz.diagonal().sum();
     x_sh.push_back(std::move(xs));
-    z.push_back(std::move(zz));
+    z.push_back(zz);
     rx.push_back(std::move(rr));
   }
   const double q = shared + static_cast<double>(n) * mo.heads.size();
