@@ -935,7 +935,7 @@ void RetargetClip(const Character& c, const AnimationClip& clip, bool foot_lock,
   for (int f = 0; f < 2; ++f) {
     const std::vector<FootLock> all =
         PlanFootLocks(samples[f], leg_length[f], 1.0 / clip.fps, speed, c.toe_floor, c.scale,
-                      kRigRampIn, !laps && starts, !laps && ends, &down[1 - f]);
+                      kRigRampIn, !laps && starts, !laps && ends, &down[1 - f], &down[f]);
     if (laps)
       locks[f].assign(all.begin() + period, all.begin() + 2 * period + 1);
     else

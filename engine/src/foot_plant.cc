@@ -216,26 +216,30 @@ void ToeContacts(const std::vector<LegSample>& legs, double dt, double speed, do
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor, double length_scale,
                                     int ramp_in, bool stands_at_start, bool stands_at_end,
-                                    const std::vector<char>* other_contacts) {
+                                    const std::vector<char>* other_contacts,
+                                    const std::vector<char>* own_contacts) {
   std::vector<FootLock> locks;
   PlanFootLocks(legs, leg_length, dt, speed, toe_floor, length_scale, &locks, ramp_in,
-                stands_at_start, stands_at_end, other_contacts);
+                stands_at_start, stands_at_end, other_contacts, own_contacts);
   return locks;
 }
 
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
                    double toe_floor, double length_scale, std::vector<FootLock>* out, int ramp_in,
                    bool stands_at_start, bool stands_at_end,
-                   const std::vector<char>* other_contacts) {
+                   const std::vector<char>* other_contacts, const std::vector<char>* own_contacts) {
   const std::vector<char>* other =
       other_contacts != nullptr && other_contacts->size() == legs.size() ? other_contacts : nullptr;
   ramp_in = std::max(0, ramp_in);
   const int n = static_cast<int>(legs.size());
   std::vector<FootLock>& locks = *out;
   locks.assign(n, FootLock());
-  // The contact flags, their storage kept per thread (a streamed walker plans at every step).
-  thread_local std::vector<char> c;
-  ToeContacts(legs, dt, speed, toe_floor, length_scale, &c);
+  // The contact flags: the caller's, or made here (their storage kept per thread: a streamed
+  // walker plans at every step).
+  thread_local std::vector<char> made;
+  const bool given = own_contacts != nullptr && own_contacts->size() == legs.size();
+  if (!given) ToeContacts(legs, dt, speed, toe_floor, length_scale, &made);
+  const std::vector<char>& c = given ? *own_contacts : made;
   for (int k = 0; k < n;) {
     if (!c[k]) {
       ++k;

@@ -384,7 +384,8 @@ void Finalize(const LocomotionModel& m, CharacterState* s, size_t i, size_t grou
     }
     for (int foot = 0; foot < 2; ++foot) {
       PlanFootLocks(s->plan_legs[foot], m.leg_length[foot], dt, s->speed, m.toe_floor, 1.0, &locks,
-                    std::min(kFootRampIn, seen), starts, ends, &s->plan_contacts[1 - foot]);
+                    std::min(kFootRampIn, seen), starts, ends, &s->plan_contacts[1 - foot],
+                    &s->plan_contacts[foot]);
       const FootLock& lock = locks[i - from];
       p.key.contact[foot] = lock.contact;
       p.key.lock_weight[foot] = lock.weight;

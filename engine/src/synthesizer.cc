@@ -680,7 +680,7 @@ bool SynthesizeWalk(const WalkModel& model, const BezierPath& path, const SynthO
   for (int foot = 0; foot < 2; ++foot) {
     const std::vector<FootLock> locks =
         PlanFootLocks(leg_keys[foot], loco.leg_length[foot], dt, w.speed, w.toe_floor, 1.0,
-                      kFootRampIn, starts, ends, &down[1 - foot]);
+                      kFootRampIn, starts, ends, &down[1 - foot], &down[foot]);
     for (size_t k = 0; k < w.keys.size(); ++k) {
       w.keys[k].contact[foot] = locks[k].contact;
       w.keys[k].lock_weight[foot] = locks[k].weight;

@@ -70,17 +70,20 @@ struct FootLock {
 //
 // `other_contacts` (optional, one flag per frame: ToeContacts of the other foot): a walker always
 // has a foot down, so a toe lifting off is also held on its plant (up to kFootHoldOut frames)
-// until the other foot has come down, one frame of double support at least.
+// until the other foot has come down, one frame of double support at least. `own_contacts`
+// (optional): ToeContacts of this foot, when the caller has them (not made again).
 std::vector<FootLock> PlanFootLocks(const std::vector<LegSample>& legs, double leg_length,
                                     double dt, double speed, double toe_floor,
                                     double length_scale = 1.0, int ramp_in = kFootRampIn,
                                     bool stands_at_start = false, bool stands_at_end = false,
-                                    const std::vector<char>* other_contacts = nullptr);
+                                    const std::vector<char>* other_contacts = nullptr,
+                                    const std::vector<char>* own_contacts = nullptr);
 // The same into `locks` (resized to legs.size()), reusing its storage.
 void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double dt, double speed,
                    double toe_floor, double length_scale, std::vector<FootLock>* locks,
                    int ramp_in = kFootRampIn, bool stands_at_start = false,
-                   bool stands_at_end = false, const std::vector<char>* other_contacts = nullptr);
+                   bool stands_at_end = false, const std::vector<char>* other_contacts = nullptr,
+                   const std::vector<char>* own_contacts = nullptr);
 
 // The contact flags PlanFootLocks starts from (the rule above, short gaps filled, contacts
 // shorter than 3 frames dropped), one per frame into `contacts`.
