@@ -11,10 +11,11 @@ namespace stride {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// The heel's rise a toe held for support may ask for (the synthesizer's RiseOnTheToe allows 25°).
 // A toe is held for support only while the animation's is within this of the floor (metres):
 // holding one the animation lifted high bends the leg and pops the foot up when it lets go.
 constexpr double kSupportLift = 0.04;
+// The heel's further rise a toe held for support may ask for (the synthesizer's RiseOnTheToe
+// allows 25°; 10° and 20° gave the same walks).
 constexpr double kMaxToeRise = 14.0 * kPi / 180.0;
 
 bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double leg_length) {

@@ -419,9 +419,10 @@ void Walk::Sample(double t, Pose* pose) const {
       // animation's own ankle angle on the solved shank lifts the heel, the foot rolls up over
       // its toe instead (heel off), and the leg is solved again with the foot so pitched. Only
       // on the floor: a foot steered onto its plant in the air keeps the animation's pitch. Over
-      // the last kOffFloorBlend above the floor the two are blended, so that a foot landing
-      // (and one let go) turns between them smoothly (at a stop's landing, the knee turned 3.5
-      // degrees in a 240 Hz frame).
+      // the last kOffFloorBlend above the floor the two are blended, so that a foot coming down
+      // (its toe lifted over the plant in the contact's first frames) or let go turns between
+      // them smoothly (without: a knee turned 3.8 degrees in a 240 Hz frame on the line at
+      // 1.75 m/s, with: 3.4).
       const double on_floor = SmoothStep(1.0 - (target[foot].y() - toe_floor) / kOffFloorBlend);
       const Pose plain = solved;
       if (on_floor > 0.0) {
