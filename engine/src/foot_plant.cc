@@ -15,7 +15,7 @@ constexpr double kPi = 3.14159265358979323846;
 // holding one the animation lifted high bends the leg and pops the foot up when it lets go.
 constexpr double kSupportLift = 0.04;
 // The heel's further rise a toe held for support may ask for (the synthesizer's RiseOnTheToe
-// allows 25°; 10° and 20° gave the same walks).
+// allows 25°; 10° gave the same walks, 20° turned the letting-go foot faster).
 constexpr double kMaxToeRise = 14.0 * kPi / 180.0;
 
 bool Reachable(const LegSample& leg, const Eigen::Vector3d& toe_target, double leg_length) {

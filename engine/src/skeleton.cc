@@ -42,6 +42,27 @@ Eigen::Vector3d EndSitePosition(const Skeleton& skeleton, const WorldPose& world
   return world.position[joint] + world.rotation[joint] * skeleton.end_offsets[joint];
 }
 
+int MirrorJoint(int joint) {
+  // Legs 1-4 / 5-8, arms 15-18 / 19-22.
+  if (joint >= 1 && joint <= 4) return joint + 4;
+  if (joint >= 5 && joint <= 8) return joint - 4;
+  if (joint >= 15 && joint <= 18) return joint + 4;
+  if (joint >= 19 && joint <= 22) return joint - 4;
+  return joint;
+}
+
+Skeleton MirrorSkeleton(const Skeleton& skeleton) {
+  const auto reflect = [](const Eigen::Vector3d& v) {
+    return Eigen::Vector3d(-v.x(), v.y(), v.z());
+  };
+  Skeleton out;
+  for (int j = 0; j < kNumJoints; ++j) {
+    out.offsets[j] = reflect(skeleton.offsets[MirrorJoint(j)]);
+    out.end_offsets[j] = reflect(skeleton.end_offsets[MirrorJoint(j)]);
+  }
+  return out;
+}
+
 double LegLength(const Skeleton& skeleton) {
   double length = 0.0;
   for (int j : {2, 3, 4}) length += skeleton.offsets[j].norm();

@@ -404,8 +404,9 @@ void Walk::Sample(double t, Pose* pose) const {
       // 97 % it never straightened past about 14 degrees, and the knee's range was 21 % under the
       // clips'; at 99 % the toe of a nearly straight leg at 1 m/s fell short of its plant more
       // often: skating 7.3-8.1 cm/s over whole walks against 6.7 now); standing (the walk weight
-      // falling to 0 at a path's end), at 99.9 %, so that a standing leg, nearly straight and
-      // still, is held as it stands, not eased into a crouch.
+      // falling to 0 at a path's end), at 99.5 %, so that a standing leg, nearly straight and
+      // still, is held as it stands, not eased into a crouch (from 99.9 %, the knee of a leg
+      // straightening into standing turned 3.5 degrees in a 240 Hz frame as it landed).
       const double soft = 0.98 + 0.015 * (1.0 - walk_weight);
       SolveLegIk(skeleton, toe, plant, &solved, &solved_world, false, soft);
       // Heel strike: a foot pitched toe up (its heel lower than a flat foot's) whose toe is put
@@ -424,7 +425,8 @@ void Walk::Sample(double t, Pose* pose) const {
       // them smoothly (without: a knee turned 3.8 degrees in a 240 Hz frame on the line at
       // 1.75 m/s, with: 3.4).
       const double on_floor = SmoothStep(1.0 - (target[foot].y() - toe_floor) / kOffFloorBlend);
-      const Pose plain = solved;
+      Pose plain;
+      if (on_floor > 0.0 && on_floor < 1.0) plain = solved;
       if (on_floor > 0.0) {
         const Eigen::Vector3d& toe_offset = skeleton.offsets[toe];
         const Eigen::Quaterniond flat = solved_world.rotation[toe - 1];

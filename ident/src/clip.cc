@@ -1,6 +1,5 @@
 #include "stride/ident/clip.h"
 
-#include <array>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -176,35 +175,25 @@ double DetectUnitScale(const RawBvh& bvh, const JointMap& map, double preferred)
 }
 
 Clip MirrorClip(const Clip& clip) {
-  // Left and right partners among the 23 joints (legs 1-4 / 5-8, arms 15-18 / 19-22).
-  std::array<int, kNumJoints> partner;
-  for (int j = 0; j < kNumJoints; ++j) partner[j] = j;
-  for (int k = 0; k < 4; ++k) {
-    partner[1 + k] = 5 + k;
-    partner[5 + k] = 1 + k;
-    partner[15 + k] = 19 + k;
-    partner[19 + k] = 15 + k;
-  }
-  const auto reflect = [](const Eigen::Vector3d& v) {
-    return Eigen::Vector3d(-v.x(), v.y(), v.z());
-  };
   // M R M for the reflection M = diag(-1, 1, 1): the axis' x kept, y and z negated, same angle.
   const auto reflect_rotation = [](const Eigen::Quaterniond& q) {
     return Eigen::Quaterniond(q.w(), q.x(), -q.y(), -q.z());
   };
   Clip out = clip;
-  out.name = clip.name + "~mirror";
-  for (int j = 0; j < kNumJoints; ++j) {
-    out.skeleton.offsets[j] = reflect(clip.skeleton.offsets[partner[j]]);
-    out.skeleton.end_offsets[j] = reflect(clip.skeleton.end_offsets[partner[j]]);
-  }
+  out.name = clip.name + kMirrorSuffix;
+  out.skeleton = MirrorSkeleton(clip.skeleton);
   for (size_t f = 0; f < clip.frames.size(); ++f) {
     const Pose& in = clip.frames[f];
     Pose& p = out.frames[f];
-    for (int j = 0; j < kNumJoints; ++j) p.local[j] = reflect_rotation(in.local[partner[j]]);
-    p.root = reflect(in.root);
+    for (int j = 0; j < kNumJoints; ++j) p.local[j] = reflect_rotation(in.local[MirrorJoint(j)]);
+    p.root = Eigen::Vector3d(-in.root.x(), in.root.y(), in.root.z());
   }
   return out;
+}
+
+bool IsMirroredClip(const std::string& name) {
+  const std::string tag = kMirrorSuffix;
+  return name.size() > tag.size() && name.compare(name.size() - tag.size(), tag.size(), tag) == 0;
 }
 
 bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, Clip* out,

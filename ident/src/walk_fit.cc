@@ -254,11 +254,6 @@ TrainingData PrepareTrainingData(const std::vector<Clip>& clips, const ModelOpti
   return PrepareClips(all, options);
 }
 
-bool IsMirroredClip(const std::string& name) {
-  const std::string tag = "~mirror";
-  return name.size() > tag.size() && name.compare(name.size() - tag.size(), tag.size(), tag) == 0;
-}
-
 TrainingData SubjectClips(const TrainingData& data, const std::string& subject, bool keep,
                           bool recorded) {
   TrainingData out;
@@ -476,23 +471,16 @@ WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
   model.program_version = STRIDE_VERSION;
   for (const Clip& c : clips) model.clips.push_back(c.name);
   // Mean skeleton over the clips (and their mirrors when they are trained on: a symmetric one).
-  std::vector<const Skeleton*> skeletons;
-  std::vector<Clip> mirrors;
-  for (const Clip& c : clips) skeletons.push_back(&c.skeleton);
-  if (opts.model.mirror_training) {
-    for (const Clip& c : clips) {
-      Clip shape = c;
-      shape.frames.clear();
-      mirrors.push_back(MirrorClip(shape));
-    }
-    for (const Clip& c : mirrors) skeletons.push_back(&c.skeleton);
-  }
+  std::vector<Skeleton> skeletons;
+  for (const Clip& c : clips) skeletons.push_back(c.skeleton);
+  if (opts.model.mirror_training)
+    for (const Clip& c : clips) skeletons.push_back(MirrorSkeleton(c.skeleton));
   for (int j = 0; j < kNumJoints; ++j) {
     model.skeleton.offsets[j].setZero();
     model.skeleton.end_offsets[j].setZero();
-    for (const Skeleton* s : skeletons) {
-      model.skeleton.offsets[j] += s->offsets[j] / skeletons.size();
-      model.skeleton.end_offsets[j] += s->end_offsets[j] / skeletons.size();
+    for (const Skeleton& s : skeletons) {
+      model.skeleton.offsets[j] += s.offsets[j] / skeletons.size();
+      model.skeleton.end_offsets[j] += s.end_offsets[j] / skeletons.size();
     }
   }
   model.cadence = FitCadence(data);

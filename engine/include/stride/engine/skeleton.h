@@ -63,6 +63,12 @@ Eigen::Vector3d EndSitePosition(const Skeleton& skeleton, const WorldPose& world
 // Length of the left leg from the hip joint to the toe joint along the bones (metres).
 double LegLength(const Skeleton& skeleton);
 
+// The joint's left/right partner (LeftLeg <-> RightLeg, ...; the spine's joints are their own).
+int MirrorJoint(int joint);
+// The skeleton mirrored left to right in the plane x = 0: each joint takes its partner's offsets,
+// reflected (x negated).
+Skeleton MirrorSkeleton(const Skeleton& skeleton);
+
 }  // namespace stride
 
 #endif  // STRIDE_ENGINE_SKELETON_H_

@@ -58,8 +58,12 @@ bool LoadClip(const std::string& path, const JointMap& map, double unit_scale, C
 // The clip mirrored left to right in the world plane x = 0: left and right joints swap, each local
 // rotation R becomes M R M with M = diag(-1, 1, 1), the pelvis position and every bone offset are
 // reflected. The result is the walk a walker mirrored in that plane would make (forward kinematics
-// of the mirror equals the mirror of forward kinematics, joint for joint). Name gets "~mirror".
+// of the mirror equals the mirror of forward kinematics, joint for joint). The name gets
+// kMirrorSuffix.
+inline constexpr char kMirrorSuffix[] = "~mirror";
 Clip MirrorClip(const Clip& clip);
+// True for a clip name MirrorClip made.
+bool IsMirroredClip(const std::string& name);
 
 // A BVH file's skeleton as a character to retarget onto (the walk exported as BVH in that
 // skeleton): its joints as bones at their rest offsets; `unit_scale` metres per unit, 0 to read it

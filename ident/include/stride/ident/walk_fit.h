@@ -49,8 +49,6 @@ TrainingData PrepareClips(const std::vector<Clip>& clips, const ModelOptions& op
 // The data a model is identified from: PrepareClips of the clips, followed by their mirrors
 // (MirrorClip, same subjects) when options.mirror_training.
 TrainingData PrepareTrainingData(const std::vector<Clip>& clips, const ModelOptions& options);
-// True for a clip name MirrorClip made.
-bool IsMirroredClip(const std::string& name);
 // The clips of `subject` (keep) or of every other subject's (a fold's training data, mirrors
 // included); `recorded`: without mirrors (what a held-out fold scores).
 TrainingData SubjectClips(const TrainingData& data, const std::string& subject, bool keep,
