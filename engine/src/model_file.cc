@@ -147,6 +147,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"phase_lift", o.phase_lift},
                   {"trial_offsets", o.trial_offsets},
                   {"mirror_training", o.mirror_training}};
+  if (!o.pole_radius.empty()) j["options"]["pole_radius"] = o.pole_radius;
   j["cadence"] = {{"intercept", m.cadence.intercept},
                   {"slope", m.cadence.slope},
                   {"min_speed", m.cadence.min_speed},
@@ -234,6 +235,22 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.phase_lift = 0;
     m.options.trial_offsets = false;
     m.options.mirror_training = false;
+    m.options.pole_radius.clear();
+    if (o.contains("pole_radius")) {
+      const json& radii = o["pole_radius"];
+      if (!radii.is_object())
+        throw SchemaError("options.pole_radius: expected an object of subsystem names to radii");
+      const auto& names = SubsystemNames();
+      for (const auto& [name, value] : radii.items()) {
+        const std::string where = "options.pole_radius." + name;
+        if (std::find(names.begin(), names.end(), name) == names.end() || name == "oscillator")
+          throw SchemaError(where + ": expected a driven subsystem (sp, left_leg, right_leg, "
+                            "spine, left_arm, right_arm)");
+        const double r = Number(value, where);
+        if (!(r > 0.0 && r < 1.0)) throw SchemaError(where + ": expected a radius in (0, 1)");
+        m.options.pole_radius[name] = r;
+      }
+    }
     if (o.contains("speed_harmonics"))
       m.options.speed_harmonics = Integer(o["speed_harmonics"], "options.speed_harmonics");
     if (o.contains("bd_ridge")) {

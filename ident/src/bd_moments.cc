@@ -7,9 +7,12 @@
 
 namespace stride {
 
+// Cut at 1e-6: B and D then match the exact pass to a few 1e-6 (relative, on the walking data),
+// far under the ridge's 3 %; at 1e-8 the poles <= 0.8 of the legs needed 83 lags, past
+// kMaxBdLags, and an order change took 14 ms for the left leg at n = 10 (62 lags now: 8.7 ms).
 int BdLags(double radius) {
   if (!(radius > 0.0 && radius < 1.0)) return 0;
-  const int lags = static_cast<int>(std::ceil(std::log(1e-8) / std::log(radius)));
+  const int lags = static_cast<int>(std::ceil(std::log(1e-6) / std::log(radius)));
   return lags <= kMaxBdLags ? std::max(lags, 1) : 0;
 }
 

@@ -177,6 +177,9 @@ Eigen::RowVectorXcd ModeReadout(const Eigen::MatrixXd& a, const Eigen::MatrixXd&
   return gain * v.transpose();
 }
 
+// The pole limit of the oscillator's modes other than its gait harmonics (see IdentifyOrder).
+constexpr double kOscillatorOtherModes = 0.7;
+
 // The oscillator's phase readout, rows: Re, Im of the lateral sway's fundamental and of the
 // vertical bob's second harmonic (OscillatorPhase reads the pelvis phase off them exactly as
 // GaitPhase reads it off the pelvis: half the bob's phase, the half picked by the sway).
@@ -216,6 +219,7 @@ ModelOptions SeedFaithfulOptions() {
   o.turn_input = false;
   o.bd_method = "eq9";
   o.max_pole_radius = 0.5;  // the paper's configuration, whatever the defaults
+  o.pole_radius.clear();
   o.bd_ridge = 0.01;
   return o;
 }
@@ -338,7 +342,7 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   sub.alpha = alpha;
   ident.factorisation = Factorise(ident.experiments, alpha);
   // Lagged moments for B and D of models whose poles stay within the radius limit.
-  const int lags = BdLags(options.max_pole_radius);
+  const int lags = BdLags(options.PoleRadius(name));
   if (options.bd_method != "eq9" && m > 0 && lags > 0)
     ident.bd_moments = BdMomentsOf(ident.experiments, lags);
   sub.singular_values = ident.factorisation.singular_values;
@@ -363,13 +367,20 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
   const bool eq9 = options.bd_method == "eq9";
   StateSpaceModel model = ModelFromFactorisation(f, n, eq9);
   report(0.3);
-  // Stability: driven models inside max_pole_radius; the oscillator's gait harmonics sustained.
+  // Stability: driven models inside their pole limit; the oscillator's gait harmonics sustained.
   std::vector<double> sustain;
   if (sub.kind == SubsystemKind::kOscillator) {
     for (int h = 1; h <= 3 && h * ident->stride_angle < 0.45 * kTwoPi; ++h)
       sustain.push_back(h * ident->stride_angle);
   }
-  sub.radius_before = Stabilise(&model, options.max_pole_radius, sustain);
+  // The oscillator's other modes (they only shape its start) keep the limit its walk was made
+  // with (0.7), whatever the driven models': they set its reference state, and with it the sway
+  // the chains are driven with in synthesis (at 0.8 and 0.9 for every model its walk lost the
+  // heel's lift and a foot's support at 1 m/s).
+  const double radius = sub.kind == SubsystemKind::kOscillator
+                            ? std::min(options.max_pole_radius, kOscillatorOtherModes)
+                            : options.PoleRadius(sub.name);
+  sub.radius_before = Stabilise(&model, radius, sustain);
   report(0.4);
   if (!eq9 && f.m > 0) {
     if (!ident->bd_moments.empty()) {

@@ -204,8 +204,55 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
   AddDouble(cmd, "--bd-ridge", &m.bd_ridge, [](double v) { return v >= 0 && v < 1; },
             "a number in [0, 1)",
             "ridge of the B, D least squares, relative to its mean diagonal (default 0.03)", "R");
-  AddDouble(cmd, "--max-radius", &m.max_pole_radius, [](double v) { return v > 0 && v < 1; },
-            "a number in (0, 1)", "pole radius limit of driven models (default 0.7)", "R");
+  // "R" sets every driven subsystem's limit (and clears their own); "NAME=R" one subsystem's.
+  auto radius_ok = [](const std::string& item, std::string* name, double* r) {
+    const size_t eq = item.find('=');
+    *name = eq == std::string::npos ? std::string() : item.substr(0, eq);
+    const auto& names = stride::SubsystemNames();
+    if (!name->empty() && (*name == "oscillator" ||
+                           std::find(names.begin(), names.end(), *name) == names.end()))
+      return false;
+    return ParseDouble(eq == std::string::npos ? item : item.substr(eq + 1), r) && *r > 0 &&
+           *r < 1;
+  };
+  cmd->add_option_function<std::vector<std::string>>(
+         "--max-radius",
+         [&m, radius_ok](const std::vector<std::string>& items) {
+           for (const std::string& list : items) {
+             std::istringstream in(list);
+             for (std::string item; std::getline(in, item, ',');) {
+               std::string name;
+               double r = 0.0;
+               if (!radius_ok(item, &name, &r)) continue;
+               if (name.empty()) {
+                 m.max_pole_radius = r;
+                 m.pole_radius.clear();
+               } else {
+                 m.pole_radius[name] = r;
+               }
+             }
+           }
+         },
+         "pole radius limit of the driven models: R for all of them, NAME=R for one (a comma "
+         "list, repeatable, in order; default 0.8, the arms 0.7)")
+      ->check(CLI::Validator(
+          [radius_ok](std::string& list) {
+            std::istringstream in(list);
+            for (std::string item; std::getline(in, item, ',');) {
+              std::string name;
+              double r = 0.0;
+              if (!radius_ok(item, &name, &r)) {
+                return "expects R or NAME=R with R in (0, 1) and NAME in sp, left_leg, "
+                       "right_leg, spine, left_arm, right_arm, got '" +
+                       item + "'";
+              }
+            }
+            return std::string();
+          },
+          ""))
+      ->type_name("R|NAME=R")
+      ->expected(1)
+      ->take_all();
   AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
             "a frequency in Hz between 0.05 and 2",
             "low-pass cutoff of the main pelvis path (default 0.25)", "HZ");

@@ -98,6 +98,41 @@ TEST(ModelFileTest, RoundTripIsExact) {
   EXPECT_NE(err.find("options.mirror_training: expected true or false"), std::string::npos) << err;
 }
 
+TEST(ModelFileTest, PerSubsystemPoleLimitsTravelWithTheModel) {
+  WalkModel m = SmallModel();
+  m.options.max_pole_radius = 0.8;
+  m.options.pole_radius = {{"left_arm", 0.7}, {"right_arm", 0.65}};
+  std::string err;
+  WalkModel back;
+  ASSERT_TRUE(WalkModelFromJson(WalkModelToJson(m), "mem", &back, &err)) << err;
+  EXPECT_EQ(back.options.pole_radius, m.options.pole_radius);
+  EXPECT_DOUBLE_EQ(back.options.PoleRadius("left_leg"), 0.8);
+  EXPECT_DOUBLE_EQ(back.options.PoleRadius("right_arm"), 0.65);
+  // A model written before them holds none: every driven model within max_pole_radius.
+  m.options.pole_radius.clear();
+  const std::string none = WalkModelToJson(m);
+  EXPECT_EQ(none.find("\"pole_radius\""), std::string::npos);
+  ASSERT_TRUE(WalkModelFromJson(none, "old.json", &back, &err)) << err;
+  EXPECT_TRUE(back.options.pole_radius.empty());
+  EXPECT_DOUBLE_EQ(back.options.PoleRadius("left_arm"), 0.8);
+  // Bad entries are named.
+  m.options.pole_radius = {{"left_arm", 0.7}};
+  const std::string good = WalkModelToJson(m);
+  const std::string entry = "\"left_arm\": 0.7";
+  ASSERT_NE(good.find(entry), std::string::npos) << good.substr(0, 1200);
+  for (const auto& [replacement, expect] :
+       std::vector<std::pair<std::string, std::string>>{
+           {"\"left_arm\": 1.5", "options.pole_radius.left_arm: expected a radius in (0, 1)"},
+           {"\"oscillator\": 0.7", "options.pole_radius.oscillator: expected a driven subsystem"},
+           {"\"left_elbow\": 0.7", "options.pole_radius.left_elbow: expected a driven"},
+           {"\"left_arm\": \"x\"", "options.pole_radius.left_arm"}}) {
+    std::string text = good;
+    text.replace(text.find(entry), entry.size(), replacement);
+    EXPECT_FALSE(WalkModelFromJson(text, "m.json", &back, &err)) << replacement;
+    EXPECT_NE(err.find(expect), std::string::npos) << err;
+  }
+}
+
 TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {
   const std::string good = WalkModelToJson(SmallModel());
   struct Case {

@@ -24,8 +24,9 @@ TEST(BdMoments, MatchTheExactLeastSquaresForShortImpulseResponses) {
     Eigen::MatrixXd b_exact, d_exact, b_fast, d_fast;
     BdLeastSquares(exps, truth.A, truth.C, &b_exact, &d_exact);
     BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b_fast, &d_fast);
-    EXPECT_LT((b_fast - b_exact).norm(), 1e-6 * b_exact.norm()) << "seed " << seed;
-    EXPECT_LT((d_fast - d_exact).norm(), 1e-6 * d_exact.norm()) << "seed " << seed;
+    // The impulse response is cut where it has fallen to 1e-6 (BdLags): equal to about that.
+    EXPECT_LT((b_fast - b_exact).norm(), 1e-5 * b_exact.norm()) << "seed " << seed;
+    EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm()) << "seed " << seed;
     // And both near the truth (noise 0.05).
     EXPECT_LT((d_fast - truth.D).norm(), 0.05 * truth.D.norm() + 0.05) << "seed " << seed;
   }
@@ -51,7 +52,8 @@ TEST(BdMoments, ProgressGoesFromZeroToOneInSteps) {
 }
 
 TEST(BdMoments, LagsFollowTheRadiusAndBadInputIsRefused) {
-  EXPECT_EQ(BdLags(0.5), 27);
+  EXPECT_EQ(BdLags(0.5), 20);  // 0.5^20 < 1e-6
+  EXPECT_EQ(BdLags(0.8), 62);  // the default limit of the legs, SP and spine
   EXPECT_EQ(BdLags(0.99), 0);  // too slow: the exact pass is used
   EXPECT_EQ(BdLags(1.0), 0);
   EXPECT_EQ(BdLags(-0.1), 0);

@@ -86,7 +86,7 @@ TEST_F(WalkFitData, ModelsAreStableAndOscillatorIsSustainedForTenMinutes) {
   ASSERT_TRUE(ValidateWalkModel(m, &why)) << why;
   for (const Subsystem& s : m.subsystems) {
     if (s.kind == SubsystemKind::kOscillator) continue;
-    EXPECT_LE(SpectralRadius(s.model.A), m.options.max_pole_radius + 1e-9) << s.name;
+    EXPECT_LE(SpectralRadius(s.model.A), m.options.PoleRadius(s.name) + 1e-9) << s.name;
   }
   // Free run of the oscillator for 10 minutes of walking (about one stride per second).
   const Subsystem& osc = *m.Find("oscillator");

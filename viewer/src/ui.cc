@@ -530,7 +530,7 @@ ModelDetailsAsks ModelDetailsPanel(LiveIdent& live, const WalkModel& model, bool
   SingularValuePlot(s, s.suggested_order);
   PolePlot(s, s.kind == SubsystemKind::kOscillator
                   ? 1.0f
-                  : static_cast<float>(model.options.max_pole_radius));
+                  : static_cast<float>(model.options.PoleRadius(s.name)));
   // alpha, rate and cutoff: heavier, on the worker thread.
   if (live.alpha_input_for != ps) {  // another subsystem shown, or re-identified: its own alpha
     live.alpha_input = s.alpha;

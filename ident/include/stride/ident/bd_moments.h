@@ -32,7 +32,7 @@ struct BdMoments {
   bool empty() const { return lags == 0; }
 };
 
-// The lags after which radius^lags <= 1e-8, or 0 when that is more than kMaxBdLags (or radius
+// The lags after which radius^lags <= 1e-6, or 0 when that is more than kMaxBdLags (or radius
 // is not in (0, 1)): then the exact pass (BdLeastSquares) is the one to use.
 int BdLags(double radius);
 
