@@ -34,6 +34,28 @@ TEST(BdMoments, MatchTheExactLeastSquaresForShortImpulseResponses) {
 
 // Issue 12, bug 5: a large order's B and D take seconds; the viewer's progress bar hears how far
 // they are (it sat at 0 % for the whole of a 14 s order change).
+// The products (C A^k)^T C A^l go through a basis of the span of the C A^k (at most n of them):
+// it must hold for an order far above the outputs, and for a mode the outputs do not see.
+TEST(BdMoments, MatchTheExactLeastSquaresWhenTheOrderIsFarAboveTheOutputs) {
+  for (const bool unobservable : {false, true}) {
+    StateSpaceModel truth = testing::RandomStableSystem(9, 3, 2, 7u);
+    truth.A *= 0.8 / SpectralRadius(truth.A);
+    if (unobservable) {  // a state the outputs never see, with its own pole
+      truth.A.row(8).setZero();
+      truth.A.col(8).setZero();
+      truth.A(8, 8) = 0.6;
+      truth.C.col(8).setZero();
+    }
+    std::vector<Experiment> exps = testing::SimulatedExperiments(truth, 3, 200, 0.05, 7u);
+    const BdMoments mo = BdMomentsOf(exps, BdLags(0.8));
+    Eigen::MatrixXd b_exact, d_exact, b_fast, d_fast;
+    BdLeastSquares(exps, truth.A, truth.C, &b_exact, &d_exact, nullptr, 1e-3);
+    BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b_fast, &d_fast, 1e-3);
+    EXPECT_LT((b_fast - b_exact).norm(), 1e-5 * b_exact.norm()) << unobservable;
+    EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm()) << unobservable;
+  }
+}
+
 TEST(BdMoments, ProgressGoesFromZeroToOneInSteps) {
   StateSpaceModel truth = testing::RandomStableSystem(6, 3, 4, 7u);
   truth.A *= 0.5 / SpectralRadius(truth.A);
