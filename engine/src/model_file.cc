@@ -240,10 +240,9 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
       const json& radii = o["pole_radius"];
       if (!radii.is_object())
         throw SchemaError("options.pole_radius: expected an object of subsystem names to radii");
-      const auto& names = SubsystemNames();
       for (const auto& [name, value] : radii.items()) {
         const std::string where = "options.pole_radius." + name;
-        if (std::find(names.begin(), names.end(), name) == names.end() || name == "oscillator")
+        if (!IsDrivenSubsystem(name))
           throw SchemaError(where + ": expected a driven subsystem (sp, left_leg, right_leg, "
                             "spine, left_arm, right_arm)");
         const double r = Number(value, where);

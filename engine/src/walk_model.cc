@@ -27,6 +27,11 @@ const std::vector<std::string>& SubsystemNames() {
   return names;
 }
 
+bool IsDrivenSubsystem(const std::string& name) {
+  const std::vector<std::string>& names = SubsystemNames();
+  return name != "oscillator" && std::find(names.begin(), names.end(), name) != names.end();
+}
+
 bool FindCascade(const WalkModel& model, Cascade* cascade, std::string* why) {
   const std::vector<std::string>& names = SubsystemNames();
   for (size_t i = 0; i < names.size() && i < cascade->subsystems.size(); ++i) {

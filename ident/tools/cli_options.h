@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,40 @@ inline CLI::Option* AddInt(CLI::App* app, const std::string& name, int* value,
           },
           ""))
       ->type_name(type);
+}
+
+// A repeatable option of comma lists (e.g. "--order sp=8,spine=6 --order left_leg=12"): every
+// item must pass `ok`, else CLI11 reports "--NAME: expects EXPECTS, got 'ITEM'"; `apply` then
+// hears the items in the order given.
+inline CLI::Option* AddItemLists(CLI::App* app, const std::string& name,
+                                 std::function<bool(const std::string&)> ok,
+                                 std::function<void(const std::string&)> apply,
+                                 const std::string& expects, const std::string& help,
+                                 const std::string& type) {
+  auto items_of = [](const std::string& list) {
+    std::vector<std::string> items;
+    std::string item;
+    for (std::istringstream in(list); std::getline(in, item, ',');) items.push_back(item);
+    return items;
+  };
+  return app
+      ->add_option_function<std::vector<std::string>>(
+          name,
+          [apply, items_of](const std::vector<std::string>& lists) {
+            for (const std::string& list : lists)
+              for (const std::string& item : items_of(list)) apply(item);
+          },
+          help)
+      ->check(CLI::Validator(
+          [ok, expects, items_of](std::string& list) {
+            for (const std::string& item : items_of(list))
+              if (!ok(item)) return "expects " + expects + ", got '" + item + "'";
+            return std::string();
+          },
+          ""))
+      ->type_name(type)
+      ->expected(1)
+      ->take_all();
 }
 
 // One of a few words.

@@ -7,7 +7,6 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -129,45 +128,30 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
           },
           ""))
       ->type_name("N");
-  auto order_ok = [](const std::string& item, std::string* name, int* n) {
+  auto order_of = [](const std::string& item, std::string* name, int* n) {
     const size_t eq = item.find('=');
     *name = item.substr(0, eq);
     const auto& names = stride::SubsystemNames();
     return eq != std::string::npos && ParseInt(item.substr(eq + 1), n) && *n >= 1 &&
            std::find(names.begin(), names.end(), *name) != names.end();
   };
-  cmd->add_option_function<std::vector<std::string>>(
-         "--order",
-         [opts, order_ok](const std::vector<std::string>& items) {
-           for (const std::string& list : items) {
-             std::istringstream in(list);
-             for (std::string item; std::getline(in, item, ',');) {
-               std::string name;
-               int n = 0;
-               if (order_ok(item, &name, &n)) opts->orders[name] = n;
-             }
-           }
-         },
-         "order of one subsystem, or a comma list (repeatable; NAME in sp, left_leg, right_leg, "
-         "spine, left_arm, right_arm, oscillator)")
-      ->check(CLI::Validator(
-          [order_ok](std::string& list) {
-            std::istringstream in(list);
-            for (std::string item; std::getline(in, item, ',');) {
-              std::string name;
-              int n = 0;
-              if (!order_ok(item, &name, &n)) {
-                return "expects NAME=N with NAME in sp, left_leg, right_leg, spine, left_arm, "
-                       "right_arm, oscillator and N >= 1, got '" +
-                       item + "'";
-              }
-            }
-            return std::string();
-          },
-          ""))
-      ->type_name("NAME=N")
-      ->expected(1)
-      ->take_all();
+  AddItemLists(
+      cmd, "--order",
+      [order_of](const std::string& item) {
+        std::string name;
+        int n = 0;
+        return order_of(item, &name, &n);
+      },
+      [opts, order_of](const std::string& item) {
+        std::string name;
+        int n = 0;
+        if (order_of(item, &name, &n)) opts->orders[name] = n;
+      },
+      "NAME=N with NAME in sp, left_leg, right_leg, spine, left_arm, right_arm, oscillator and "
+      "N >= 1",
+      "order of one subsystem, or a comma list (repeatable; NAME in sp, left_leg, right_leg, "
+      "spine, left_arm, right_arm, oscillator)",
+      "NAME=N");
   AddInt(cmd, "--samples-per-stride", &m.samples_per_stride,
          [](int v) { return v == 0 || (v >= 8 && v <= 200); }, "0 or an integer in [8, 200]",
          "canonical gait time with N samples per stride; 0 = real time (default 32)");
@@ -205,54 +189,36 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
             "a number in [0, 1)",
             "ridge of the B, D least squares, relative to its mean diagonal (default 0.03)", "R");
   // "R" sets every driven subsystem's limit (and clears their own); "NAME=R" one subsystem's.
-  auto radius_ok = [](const std::string& item, std::string* name, double* r) {
+  auto radius_of = [](const std::string& item, std::string* name, double* r) {
     const size_t eq = item.find('=');
     *name = eq == std::string::npos ? std::string() : item.substr(0, eq);
-    const auto& names = stride::SubsystemNames();
-    if (!name->empty() && (*name == "oscillator" ||
-                           std::find(names.begin(), names.end(), *name) == names.end()))
-      return false;
+    if (!name->empty() && !stride::IsDrivenSubsystem(*name)) return false;
     return ParseDouble(eq == std::string::npos ? item : item.substr(eq + 1), r) && *r > 0 &&
            *r < 1;
   };
-  cmd->add_option_function<std::vector<std::string>>(
-         "--max-radius",
-         [&m, radius_ok](const std::vector<std::string>& items) {
-           for (const std::string& list : items) {
-             std::istringstream in(list);
-             for (std::string item; std::getline(in, item, ',');) {
-               std::string name;
-               double r = 0.0;
-               if (!radius_ok(item, &name, &r)) continue;
-               if (name.empty()) {
-                 m.max_pole_radius = r;
-                 m.pole_radius.clear();
-               } else {
-                 m.pole_radius[name] = r;
-               }
-             }
-           }
-         },
-         "pole radius limit of the driven models: R for all of them, NAME=R for one (a comma "
-         "list, repeatable, in order; default 0.8, the arms 0.7)")
-      ->check(CLI::Validator(
-          [radius_ok](std::string& list) {
-            std::istringstream in(list);
-            for (std::string item; std::getline(in, item, ',');) {
-              std::string name;
-              double r = 0.0;
-              if (!radius_ok(item, &name, &r)) {
-                return "expects R or NAME=R with R in (0, 1) and NAME in sp, left_leg, "
-                       "right_leg, spine, left_arm, right_arm, got '" +
-                       item + "'";
-              }
-            }
-            return std::string();
-          },
-          ""))
-      ->type_name("R|NAME=R")
-      ->expected(1)
-      ->take_all();
+  AddItemLists(
+      cmd, "--max-radius",
+      [radius_of](const std::string& item) {
+        std::string name;
+        double r = 0.0;
+        return radius_of(item, &name, &r);
+      },
+      [&m, radius_of](const std::string& item) {
+        std::string name;
+        double r = 0.0;
+        if (!radius_of(item, &name, &r)) return;
+        if (name.empty()) {
+          m.max_pole_radius = r;
+          m.pole_radius.clear();
+        } else {
+          m.pole_radius[name] = r;
+        }
+      },
+      "R or NAME=R with R in (0, 1) and NAME in sp, left_leg, right_leg, spine, left_arm, "
+      "right_arm",
+      "pole radius limit of the driven models: R for all of them, NAME=R for one (a comma list, "
+      "repeatable, in order; default 0.8, the arms 0.7)",
+      "R|NAME=R");
   AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
             "a frequency in Hz between 0.05 and 2",
             "low-pass cutoff of the main pelvis path (default 0.25)", "HZ");

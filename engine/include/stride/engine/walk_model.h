@@ -135,6 +135,8 @@ inline double PhaseFromReadout(double sway_re, double sway_im, double bob_re, do
 
 // Names of the subsystems in cascade order.
 const std::vector<std::string>& SubsystemNames();
+// True for the name of a subsystem with inputs (all but the oscillator).
+bool IsDrivenSubsystem(const std::string& name);
 
 // The subsystems of the cascade, in SubsystemNames() order (sp, the five chains, oscillator),
 // and the row of the Neck joint's rotation among the spine's outputs. False, with `why`, when the
