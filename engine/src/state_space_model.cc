@@ -37,9 +37,11 @@ bool Step(const StateSpaceModel& model, SimState* state, const Eigen::Ref<const 
   return true;
 }
 
-Eigen::MatrixXd Simulate(const StateSpaceModel& model, const Eigen::Ref<const Eigen::VectorXd>& x0,
-                         const Eigen::Ref<const Eigen::MatrixXd>& u, int steps) {
-  if (!model.Validate() || x0.size() != model.order() ||
+Eigen::MatrixXd SimulateStates(const StateSpaceModel& model,
+                               const Eigen::Ref<const Eigen::VectorXd>& x0,
+                               const Eigen::Ref<const Eigen::MatrixXd>& u, int steps,
+                               Eigen::MatrixXd* y) {
+  if (!model.Validate() || x0.size() != model.order() || steps < 0 ||
       (model.inputs() > 0 && (u.cols() != model.inputs() || u.rows() < steps))) {
     throw std::invalid_argument("Simulate: expected x0 of size " + std::to_string(model.order()) +
                                 " and inputs " + std::to_string(steps) + " x " +
@@ -47,17 +49,30 @@ Eigen::MatrixXd Simulate(const StateSpaceModel& model, const Eigen::Ref<const Ei
                                 std::to_string(x0.size()) + " and " + std::to_string(u.rows()) +
                                 " x " + std::to_string(u.cols()));
   }
-  Eigen::MatrixXd y(steps, model.outputs());
-  Eigen::VectorXd x = x0, xn(model.order());
-  for (int t = 0; t < steps; ++t) {
-    y.row(t).noalias() = (model.C * x).transpose();
-    xn.noalias() = model.A * x;
-    if (model.inputs() > 0) {
-      y.row(t).noalias() += (model.D * u.row(t).transpose()).transpose();
-      xn.noalias() += model.B * u.row(t).transpose();
+  const bool driven = model.inputs() > 0;
+  Eigen::MatrixXd x(model.order(), steps);
+  if (steps > 0) {
+    // x(t + 1) = A x(t) + B u(t): the input terms first, for every sample at once.
+    if (driven) {
+      x.rightCols(steps - 1).noalias() = model.B * u.topRows(steps - 1).transpose();
+    } else {
+      x.rightCols(steps - 1).setZero();
     }
-    x.swap(xn);
+    x.col(0) = x0;
+    for (int t = 1; t < steps; ++t) x.col(t).noalias() += model.A * x.col(t - 1);
   }
+  if (y != nullptr) {
+    y->resize(steps, model.outputs());
+    y->noalias() = x.transpose() * model.C.transpose();
+    if (driven) y->noalias() += u.topRows(steps) * model.D.transpose();
+  }
+  return x;
+}
+
+Eigen::MatrixXd Simulate(const StateSpaceModel& model, const Eigen::Ref<const Eigen::VectorXd>& x0,
+                         const Eigen::Ref<const Eigen::MatrixXd>& u, int steps) {
+  Eigen::MatrixXd y;
+  SimulateStates(model, x0, u, steps, &y);
   return y;
 }
 

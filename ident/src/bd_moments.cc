@@ -68,13 +68,122 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
   for (int k = 0; k < lags; ++k) {
     for (int l = 0; l < lags; ++l) mo.ruu[at(k, l)] += mo.ruu[at(k - 1, l - 1)];
   }
-  mo.ruu_pairs.resize(m * m, lags * (lags + 1) / 2);
-  int col = 0;
-  for (int k = 0; k < lags; ++k)
-    for (int l = k; l < lags; ++l, ++col)
-      mo.ruu_pairs.col(col) = mo.ruu[at(k, l)].reshaped() * (l == k ? 0.5 : 1.0);
+  mo.ruu_by_lag.resize(static_cast<Eigen::Index>(lags) * m * (m + 1) / 2, lags);
+  for (int l = 0; l < lags; ++l) {
+    for (int k = 0; k < lags; ++k) {
+      const Eigen::MatrixXd& r = mo.ruu[at(k, l)];
+      for (int b = 0; b < m; ++b)
+        for (int a = 0; a <= b; ++a) mo.ruu_by_lag(k + lags * (b * (b + 1) / 2 + a), l) = r(a, b);
+    }
+  }
   return mo;
 }
+
+namespace {
+
+// The start of each diagonal block when A is in real modal form: 1 x 1 blocks and 2 x 2
+// rotation-scalings [[a, b], [-b, a]], zeros elsewhere (what Stabilise leaves). Empty when it is
+// not.
+std::vector<int> ModalBlocks(const Eigen::Ref<const Eigen::MatrixXd>& A) {
+  const int n = static_cast<int>(A.rows());
+  std::vector<int> starts, block_of(n);
+  for (int c = 0; c < n;) {
+    const bool pair = c + 1 < n && A(c, c + 1) != 0.0;
+    if (pair && (A(c + 1, c) != -A(c, c + 1) || A(c + 1, c + 1) != A(c, c))) return {};
+    block_of[c] = static_cast<int>(starts.size());
+    if (pair) block_of[c + 1] = block_of[c];
+    starts.push_back(c);
+    c += pair ? 2 : 1;
+  }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+      if (block_of[i] != block_of[j] && A(i, j) != 0.0) return {};
+  return starts;
+}
+
+// The B block of the normal equations, sum over k, l of Ruu(k, l)(a, b) (C A^k)^T C A^l in block
+// (a, b), for A in real modal form. Then A^k = sum over q of w_q(k) E_q with n fixed matrices E_q
+// (per 1 x 1 block e_c e_c^T with w = lambda^k; per 2 x 2 block the identity and the rotation
+// J = [[0, 1], [-1, 0]] on its two states, with w = r^k cos(k theta) and r^k sin(k theta)), and
+// the block is sum over q, q' of (W^T Ruu_ab W)(q, q') E_q^T C^T C E_q': two products of the
+// moments with the n sequences W, then one with the n^2 x n^2 matrix of the E_q^T C^T C E_q'.
+// As the sum over the lag pairs of n x n products it took 2 of an order change's 5.5 ms (left
+// leg, n = 8, 62 lags), 5.5 of 14 ms on a plain x86-64 build.
+void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A,
+                 const Eigen::Ref<const Eigen::MatrixXd>& C, const std::vector<int>& starts,
+                 Eigen::MatrixXd* s) {
+  const int n = static_cast<int>(A.rows()), m = mo.m, lags = mo.lags;
+  // The sequences, column q: a 1 x 1 block's powers; a pair's cosine part at its first state,
+  // its sine part at its second.
+  Eigen::MatrixXd w(lags, n);
+  std::vector<int> size(n, 0), start(n, 0);
+  for (size_t b = 0; b < starts.size(); ++b) {
+    const int c = starts[b];
+    const int sz = b + 1 < starts.size() ? starts[b + 1] - c : n - c;
+    if (sz == 1) {
+      double v = 1.0;
+      for (int k = 0; k < lags; ++k, v *= A(c, c)) w(k, c) = v;
+    } else {
+      double ck = 1.0, sk = 0.0;  // (A block)^k = ck I + sk J
+      const double a = A(c, c), bb = A(c, c + 1);
+      for (int k = 0; k < lags; ++k) {
+        w(k, c) = ck;
+        w(k, c + 1) = sk;
+        const double next_c = ck * a - sk * bb, next_s = ck * bb + sk * a;
+        ck = next_c;
+        sk = next_s;
+      }
+    }
+    for (int i = c; i < c + sz; ++i) {
+      size[i] = sz;
+      start[i] = c;
+    }
+  }
+  // E_q on its block: 1, the identity (cosine part) or J (sine part).
+  auto e_of = [&](int q) {
+    Eigen::Matrix2d e = Eigen::Matrix2d::Identity();
+    if (size[q] == 2 && q != start[q]) e << 0.0, 1.0, -1.0, 0.0;
+    return e;
+  };
+  const Eigen::MatrixXd g = C.transpose() * C;
+  // t(i + n j, q + n q') = (E_q^T G E_q')(i, j), non-zero only on q's block rows, q''s columns.
+  Eigen::MatrixXd t = Eigen::MatrixXd::Zero(n * n, n * n);
+  for (int q2 = 0; q2 < n; ++q2) {
+    const Eigen::Matrix2d e2 = e_of(q2);
+    const int c2 = start[q2], z2 = size[q2];
+    for (int q1 = 0; q1 < n; ++q1) {
+      const Eigen::Matrix2d e1 = e_of(q1);
+      const int c1 = start[q1], z1 = size[q1];
+      const Eigen::MatrixXd k = e1.topLeftCorner(z1, z1).transpose() * g.block(c1, c2, z1, z2) *
+                                e2.topLeftCorner(z2, z2);
+      for (int j = 0; j < z2; ++j)
+        for (int i = 0; i < z1; ++i) t((c1 + i) + n * (c2 + j), q1 + n * q2) = k(i, j);
+    }
+  }
+  // For the input pairs a <= b (index ab = b (b + 1) / 2 + a; Ruu_ba = Ruu_ab^T), x(k + lags ab,
+  // q') = sum over l of Ruu_ab(k, l) w_q'(l); seen as lags x (pairs n), column ab + pairs q';
+  // then y(q, ab + pairs q') = (W^T Ruu_ab W)(q, q'). (The moments are read once: 4 MB for the
+  // legs, and the product is bound by that read.)
+  const int pairs = m * (m + 1) / 2;
+  const Eigen::MatrixXd x = mo.ruu_by_lag * w;
+  const Eigen::MatrixXd y =
+      w.transpose() * Eigen::Map<const Eigen::MatrixXd>(x.data(), lags, pairs * n);
+  Eigen::MatrixXd p(n * n, m * m);  // (q + n q', a + m b)
+  for (int b = 0; b < m; ++b) {
+    for (int a = 0; a <= b; ++a) {
+      const int ab = b * (b + 1) / 2 + a;
+      for (int q2 = 0; q2 < n; ++q2) {
+        p.col(a + m * b).segment(n * q2, n) = y.col(ab + pairs * q2);
+        p.col(b + m * a)(Eigen::seqN(q2, n, n)) = y.col(ab + pairs * q2);
+      }
+    }
+  }
+  const Eigen::MatrixXd blocks = t * p;  // (i + n j, a + m b)
+  for (int b = 0; b < m; ++b)
+    for (int a = 0; a < m; ++a) s->block(a * n, b * n, n, n) = blocks.col(a + m * b).reshaped(n, n);
+}
+
+}  // namespace
 
 void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A,
                                const Eigen::Ref<const Eigen::MatrixXd>& C, Eigen::MatrixXd* B,
@@ -98,28 +207,45 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   for (int k = 1; k < lags; ++k) psi.middleCols(k * n, n) = psi.middleCols((k - 1) * n, n) * A;
   auto ca = [&psi, n](int k) { return psi.middleCols(k * n, n); };
   report(0.1);
-  const Eigen::MatrixXd products = psi.transpose() * psi;
+  // Only the blocks k >= l are used (and the others are their transposes): the lower triangle,
+  // with the diagonal blocks completed.
+  Eigen::MatrixXd products = Eigen::MatrixXd::Zero(n * lags, n * lags);
+  products.selfadjointView<Eigen::Lower>().rankUpdate(psi.transpose());
+  for (int k = 0; k < lags; ++k) {
+    auto diag = products.block(k * n, k * n, n, n);
+    diag.triangularView<Eigen::StrictlyUpper>() = diag.transpose();
+  }
+  // (C A^k)^T C A^l for k >= l.
   auto mkl = [&products, n](int k, int l) { return products.block(k * n, l * n, n, n); };
   const int nb = n * m, nd = p * m, shared = nb + nd;
   // Shared block [vec(B); vec(D)] of the normal equations and its right-hand side.
   Eigen::MatrixXd s = Eigen::MatrixXd::Zero(shared, shared);
   Eigen::VectorXd r = Eigen::VectorXd::Zero(shared);
-  // Its B block, sum over k, l of Ruu(k, l)(a, b) (C A^k)^T C A^l in block (a, b), as one matrix
-  // product over the pairs k <= l: column (k, l) of the moments' `ruu_pairs` holds Ruu(k, l)
-  // (halved on the diagonal), of `m_cols` (C A^k)^T C A^l, flattened; the pairs l < k are the same
-  // products transposed (Ruu(l, k) = Ruu(k, l)^T). The sum as m^2 n^2 scaled n x n blocks took
-  // most of an order change: 59 ms for the left leg at n = 8 with 52 lags.
-  {
-    const int pairs = lags * (lags + 1) / 2;
-    if (mo.ruu_pairs.rows() != m * m || mo.ruu_pairs.cols() != pairs) {
-      throw std::invalid_argument("BdLeastSquaresFromMoments: moments without their pairs");
-    }
-    Eigen::MatrixXd m_cols(n * n, pairs);  // one pair a column, as ruu_pairs
-    int col = 0;
-    for (int k = 0; k < lags; ++k)
-      for (int l = k; l < lags; ++l, ++col) m_cols.col(col).reshaped(n, n) = mkl(k, l);
+  // Its B block, sum over k, l of Ruu(k, l)(a, b) (C A^k)^T C A^l in block (a, b): for A in
+  // real modal form through the powers' n sequences (ModalBBlock); else as one matrix product
+  // over the pairs k <= l: column (k, l) of `pairs` holds Ruu(k, l) (halved on the diagonal), of
+  // `m_cols` (C A^k)^T C A^l, flattened; the pairs l < k are the same products transposed
+  // (Ruu(l, k) = Ruu(k, l)^T).
+  if (mo.ruu_by_lag.rows() != static_cast<Eigen::Index>(lags) * m * (m + 1) / 2 ||
+      mo.ruu_by_lag.cols() != lags) {
+    throw std::invalid_argument("BdLeastSquaresFromMoments: moments without their lagged block");
+  }
+  const std::vector<int> blocks = ModalBlocks(A);
+  if (!blocks.empty()) {
     report(0.3);
-    const Eigen::MatrixXd sum = mo.ruu_pairs * m_cols.transpose();  // (a + b m, i + j n)
+    ModalBBlock(mo, A, C, blocks, &s);
+  } else {
+    const int pairs = lags * (lags + 1) / 2;
+    Eigen::MatrixXd ruu_pairs(m * m, pairs), m_cols(n * n, pairs);
+    int col = 0;
+    for (int k = 0; k < lags; ++k) {
+      for (int l = k; l < lags; ++l, ++col) {
+        ruu_pairs.col(col) = mo.ruu[at(k, l)].reshaped() * (l == k ? 0.5 : 1.0);
+        m_cols.col(col).reshaped(n, n) = mkl(l, k).transpose();
+      }
+    }
+    report(0.3);
+    const Eigen::MatrixXd sum = ruu_pairs * m_cols.transpose();  // (a + b m, i + j n)
     for (int b = 0; b < m; ++b) {
       for (int a = 0; a < m; ++a) {
         s.block(a * n, b * n, n, n) +=

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <map>
 #include <stdexcept>
 #include <string>
 
@@ -257,18 +258,71 @@ void BdLeastSquares(const std::vector<Experiment>& experiments,
   }
 }
 
-Eigen::VectorXd InitialState(const StateSpaceModel& model, const Experiment& e) {
-  const int n = model.order(), p = model.outputs();
-  const int t_count = static_cast<int>(e.y.rows());
-  const Eigen::MatrixXd forced = Simulate(model, Eigen::VectorXd::Zero(n), e.u, t_count);
-  Eigen::MatrixXd obs(t_count * p, n);
-  Eigen::MatrixXd ca = model.C;
-  for (int t = 0; t < t_count; ++t) {
-    obs.middleRows(t * p, p) = ca;
-    ca = ca * model.A;
+namespace {
+
+// Least-squares initial states for one model over experiments of several lengths: the
+// observability matrix [C; C A; ...] is built once for the longest, the normal matrix and its
+// eigen-decomposition once per length. (A QR per trial, 1068 x 8 each, was two thirds of the
+// warm-up priors' pass of an order change: 2 of 3 ms for the left leg on a plain x86-64 build.)
+class InitialStateSolver {
+ public:
+  InitialStateSolver(const StateSpaceModel& model, int max_length)
+      : model_(model), obs_(static_cast<Eigen::Index>(std::max(max_length, 0)) * model.outputs(),
+                            model.order()) {
+    const int p = model.outputs();
+    if (max_length > 0) obs_.topRows(p) = model.C;
+    for (int t = 1; t < max_length; ++t)
+      obs_.middleRows(t * p, p).noalias() = obs_.middleRows((t - 1) * p, p) * model.A;
   }
-  const Eigen::VectorXd resid = Eigen::MatrixXd((e.y - forced).transpose()).reshaped();
-  return obs.colPivHouseholderQr().solve(resid);
+
+  // min over x0 of sum_t |y(t) - forced(t) - C A^t x0|^2, least norm where the data do not see a
+  // direction (an unobservable or unexcited mode): the eigen-directions of the normal matrix
+  // under 1e-12 of its largest (singular values of the observability matrix under 1e-6 of its
+  // largest) are left at zero. (A QR's basic solution gave such a direction of the pelvis model a
+  // state of 1e9 and the warm-up's state prior a variance of 4.5e19.)
+  Eigen::VectorXd Solve(const Experiment& e) {
+    const int n = model_.order(), p = model_.outputs();
+    const int t_count = static_cast<int>(e.y.rows());
+    if (n == 0) return Eigen::VectorXd();
+    Eigen::MatrixXd forced;
+    SimulateStates(model_, Eigen::VectorXd::Zero(n), e.u, t_count, &forced);
+    const Eigen::MatrixXd resid = (e.y - forced).transpose();  // p x T: column t is sample t
+    const auto obs = obs_.topRows(static_cast<Eigen::Index>(t_count) * p);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>& es = normal_[t_count];
+    if (es.info() != Eigen::Success || es.eigenvalues().size() != n) {
+      Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+      normal.selfadjointView<Eigen::Lower>().rankUpdate(obs.transpose());
+      es.compute(normal);
+    }
+    const Eigen::VectorXd& lambda = es.eigenvalues();
+    const double floor = 1e-12 * std::max(lambda.maxCoeff(), 0.0);
+    Eigen::VectorXd coeff = es.eigenvectors().transpose() * (obs.transpose() * resid.reshaped());
+    for (int i = 0; i < n; ++i)
+      coeff[i] = lambda[i] > floor && lambda[i] > 0.0 ? coeff[i] / lambda[i] : 0.0;
+    return es.eigenvectors() * coeff;
+  }
+
+ private:
+  const StateSpaceModel& model_;
+  Eigen::MatrixXd obs_;
+  std::map<int, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>> normal_;
+};
+
+}  // namespace
+
+Eigen::VectorXd InitialState(const StateSpaceModel& model, const Experiment& e) {
+  return InitialStateSolver(model, static_cast<int>(e.y.rows())).Solve(e);
+}
+
+std::vector<Eigen::VectorXd> InitialStates(const StateSpaceModel& model,
+                                           const std::vector<Experiment>& experiments) {
+  int longest = 0;
+  for (const Experiment& e : experiments) longest = std::max<int>(longest, e.y.rows());
+  InitialStateSolver solver(model, longest);
+  std::vector<Eigen::VectorXd> x0;
+  x0.reserve(experiments.size());
+  for (const Experiment& e : experiments) x0.push_back(solver.Solve(e));
+  return x0;
 }
 
 Eigen::VectorXd FitPercent(const Eigen::Ref<const Eigen::MatrixXd>& y,

@@ -399,24 +399,18 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
   Eigen::MatrixXd state_sq = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd bias_sq = Eigen::VectorXd::Zero(p), noise_sq = Eigen::VectorXd::Zero(p);
   double count = 0.0;
-  SimState state;
-  state.Reset(model);
-  Eigen::VectorXd yhat(p);
-  std::vector<Eigen::VectorXd> starts;
   report(0.9);
+  const std::vector<Eigen::VectorXd> starts = InitialStates(model, ident->experiments);
   const double experiments = static_cast<double>(ident->experiments.size());
-  for (const Experiment& e : ident->experiments) {
-    report(0.9 + 0.09 * static_cast<double>(starts.size()) / std::max(1.0, experiments));
+  for (size_t k = 0; k < ident->experiments.size(); ++k) {
+    report(0.9 + 0.09 * static_cast<double>(k) / std::max(1.0, experiments));
+    const Experiment& e = ident->experiments[k];
     const int t_count = static_cast<int>(e.y.rows());
-    state.x = InitialState(model, e);
-    starts.push_back(state.x);
-    Eigen::MatrixXd resid(t_count, p);
-    for (int t = 0; t < t_count; ++t) {
-      state_sum += state.x;
-      state_sq.noalias() += state.x * state.x.transpose();
-      Step(model, &state, e.u.row(t).transpose(), yhat);
-      resid.row(t) = e.y.row(t) - yhat.transpose();
-    }
+    Eigen::MatrixXd yhat;
+    const Eigen::MatrixXd x = SimulateStates(model, starts[k], e.u, t_count, &yhat);
+    state_sum += x.rowwise().sum();
+    state_sq.selfadjointView<Eigen::Lower>().rankUpdate(x);
+    const Eigen::MatrixXd resid = e.y - yhat;
     const Eigen::VectorXd bias = resid.colwise().mean().transpose();
     bias_sq += bias.cwiseAbs2();
     noise_sq += (resid.rowwise() - bias.transpose()).colwise().squaredNorm().transpose();
@@ -450,6 +444,7 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
     sub.phase_readout = PhaseReadout(model.A, model.C, ident->stride_angle);
   }
   sub.state_mean = state_sum / count;
+  state_sq = state_sq.selfadjointView<Eigen::Lower>();
   sub.state_cov = state_sq / count - sub.state_mean * sub.state_mean.transpose();
   sub.state_cov.diagonal().array() += 1e-6 * std::max(sub.state_cov.trace() / n, 1e-12);
   // Walker offsets: the spread of the per-trial residual means around zero (they are

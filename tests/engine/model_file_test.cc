@@ -196,6 +196,40 @@ TEST(ModelFileTest, SaveIsAtomicAndFailsCleanly) {
   EXPECT_NE(err.find("none.json"), std::string::npos);
 }
 
+// SimulateStates takes the inputs through B and D in one product: the states and outputs are
+// the ones Step walks through, for a driven model and for one without inputs (the oscillator).
+TEST(StateSpaceTest, SimulateStatesGivesTheStatesStepWalksThrough) {
+  for (const int inputs : {2, 0}) {
+    StateSpaceModel m;
+    m.A = Eigen::Matrix3d{{0.9, 0.1, 0.0}, {-0.1, 0.9, 0.2}, {0.0, 0.0, 0.5}};
+    m.B = Eigen::MatrixXd::Random(3, inputs);
+    m.C = Eigen::MatrixXd::Random(2, 3);
+    m.D = Eigen::MatrixXd::Random(2, inputs);
+    const Eigen::MatrixXd u = Eigen::MatrixXd::Random(30, inputs);
+    Eigen::VectorXd x0(3);
+    x0 << 1.0, -1.0, 0.5;
+    Eigen::MatrixXd y;
+    const Eigen::MatrixXd x = SimulateStates(m, x0, u, 30, &y);
+    ASSERT_EQ(x.rows(), 3);
+    ASSERT_EQ(x.cols(), 30);
+    ASSERT_EQ(y.rows(), 30);
+    SimState s;
+    s.Reset(m);
+    s.x = x0;
+    Eigen::VectorXd out(2);
+    for (int t = 0; t < 30; ++t) {
+      EXPECT_LT((x.col(t) - s.x).norm(), 1e-12) << inputs << " inputs, sample " << t;
+      ASSERT_TRUE(Step(m, &s, u.row(t).transpose(), out));
+      EXPECT_LT((y.row(t).transpose() - out).norm(), 1e-12) << inputs << " inputs, sample " << t;
+    }
+    EXPECT_EQ(SimulateStates(m, x0, u, 0).cols(), 0);
+    EXPECT_THROW(SimulateStates(m, x0, u, -1), std::invalid_argument);
+    if (inputs > 0) {
+      EXPECT_THROW(SimulateStates(m, x0, u, 31), std::invalid_argument);  // more steps than inputs
+    }
+  }
+}
+
 TEST(StateSpaceTest, StepMatchesSimulateAndRejectsBadSizes) {
   StateSpaceModel m;
   m.A = Eigen::Matrix2d{{0.9, 0.1}, {-0.1, 0.9}};

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "stride/engine/state_space_model.h"
 #include "test_systems.h"
 
@@ -53,6 +55,43 @@ TEST(BdMoments, MatchTheExactLeastSquaresWhenTheOrderIsFarAboveTheOutputs) {
     BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b_fast, &d_fast, 1e-3);
     EXPECT_LT((b_fast - b_exact).norm(), 1e-5 * b_exact.norm()) << unobservable;
     EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm()) << unobservable;
+  }
+}
+
+// The models an order change solves for are in the real modal form Stabilise leaves (1 x 1 and
+// 2 x 2 rotation-scaling blocks): their B block goes through the powers' n sequences instead of
+// every lag pair. Both ways give the exact pass's B and D, with a real pole, a repeated one (two
+// real poles pulled to the same limit) and complex pairs; any other basis takes the lag pairs.
+TEST(BdMoments, TheModalFormAndAnyOtherBasisGiveTheExactPassesBAndD) {
+  for (unsigned seed : {3u, 5u}) {
+    // Two pairs, one real pole, and two real poles at the same radius (as the pelvis model has).
+    StateSpaceModel modal = testing::RandomStableSystem(7, 3, 4, seed);
+    modal.A.setZero();
+    auto pair = [&modal](int c, double r, double angle) {
+      modal.A.block<2, 2>(c, c) << r * std::cos(angle), r * std::sin(angle), -r * std::sin(angle),
+          r * std::cos(angle);
+    };
+    pair(0, 0.8, 0.4);
+    pair(2, 0.7, 1.9);
+    modal.A(4, 4) = -0.5;
+    modal.A(5, 5) = 0.8;
+    modal.A(6, 6) = 0.8;
+    std::vector<Experiment> exps = testing::SimulatedExperiments(modal, 4, 150, 0.05, seed);
+    exps[3].u.conservativeResize(50, Eigen::NoChange);  // shorter than the lags
+    exps[3].y.conservativeResize(50, Eigen::NoChange);
+    const BdMoments mo = BdMomentsOf(exps, BdLags(0.8));
+    // Another basis of the same model: A is no longer block diagonal.
+    const Eigen::MatrixXd t = Eigen::MatrixXd::Identity(7, 7) + 0.2 * Eigen::MatrixXd::Random(7, 7);
+    const Eigen::MatrixXd a_other = t.inverse() * modal.A * t, c_other = modal.C * t;
+    for (const bool other : {false, true}) {
+      const Eigen::MatrixXd& a = other ? a_other : modal.A;
+      const Eigen::MatrixXd& c = other ? c_other : modal.C;
+      Eigen::MatrixXd b_exact, d_exact, b_fast, d_fast;
+      BdLeastSquares(exps, a, c, &b_exact, &d_exact, nullptr, 1e-3);
+      BdLeastSquaresFromMoments(mo, a, c, &b_fast, &d_fast, 1e-3);
+      EXPECT_LT((b_fast - b_exact).norm(), 1e-5 * b_exact.norm()) << seed << " other " << other;
+      EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm()) << seed << " other " << other;
+    }
   }
 }
 

@@ -96,6 +96,43 @@ TEST(PoMoespTest, StabiliseKeepsAnglesAndLimitsModulus) {
   }
 }
 
+// The initial state by least squares: the true one where the outputs see every state; where they
+// do not (two real poles at the same radius whose outputs are parallel, as Stabilise can leave
+// the pelvis model), the least-norm one, with the outputs still matched. A QR's basic solution
+// gave such a direction of the bundled pelvis model a state of 1e9, and its warm-up prior a
+// variance of 4.5e19.
+TEST(PoMoespTest, InitialStateIsTheTrueOneOrTheLeastNormOne) {
+  const StateSpaceModel truth = RandomStableSystem(6, 2, 3, 11);
+  auto exps = SimulatedExperiments(truth, 3, 120, 0.0, 12);
+  exps[2].u.conservativeResize(40, Eigen::NoChange);
+  exps[2].y.conservativeResize(40, Eigen::NoChange);
+  const std::vector<Eigen::VectorXd> all = InitialStates(truth, exps);
+  ASSERT_EQ(all.size(), exps.size());
+  for (size_t k = 0; k < exps.size(); ++k) {
+    const Eigen::VectorXd x0 = InitialState(truth, exps[k]);
+    EXPECT_LT((all[k] - x0).norm(), 1e-12 * (1.0 + x0.norm())) << k;
+    // Noise-free: the simulation from it is the experiment.
+    const Eigen::MatrixXd y = Simulate(truth, x0, exps[k].u, static_cast<int>(exps[k].y.rows()));
+    EXPECT_LT((y - exps[k].y).norm(), 1e-8 * exps[k].y.norm()) << k;
+  }
+
+  StateSpaceModel twin;
+  twin.A = Eigen::Matrix3d{{0.8, 0.0, 0.0}, {0.0, 0.8, 0.0}, {0.0, 0.0, 0.5}};
+  twin.B = Eigen::MatrixXd::Random(3, 2);
+  twin.C = Eigen::MatrixXd::Random(2, 3);
+  twin.C.col(1) = 2.0 * twin.C.col(0);  // x0 + 2 x1 is all the outputs see of the pair
+  twin.D = Eigen::MatrixXd::Random(2, 2);
+  Experiment e;
+  e.u = Eigen::MatrixXd::Random(60, 2);
+  e.y = Simulate(twin, Eigen::Vector3d(3.0, -4.0, 1.0), e.u, 60);
+  const Eigen::VectorXd x0 = InitialState(twin, e);
+  EXPECT_LT((Simulate(twin, x0, e.u, 60) - e.y).norm(), 1e-8 * e.y.norm());
+  const Eigen::Vector3d unseen = Eigen::Vector3d(2.0, -1.0, 0.0).normalized();
+  EXPECT_LT(std::abs(unseen.dot(x0)), 1e-8) << x0.transpose();
+  EXPECT_NEAR(x0[0] + 2.0 * x0[1], 3.0 - 8.0, 1e-8);
+  EXPECT_NEAR(x0[2], 1.0, 1e-8);
+}
+
 TEST(PoMoespTest, RejectsBadArguments) {
   const StateSpaceModel truth = RandomStableSystem(2, 1, 1, 6);
   const auto exps = SimulatedExperiments(truth, 1, 50, 0.0, 7);

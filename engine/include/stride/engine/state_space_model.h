@@ -36,6 +36,15 @@ bool Step(const StateSpaceModel& model, SimState* state, const Eigen::Ref<const 
 Eigen::MatrixXd Simulate(const StateSpaceModel& model, const Eigen::Ref<const Eigen::VectorXd>& x0,
                          const Eigen::Ref<const Eigen::MatrixXd>& u, int steps);
 
+// The same simulation's states, n x steps (column t is the state the output at sample t is read
+// from), and, when `y` is given, its outputs (steps x p). The inputs go through B and D for every
+// sample as one product; only the state recursion is sample by sample. Throws
+// std::invalid_argument on size mismatch.
+Eigen::MatrixXd SimulateStates(const StateSpaceModel& model,
+                               const Eigen::Ref<const Eigen::VectorXd>& x0,
+                               const Eigen::Ref<const Eigen::MatrixXd>& u, int steps,
+                               Eigen::MatrixXd* y = nullptr);
+
 // Largest eigenvalue modulus of A (0 for an empty model).
 double SpectralRadius(const Eigen::Ref<const Eigen::MatrixXd>& A);
 

@@ -24,9 +24,11 @@ struct BdMoments {
   std::vector<Eigen::MatrixXd> ruu;
   // ryu[k + 1] = sum of y(t) u(t-1-k)^T, p x m.
   std::vector<Eigen::MatrixXd> ryu;
-  // ruu[(k, l)] for k <= l in [0, lags), flattened one pair a column (k-major), halved where
-  // k = l: the B block of the normal equations is then one matrix product per order change.
-  Eigen::MatrixXd ruu_pairs;
+  // ruu[(k, l)] for k, l in [0, lags) and the input pairs a <= b, as one
+  // (lags m (m + 1) / 2) x lags matrix: row k + lags (b (b + 1) / 2 + a), column l holds
+  // Ruu(k, l)(a, b) (the pairs b < a are their transposes). For each input pair it is the
+  // lags x lags matrix the B block of the normal equations takes two products with.
+  Eigen::MatrixXd ruu_by_lag;
   // The first `lags` samples of each experiment (the initial-state terms).
   std::vector<Experiment> heads;
   bool empty() const { return lags == 0; }
@@ -42,7 +44,9 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags);
 
 // B and D (one free initial state per experiment) from the moments: BdLeastSquares' normal
 // equations with the impulse response cut after `lags` steps (A's spectral radius must be within
-// the radius the lags were chosen for), with the same ridge as BdLeastSquares. Throws
+// the radius the lags were chosen for), with the same ridge as BdLeastSquares. Fastest for A in
+// the real modal form Stabilise leaves (1 x 1 and 2 x 2 rotation-scaling blocks on the
+// diagonal); any other A takes a slower way to the same equations. Throws
 // std::invalid_argument on sizes that do not match.
 // `progress`, when given, hears the fraction done (0..1): at a large order this takes seconds.
 void BdLeastSquaresFromMoments(const BdMoments& moments, const Eigen::Ref<const Eigen::MatrixXd>& A,

@@ -52,8 +52,13 @@ void BdLeastSquares(const std::vector<Experiment>& experiments,
                     Eigen::MatrixXd* D, std::vector<Eigen::VectorXd>* x0 = nullptr,
                     double relative_ridge = 1e-14);
 
-// Least-squares initial state of one experiment for a known model.
+// Least-squares initial state of one experiment for a known model; least norm in the directions
+// the experiment does not see (an unobservable mode).
 Eigen::VectorXd InitialState(const StateSpaceModel& model, const Experiment& e);
+
+// The same for every experiment, sharing the work that depends on the model and a length only.
+std::vector<Eigen::VectorXd> InitialStates(const StateSpaceModel& model,
+                                           const std::vector<Experiment>& experiments);
 
 // Simulation fit per output, percent: 100 * (1 - |y - yhat| / |y - mean(y)|).
 Eigen::VectorXd FitPercent(const Eigen::Ref<const Eigen::MatrixXd>& y,
