@@ -185,8 +185,9 @@ void BatchSynthesizer::NextInput(Walker* w, bool move) {
   const Eigen::Vector2d left(std::cos(ps.heading), -std::sin(ps.heading));
   in.ground = ps.position + w->lateral * left;
   in.heading = ps.heading;
-  in.turn_rate =
-      model_->options.turn_input ? in.speed * r.arc.Curvature(in.arc, 0.5 * in.speed) : 0.0;
+  in.turn_rate = model_->options.turn_input
+                     ? in.speed * r.followed[w->followed].Curvature(in.arc)
+                     : 0.0;
   in.walk_weight = 1.0;
 }
 

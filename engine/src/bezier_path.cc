@@ -341,6 +341,7 @@ double ArcLengthPath::Curvature(double s, double h) const {
 void FollowedPath::Build(const ArcLengthPath& arc, double sigma) {
   position_.clear();
   heading_.clear();
+  curvature_.clear();
   length_ = arc.length();
   closed_ = arc.closed();
   lap_turn_ = closed_ ? arc.Sample(length_).heading - arc.Sample(0.0).heading : 0.0;
@@ -378,6 +379,30 @@ void FollowedPath::Build(const ArcLengthPath& arc, double sigma) {
       heading_[i] += g[j] * head[i + j];
     }
   }
+  // Central differences of the heading on the grid (a closed path's wrap round its seam with the
+  // lap's turn; an open one's ends one-sided).
+  auto heading_at = [this, n](int j) {
+    if (closed_) {
+      if (j < 0) return heading_[j + n - 1] - lap_turn_;
+      if (j > n - 1) return heading_[j - (n - 1)] + lap_turn_;
+    }
+    return heading_[std::clamp(j, 0, n - 1)];
+  };
+  curvature_.assign(n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    const int lo = closed_ ? i - 1 : std::max(i - 1, 0);
+    const int hi = closed_ ? i + 1 : std::min(i + 1, n - 1);
+    curvature_[i] = (heading_at(hi) - heading_at(lo)) / ((hi - lo) * step_);
+  }
+}
+
+double FollowedPath::Curvature(double s) const {
+  if (curvature_.size() < 2 || !std::isfinite(s)) return 0.0;
+  if (closed_) s -= std::floor(s / length_) * length_;
+  const double f = std::clamp(s, 0.0, length_) / step_;
+  const int i = std::clamp(static_cast<int>(f), 0, static_cast<int>(curvature_.size()) - 2);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  return (1 - a) * curvature_[i] + a * curvature_[i + 1];
 }
 
 PathSample FollowedPath::Sample(double s) const {

@@ -125,4 +125,11 @@ double NominalPelvisHeight(const WalkModel& model) {
   return 1.05 * LegLength(model.skeleton);
 }
 
+double LimitedTurnRate(const ModelOptions& options, double turn_rate) {
+  const double c = options.turn_rate_limit;
+  const double knee = 0.5 * c, r = std::abs(turn_rate);
+  if (!(c > 0.0) || r <= knee) return turn_rate;
+  return std::copysign(knee + (c - knee) * std::tanh((r - knee) / (c - knee)), turn_rate);
+}
+
 }  // namespace stride

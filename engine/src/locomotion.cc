@@ -223,7 +223,7 @@ void StepCascades(const LocomotionModel& m, const StepInput* in, CascadeState* c
     if (!OscillatorPhase(*subs[kOsc], c->x_cur.col(i), &f.phase))
       f.phase = kTwoPi * c->steps(i) / std::max(m.samples_per_stride, 1);
     f.speed = in[i].speed;
-    f.turn_rate = in[i].turn_rate;
+    f.turn_rate = LimitedTurnRate(mo, in[i].turn_rate);
     [[maybe_unused]] const bool ok =
         SubsystemInput(mo, SubsystemKind::kSp, f, no_neck, InputOf(m, 0, i, c));
     assert(ok && "SP's input size is not the layout of its model options");

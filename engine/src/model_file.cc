@@ -144,6 +144,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"speed_min", o.speed_min},
                   {"speed_max", o.speed_max},
                   {"turn_input", o.turn_input},
+                  {"turn_rate_limit", o.turn_rate_limit},
                   {"phase_lift", o.phase_lift},
                   {"trial_offsets", o.trial_offsets},
                   {"mirror_training", o.mirror_training}};
@@ -232,6 +233,7 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.bd_ridge = 1e-14;
     m.options.speed_min = m.options.speed_max = 0.0;
     m.options.turn_input = false;
+    m.options.turn_rate_limit = 0.0;
     m.options.phase_lift = 0;
     m.options.trial_offsets = false;
     m.options.mirror_training = false;
@@ -261,6 +263,11 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
       m.options.phase_lift = Integer(o["phase_lift"], "options.phase_lift");
     if (o.contains("speed_min")) m.options.speed_min = Number(o["speed_min"], "options.speed_min");
     if (o.contains("speed_max")) m.options.speed_max = Number(o["speed_max"], "options.speed_max");
+    if (o.contains("turn_rate_limit")) {
+      m.options.turn_rate_limit = Number(o["turn_rate_limit"], "options.turn_rate_limit");
+      if (!(m.options.turn_rate_limit >= 0.0 && m.options.turn_rate_limit < 100.0))
+        throw SchemaError("options.turn_rate_limit: expected a turn rate in [0, 100) rad/s");
+    }
     for (auto [key, flag] : {std::pair<const char*, bool*>{"turn_input", &m.options.turn_input},
                              {"trial_offsets", &m.options.trial_offsets},
                              {"mirror_training", &m.options.mirror_training}}) {

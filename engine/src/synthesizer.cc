@@ -571,8 +571,8 @@ StepInput PathFollower::Input(double time, double step) const {
   in.heading = ps.heading;
   const double v = SpeedAt(in.arc);
   in.speed = v;
-  // The turn rate as the clips' heading gives it: smoothed over about a second of walking.
-  if (turn_input_) in.turn_rate = v * arc_.Curvature(options_.start_arc + in.arc, 0.5 * v);
+  // The turn rate as the clips give it: the rate of the heading the walker follows.
+  if (turn_input_) in.turn_rate = v * followed_.Curvature(options_.start_arc + in.arc);
   return in;
 }
 

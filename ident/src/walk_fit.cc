@@ -279,6 +279,20 @@ ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
     o.speed_min = *std::min_element(data.speed.begin(), data.speed.end());
     o.speed_max = *std::max_element(data.speed.begin(), data.speed.end());
   }
+  // The turn rate the training samples stay within 99 % of the time: a synthesized walker's turn
+  // input eases towards it (LimitedTurnRate).
+  o.turn_rate_limit = 0.0;
+  if (o.turn_input && o.limit_turn_rate) {
+    std::vector<double> turn;
+    for (const SampledClip& c : data.clips)
+      for (Eigen::Index i = 0; i < c.turn_rate.size(); ++i)
+        turn.push_back(std::abs(c.turn_rate[i]));
+    if (!turn.empty()) {
+      const size_t q = std::min(turn.size() - 1, static_cast<size_t>(0.99 * turn.size()));
+      std::nth_element(turn.begin(), turn.begin() + q, turn.end());
+      o.turn_rate_limit = std::max(turn[q], 1e-3);
+    }
+  }
   return o;
 }
 

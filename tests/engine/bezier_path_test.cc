@@ -85,6 +85,51 @@ TEST(BezierPath, ClosedPathsWrapAndTheHeadingKeepsTurning) {
   EXPECT_NEAR(l.Sample(-5).position.y(), 0.0, 1e-9);
 }
 
+// The followed path's curvature is the rate of its heading: smooth through a corner (the turn
+// rate a walker's SP model reads, as the clips' is the derivative of their low-passed heading),
+// adding up to the corner's turn, and 1/R round a circle, across a closed path's seam too.
+TEST(FollowedPath, CurvatureIsTheHeadingsRateAndSmoothThroughACorner) {
+  BezierPath p;
+  PathPoint a, b, c;
+  a.anchor = {0, 0};
+  a.handle_in = {0, -1};
+  a.handle_out = {0, 1};
+  b.anchor = {0, 6};
+  b.handle_in = {0, 5};
+  b.handle_out = {1, 6};
+  b.corner = true;
+  c.anchor = {6, 6};
+  c.handle_in = {5, 6};
+  c.handle_out = {7, 6};
+  p.points = {a, b, c};
+  const ArcLengthPath arc = Built(p);
+  FollowedPath f;
+  f.Build(arc, 0.3);
+  double turned = 0.0, peak = 0.0, largest_change = 0.0, prev = f.Curvature(0.0);
+  const double ds = 0.01;
+  for (double s = ds; s < arc.length(); s += ds) {
+    const double k = f.Curvature(s);
+    turned += k * ds;
+    peak = std::max(peak, std::abs(k));
+    largest_change = std::max(largest_change, std::abs(k - prev));
+    prev = k;
+  }
+  EXPECT_NEAR(std::abs(turned), kPi / 2, 0.02) << "the corner's quarter turn";
+  // A Gaussian of sigma 0.3 m spreads the turn: its peak is (pi / 2) / (sigma sqrt(2 pi)).
+  EXPECT_NEAR(peak, kPi / 2 / (0.3 * std::sqrt(2 * kPi)), 0.1 * peak);
+  // The bell's steepest slope is peak 0.61 / sigma: 0.04 of the peak per cm; a step would be all.
+  EXPECT_LT(largest_change, 0.05 * peak) << "no step in the turn rate over 1 cm";
+  EXPECT_NEAR(f.Curvature(1.0), 0.0, 1e-9) << "straight before the corner";
+  // Round a circle, its curvature everywhere and across the seam.
+  ASSERT_TRUE(PathPreset("circle", &p));
+  const ArcLengthPath circle = Built(p);
+  f.Build(circle, 0.3);
+  const double radius = circle.length() / (2 * kPi);
+  for (double s : {0.0, 0.5, circle.length() - 0.01, circle.length() + 0.2, -0.3})
+    EXPECT_NEAR(std::abs(f.Curvature(s)), 1.0 / radius, 0.05 / radius) << "s = " << s;
+  EXPECT_EQ(FollowedPath().Curvature(1.0), 0.0) << "before Build";
+}
+
 TEST(BezierPath, APointInsertedOnASegmentKeepsTheShape) {
   for (const char* name : {"s-curve", "circle"}) {
     BezierPath p;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -131,6 +132,47 @@ TEST(ModelFileTest, PerSubsystemPoleLimitsTravelWithTheModel) {
     EXPECT_FALSE(WalkModelFromJson(text, "m.json", &back, &err)) << replacement;
     EXPECT_NE(err.find(expect), std::string::npos) << err;
   }
+}
+
+// A synthesized walker's turn rate into SP eases towards the model's limit (the training samples'
+// 99th percentile) and never passes it: a corner's 2.3 rad/s is read as about the limit, a gentle
+// curve as itself. The limit travels with the model; a model written before it reads the turn
+// rate as it is.
+TEST(ModelFileTest, TheTurnRateInputSaturatesAtTheModelsLimit) {
+  ModelOptions o;
+  o.turn_rate_limit = 0.5;
+  EXPECT_DOUBLE_EQ(LimitedTurnRate(o, 0.2), 0.2);
+  EXPECT_DOUBLE_EQ(LimitedTurnRate(o, -0.25), -0.25);
+  EXPECT_NEAR(LimitedTurnRate(o, -2.3), -0.5, 1e-4);
+  EXPECT_LE(LimitedTurnRate(o, 100.0), 0.5);
+  double last = 0.0;
+  for (double r = 0.01; r < 3.0; r += 0.01) {  // increasing, with no step
+    const double v = LimitedTurnRate(o, r);
+    EXPECT_GT(v, last) << r;
+    EXPECT_LT(v - last, 0.0100001) << r;
+    last = v;
+  }
+  o.turn_rate_limit = 0.0;
+  EXPECT_DOUBLE_EQ(LimitedTurnRate(o, 2.3), 2.3);
+
+  WalkModel m = SmallModel();
+  m.options.turn_rate_limit = 0.76;
+  std::string err;
+  WalkModel back;
+  const std::string text = WalkModelToJson(m);
+  ASSERT_TRUE(WalkModelFromJson(text, "mem", &back, &err)) << err;
+  EXPECT_DOUBLE_EQ(back.options.turn_rate_limit, 0.76);
+  const std::string entry = "\"turn_rate_limit\": 0.76";
+  ASSERT_NE(text.find(entry), std::string::npos);
+  std::string old = text, bad = text;
+  old.replace(old.find(entry), entry.size(), "\"unused_key\": 0");
+  ASSERT_TRUE(WalkModelFromJson(old, "old.json", &back, &err)) << err;
+  EXPECT_EQ(back.options.turn_rate_limit, 0.0);
+  bad.replace(bad.find(entry), entry.size(), "\"turn_rate_limit\": -1");
+  EXPECT_FALSE(WalkModelFromJson(bad, "m.json", &back, &err));
+  EXPECT_NE(err.find("options.turn_rate_limit: expected a turn rate in [0, 100) rad/s"),
+            std::string::npos)
+      << err;
 }
 
 TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {

@@ -395,6 +395,25 @@ TEST(Synthesizer, ACornerIsTurnedWithoutALungeOrASpin) {
   EXPECT_GT(straight, 0.5);
   EXPECT_LT(rate * 180.0 / M_PI, 180.0) << "the body turns at most 180 deg/s";
   EXPECT_LT(longest, 1.1 * straight) << "no lunge into the corner";
+  // No jerk and no dip: the turn rate into SP was a step where the path's box-averaged curvature
+  // met the corner, and SP's direct gain twisted the pelvis 55 degrees in a frame while the hips
+  // dropped 31 cm. At 60 Hz the pelvis now turns at most 2.8 degrees a frame through the corner
+  // (0.6 on the straight), the hips 3 cm under their lowest on the straight.
+  WorldPose world;
+  Pose pose;
+  Eigen::Quaterniond last_pelvis = Eigen::Quaterniond::Identity();
+  double pelvis_step = 0.0, lowest_straight = 1e9, lowest_corner = 1e9;
+  for (double t = 1.0; t < w.duration - 1.0; t += 1.0 / 60.0) {
+    w.Sample(t, &pose);
+    ForwardKinematics(w.skeleton, pose, &world);
+    if (t > 1.0)
+      pelvis_step = std::max(pelvis_step, world.rotation[0].angularDistance(last_pelvis));
+    last_pelvis = world.rotation[0];
+    double& lowest = t < 3.5 ? lowest_straight : lowest_corner;
+    lowest = std::min(lowest, world.position[0].y());
+  }
+  EXPECT_LT(pelvis_step * 180.0 / M_PI, 5.0) << "largest pelvis rotation in a 60 Hz frame";
+  EXPECT_GT(lowest_corner, lowest_straight - 0.05) << "the hips dip into the corner";
   Pose end;
   w.Sample(w.duration, &end);
   EXPECT_LT(std::hypot(end.root.x() - 6.0, end.root.z() - 6.0), 0.1);

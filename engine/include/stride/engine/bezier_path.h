@@ -113,13 +113,17 @@ class FollowedPath {
  public:
   void Build(const ArcLengthPath& arc, double sigma);
   PathSample Sample(double s) const;
+  // The followed heading's rate of change along the arc (rad/m, left turns positive): times the
+  // speed, the turn rate a walker on it has, the quantity the clips' turn rate is (the derivative
+  // of their low-passed heading). Smooth through a corner. Never allocates.
+  double Curvature(double s) const;
 
  private:
   static constexpr double kStep = 0.05;
   double length_ = 0.0, step_ = 0.0, lap_turn_ = 0.0;
   bool closed_ = false;
   std::vector<Eigen::Vector2d> position_;
-  std::vector<double> heading_;
+  std::vector<double> heading_, curvature_;
 };
 
 // Path files: JSON {"format": "stride-path", "version": 1, "closed": bool, "points": [{"anchor":

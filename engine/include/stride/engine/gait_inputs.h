@@ -26,6 +26,13 @@ int InputCount(const ModelOptions& options, SubsystemKind kind);
 // Names of those inputs (for tables and plots).
 std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind kind);
 
+// The turn rate a synthesized walker's SP reads: itself up to half the model's turn_rate_limit,
+// then easing (C1, tanh) towards the limit, which it never passes. The models were identified on
+// turn rates up to about the limit (it is the training samples' 99th percentile); a corner turned
+// at 1.3 m/s asks 2.3 rad/s, and SP's direct gain (-0.6 rad of pelvis yaw per rad/s) twisted the
+// pelvis 30 degrees and the feet lost the floor for two steps. A limit of 0: unchanged.
+double LimitedTurnRate(const ModelOptions& options, double turn_rate);
+
 // Writes the input of a subsystem of `kind`: `neck` is the Neck joint's exp map (arms only).
 // Returns false if u has the wrong size.
 bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const PelvisFeatures& pelvis,

@@ -48,6 +48,13 @@ struct ModelOptions {
   // a walk outside it does not extrapolate the speed products. Set by fitting.
   double speed_min = 0.0, speed_max = 0.0;
   bool turn_input = true;  // the main path's turn rate (yaw rate, rad/s) as SP's input
+  // In synthesis the turn-rate input eases towards this and never passes it (LimitedTurnRate,
+  // rad/s): the 99th percentile of the training samples' |turn rate| (0.76 rad/s for the bundled
+  // model's clips, their largest 1.05). Set by fitting when limit_turn_rate; 0: the turn rate as
+  // it is (model files written before it existed). Identification and scoring read the clips'
+  // turn rate as measured.
+  bool limit_turn_rate = true;
+  double turn_rate_limit = 0.0;
   // Phase-varying maps: the driving rotation (pelvis or neck) also enters multiplied by
   // sin/cos(h*phase), h = 1..phase_lift (u (x) [1, sin, cos, ...]; still linear in the lifted
   // input, so PO-MOESP identifies it). 0 = off.
