@@ -474,9 +474,10 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
 }
 
 WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
-                       Evaluation* held_out) {
+                       Evaluation* held_out, TrainingData* prepared) {
   if (clips.empty()) throw std::invalid_argument("no clips to fit");
   const TrainingData data = PrepareTrainingData(clips, opts.model);
+  if (prepared != nullptr) *prepared = data;
   std::set<std::string> subjects;
   for (const Clip& c : clips) subjects.insert(c.subject);
   const bool folds = opts.held_out && subjects.size() >= 2;

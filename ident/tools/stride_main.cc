@@ -279,8 +279,9 @@ int RunFit(FitArgs& a) {
   opts.progress = [&bar](double f, const std::string& w) { bar(f, w); };
   stride::Evaluation held_out;
   stride::WalkModel model;
+  stride::TrainingData prepared;  // the training pack, prepared once with the fit
   try {
-    model = stride::FitWalkModel(loaded, opts, &held_out);
+    model = stride::FitWalkModel(loaded, opts, &held_out, pack.empty() ? nullptr : &prepared);
   } catch (const std::exception& e) {
     bar.Break();
     return Fail(std::string("fit: ") + e.what());
@@ -288,7 +289,7 @@ int RunFit(FitArgs& a) {
   if (!stride::SaveWalkModel(out, model, &error)) return Fail(error);
   std::cout << "fitted " << loaded.size() << " clips; model written to " << out << "\n";
   if (!pack.empty()) {
-    if (!stride::SaveTrainingPack(stride::PrepareTrainingData(loaded, opts.model), pack, &error))
+    if (!stride::SaveTrainingPack(prepared, pack, &error))
       return Fail(error);
     std::cout << "training pack (for live re-identification) written to " << pack << "\n";
   }

@@ -79,9 +79,10 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
                    const std::function<void(double)>& progress = nullptr);
 
 // Fits every subsystem on all clips, and when opts.held_out runs leave-one-subject-out folds and
-// stores their figures in each subsystem's held_out map. `held_out` (optional) receives them.
+// stores their figures in each subsystem's held_out map. `held_out` (optional) receives them;
+// `prepared` (optional) the clips as prepared for it (PrepareTrainingData: the training pack).
 WalkModel FitWalkModel(const std::vector<Clip>& clips, const FitOptions& opts,
-                       Evaluation* held_out);
+                       Evaluation* held_out, TrainingData* prepared = nullptr);
 
 }  // namespace stride
 
