@@ -288,12 +288,14 @@ class InitialStateSolver {
     SimulateStates(model_, Eigen::VectorXd::Zero(n), e.u, t_count, &forced);
     const Eigen::MatrixXd resid = (e.y - forced).transpose();  // p x T: column t is sample t
     const auto obs = obs_.topRows(static_cast<Eigen::Index>(t_count) * p);
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>& es = normal_[t_count];
-    if (es.info() != Eigen::Success || es.eigenvalues().size() != n) {
+    auto found = normal_.find(t_count);
+    if (found == normal_.end()) {
       Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
       normal.selfadjointView<Eigen::Lower>().rankUpdate(obs.transpose());
-      es.compute(normal);
+      found =
+          normal_.emplace(t_count, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(normal)).first;
     }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>& es = found->second;
     const Eigen::VectorXd& lambda = es.eigenvalues();
     const double floor = 1e-12 * std::max(lambda.maxCoeff(), 0.0);
     Eigen::VectorXd coeff = es.eigenvectors().transpose() * (obs.transpose() * resid.reshaped());
