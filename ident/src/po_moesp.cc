@@ -300,7 +300,7 @@ class InitialStateSolver {
     const double floor = 1e-12 * std::max(lambda.maxCoeff(), 0.0);
     Eigen::VectorXd coeff = es.eigenvectors().transpose() * (obs.transpose() * resid.reshaped());
     for (int i = 0; i < n; ++i)
-      coeff[i] = lambda[i] > floor && lambda[i] > 0.0 ? coeff[i] / lambda[i] : 0.0;
+      coeff[i] = lambda[i] > floor ? coeff[i] / lambda[i] : 0.0;
     return es.eigenvectors() * coeff;
   }
 

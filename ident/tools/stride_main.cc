@@ -170,8 +170,8 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
   cmd->add_flag_callback("--no-turn-input", [&m] { m.turn_input = false; },
                          "no turn rate input");
   cmd->add_flag_callback("--no-turn-limit", [&m] { m.limit_turn_rate = false; },
-                         "the turn rate input as it is, not saturating at the 99th percentile of "
-                         "the training clips' (the default saturates it)");
+                         "a synthesized walker's turn rate into SP as it is (by default it eases "
+                         "towards the training clips' 99th percentile)");
   AddInt(cmd, "--phase-lift", &m.phase_lift, [](int v) { return v >= 0 && v <= 4; },
          "an integer in [0, 4]",
          "phase-varying maps: the driving rotation also times sin/cos of L phase harmonics "

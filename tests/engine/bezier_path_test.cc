@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "stride/engine/speed_profile.h"
+#include "test_paths.h"
 
 namespace stride {
 namespace {
@@ -89,19 +90,7 @@ TEST(BezierPath, ClosedPathsWrapAndTheHeadingKeepsTurning) {
 // rate a walker's SP model reads, as the clips' is the derivative of their low-passed heading),
 // adding up to the corner's turn, and 1/R round a circle, across a closed path's seam too.
 TEST(FollowedPath, CurvatureIsTheHeadingsRateAndSmoothThroughACorner) {
-  BezierPath p;
-  PathPoint a, b, c;
-  a.anchor = {0, 0};
-  a.handle_in = {0, -1};
-  a.handle_out = {0, 1};
-  b.anchor = {0, 6};
-  b.handle_in = {0, 5};
-  b.handle_out = {1, 6};
-  b.corner = true;
-  c.anchor = {6, 6};
-  c.handle_in = {5, 6};
-  c.handle_out = {7, 6};
-  p.points = {a, b, c};
+  BezierPath p = testing::CornerPath();
   const ArcLengthPath arc = Built(p);
   FollowedPath f;
   f.Build(arc, 0.3);

@@ -10,6 +10,7 @@
 #include "stride/engine/gait_metrics.h"
 #include "stride/engine/model_file.h"
 #include "test_data.h"
+#include "test_paths.h"
 
 namespace stride {
 namespace {
@@ -357,19 +358,7 @@ TEST(Synthesizer, APlantedHeelStaysOutOfTheFloor) {
 // A 90 degree corner is turned over about two steps, as a walker does: no spin in one step, no
 // lunge, and the walk still ends where the path ends.
 TEST(Synthesizer, ACornerIsTurnedWithoutALungeOrASpin) {
-  BezierPath p;
-  PathPoint a, b, c;
-  a.anchor = {0, 0};
-  a.handle_in = {0, -1};
-  a.handle_out = {0, 1};
-  b.anchor = {0, 6};
-  b.handle_in = {0, 5};
-  b.handle_out = {1, 6};
-  b.corner = true;
-  c.anchor = {6, 6};
-  c.handle_in = {5, 6};
-  c.handle_out = {7, 6};
-  p.points = {a, b, c};
+  BezierPath p = testing::CornerPath();
   SynthOptions o;
   o.speed = 1.3;
   Walk w;
