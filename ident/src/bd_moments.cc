@@ -26,54 +26,55 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
   mo.m = static_cast<int>(experiments[0].u.cols());
   mo.p = static_cast<int>(experiments[0].y.cols());
   const int m = mo.m, p = mo.p, w = lags + 1;
-  mo.ruu.assign(w * w, Eigen::MatrixXd::Zero(m, m));
+  mo.ruu_first.assign(w, Eigen::MatrixXd::Zero(m, m));
   mo.ryu.assign(w, Eigen::MatrixXd::Zero(p, m));
-  auto at = [w](int k, int l) { return (k + 1) * w + (l + 1); };
-  for (const Experiment& e : experiments) {
+  // The experiments' last `lags` inputs, latest first: row e, columns j m .. j m + m - 1 hold
+  // u(T - 1 - j) (zero before the experiment's start).
+  Eigen::MatrixXd ends = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(experiments.size()),
+                                               static_cast<Eigen::Index>(lags) * m);
+  for (size_t ei = 0; ei < experiments.size(); ++ei) {
+    const Experiment& e = experiments[ei];
     if (e.u.cols() != m || e.y.cols() != p || e.u.rows() != e.y.rows()) {
       throw std::invalid_argument("BdMomentsOf: experiments differ in size (expected " +
                                   std::to_string(m) + " inputs and " + std::to_string(p) +
                                   " outputs on the same samples)");
     }
     const int t_count = static_cast<int>(e.y.rows());
-    // First row and column directly: u(t) u(t-1-l)^T; the output products y(t) u(t-1-k)^T.
-    for (int l = -1; l < lags; ++l) {
-      Eigen::MatrixXd s = Eigen::MatrixXd::Zero(m, m);
-      Eigen::MatrixXd q = Eigen::MatrixXd::Zero(p, m);
-      for (int t = l + 1; t < t_count; ++t) {
-        s.noalias() += e.u.row(t).transpose() * e.u.row(t - 1 - l);
-        q.noalias() += e.y.row(t).transpose() * e.u.row(t - 1 - l);
-      }
-      mo.ruu[at(-1, l)] += s;
-      if (l >= 0) mo.ruu[at(l, -1)] += s.transpose();
-      mo.ryu[l + 1] += q;
+    // The first row: u(t) u(t-1-l)^T and y(t) u(t-1-l)^T summed over t, one product per lag.
+    for (int l = -1; l < lags && l + 1 < t_count; ++l) {
+      const int rows = t_count - 1 - l;
+      const auto earlier = e.u.topRows(rows);
+      mo.ruu_first[l + 1].noalias() += e.u.bottomRows(rows).transpose() * earlier;
+      mo.ryu[l + 1].noalias() += e.y.bottomRows(rows).transpose() * earlier;
     }
-    // Along each diagonal, one lag further drops the experiment's last product:
-    // R(k+1, l+1) = R(k, l) - u(T-2-k) u(T-2-l)^T.
-    for (int k = -1; k + 1 < lags; ++k) {
-      for (int l = -1; l + 1 < lags; ++l) {
-        const int a = t_count - 2 - k, b = t_count - 2 - l;
-        if (a >= 0 && b >= 0)
-          mo.ruu[at(k + 1, l + 1)].noalias() -= e.u.row(a).transpose() * e.u.row(b);
-      }
-    }
+    for (int j = 0; j < lags && j < t_count; ++j)
+      ends.row(ei).segment(j * m, m) = e.u.row(t_count - 1 - j);
     Experiment head;
     const int h = std::min(t_count, lags);
     head.u = e.u.topRows(h);
     head.y = e.y.topRows(h);
     mo.heads.push_back(std::move(head));
   }
-  // Each diagonal cell so far holds minus its experiments' end terms; adding the cell one lag
-  // back along the diagonal (already complete, in this order) completes it.
-  for (int k = 0; k < lags; ++k) {
-    for (int l = 0; l < lags; ++l) mo.ruu[at(k, l)] += mo.ruu[at(k - 1, l - 1)];
-  }
+  // One lag further along a diagonal drops each experiment's last product: R(i, i') =
+  // R(i-1, i'-1) - F(i, i'), with F(i, i') the sum over experiments of u(T-1-i) u(T-1-i')^T, all
+  // of them one product of the ends (block (i, i') of ends^T ends). Cell by cell, an outer
+  // product per experiment and cell, it took 0.1 s for a leg at 132 lags.
+  Eigen::MatrixXd f = Eigen::MatrixXd::Zero(ends.cols(), ends.cols());
+  f.selfadjointView<Eigen::Lower>().rankUpdate(ends.transpose());
+  f = f.selfadjointView<Eigen::Lower>();
   mo.ruu_by_lag.resize(static_cast<Eigen::Index>(lags) * m * (m + 1) / 2, lags);
-  for (int l = 0; l < lags; ++l) {
-    for (int k = 0; k < lags; ++k) {
-      const Eigen::MatrixXd& r = mo.ruu[at(k, l)];
-      for (int b = 0; b < m; ++b)
-        for (int a = 0; a <= b; ++a) mo.ruu_by_lag(k + lags * (b * (b + 1) / 2 + a), l) = r(a, b);
+  for (int b = 0; b < m; ++b) {
+    for (int a = 0; a <= b; ++a) {
+      const int row0 = lags * (b * (b + 1) / 2 + a);
+      for (int i2 = 0; i2 < lags; ++i2) {
+        for (int i = 0; i < lags; ++i) {
+          // R(i-1, i'-1): from the first row (R(-1, l)) and column (R(k, -1) = R(-1, k)^T).
+          const double before = i > 0 && i2 > 0 ? mo.ruu_by_lag(row0 + i - 1, i2 - 1)
+                                : i == 0      ? mo.ruu_first[i2](a, b)
+                                              : mo.ruu_first[i](b, a);
+          mo.ruu_by_lag(row0 + i, i2) = before - f(i * m + a, i2 * m + b);
+        }
+      }
     }
   }
   return mo;
@@ -162,8 +163,8 @@ void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A
   }
   // For the input pairs a <= b (index ab = b (b + 1) / 2 + a; Ruu_ba = Ruu_ab^T), x(k + lags ab,
   // q') = sum over l of Ruu_ab(k, l) w_q'(l); seen as lags x (pairs n), column ab + pairs q';
-  // then y(q, ab + pairs q') = (W^T Ruu_ab W)(q, q'). (The moments are read once: 4 MB for the
-  // legs, and the product is bound by that read.)
+  // then y(q, ab + pairs q') = (W^T Ruu_ab W)(q, q'). (The moments are read once: 19 MB for the
+  // legs at 132 lags, and the product is bound by that read.)
   const int pairs = m * (m + 1) / 2;
   const Eigen::MatrixXd x = mo.ruu_by_lag * w;
   const Eigen::MatrixXd y =
@@ -192,31 +193,19 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   const auto report = [&progress](double fraction) {
     if (progress) progress(fraction);
   };
-  const int n = static_cast<int>(A.rows()), m = mo.m, p = mo.p, lags = mo.lags, w = lags + 1;
+  const int n = static_cast<int>(A.rows()), m = mo.m, p = mo.p, lags = mo.lags;
   if (mo.empty() || A.cols() != n || C.cols() != n || C.rows() != p) {
     throw std::invalid_argument("BdLeastSquaresFromMoments: expected square A and C with " +
                                 std::to_string(n) + " columns and " + std::to_string(p) +
                                 " rows, and moments");
   }
-  auto at = [w](int k, int l) { return (k + 1) * w + (l + 1); };
   report(0.0);
-  // psi = [C, C A, ..., C A^(lags-1)], and all the products (C A^k)^T C A^l at once: block (k, l)
-  // of psi^T psi.
+  // psi = [C, C A, ..., C A^(lags-1)].
   Eigen::MatrixXd psi(p, n * lags);
   psi.leftCols(n) = C;
   for (int k = 1; k < lags; ++k) psi.middleCols(k * n, n) = psi.middleCols((k - 1) * n, n) * A;
   auto ca = [&psi, n](int k) { return psi.middleCols(k * n, n); };
   report(0.1);
-  // Only the blocks k >= l are used (and the others are their transposes): the lower triangle,
-  // with the diagonal blocks completed.
-  Eigen::MatrixXd products = Eigen::MatrixXd::Zero(n * lags, n * lags);
-  products.selfadjointView<Eigen::Lower>().rankUpdate(psi.transpose());
-  for (int k = 0; k < lags; ++k) {
-    auto diag = products.block(k * n, k * n, n, n);
-    diag.triangularView<Eigen::StrictlyUpper>() = diag.transpose();
-  }
-  // (C A^k)^T C A^l for k >= l.
-  auto mkl = [&products, n](int k, int l) { return products.block(k * n, l * n, n, n); };
   const int nb = n * m, nd = p * m, shared = nb + nd;
   // Shared block [vec(B); vec(D)] of the normal equations and its right-hand side.
   Eigen::MatrixXd s = Eigen::MatrixXd::Zero(shared, shared);
@@ -235,12 +224,24 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     report(0.3);
     ModalBBlock(mo, A, C, blocks, &s);
   } else {
+    // All the products (C A^k)^T C A^l at once: block (k, l) of psi^T psi; only the blocks
+    // k >= l are used (the others are their transposes).
+    Eigen::MatrixXd products = Eigen::MatrixXd::Zero(n * lags, n * lags);
+    products.selfadjointView<Eigen::Lower>().rankUpdate(psi.transpose());
+    for (int k = 0; k < lags; ++k) {
+      auto diag = products.block(k * n, k * n, n, n);
+      diag.triangularView<Eigen::StrictlyUpper>() = diag.transpose();
+    }
+    // (C A^k)^T C A^l for k >= l.
+    auto mkl = [&products, n](int k, int l) { return products.block(k * n, l * n, n, n); };
     const int pairs = lags * (lags + 1) / 2;
     Eigen::MatrixXd ruu_pairs(m * m, pairs), m_cols(n * n, pairs);
     int col = 0;
     for (int k = 0; k < lags; ++k) {
       for (int l = k; l < lags; ++l, ++col) {
-        ruu_pairs.col(col) = mo.ruu[at(k, l)].reshaped() * (l == k ? 0.5 : 1.0);
+        for (int b = 0; b < m; ++b)
+          for (int a = 0; a < m; ++a) ruu_pairs(a + m * b, col) = mo.Ruu(k, l, a, b);
+        if (l == k) ruu_pairs.col(col) *= 0.5;
         m_cols.col(col).reshaped(n, n) = mkl(l, k).transpose();
       }
     }
@@ -261,7 +262,7 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   {
     Eigen::MatrixXd rud_cols(m * m, lags);
     for (int k = 0; k < lags; ++k) {
-      rud_cols.col(k) = mo.ruu[at(k, -1)].reshaped();
+      rud_cols.col(k) = mo.ruu_first[k + 1].transpose().reshaped();  // R(k, -1)
       ca_cols.col(k).reshaped(n, p) = ca(k).transpose();
       r.head(nb).reshaped(n, m).noalias() += ca(k).transpose() * mo.ryu[k + 1];
     }
@@ -271,7 +272,7 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
         s.block(a * n, nb + b * p, n, p) += sum.row(a + b * m).reshaped(n, p);
   }
   s.block(nb, 0, nd, nb) = s.block(0, nb, nb, nd).transpose();
-  const Eigen::MatrixXd& r00 = mo.ruu[at(-1, -1)];
+  const Eigen::MatrixXd& r00 = mo.ruu_first[0];
   for (int a = 0; a < m; ++a)
     for (int b = 0; b < m; ++b)
       s.block(nb + a * p, nb + b * p, p, p).diagonal().array() += r00(a, b);
@@ -289,8 +290,16 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   // (C A^t)^T C A^t, depends on its head's length only. (Term by term, they took 2.4 of the 10 ms
   // of an order change with the mirrored clips' 32 experiments.)
   const int heads = static_cast<int>(mo.heads.size());
-  std::vector<Eigen::MatrixXd> v_of(lags + 1);   // by T: n^2 x (T - 1)
-  std::vector<Eigen::MatrixXd> zz_of(lags + 1);  // by T: n x n
+  // The partial observability Gramians P(N) = sum over j < N of (C A^j)^T C A^j, N <= lags, by
+  // P(N + 1) = P(N) + (C A^N)^T C A^N; with them the V and Z of every head length. (Through all
+  // the products (C A^k)^T C A^l, (n lags)^2 of them, they took 40 % of an order change at 132
+  // lags.)
+  std::vector<Eigen::MatrixXd> gramians(lags + 1, Eigen::MatrixXd::Zero(n, n));
+  for (int j = 0; j < lags; ++j) {
+    gramians[j + 1] = gramians[j];
+    gramians[j + 1].noalias() += ca(j).transpose() * ca(j);
+  }
+  std::vector<Eigen::MatrixXd> v_of(lags + 1);  // by T: n^2 x (T - 1)
   report(0.6);
   for (const Experiment& h : mo.heads) {
     const int e = static_cast<int>(x_sh.size());
@@ -301,18 +310,18 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     if (t_count > 1) {
       Eigen::MatrixXd& v = v_of[t_count];
       if (v.size() == 0) {
-        v = Eigen::MatrixXd::Zero(n * n, t_count - 1);
-        for (int si = 0; si + 1 < t_count; ++si)
-          for (int t = si + 1; t < t_count; ++t) v.col(si).reshaped(n, n) += mkl(t, t - 1 - si);
+        // V_T(s) = (A^(s+1))^T P(T-1-s), with P(N) the sum over j < N of (C A^j)^T C A^j.
+        v.resize(n * n, t_count - 1);
+        Eigen::MatrixXd power = A;  // A^(s+1)
+        for (int si = 0; si + 1 < t_count; ++si) {
+          v.col(si).reshaped(n, n).noalias() = power.transpose() * gramians[t_count - 1 - si];
+          power = power * A;
+        }
       }
       const Eigen::MatrixXd q = v * h.u.topRows(t_count - 1);  // (i + j n, a)
       for (int a = 0; a < m; ++a) xs.middleCols(a * n, n) = q.col(a).reshaped(n, n);
     }
-    Eigen::MatrixXd& zz = zz_of[t_count];
-    if (zz.size() == 0) {
-      zz = Eigen::MatrixXd::Zero(n, n);
-      for (int t = 0; t < t_count; ++t) zz += mkl(t, t);
-    }
+    const Eigen::MatrixXd& zz = gramians[t_count];
     if (t_count > 0) {
       const auto cat = ca_cols.leftCols(t_count);
       const Eigen::MatrixXd xd = cat * h.u.topRows(t_count);  // (i + q n, b)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 
 #include "stride/engine/state_space_model.h"
 #include "test_systems.h"
@@ -63,23 +64,24 @@ TEST(BdMoments, MatchTheExactLeastSquaresWhenTheOrderIsFarAboveTheOutputs) {
 // every lag pair. Both ways give the exact pass's B and D, with a real pole, a repeated one (two
 // real poles pulled to the same limit) and complex pairs; any other basis takes the lag pairs.
 TEST(BdMoments, TheModalFormAndAnyOtherBasisGiveTheExactPassesBAndD) {
-  for (unsigned seed : {3u, 5u}) {
-    // Two pairs, one real pole, and two real poles at the same radius (as the pelvis model has).
+  for (const auto& [seed, radius] : {std::pair{3u, 0.8}, {5u, 0.8}, {7u, 0.9}}) {
+    // Two pairs, one real pole, and two real poles at the same radius (as the pelvis model has),
+    // at the default limits of the spine (0.8) and the legs and pelvis (0.9, 132 lags).
     StateSpaceModel modal = testing::RandomStableSystem(7, 3, 4, seed);
     modal.A.setZero();
     auto pair = [&modal](int c, double r, double angle) {
       modal.A.block<2, 2>(c, c) << r * std::cos(angle), r * std::sin(angle), -r * std::sin(angle),
           r * std::cos(angle);
     };
-    pair(0, 0.8, 0.4);
+    pair(0, radius, 0.4);
     pair(2, 0.7, 1.9);
     modal.A(4, 4) = -0.5;
-    modal.A(5, 5) = 0.8;
-    modal.A(6, 6) = 0.8;
-    std::vector<Experiment> exps = testing::SimulatedExperiments(modal, 4, 150, 0.05, seed);
+    modal.A(5, 5) = radius;
+    modal.A(6, 6) = radius;
+    std::vector<Experiment> exps = testing::SimulatedExperiments(modal, 4, 300, 0.05, seed);
     exps[3].u.conservativeResize(50, Eigen::NoChange);  // shorter than the lags
     exps[3].y.conservativeResize(50, Eigen::NoChange);
-    const BdMoments mo = BdMomentsOf(exps, BdLags(0.8));
+    const BdMoments mo = BdMomentsOf(exps, BdLags(radius));
     // Another basis of the same model: A is no longer block diagonal.
     const Eigen::MatrixXd t = Eigen::MatrixXd::Identity(7, 7) + 0.2 * Eigen::MatrixXd::Random(7, 7);
     const Eigen::MatrixXd a_other = t.inverse() * modal.A * t, c_other = modal.C * t;
@@ -114,7 +116,8 @@ TEST(BdMoments, ProgressGoesFromZeroToOneInSteps) {
 
 TEST(BdMoments, LagsFollowTheRadiusAndBadInputIsRefused) {
   EXPECT_EQ(BdLags(0.5), 20);  // 0.5^20 < 1e-6
-  EXPECT_EQ(BdLags(0.8), 62);  // the default limit of the legs, SP and spine
+  EXPECT_EQ(BdLags(0.8), 62);   // the default limit of the spine
+  EXPECT_EQ(BdLags(0.9), 132);  // the legs' and SP's
   EXPECT_EQ(BdLags(0.99), 0);  // too slow: the exact pass is used
   EXPECT_EQ(BdLags(1.0), 0);
   EXPECT_EQ(BdLags(-0.1), 0);

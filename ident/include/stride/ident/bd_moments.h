@@ -15,20 +15,27 @@
 
 namespace stride {
 
-inline constexpr int kMaxBdLags = 64;
+// Enough for every pole within 0.9 (132 lags to 1e-6).
+inline constexpr int kMaxBdLags = 140;
 
 struct BdMoments {
   int lags = 0, m = 0, p = 0;
-  // ruu[(k + 1) * (lags + 1) + (l + 1)] = sum over experiments and t of u(t-1-k) u(t-1-l)^T, for
-  // k, l in [-1, lags - 1] (k = -1 is u(t) itself; samples before an experiment's start are 0).
-  std::vector<Eigen::MatrixXd> ruu;
+  // Sums over experiments and t of u(t-1-k) u(t-1-l)^T, R(k, l), for k, l in [-1, lags - 1]
+  // (k = -1 is u(t) itself; samples before an experiment's start are 0), m x m, in two parts.
+  // The first row, ruu_first[l + 1] = R(-1, l) (the first column is its transpose).
+  std::vector<Eigen::MatrixXd> ruu_first;
   // ryu[k + 1] = sum of y(t) u(t-1-k)^T, p x m.
   std::vector<Eigen::MatrixXd> ryu;
-  // ruu[(k, l)] for k, l in [0, lags) and the input pairs a <= b, as one
-  // (lags m (m + 1) / 2) x lags matrix: row k + lags (b (b + 1) / 2 + a), column l holds
-  // Ruu(k, l)(a, b) (the pairs b < a are their transposes). For each input pair it is the
-  // lags x lags matrix the B block of the normal equations takes two products with.
+  // R(k, l) for k, l in [0, lags) and the input pairs a <= b, as one (lags m (m + 1) / 2) x lags
+  // matrix: row k + lags (b (b + 1) / 2 + a), column l holds R(k, l)(a, b) (the pairs b < a are
+  // R(l, k)(b, a)). For each input pair it is the lags x lags matrix the B block of the normal
+  // equations takes two products with. (4.2 MB for a leg at 62 lags, 19 MB at 132.)
   Eigen::MatrixXd ruu_by_lag;
+  // R(k, l)(a, b) for k, l in [0, lags).
+  double Ruu(int k, int l, int a, int b) const {
+    return a <= b ? ruu_by_lag(k + lags * (b * (b + 1) / 2 + a), l)
+                  : ruu_by_lag(l + lags * (a * (a + 1) / 2 + b), k);
+  }
   // The first `lags` samples of each experiment (the initial-state terms).
   std::vector<Experiment> heads;
   bool empty() const { return lags == 0; }
