@@ -99,6 +99,7 @@ bool BatchSynthesizer::Init(const WalkModel& model, const std::vector<BezierPath
     w.route = c.path;
     w.followed = static_cast<int>(it - r.speeds.begin());
     w.lateral = c.lateral;
+    w.speed = v;
     w.input.speed = v;
     w.input.dt = loco.StepSeconds(v);
     w.input.arc = r.arc.length() > 0.0 ? std::fmod(c.start_arc, r.arc.length()) : 0.0;
@@ -120,7 +121,7 @@ bool BatchSynthesizer::Init(const WalkModel& model, const std::vector<BezierPath
   groups_.clear();
   const int n = count();
   for (int i = 0; i < n; ++i) {
-    const double v = walkers_[i].input.speed;
+    const double v = walkers_[i].speed;
     auto g =
         std::find_if(groups_.begin(), groups_.end(), [v](const Group& x) { return x.speed == v; });
     if (g == groups_.end()) {
@@ -177,7 +178,7 @@ void BatchSynthesizer::NextInput(Walker* w, bool move) {
   const Route& r = routes_[w->route];
   StepInput& in = w->input;
   if (move) {
-    in.arc += in.speed * in.dt;
+    in.arc += w->speed * in.dt;
     if (!r.arc.closed() && in.arc > r.arc.length()) in.arc -= r.arc.length();
     in.time += in.dt;
   }
@@ -185,9 +186,12 @@ void BatchSynthesizer::NextInput(Walker* w, bool move) {
   const Eigen::Vector2d left(std::cos(ps.heading), -std::sin(ps.heading));
   in.ground = ps.position + w->lateral * left;
   in.heading = ps.heading;
-  in.turn_rate = model_->options.turn_input
-                     ? in.speed * r.followed[w->followed].Curvature(in.arc)
-                     : 0.0;
+  // The gait speed is the walker's own over the ground (as PathFollower::Input): a cut corner's
+  // and a lane's on the inside of a curve are slower.
+  const FollowedPath& f = r.followed[w->followed];
+  const double curvature = f.Curvature(in.arc);
+  in.speed = w->speed * std::max(0.0, f.SpeedFactor(in.arc) - w->lateral * curvature);
+  in.turn_rate = model_->options.turn_input ? w->speed * curvature : 0.0;
   in.walk_weight = 1.0;
 }
 

@@ -342,6 +342,7 @@ void FollowedPath::Build(const ArcLengthPath& arc, double sigma) {
   position_.clear();
   heading_.clear();
   curvature_.clear();
+  speed_factor_.clear();
   length_ = arc.length();
   closed_ = arc.closed();
   lap_turn_ = closed_ ? arc.Sample(length_).heading - arc.Sample(0.0).heading : 0.0;
@@ -388,21 +389,37 @@ void FollowedPath::Build(const ArcLengthPath& arc, double sigma) {
     }
     return heading_[std::clamp(j, 0, n - 1)];
   };
+  // The same for the position (a closed path's grid point n - 1 is its first again).
+  auto position_at = [this, n](int j) {
+    if (closed_) return position_[(j % (n - 1) + (n - 1)) % (n - 1)];
+    return position_[std::clamp(j, 0, n - 1)];
+  };
   curvature_.assign(n, 0.0);
+  speed_factor_.assign(n, 1.0);
   for (int i = 0; i < n; ++i) {
     const int lo = closed_ ? i - 1 : std::max(i - 1, 0);
     const int hi = closed_ ? i + 1 : std::min(i + 1, n - 1);
     curvature_[i] = (heading_at(hi) - heading_at(lo)) / ((hi - lo) * step_);
+    speed_factor_[i] = (position_at(hi) - position_at(lo)).norm() / ((hi - lo) * step_);
   }
+}
+
+double FollowedPath::Interpolated(const std::vector<double>& table, double s) const {
+  if (closed_) s -= std::floor(s / length_) * length_;
+  const double f = std::clamp(s, 0.0, length_) / step_;
+  const int i = std::clamp(static_cast<int>(f), 0, static_cast<int>(table.size()) - 2);
+  const double a = std::clamp(f - i, 0.0, 1.0);
+  return (1 - a) * table[i] + a * table[i + 1];
 }
 
 double FollowedPath::Curvature(double s) const {
   if (curvature_.size() < 2 || !std::isfinite(s)) return 0.0;
-  if (closed_) s -= std::floor(s / length_) * length_;
-  const double f = std::clamp(s, 0.0, length_) / step_;
-  const int i = std::clamp(static_cast<int>(f), 0, static_cast<int>(curvature_.size()) - 2);
-  const double a = std::clamp(f - i, 0.0, 1.0);
-  return (1 - a) * curvature_[i] + a * curvature_[i + 1];
+  return Interpolated(curvature_, s);
+}
+
+double FollowedPath::SpeedFactor(double s) const {
+  if (speed_factor_.size() < 2 || !std::isfinite(s)) return 1.0;
+  return Interpolated(speed_factor_, s);
 }
 
 PathSample FollowedPath::Sample(double s) const {

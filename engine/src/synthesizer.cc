@@ -570,7 +570,12 @@ StepInput PathFollower::Input(double time, double step) const {
   in.ground = ps.position;
   in.heading = ps.heading;
   const double v = SpeedAt(in.arc);
-  in.speed = v;
+  // The gait speed as the clips give it, the followed point's speed over the ground: a corner is
+  // cut, so the body goes slower there than the path's speed (0.92 against 1.3 m/s in the
+  // synthesizer test's 90 degree corner), and legs driven at the path's speed slid their stance
+  // feet back by the difference (the animated toe at 0.7-0.9 m/s, over the contact detector's
+  // 0.78, so that a plant was missed and the next step lunged).
+  in.speed = v * followed_.SpeedFactor(options_.start_arc + in.arc);
   // The turn rate as the clips give it: the rate of the heading the walker follows.
   if (turn_input_) in.turn_rate = v * followed_.Curvature(options_.start_arc + in.arc);
   return in;

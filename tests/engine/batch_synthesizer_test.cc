@@ -169,6 +169,14 @@ TEST(BatchSynthesizer, MembersWalkTheirOwnPathsAtTheirOwnSpeeds) {
     }
   }
   EXPECT_NEAR(batch.time(), 5.0, 1e-9);
+  // Round the circle a lane goes faster over the ground than its path's speed on the outside,
+  // slower on the inside, and its models are driven at that speed: 1.3 (1 - lateral k) m/s with
+  // k the circle's curvature (left turns positive) and the lane 1 m to the right.
+  const double k = circle_arc.Curvature(1.0, 0.4);
+  ASSERT_GT(std::abs(k), 0.1);
+  EXPECT_NEAR(batch.speed(3), 1.3, 1e-12);
+  EXPECT_NEAR(batch.gait_speed(3), 1.3 * (1.0 + k), 0.03) << "curvature " << k;
+  EXPECT_NEAR(batch.gait_speed(2), 1.3, 0.03) << "on the path itself";
   // Along the line (+z): each walked its own speed for 5 s (less a model step), within the sway.
   EXPECT_NEAR(batch.JointPosition(0, 0).z() - start0.z(), 5.0 * 1.0, 0.15);
   EXPECT_NEAR(batch.JointPosition(1, 0).z() - start1.z(), 5.0 * 1.6, 0.15);

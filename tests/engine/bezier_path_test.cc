@@ -119,6 +119,37 @@ TEST(FollowedPath, CurvatureIsTheHeadingsRateAndSmoothThroughACorner) {
   EXPECT_EQ(FollowedPath().Curvature(1.0), 0.0) << "before Build";
 }
 
+// The followed point's speed per metre of the path: 1 on the straights, under 1 where the corner
+// is cut, and its integral the followed path's own length (a walker's speed over the ground, the
+// clips' speed, is the path's speed times it); round a circle, the Gaussian's shrink of the radius.
+TEST(FollowedPath, SpeedFactorIsTheFollowedPointsSpeedAndDipsWhereACornerIsCut) {
+  BezierPath p = testing::CornerPath();
+  const ArcLengthPath arc = Built(p);
+  FollowedPath f;
+  f.Build(arc, 0.3);
+  const double ds = 0.01;
+  double integral = 0.0, followed_length = 0.0, lowest = 1e9;
+  for (double s = 0.0; s + ds <= arc.length() + 1e-9; s += ds) {
+    integral += 0.5 * (f.SpeedFactor(s) + f.SpeedFactor(s + ds)) * ds;
+    followed_length += (f.Sample(s + ds).position - f.Sample(s).position).norm();
+    lowest = std::min(lowest, f.SpeedFactor(s));
+  }
+  EXPECT_NEAR(integral, followed_length, 2e-3 * followed_length);
+  EXPECT_LT(followed_length, arc.length() - 0.05) << "the corner is cut";
+  EXPECT_LT(lowest, 0.9) << "the followed point slows where it cuts the corner";
+  EXPECT_GT(lowest, 0.4);
+  EXPECT_NEAR(f.SpeedFactor(1.0), 1.0, 1e-9) << "straight before the corner";
+  EXPECT_NEAR(f.SpeedFactor(arc.length() - 1.0), 1.0, 1e-9) << "and after it";
+  ASSERT_TRUE(PathPreset("circle", &p));
+  const ArcLengthPath circle = Built(p);
+  f.Build(circle, 0.3);
+  const double radius = circle.length() / (2 * kPi);
+  const double shrink = std::exp(-0.5 * 0.3 * 0.3 / (radius * radius));
+  for (double s : {0.0, 0.5, circle.length() - 0.01, circle.length() + 0.2, -0.3})
+    EXPECT_NEAR(f.SpeedFactor(s), shrink, 0.01) << "s = " << s;
+  EXPECT_EQ(FollowedPath().SpeedFactor(1.0), 1.0) << "before Build";
+}
+
 TEST(BezierPath, APointInsertedOnASegmentKeepsTheShape) {
   for (const char* name : {"s-curve", "circle"}) {
     BezierPath p;

@@ -66,9 +66,12 @@ class BatchSynthesizer {
   void Advance(double seconds, int max_steps = 4);
   int count() const { return static_cast<int>(walkers_.size()); }
   double time() const { return time_; }  // the crowd's clock (Advance), seconds
-  // The model step of character i (seconds) and its speed (m/s).
+  // The model step of character i (seconds) and its speed along its path (m/s).
   double step_seconds(int i = 0) const { return walkers_[i].input.dt; }
-  double speed(int i) const { return walkers_[i].input.speed; }
+  double speed(int i) const { return walkers_[i].speed; }
+  // The speed its models are driven at in its next step: its own over the ground (m/s), under
+  // speed(i) where its followed path cuts a corner and in a lane on the inside of a curve.
+  double gait_speed(int i) const { return walkers_[i].input.speed; }
   // Character-steps whose subsystem state or output was not finite or had blown up, each reset
   // to the subsystem's reference state (counted per subsystem, since Init).
   long model_resets() const;
@@ -89,6 +92,7 @@ class BatchSynthesizer {
     StepInput input;  // of its next step
     int route = 0, followed = 0;
     double lateral = 0.0, heading = 0.0;
+    double speed = 0.0;  // along its route, m/s (its gait speed is its own over the ground)
     float lift = 0.0f;  // the root's grounding, m
   };
   // The walkers of one speed: one model step, stepped together, their cascades in one state.

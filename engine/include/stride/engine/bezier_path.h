@@ -117,13 +117,18 @@ class FollowedPath {
   // speed, the turn rate a walker on it has, the quantity the clips' turn rate is (the derivative
   // of their low-passed heading). Smooth through a corner. Never allocates.
   double Curvature(double s) const;
+  // Metres the followed point moves per metre of the path (1 on a straight, under 1 where a
+  // corner is cut): times the walking speed, the walker's speed over the ground, the quantity the
+  // clips' speed is (the speed of their low-passed path). Never allocates.
+  double SpeedFactor(double s) const;
 
  private:
   static constexpr double kStep = 0.05;
   double length_ = 0.0, step_ = 0.0, lap_turn_ = 0.0;
   bool closed_ = false;
   std::vector<Eigen::Vector2d> position_;
-  std::vector<double> heading_, curvature_;
+  std::vector<double> heading_, curvature_, speed_factor_;
+  double Interpolated(const std::vector<double>& table, double s) const;
 };
 
 // Path files: JSON {"format": "stride-path", "version": 1, "closed": bool, "points": [{"anchor":
