@@ -220,7 +220,7 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
       "R or NAME=R with R in (0, 1) and NAME in sp, left_leg, right_leg, spine, left_arm, "
       "right_arm",
       "pole radius limit of the driven models: R for all of them, NAME=R for one (a comma list, "
-      "repeatable, in order; default 0.8, the arms 0.7)",
+      "repeatable, in order; default 0.9, the spine 0.8, the arms 0.7)",
       "R|NAME=R");
   AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
             "a frequency in Hz between 0.05 and 2",

@@ -26,12 +26,14 @@ struct ModelOptions {
   double path_cutoff_hz = 0.25;  // low-pass cutoff splitting the pelvis path into main + sway
   int phase_harmonics = 2;       // gait-phase inputs sin/cos(h*phase), h = 1..H; 0 = none
   bool velocity_inputs = true;   // pelvis velocity and height (heading frame) as inputs
-  double max_pole_radius = 0.8;  // poles of driven models are pulled inside this radius
+  double max_pole_radius = 0.9;  // poles of driven models are pulled inside this radius
   // Per driven subsystem (by name), a pole limit of its own in place of max_pole_radius. The
   // arms keep 0.7: at 0.8 their held-out error is no lower and the elbow's range at 1.75 m/s
-  // grows past the clips' by more than a quarter. Model files written before it existed hold
-  // none (every driven model within max_pole_radius).
-  std::map<std::string, double> pole_radius = {{"left_arm", 0.7}, {"right_arm", 0.7}};
+  // grows past the clips' by more than a quarter. The spine keeps 0.8: at 0.9 its held-out error
+  // is 0.2 degrees higher (the legs' and the pelvis's are lower). Model files written before it
+  // existed hold none (every driven model within max_pole_radius).
+  std::map<std::string, double> pole_radius = {
+      {"left_arm", 0.7}, {"right_arm", 0.7}, {"spine", 0.8}};
   double PoleRadius(const std::string& subsystem) const {
     const auto it = pole_radius.find(subsystem);
     return it != pole_radius.end() ? it->second : max_pole_radius;
