@@ -68,10 +68,15 @@ void StepBetween(const std::vector<LegSample>& legs, int q, int s, double toe_fl
 // arc a stepped foot would make (StepBetween's): where the toe, as the animation and any steering
 // onto the plant put it, passes lower than that, its target is lifted there (fully steered, its
 // place on the ground kept). The toe held down as it lets go of its plant is left as it is.
+// A lifted frame's weight differs from its neighbours' by at most a half, so that the lift comes
+// in and goes over two frames: near full extension the knee bends fast for a centimetre of lift
+// (4 to 26 degrees in one key after a let-go at the s-curve's stop, 3.1 degrees in a 240 Hz
+// frame).
 void ClearSwing(const std::vector<LegSample>& legs, int q, int s, double toe_floor,
                 double length_scale, std::vector<FootLock>* out) {
   std::vector<FootLock>& locks = *out;
   const Eigen::Vector3d from = locks[q].target, to = locks[s].target;
+  std::vector<char> lifted(s - q + 1, 0);
   for (int i = q + 1; i < s; ++i) {
     FootLock& lock = locks[i];
     if (lock.weight > 0.0 && !lock.steer) continue;  // letting go of its plant
@@ -79,7 +84,13 @@ void ClearSwing(const std::vector<LegSample>& legs, int q, int s, double toe_flo
     const Eigen::Vector3d at = lock.weight * lock.target + (1.0 - lock.weight) * legs[i].toe;
     if (!(at.y() < arc)) continue;
     lock = {false, 1.0, Eigen::Vector3d(at.x(), arc, at.z()), true};
+    lifted[i - q] = 1;
   }
+  constexpr double kMostChange = 0.5;
+  for (int i = q + 1; i < s; ++i)
+    if (lifted[i - q]) locks[i].weight = std::min(locks[i].weight, locks[i - 1].weight + kMostChange);
+  for (int i = s - 1; i > q; --i)
+    if (lifted[i - q]) locks[i].weight = std::min(locks[i].weight, locks[i + 1].weight + kMostChange);
 }
 
 // Whether the toe stays below the height `below` between frames q and s: the foot would be drawn

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <map>
 #include <atomic>
 #include <cmath>
 #include <complex>
@@ -279,18 +280,27 @@ ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
     o.speed_min = *std::min_element(data.speed.begin(), data.speed.end());
     o.speed_max = *std::max_element(data.speed.begin(), data.speed.end());
   }
-  // The turn rate the training samples stay within 99 % of the time: a synthesized walker's turn
-  // input eases towards it (LimitedTurnRate).
+  // The turn rate a typical training walker reaches: each subject's largest |turn rate|, the
+  // median over the subjects (every subject weighs the same). A synthesized walker's turn input
+  // eases towards it (LimitedTurnRate). Faster turns are in one or two subjects' clips only, and
+  // SP's response to them is theirs: the 99th percentile of the pooled samples (0.76 rad/s, one
+  // subject's 90 degree turns at 0.9 m/s) let a 90 degree corner at 1 m/s drive SP where the
+  // legs froze in mid-stance and two plants were missed.
   o.turn_rate_limit = 0.0;
   if (o.turn_input && o.limit_turn_rate) {
-    std::vector<double> turn;
-    for (const SampledClip& c : data.clips)
+    std::map<std::string, double> largest;
+    for (const SampledClip& c : data.clips) {
+      double& l = largest[c.subject];
       for (Eigen::Index i = 0; i < c.turn_rate.size(); ++i)
-        turn.push_back(std::abs(c.turn_rate[i]));
+        l = std::max(l, std::abs(c.turn_rate[i]));
+    }
+    std::vector<double> turn;
+    for (const auto& [subject, l] : largest) turn.push_back(l);
     if (!turn.empty()) {
-      const size_t q = std::min(turn.size() - 1, static_cast<size_t>(0.99 * turn.size()));
-      std::nth_element(turn.begin(), turn.begin() + q, turn.end());
-      o.turn_rate_limit = std::max(turn[q], 1e-3);
+      std::sort(turn.begin(), turn.end());
+      const size_t h = turn.size() / 2;
+      const double median = turn.size() % 2 ? turn[h] : 0.5 * (turn[h - 1] + turn[h]);
+      o.turn_rate_limit = std::max(median, 1e-3);
     }
   }
   return o;

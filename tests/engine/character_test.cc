@@ -576,7 +576,8 @@ TEST(FootPlant, TheLastSwingClearsTheFloor) {
       EXPECT_EQ(ending[k].weight, plain[k].weight) << k;
       continue;
     }
-    // Elsewhere the toe goes where it went, or lifted straight up from there, fully steered.
+    // Elsewhere the toe goes where it went, or lifted straight up from there, steered: fully,
+    // but where the lift comes in and goes (its weight changes by at most a half a frame).
     const Eigen::Vector3d at =
         plain[k].weight * plain[k].target + (1.0 - plain[k].weight) * legs[k].toe;
     const Eigen::Vector3d now =
@@ -587,12 +588,15 @@ TEST(FootPlant, TheLastSwingClearsTheFloor) {
     if (now.y() > at.y() + 1e-9) {
       ++lifted;
       EXPECT_TRUE(ending[k].steer) << k;
-      EXPECT_EQ(ending[k].weight, 1.0) << k;
+      EXPECT_GE(ending[k].weight, 0.5) << k;
+      EXPECT_LE(std::abs(ending[k].weight - ending[k - 1].weight), 0.5 + 1e-12) << k;
+      EXPECT_LE(std::abs(ending[k].weight - ending[k + 1].weight), 0.5 + 1e-12) << k;
     }
-    // Through the middle of the swing, 4 cm over the floor at least (the arc of a 0.9 m step:
-    // 6 cm at its top).
+    // Through the middle of the swing, fully lifted and 4 cm over the floor at least (the arc of
+    // a 0.9 m step: 6 cm at its top).
     if (k >= 14 && k <= 20) {
       EXPECT_GT(now.y(), 0.03 + 0.04) << k;
+      EXPECT_EQ(ending[k].weight, 1.0) << k;
     }
   }
   EXPECT_GE(lifted, 5) << "the low middle of the swing";

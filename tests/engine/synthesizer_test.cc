@@ -356,56 +356,67 @@ TEST(Synthesizer, APlantedHeelStaysOutOfTheFloor) {
 }
 
 // A 90 degree corner is turned over about two steps, as a walker does: no spin in one step, no
-// lunge, and the walk still ends where the path ends.
+// lunge, and the walk still ends where the path ends; at a slow, a middle and a brisk speed. At
+// 1 m/s, with SP's turn input easing towards the pooled samples' 99th percentile (0.76 rad/s, one
+// subject's turns), the stance leg froze in mid-stance and two plants were missed (a 1.32 m step
+// against 0.66); at 1.3 m/s, with the legs driven at the path's speed instead of the body's over
+// the ground (slower where the corner is cut), the poles-within-0.9 model missed one (1.21 m).
 TEST(Synthesizer, ACornerIsTurnedWithoutALungeOrASpin) {
-  BezierPath p = testing::CornerPath();
-  SynthOptions o;
-  o.speed = 1.3;
-  Walk w;
-  std::string err;
-  ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
-  double rate = 0.0, longest = 0.0, straight = 0.0;
-  Eigen::Vector3d last_plant;
-  bool have_plant = false;
-  for (int k = 1; k < w.steps(); ++k) {
-    rate = std::max(rate, std::abs(w.keys[k].heading - w.keys[k - 1].heading) / w.step_seconds);
-    for (int f = 0; f < 2; ++f) {
-      if (!w.keys[k].contact[f] || w.keys[k - 1].contact[f]) continue;
-      const Eigen::Vector3d plant = w.keys[k].lock_target[f];
-      if (have_plant && w.keys[k].walk_weight > 0.999) {
-        const double step = (plant - last_plant).norm();
-        (w.keys[k].time < 3.5 ? straight : longest) =
-            std::max(w.keys[k].time < 3.5 ? straight : longest, step);
+  for (const double speed : {1.0, 1.3, 1.6}) {
+    SCOPED_TRACE(::testing::Message() << speed << " m/s");
+    BezierPath p = testing::CornerPath();
+    SynthOptions o;
+    o.speed = speed;
+    Walk w;
+    std::string err;
+    ASSERT_TRUE(SynthesizeWalk(Model(), p, o, &w, &err)) << err;
+    const double corner_from = 3.5 * 1.3 / speed;  // seconds: the straight before the corner
+    double rate = 0.0, longest = 0.0, straight = 0.0;
+    Eigen::Vector3d last_plant;
+    bool have_plant = false;
+    for (int k = 1; k < w.steps(); ++k) {
+      rate = std::max(rate, std::abs(w.keys[k].heading - w.keys[k - 1].heading) / w.step_seconds);
+      for (int f = 0; f < 2; ++f) {
+        if (!w.keys[k].contact[f] || w.keys[k - 1].contact[f]) continue;
+        const Eigen::Vector3d plant = w.keys[k].lock_target[f];
+        if (have_plant && w.keys[k].walk_weight > 0.999) {
+          double& longest_here = w.keys[k].time < corner_from ? straight : longest;
+          longest_here = std::max(longest_here, (plant - last_plant).norm());
+        }
+        last_plant = plant;
+        have_plant = true;
       }
-      last_plant = plant;
-      have_plant = true;
     }
+    EXPECT_GT(straight, 0.5);
+    EXPECT_LT(rate * 180.0 / M_PI, 180.0) << "the body turns at most 180 deg/s";
+    EXPECT_LT(longest, 1.1 * straight) << "no lunge into the corner";
+    // No jerk and no dip: the turn rate into SP was a step where the path's box-averaged
+    // curvature met the corner, and SP's direct gain twisted the pelvis 55 degrees in a frame
+    // while the hips dropped 31 cm. At 60 Hz the pelvis now turns at most 2.5 degrees a frame
+    // through the corner at each speed, the hips within 0.2 cm of their lowest on the straight.
+    WorldPose world;
+    Pose pose;
+    Eigen::Quaterniond last_pelvis = Eigen::Quaterniond::Identity();
+    double pelvis_step = 0.0, lowest_straight = 1e9, lowest_corner = 1e9;
+    for (double t = 1.0; t < w.duration - 1.0; t += 1.0 / 60.0) {
+      w.Sample(t, &pose);
+      ForwardKinematics(w.skeleton, pose, &world);
+      if (t > 1.0)
+        pelvis_step = std::max(pelvis_step, world.rotation[0].angularDistance(last_pelvis));
+      last_pelvis = world.rotation[0];
+      double& lowest = t < corner_from ? lowest_straight : lowest_corner;
+      lowest = std::min(lowest, world.position[0].y());
+    }
+    EXPECT_LT(pelvis_step * 180.0 / M_PI, 5.0) << "largest pelvis rotation in a 60 Hz frame";
+    EXPECT_GT(lowest_corner, lowest_straight - 0.05) << "the hips dip into the corner";
+    Pose end;
+    w.Sample(w.duration, &end);
+    EXPECT_LT(std::hypot(end.root.x() - 6.0, end.root.z() - 6.0), 0.1);
+    std::printf("corner at %.1f m/s: longest step %.3f m (straight %.3f), pelvis %.2f deg a frame, "
+                "hips %.1f cm under the straight's lowest\n",
+                speed, longest, straight, pelvis_step * 180.0 / M_PI,
+                100.0 * (lowest_straight - lowest_corner));
   }
-  EXPECT_GT(straight, 0.5);
-  EXPECT_LT(rate * 180.0 / M_PI, 180.0) << "the body turns at most 180 deg/s";
-  EXPECT_LT(longest, 1.1 * straight) << "no lunge into the corner";
-  // No jerk and no dip: the turn rate into SP was a step where the path's box-averaged curvature
-  // met the corner, and SP's direct gain twisted the pelvis 55 degrees in a frame while the hips
-  // dropped 31 cm. At 60 Hz the pelvis now turns at most 2.8 degrees a frame through the corner
-  // (0.6 on the straight), the hips 3 cm under their lowest on the straight.
-  WorldPose world;
-  Pose pose;
-  Eigen::Quaterniond last_pelvis = Eigen::Quaterniond::Identity();
-  double pelvis_step = 0.0, lowest_straight = 1e9, lowest_corner = 1e9;
-  for (double t = 1.0; t < w.duration - 1.0; t += 1.0 / 60.0) {
-    w.Sample(t, &pose);
-    ForwardKinematics(w.skeleton, pose, &world);
-    if (t > 1.0)
-      pelvis_step = std::max(pelvis_step, world.rotation[0].angularDistance(last_pelvis));
-    last_pelvis = world.rotation[0];
-    double& lowest = t < 3.5 ? lowest_straight : lowest_corner;
-    lowest = std::min(lowest, world.position[0].y());
-  }
-  EXPECT_LT(pelvis_step * 180.0 / M_PI, 5.0) << "largest pelvis rotation in a 60 Hz frame";
-  EXPECT_GT(lowest_corner, lowest_straight - 0.05) << "the hips dip into the corner";
-  Pose end;
-  w.Sample(w.duration, &end);
-  EXPECT_LT(std::hypot(end.root.x() - 6.0, end.root.z() - 6.0), 0.1);
 }
 
 TEST(Synthesizer, AnHourOnAClosedPathStaysBoundedWithFeetOnTheGround) {

@@ -226,6 +226,37 @@ TEST_F(WalkFitData, OscillatorPhaseAgreesWithThePelvisPhaseOnAnUnseenWalker) {
   }
 }
 
+// The synthesized walker's turn limit is the rate a typical training walker reaches: the median
+// over the subjects of each one's largest |turn rate|, every subject weighing the same, so that
+// one subject's fast turns (or many clips of one subject) do not move it.
+TEST(WalkFitTest, TheTurnLimitIsTheMedianSubjectsLargestTurnRate) {
+  TrainingData data;
+  auto add = [&data](const std::string& subject, std::initializer_list<double> turns) {
+    SampledClip c;
+    c.subject = subject;
+    c.turn_rate = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(turns.size()));
+    int i = 0;
+    for (double t : turns) c.turn_rate[i++] = t;
+    data.clips.push_back(c);
+  };
+  add("02", {0.1, -0.24, 0.2});
+  add("05", {1.05, -0.9, 0.7, 0.8, 1.0, 0.95});  // one subject's fast turns, many samples
+  add("06", {0.13});
+  add("07", {0.2, 0.26});
+  add("07", {-0.25, 0.1});  // a second clip of 07: its largest is still 0.26
+  add("16", {0.51, 0.4});
+  ModelOptions o;
+  EXPECT_DOUBLE_EQ(OptionsFor(o, data).turn_rate_limit, 0.26)
+      << "02 0.24, 05 1.05, 06 0.13, 07 0.26, 16 0.51";
+  add("08", {0.3});
+  EXPECT_DOUBLE_EQ(OptionsFor(o, data).turn_rate_limit, 0.5 * (0.26 + 0.3)) << "six subjects";
+  o.limit_turn_rate = false;
+  EXPECT_EQ(OptionsFor(o, data).turn_rate_limit, 0.0) << "--no-turn-limit";
+  o.limit_turn_rate = true;
+  o.turn_input = false;
+  EXPECT_EQ(OptionsFor(o, data).turn_rate_limit, 0.0) << "no turn input, no limit";
+}
+
 TEST(SignalsTest, CadenceAndPhaseFromThePelvisOfASyntheticWalk) {
   // Lateral sway once per stride, vertical bob twice: 1.1 strides per second.
   const double fs = 120.0, f = 1.1;

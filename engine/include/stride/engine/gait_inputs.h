@@ -28,7 +28,7 @@ std::vector<std::string> InputNames(const ModelOptions& options, SubsystemKind k
 
 // The turn rate a synthesized walker's SP reads: itself up to half the model's turn_rate_limit,
 // then easing (C1, tanh) towards the limit, which it never passes. The models were identified on
-// turn rates up to about the limit (it is the training samples' 99th percentile); a corner turned
+// turn rates up to about the limit (the rate a typical training walker reaches); a corner turned
 // at 1.3 m/s asks 2.3 rad/s, and SP's direct gain (-0.6 rad of pelvis yaw per rad/s) swung the
 // pelvis 28 degrees and the feet lost the floor for two steps. A limit of 0: unchanged.
 double LimitedTurnRate(const ModelOptions& options, double turn_rate);

@@ -51,10 +51,10 @@ struct ModelOptions {
   double speed_min = 0.0, speed_max = 0.0;
   bool turn_input = true;  // the main path's turn rate (yaw rate, rad/s) as SP's input
   // In synthesis the turn-rate input eases towards this and never passes it (LimitedTurnRate,
-  // rad/s): the 99th percentile of the training samples' |turn rate| (0.76 rad/s for the bundled
-  // model's clips, their largest 1.05). Set by fitting when limit_turn_rate; 0: the turn rate as
-  // it is (model files written before it existed). Identification and scoring read the clips'
-  // turn rate as measured.
+  // rad/s): the median over the training subjects of each one's largest |turn rate| (0.26 rad/s
+  // for the bundled model's clips; their largest is 1.05, one subject's). Set by fitting when
+  // limit_turn_rate; 0: the turn rate as it is (model files written before it existed).
+  // Identification and scoring read the clips' turn rate as measured.
   bool limit_turn_rate = true;
   double turn_rate_limit = 0.0;
   // Phase-varying maps: the driving rotation (pelvis or neck) also enters multiplied by
