@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <complex>
 #include <stdexcept>
 #include <string>
 
@@ -55,32 +56,39 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
     head.y = e.y.topRows(h);
     mo.heads.push_back(std::move(head));
   }
-  // One lag further along a diagonal drops each experiment's last product: R(i, i') =
-  // R(i-1, i'-1) - F(i, i'), with F(i, i') the sum over experiments of u(T-1-i) u(T-1-i')^T, all
-  // of them one product of the ends (block (i, i') of ends^T ends). Cell by cell, an outer
-  // product per experiment and cell, it took 0.1 s for a leg at 132 lags.
-  Eigen::MatrixXd f = Eigen::MatrixXd::Zero(ends.cols(), ends.cols());
-  f.selfadjointView<Eigen::Lower>().rankUpdate(ends.transpose());
+  mo.ends = std::move(ends);
+  return mo;
+}
+
+namespace {
+
+// R(k, l) for k, l in [0, lags) and the input pairs a <= b, as one (lags m (m + 1) / 2) x lags
+// matrix: row k + lags (b (b + 1) / 2 + a), column l holds R(k, l)(a, b) (the pairs b < a are
+// R(l, k)(b, a)). One lag further along a diagonal drops each experiment's last product:
+// R(i, i') = R(i-1, i'-1) - F(i, i'), with F(i, i') the sum over experiments of
+// u(T-1-i) u(T-1-i')^T, all of them one product of the ends (block (i, i') of ends^T ends).
+Eigen::MatrixXd RuuByLag(const BdMoments& mo) {
+  const int m = mo.m, lags = mo.lags;
+  Eigen::MatrixXd f = Eigen::MatrixXd::Zero(mo.ends.cols(), mo.ends.cols());
+  f.selfadjointView<Eigen::Lower>().rankUpdate(mo.ends.transpose());
   f = f.selfadjointView<Eigen::Lower>();
-  mo.ruu_by_lag.resize(static_cast<Eigen::Index>(lags) * m * (m + 1) / 2, lags);
+  Eigen::MatrixXd by_lag(static_cast<Eigen::Index>(lags) * m * (m + 1) / 2, lags);
   for (int b = 0; b < m; ++b) {
     for (int a = 0; a <= b; ++a) {
       const int row0 = lags * (b * (b + 1) / 2 + a);
       for (int i2 = 0; i2 < lags; ++i2) {
         for (int i = 0; i < lags; ++i) {
           // R(i-1, i'-1): from the first row (R(-1, l)) and column (R(k, -1) = R(-1, k)^T).
-          const double before = i > 0 && i2 > 0 ? mo.ruu_by_lag(row0 + i - 1, i2 - 1)
+          const double before = i > 0 && i2 > 0 ? by_lag(row0 + i - 1, i2 - 1)
                                 : i == 0      ? mo.ruu_first[i2](a, b)
                                               : mo.ruu_first[i](b, a);
-          mo.ruu_by_lag(row0 + i, i2) = before - f(i * m + a, i2 * m + b);
+          by_lag(row0 + i, i2) = before - f(i * m + a, i2 * m + b);
         }
       }
     }
   }
-  return mo;
+  return by_lag;
 }
-
-namespace {
 
 // The start of each diagonal block when A is in real modal form: 1 x 1 blocks and 2 x 2
 // rotation-scalings [[a, b], [-b, a]], zeros elsewhere (what Stabilise leaves). Empty when it is
@@ -104,43 +112,80 @@ std::vector<int> ModalBlocks(const Eigen::Ref<const Eigen::MatrixXd>& A) {
 
 // The B block of the normal equations, sum over k, l of Ruu(k, l)(a, b) (C A^k)^T C A^l in block
 // (a, b), for A in real modal form. Then A^k = sum over q of w_q(k) E_q with n fixed matrices E_q
-// (per 1 x 1 block e_c e_c^T with w = lambda^k; per 2 x 2 block the identity and the rotation
-// J = [[0, 1], [-1, 0]] on its two states, with w = r^k cos(k theta) and r^k sin(k theta)), and
-// the block is sum over q, q' of (W^T Ruu_ab W)(q, q') E_q^T C^T C E_q': two products of the
-// moments with the n sequences W, then one with the n^2 x n^2 matrix of the E_q^T C^T C E_q'.
-// As the sum over the lag pairs of n x n products it took 2 of an order change's 5.5 ms (left
-// leg, n = 8, 62 lags), 5.5 of 14 ms on a plain x86-64 build.
+// (per 1 x 1 block e_c e_c^T with w = lambda^k; per 2 x 2 block [[a, b], [-b, a]] the identity
+// and the rotation J = [[0, 1], [-1, 0]] on its two states, with w = Re and Im of mu^k, mu = a +
+// i b), and the block is sum over q, q' of S_qq'(a, b) E_q^T C^T C E_q', S_qq' = sum over k, l of
+// w_q(k) w_q'(l) Ruu(k, l): one product with the n^2 x n^2 matrix of the E_q^T C^T C E_q'.
+// Each S comes in closed form from the moments' recursion R(k, l) = R(k-1, l-1) - F(k, l) (F the
+// experiments' last products): for powers of mu and nu (complex, |mu nu| < 1),
+// S(mu, nu) (1 - mu nu) = P(nu) + (P(mu) - R(-1, -1))^T - Z(mu)^T Z(nu), with P(nu) the first
+// row's sum of nu^(l+1) R(-1, l) and Z(mu) the experiments' last inputs weighted by mu^j (the sums
+// run to `lags`, where the powers are under 1e-6 of their start); the real sequences' S are the
+// real and imaginary parts of S(mu, nu) and S(mu, conj nu). It reads the first row and the ends
+// (0.2 MB for a leg) instead of every lag pair (19 MB at 132 lags: the plain x86-64 build's
+// order change, left leg n = 10, took 18 ms, 4 of them packing that matrix for the product).
 void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A,
                  const Eigen::Ref<const Eigen::MatrixXd>& C, const std::vector<int>& starts,
                  Eigen::MatrixXd* s) {
+  using Complex = std::complex<double>;
+  using ComplexMatrix = Eigen::Matrix<Complex, Eigen::Dynamic, Eigen::Dynamic>;
   const int n = static_cast<int>(A.rows()), m = mo.m, lags = mo.lags;
-  // The sequences, column q: a 1 x 1 block's powers; a pair's cosine part at its first state,
-  // its sine part at its second.
-  Eigen::MatrixXd w(lags, n);
+  const int experiments = static_cast<int>(mo.ends.rows());
+  const int modes = static_cast<int>(starts.size());
   std::vector<int> size(n, 0), start(n, 0);
-  for (size_t b = 0; b < starts.size(); ++b) {
+  std::vector<Complex> base(modes);
+  std::vector<ComplexMatrix> p_of(modes), z_of(modes);
+  for (int b = 0; b < modes; ++b) {
     const int c = starts[b];
-    const int sz = b + 1 < starts.size() ? starts[b + 1] - c : n - c;
-    if (sz == 1) {
-      double v = 1.0;
-      for (int k = 0; k < lags; ++k, v *= A(c, c)) w(k, c) = v;
-    } else {
-      double ck = 1.0, sk = 0.0;  // (A block)^k = ck I + sk J
-      const double a = A(c, c), bb = A(c, c + 1);
-      for (int k = 0; k < lags; ++k) {
-        w(k, c) = ck;
-        w(k, c + 1) = sk;
-        const double next_c = ck * a - sk * bb, next_s = ck * bb + sk * a;
-        ck = next_c;
-        sk = next_s;
-      }
-    }
+    const int sz = b + 1 < modes ? starts[b + 1] - c : n - c;
+    base[b] = sz == 1 ? Complex(A(c, c), 0.0) : Complex(A(c, c), A(c, c + 1));
     for (int i = c; i < c + sz; ++i) {
       size[i] = sz;
       start[i] = c;
     }
+    // P(mu) = sum over j of mu^j R(-1, j-1) and Z(mu) = sum over j of mu^j (row e: u_e(T-1-j)).
+    ComplexMatrix p = ComplexMatrix::Zero(m, m), z = ComplexMatrix::Zero(experiments, m);
+    Complex power(1.0, 0.0);
+    for (int j = 0; j <= lags; ++j, power *= base[b]) {
+      p += power * mo.ruu_first[j].cast<Complex>();
+      if (j < lags) z += power * mo.ends.middleCols(j * m, m).cast<Complex>();
+    }
+    p_of[b] = std::move(p);
+    z_of[b] = std::move(z);
   }
-  // E_q on its block: 1, the identity (cosine part) or J (sine part).
+  const ComplexMatrix r00 = mo.ruu_first[0].cast<Complex>();
+  auto closed_form = [&](int b1, const Complex& nu, const ComplexMatrix& p_nu,
+                         const ComplexMatrix& z_nu) {
+    const Complex mu = base[b1];
+    return ComplexMatrix((p_nu + (p_of[b1] - r00).transpose() - z_of[b1].transpose() * z_nu) /
+                         (1.0 - mu * nu));
+  };
+  // p(q + n q', a + m b) = S_qq'(a, b), mode pair by mode pair.
+  Eigen::MatrixXd p(n * n, m * m);
+  for (int b2 = 0; b2 < modes; ++b2) {
+    const Complex nu = base[b2];
+    for (int b1 = 0; b1 < modes; ++b1) {
+      const ComplexMatrix s1 = closed_form(b1, nu, p_of[b2], z_of[b2]);
+      // With conj(nu): P and Z of the conjugate are the conjugates (the moments are real).
+      const bool pair2 = size[starts[b2]] == 2;
+      const ComplexMatrix s2 = pair2 ? closed_form(b1, std::conj(nu), p_of[b2].conjugate(),
+                                                   z_of[b2].conjugate())
+                                     : s1;
+      for (int d1 = 0; d1 < size[starts[b1]]; ++d1) {
+        for (int d2 = 0; d2 < size[starts[b2]]; ++d2) {
+          // d = 0: the real part of the powers, 1: the imaginary part.
+          Eigen::MatrixXd v;
+          if (d1 == 0 && d2 == 0) v = 0.5 * (s1 + s2).real();
+          if (d1 == 1 && d2 == 1) v = 0.5 * (s2 - s1).real();
+          if (d1 == 0 && d2 == 1) v = 0.5 * (s1 - s2).imag();
+          if (d1 == 1 && d2 == 0) v = 0.5 * (s1 + s2).imag();
+          const int q1 = starts[b1] + d1, q2 = starts[b2] + d2;
+          p.row(q1 + n * q2) = v.reshaped().transpose();  // (a + m b)
+        }
+      }
+    }
+  }
+  // E_q on its block: 1, the identity (real part) or J (imaginary part).
   auto e_of = [&](int q) {
     Eigen::Matrix2d e = Eigen::Matrix2d::Identity();
     if (size[q] == 2 && q != start[q]) e << 0.0, 1.0, -1.0, 0.0;
@@ -159,24 +204,6 @@ void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A
                                 e2.topLeftCorner(z2, z2);
       for (int j = 0; j < z2; ++j)
         for (int i = 0; i < z1; ++i) t((c1 + i) + n * (c2 + j), q1 + n * q2) = k(i, j);
-    }
-  }
-  // For the input pairs a <= b (index ab = b (b + 1) / 2 + a; Ruu_ba = Ruu_ab^T), x(k + lags ab,
-  // q') = sum over l of Ruu_ab(k, l) w_q'(l); seen as lags x (pairs n), column ab + pairs q';
-  // then y(q, ab + pairs q') = (W^T Ruu_ab W)(q, q'). (The moments are read once: 19 MB for the
-  // legs at 132 lags, and the product is bound by that read.)
-  const int pairs = m * (m + 1) / 2;
-  const Eigen::MatrixXd x = mo.ruu_by_lag * w;
-  const Eigen::MatrixXd y =
-      w.transpose() * Eigen::Map<const Eigen::MatrixXd>(x.data(), lags, pairs * n);
-  Eigen::MatrixXd p(n * n, m * m);  // (q + n q', a + m b)
-  for (int b = 0; b < m; ++b) {
-    for (int a = 0; a <= b; ++a) {
-      const int ab = b * (b + 1) / 2 + a;
-      for (int q2 = 0; q2 < n; ++q2) {
-        p.col(a + m * b).segment(n * q2, n) = y.col(ab + pairs * q2);
-        p.col(b + m * a)(Eigen::seqN(q2, n, n)) = y.col(ab + pairs * q2);
-      }
     }
   }
   const Eigen::MatrixXd blocks = t * p;  // (i + n j, a + m b)
@@ -215,9 +242,9 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   // over the pairs k <= l: column (k, l) of `pairs` holds Ruu(k, l) (halved on the diagonal), of
   // `m_cols` (C A^k)^T C A^l, flattened; the pairs l < k are the same products transposed
   // (Ruu(l, k) = Ruu(k, l)^T).
-  if (mo.ruu_by_lag.rows() != static_cast<Eigen::Index>(lags) * m * (m + 1) / 2 ||
-      mo.ruu_by_lag.cols() != lags) {
-    throw std::invalid_argument("BdLeastSquaresFromMoments: moments without their lagged block");
+  if (mo.ends.cols() != static_cast<Eigen::Index>(lags) * m ||
+      static_cast<int>(mo.ruu_first.size()) != lags + 1) {
+    throw std::invalid_argument("BdLeastSquaresFromMoments: moments without their first row or ends");
   }
   const std::vector<int> blocks = ModalBlocks(A);
   if (!blocks.empty()) {
@@ -234,13 +261,18 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     }
     // (C A^k)^T C A^l for k >= l.
     auto mkl = [&products, n](int k, int l) { return products.block(k * n, l * n, n, n); };
+    const Eigen::MatrixXd by_lag = RuuByLag(mo);
+    auto ruu = [&by_lag, lags](int k, int l, int a, int b) {  // R(k, l)(a, b)
+      return a <= b ? by_lag(k + lags * (b * (b + 1) / 2 + a), l)
+                    : by_lag(l + lags * (a * (a + 1) / 2 + b), k);
+    };
     const int pairs = lags * (lags + 1) / 2;
     Eigen::MatrixXd ruu_pairs(m * m, pairs), m_cols(n * n, pairs);
     int col = 0;
     for (int k = 0; k < lags; ++k) {
       for (int l = k; l < lags; ++l, ++col) {
         for (int b = 0; b < m; ++b)
-          for (int a = 0; a < m; ++a) ruu_pairs(a + m * b, col) = mo.Ruu(k, l, a, b);
+          for (int a = 0; a < m; ++a) ruu_pairs(a + m * b, col) = ruu(k, l, a, b);
         if (l == k) ruu_pairs.col(col) *= 0.5;
         m_cols.col(col).reshaped(n, n) = mkl(l, k).transpose();
       }

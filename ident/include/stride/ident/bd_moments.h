@@ -26,16 +26,10 @@ struct BdMoments {
   std::vector<Eigen::MatrixXd> ruu_first;
   // ryu[k + 1] = sum of y(t) u(t-1-k)^T, p x m.
   std::vector<Eigen::MatrixXd> ryu;
-  // R(k, l) for k, l in [0, lags) and the input pairs a <= b, as one (lags m (m + 1) / 2) x lags
-  // matrix: row k + lags (b (b + 1) / 2 + a), column l holds R(k, l)(a, b) (the pairs b < a are
-  // R(l, k)(b, a)). For each input pair it is the lags x lags matrix the B block of the normal
-  // equations takes two products with. (4.2 MB for a leg at 62 lags, 19 MB at 132.)
-  Eigen::MatrixXd ruu_by_lag;
-  // R(k, l)(a, b) for k, l in [0, lags).
-  double Ruu(int k, int l, int a, int b) const {
-    return a <= b ? ruu_by_lag(k + lags * (b * (b + 1) / 2 + a), l)
-                  : ruu_by_lag(l + lags * (a * (a + 1) / 2 + b), k);
-  }
+  // The experiments' last `lags` inputs, latest first: row e, columns j m .. j m + m - 1 hold
+  // u(T - 1 - j) (zero before the experiment's start). With the first row they give every R(k, l):
+  // R(k, l) = R(k-1, l-1) - (the sum over experiments of u(T-1-k) u(T-1-l)^T).
+  Eigen::MatrixXd ends;
   // The first `lags` samples of each experiment (the initial-state terms).
   std::vector<Experiment> heads;
   bool empty() const { return lags == 0; }
