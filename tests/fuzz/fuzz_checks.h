@@ -98,6 +98,11 @@ inline bool CheckPath(const std::string& text) {
   for (double s : {0.0, 0.5 * arc.length(), arc.length(), 2.5 * arc.length()}) {
     const PathSample p = followed.Sample(s);
     if (!std::isfinite(p.heading) || !p.position.allFinite()) return false;
+    // The gait speed's factor: a Gaussian average of unit-speed points moves at most 1 m per
+    // metre (and the grid's differences may round a hair over it).
+    const double factor = followed.SpeedFactor(s);
+    if (!(factor >= 0.0 && factor <= 1.0 + 1e-6)) return false;
+    if (!std::isfinite(followed.Curvature(s))) return false;
   }
   // Its speeds (the points' own, slowing in curves): within the range, and the walking clock
   // and its inverse finite and increasing.
