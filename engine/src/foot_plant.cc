@@ -87,10 +87,14 @@ void ClearSwing(const std::vector<LegSample>& legs, int q, int s, double toe_flo
     lifted[i - q] = 1;
   }
   constexpr double kMostChange = 0.5;
-  for (int i = q + 1; i < s; ++i)
-    if (lifted[i - q]) locks[i].weight = std::min(locks[i].weight, locks[i - 1].weight + kMostChange);
-  for (int i = s - 1; i > q; --i)
-    if (lifted[i - q]) locks[i].weight = std::min(locks[i].weight, locks[i + 1].weight + kMostChange);
+  for (int i = q + 1; i < s; ++i) {
+    if (lifted[i - q])
+      locks[i].weight = std::min(locks[i].weight, locks[i - 1].weight + kMostChange);
+  }
+  for (int i = s - 1; i > q; --i) {
+    if (lifted[i - q])
+      locks[i].weight = std::min(locks[i].weight, locks[i + 1].weight + kMostChange);
+  }
 }
 
 // Whether the toe stays below the height `below` between frames q and s: the foot would be drawn

@@ -244,7 +244,8 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   // (Ruu(l, k) = Ruu(k, l)^T).
   if (mo.ends.cols() != static_cast<Eigen::Index>(lags) * m ||
       static_cast<int>(mo.ruu_first.size()) != lags + 1) {
-    throw std::invalid_argument("BdLeastSquaresFromMoments: moments without their first row or ends");
+    throw std::invalid_argument(
+        "BdLeastSquaresFromMoments: moments without their first row or ends");
   }
   const std::vector<int> blocks = ModalBlocks(A);
   if (!blocks.empty()) {

@@ -2,11 +2,11 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <map>
 #include <atomic>
 #include <cmath>
 #include <complex>
 #include <exception>
+#include <map>
 #include <mutex>
 #include <set>
 #include <stdexcept>

@@ -135,9 +135,9 @@ TEST(ModelFileTest, PerSubsystemPoleLimitsTravelWithTheModel) {
 }
 
 // A synthesized walker's turn rate into SP eases towards the model's limit (the rate a typical
-// training walker reaches) and never passes it: a corner's 2.3 rad/s is read as about the limit, a gentle
-// curve as itself. The limit travels with the model; a model written before it reads the turn
-// rate as it is.
+// training walker reaches) and never passes it: a corner's 2.3 rad/s is read as about the limit,
+// a gentle curve as itself. The limit travels with the model; a model written before it reads the
+// turn rate as it is.
 TEST(ModelFileTest, TheTurnRateInputSaturatesAtTheModelsLimit) {
   ModelOptions o;
   o.turn_rate_limit = 0.5;
