@@ -143,15 +143,20 @@ void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A
       size[i] = sz;
       start[i] = c;
     }
-    // P(mu) = sum over j of mu^j R(-1, j-1) and Z(mu) = sum over j of mu^j (row e: u_e(T-1-j)).
-    ComplexMatrix p = ComplexMatrix::Zero(m, m), z = ComplexMatrix::Zero(experiments, m);
+    // P(mu) = sum over j of mu^j R(-1, j-1) and Z(mu) = sum over j of mu^j (row e: u_e(T-1-j)),
+    // their real and imaginary parts summed apart (real products, not complex ones).
+    Eigen::MatrixXd p_re = Eigen::MatrixXd::Zero(m, m), p_im = Eigen::MatrixXd::Zero(m, m);
+    Eigen::MatrixXd z_re = Eigen::MatrixXd::Zero(experiments, m), z_im = z_re;
     Complex power(1.0, 0.0);
     for (int j = 0; j <= lags; ++j, power *= base[b]) {
-      p += power * mo.ruu_first[j].cast<Complex>();
-      if (j < lags) z += power * mo.ends.middleCols(j * m, m).cast<Complex>();
+      p_re += power.real() * mo.ruu_first[j];
+      if (sz == 2) p_im += power.imag() * mo.ruu_first[j];
+      if (j == lags) break;
+      z_re += power.real() * mo.ends.middleCols(j * m, m);
+      if (sz == 2) z_im += power.imag() * mo.ends.middleCols(j * m, m);
     }
-    p_of[b] = std::move(p);
-    z_of[b] = std::move(z);
+    p_of[b] = p_re.cast<Complex>() + Complex(0.0, 1.0) * p_im.cast<Complex>();
+    z_of[b] = z_re.cast<Complex>() + Complex(0.0, 1.0) * z_im.cast<Complex>();
   }
   const ComplexMatrix r00 = mo.ruu_first[0].cast<Complex>();
   auto closed_form = [&](int b1, const Complex& nu, const ComplexMatrix& p_nu,
