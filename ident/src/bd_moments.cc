@@ -9,8 +9,8 @@
 namespace stride {
 
 // Cut at 1e-6: B and D then match the exact pass to a few 1e-6 (relative, on the walking data),
-// far under the ridge's 3 %; at 1e-8 the poles <= 0.8 of the legs needed 83 lags, past
-// kMaxBdLags, and an order change took 14 ms for the left leg at n = 10 (62 lags now: 8.7 ms).
+// far under the ridge's 3 %; at 1e-8 the poles <= 0.8 of the legs needed 83 lags (past the
+// moments' limit of then, 64), and 0.9 would need 176 instead of 132.
 int BdLags(double radius) {
   if (!(radius > 0.0 && radius < 1.0)) return 0;
   const int lags = static_cast<int>(std::ceil(std::log(1e-6) / std::log(radius)));
@@ -134,10 +134,13 @@ void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A
   const int modes = static_cast<int>(starts.size());
   std::vector<int> size(n, 0), start(n, 0);
   std::vector<Complex> base(modes);
-  std::vector<ComplexMatrix> p_of(modes), z_of(modes);
+  std::vector<int> mode_size(modes);
+  // Per mode: P(mu), (P(mu) - R(-1, -1))^T and Z(mu).
+  std::vector<ComplexMatrix> p_of(modes), pt_of(modes), z_of(modes);
   for (int b = 0; b < modes; ++b) {
     const int c = starts[b];
     const int sz = b + 1 < modes ? starts[b + 1] - c : n - c;
+    mode_size[b] = sz;
     base[b] = sz == 1 ? Complex(A(c, c), 0.0) : Complex(A(c, c), A(c, c + 1));
     for (int i = c; i < c + sz; ++i) {
       size[i] = sz;
@@ -156,14 +159,13 @@ void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A
       if (sz == 2) z_im += power.imag() * mo.ends.middleCols(j * m, m);
     }
     p_of[b] = p_re.cast<Complex>() + Complex(0.0, 1.0) * p_im.cast<Complex>();
+    pt_of[b] = (p_of[b] - mo.ruu_first[0].cast<Complex>()).transpose();
     z_of[b] = z_re.cast<Complex>() + Complex(0.0, 1.0) * z_im.cast<Complex>();
   }
-  const ComplexMatrix r00 = mo.ruu_first[0].cast<Complex>();
   auto closed_form = [&](int b1, const Complex& nu, const ComplexMatrix& p_nu,
                          const ComplexMatrix& z_nu) {
-    const Complex mu = base[b1];
-    return ComplexMatrix((p_nu + (p_of[b1] - r00).transpose() - z_of[b1].transpose() * z_nu) /
-                         (1.0 - mu * nu));
+    return ComplexMatrix((p_nu + pt_of[b1] - z_of[b1].transpose() * z_nu) /
+                         (1.0 - base[b1] * nu));
   };
   // p(q + n q', a + m b) = S_qq'(a, b), mode pair by mode pair.
   Eigen::MatrixXd p(n * n, m * m);
@@ -172,12 +174,12 @@ void ModalBBlock(const BdMoments& mo, const Eigen::Ref<const Eigen::MatrixXd>& A
     for (int b1 = 0; b1 < modes; ++b1) {
       const ComplexMatrix s1 = closed_form(b1, nu, p_of[b2], z_of[b2]);
       // With conj(nu): P and Z of the conjugate are the conjugates (the moments are real).
-      const bool pair2 = size[starts[b2]] == 2;
+      const bool pair2 = mode_size[b2] == 2;
       const ComplexMatrix s2 = pair2 ? closed_form(b1, std::conj(nu), p_of[b2].conjugate(),
                                                    z_of[b2].conjugate())
                                      : s1;
-      for (int d1 = 0; d1 < size[starts[b1]]; ++d1) {
-        for (int d2 = 0; d2 < size[starts[b2]]; ++d2) {
+      for (int d1 = 0; d1 < mode_size[b1]; ++d1) {
+        for (int d2 = 0; d2 < mode_size[b2]; ++d2) {
           // d = 0: the real part of the powers, 1: the imaginary part.
           Eigen::MatrixXd v;
           if (d1 == 0 && d2 == 0) v = 0.5 * (s1 + s2).real();
