@@ -149,6 +149,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"trial_offsets", o.trial_offsets},
                   {"mirror_training", o.mirror_training}};
   if (!o.pole_radius.empty()) j["options"]["pole_radius"] = o.pole_radius;
+  if (!o.bd_ridges.empty()) j["options"]["bd_ridges"] = o.bd_ridges;
   j["cadence"] = {{"intercept", m.cadence.intercept},
                   {"slope", m.cadence.slope},
                   {"min_speed", m.cadence.min_speed},
@@ -250,6 +251,21 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
         const double r = Number(value, where);
         if (!(r > 0.0 && r < 1.0)) throw SchemaError(where + ": expected a radius in (0, 1)");
         m.options.pole_radius[name] = r;
+      }
+    }
+    m.options.bd_ridges.clear();
+    if (o.contains("bd_ridges")) {
+      const json& ridges = o["bd_ridges"];
+      if (!ridges.is_object())
+        throw SchemaError("options.bd_ridges: expected an object of subsystem names to ridges");
+      for (const auto& [name, value] : ridges.items()) {
+        const std::string where = "options.bd_ridges." + name;
+        if (!IsDrivenSubsystem(name))
+          throw SchemaError(where + ": expected a driven subsystem (sp, left_leg, right_leg, "
+                            "spine, left_arm, right_arm)");
+        const double r = Number(value, where);
+        if (!(r >= 0.0 && r < 1.0)) throw SchemaError(where + ": expected a number in [0, 1)");
+        m.options.bd_ridges[name] = r;
       }
     }
     if (o.contains("speed_harmonics"))

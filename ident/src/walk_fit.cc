@@ -200,8 +200,8 @@ Eigen::MatrixXd PhaseReadout(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c,
 }  // namespace
 
 std::map<std::string, int> DefaultOrders() {
-  return {{"sp", 8},       {"left_leg", 10}, {"right_leg", 10}, {"spine", 8},
-          {"left_arm", 8}, {"right_arm", 8}, {"oscillator", 6}};
+  return {{"sp", 8},       {"left_leg", 10}, {"right_leg", 10}, {"spine", 6},
+          {"left_arm", 4}, {"right_arm", 4}, {"oscillator", 6}};
 }
 
 std::map<std::string, int> DefaultAlphas() {
@@ -222,6 +222,7 @@ ModelOptions SeedFaithfulOptions() {
   o.max_pole_radius = 0.5;  // the paper's configuration, whatever the defaults
   o.pole_radius.clear();
   o.bd_ridge = 0.01;
+  o.bd_ridges.clear();
   return o;
 }
 
@@ -409,10 +410,11 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
   if (!eq9 && f.m > 0) {
     if (!ident->bd_moments.empty()) {
       BdLeastSquaresFromMoments(ident->bd_moments, model.A, model.C, &model.B, &model.D,
-                                options.bd_ridge, [&report](double f) { report(0.4 + 0.5 * f); });
+                                options.BdRidge(sub.name),
+                                [&report](double f) { report(0.4 + 0.5 * f); });
     } else {
       BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D, nullptr,
-                     options.bd_ridge);
+                     options.BdRidge(sub.name));
     }
   }
   // Warm-up priors from the training trials, computed on the normalised data with the normalised

@@ -171,7 +171,8 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
                          "no turn rate input");
   cmd->add_flag_callback("--no-turn-limit", [&m] { m.limit_turn_rate = false; },
                          "a synthesized walker's turn rate into SP as it is (by default it eases "
-                         "towards the training clips' 99th percentile)");
+                         "towards the rate a typical training walker reaches: each subject's "
+                         "largest, the median over the subjects)");
   AddInt(cmd, "--phase-lift", &m.phase_lift, [](int v) { return v >= 0 && v <= 4; },
          "an integer in [0, 4]",
          "phase-varying maps: the driving rotation also times sin/cos of L phase harmonics "
@@ -188,16 +189,42 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
                          "the training clips as recorded only");
   AddChoice(cmd, "--bd", &m.bd_method, {"ls", "eq9"},
             "B and D by least squares (default) or by the paper's eq. 9");
-  AddDouble(cmd, "--bd-ridge", &m.bd_ridge, [](double v) { return v >= 0 && v < 1; },
-            "a number in [0, 1)",
-            "ridge of the B, D least squares, relative to its mean diagonal (default 0.03)", "R");
-  // "R" sets every driven subsystem's limit (and clears their own); "NAME=R" one subsystem's.
-  auto radius_of = [](const std::string& item, std::string* name, double* r) {
+  // "R" sets every driven subsystem's value (and clears their own); "NAME=R" one subsystem's.
+  auto value_of = [](const std::string& item, std::string* name, double* r) {
     const size_t eq = item.find('=');
     *name = eq == std::string::npos ? std::string() : item.substr(0, eq);
     if (!name->empty() && !stride::IsDrivenSubsystem(*name)) return false;
-    return ParseDouble(eq == std::string::npos ? item : item.substr(eq + 1), r) && *r > 0 &&
-           *r < 1;
+    return ParseDouble(eq == std::string::npos ? item : item.substr(eq + 1), r);
+  };
+  auto ridge_of = [value_of](const std::string& item, std::string* name, double* r) {
+    return value_of(item, name, r) && *r >= 0 && *r < 1;
+  };
+  AddItemLists(
+      cmd, "--bd-ridge",
+      [ridge_of](const std::string& item) {
+        std::string name;
+        double r = 0.0;
+        return ridge_of(item, &name, &r);
+      },
+      [&m, ridge_of](const std::string& item) {
+        std::string name;
+        double r = 0.0;
+        if (!ridge_of(item, &name, &r)) return;
+        if (name.empty()) {
+          m.bd_ridge = r;
+          m.bd_ridges.clear();
+        } else {
+          m.bd_ridges[name] = r;
+        }
+      },
+      "R or NAME=R with R in [0, 1) and NAME in sp, left_leg, right_leg, spine, left_arm, "
+      "right_arm",
+      "ridge of the B, D least squares, relative to its mean diagonal: R for every driven "
+      "model, NAME=R for one (a comma list, repeatable, in order; default 0.03, sp 0.01, the "
+      "spine and the arms 0.3)",
+      "R|NAME=R");
+  auto radius_of = [value_of](const std::string& item, std::string* name, double* r) {
+    return value_of(item, name, r) && *r > 0 && *r < 1;
   };
   AddItemLists(
       cmd, "--max-radius",
@@ -220,7 +247,7 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
       "R or NAME=R with R in (0, 1) and NAME in sp, left_leg, right_leg, spine, left_arm, "
       "right_arm",
       "pole radius limit of the driven models: R for all of them, NAME=R for one (a comma list, "
-      "repeatable, in order; default 0.9, the spine 0.8, the arms 0.7)",
+      "repeatable, in order; default 0.9, the spine and the arms 0.7)",
       "R|NAME=R");
   AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
             "a frequency in Hz between 0.05 and 2",

@@ -134,6 +134,42 @@ TEST(ModelFileTest, PerSubsystemPoleLimitsTravelWithTheModel) {
   }
 }
 
+TEST(ModelFileTest, PerSubsystemRidgesTravelWithTheModel) {
+  WalkModel m = SmallModel();
+  m.options.bd_ridge = 0.03;
+  m.options.bd_ridges = {{"sp", 0.01}, {"right_arm", 0.25}};
+  std::string err;
+  WalkModel back;
+  ASSERT_TRUE(WalkModelFromJson(WalkModelToJson(m), "mem", &back, &err)) << err;
+  EXPECT_EQ(back.options.bd_ridges, m.options.bd_ridges);
+  EXPECT_DOUBLE_EQ(back.options.BdRidge("left_leg"), 0.03);
+  EXPECT_DOUBLE_EQ(back.options.BdRidge("right_arm"), 0.25);
+  EXPECT_DOUBLE_EQ(back.options.BdRidge("sp"), 0.01);
+  // A model written before them holds none: every driven model with bd_ridge.
+  m.options.bd_ridges.clear();
+  const std::string none = WalkModelToJson(m);
+  EXPECT_EQ(none.find("\"bd_ridges\""), std::string::npos);
+  ASSERT_TRUE(WalkModelFromJson(none, "old.json", &back, &err)) << err;
+  EXPECT_TRUE(back.options.bd_ridges.empty());
+  EXPECT_DOUBLE_EQ(back.options.BdRidge("spine"), 0.03);
+  // Bad entries are named.
+  m.options.bd_ridges = {{"spine", 0.125}};
+  const std::string good = WalkModelToJson(m);
+  const std::string entry = "\"spine\": 0.125";
+  ASSERT_NE(good.find(entry), std::string::npos) << good.substr(0, 1200);
+  for (const auto& [replacement, expect] :
+       std::vector<std::pair<std::string, std::string>>{
+           {"\"spine\": 1.0", "options.bd_ridges.spine: expected a number in [0, 1)"},
+           {"\"spine\": -0.1", "options.bd_ridges.spine: expected a number in [0, 1)"},
+           {"\"oscillator\": 0.1", "options.bd_ridges.oscillator: expected a driven subsystem"},
+           {"\"spine\": \"x\"", "options.bd_ridges.spine"}}) {
+    std::string text = good;
+    text.replace(text.find(entry), entry.size(), replacement);
+    EXPECT_FALSE(WalkModelFromJson(text, "m.json", &back, &err)) << replacement;
+    EXPECT_NE(err.find(expect), std::string::npos) << err;
+  }
+}
+
 // A synthesized walker's turn rate into SP eases towards the model's limit (the rate a typical
 // training walker reaches) and never passes it: a corner's 2.3 rad/s is read as about the limit,
 // a gentle curve as itself. The limit travels with the model; a model written before it reads the

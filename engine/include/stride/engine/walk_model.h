@@ -29,11 +29,12 @@ struct ModelOptions {
   double max_pole_radius = 0.9;  // poles of driven models are pulled inside this radius
   // Per driven subsystem (by name), a pole limit of its own in place of max_pole_radius. The
   // arms keep 0.7: at 0.8 their held-out error is no lower and the elbow's range at 1.75 m/s
-  // grows past the clips' by more than a quarter. The spine keeps 0.8: at 0.9 its held-out error
-  // is 0.2 degrees higher (the legs' and the pelvis's are lower). Model files written before it
-  // existed hold none (every driven model within max_pole_radius).
+  // grows past the clips' by more than a quarter. The spine keeps 0.7: at 0.9 its held-out error
+  // is 0.2 degrees higher (the legs' and the pelvis's are lower), and 0.7 beats 0.8 on every
+  // held-out subject. Model files written before it existed hold none (every driven model within
+  // max_pole_radius).
   std::map<std::string, double> pole_radius = {
-      {"left_arm", 0.7}, {"right_arm", 0.7}, {"spine", 0.8}};
+      {"left_arm", 0.7}, {"right_arm", 0.7}, {"spine", 0.7}};
   double PoleRadius(const std::string& subsystem) const {
     const auto it = pole_radius.find(subsystem);
     return it != pole_radius.end() ? it->second : max_pole_radius;
@@ -41,6 +42,17 @@ struct ModelOptions {
   std::string bd_method = "ls";  // "ls" (least squares, one x0 per trial) or "eq9"
   // Ridge of the B, D least squares, relative to the mean diagonal of its normal equations.
   double bd_ridge = 0.03;
+  // Per driven subsystem (by name), a ridge of its own in place of bd_ridge. Held out, the pelvis
+  // gains from less shrinkage (0.01), the spine and the arms from more (0.3: their B and D carry
+  // the walkers' differing swing). The legs keep 0.03: at 0.01 their held-out error is lower but
+  // the ankle's range at 1.75 m/s grows past the clips' by more than a quarter. Model files
+  // written before it existed hold none.
+  std::map<std::string, double> bd_ridges = {
+      {"sp", 0.01}, {"spine", 0.3}, {"left_arm", 0.3}, {"right_arm", 0.3}};
+  double BdRidge(const std::string& subsystem) const {
+    const auto it = bd_ridges.find(subsystem);
+    return it != bd_ridges.end() ? it->second : bd_ridge;
+  }
   double unit_scale = 0.056444;  // metres per BVH length unit (CMU: 1/0.45 inch)
   // Speed scheduling: the walking speed (main path, m/s, minus kReferenceSpeed) as an input, and
   // its products with sin/cos(h*phase), h = 1..speed_harmonics, so that amplitudes can change
