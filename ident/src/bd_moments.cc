@@ -17,6 +17,57 @@ int BdLags(double radius) {
   return lags <= kMaxBdLags ? std::max(lags, 1) : 0;
 }
 
+namespace {
+
+// Head f's inputs against head e's: per input +1 or -1 where u_f = sign u_e (0 where both are
+// zero), or an empty vector when they are not sign twins. Equal to 1e-10 of each input's
+// largest magnitude (a mirror's inputs are its original's to a few 1e-15).
+Eigen::VectorXd TwinSigns(const Eigen::MatrixXd& ue, const Eigen::MatrixXd& uf) {
+  if (ue.rows() != uf.rows() || ue.cols() != uf.cols()) return {};
+  Eigen::VectorXd signs = Eigen::VectorXd::Zero(ue.cols());
+  for (Eigen::Index a = 0; a < ue.cols(); ++a) {
+    const double scale = std::max(ue.col(a).cwiseAbs().maxCoeff(), uf.col(a).cwiseAbs().maxCoeff());
+    if (scale == 0.0) continue;
+    const double tol = 1e-10 * scale;
+    if ((uf.col(a) - ue.col(a)).cwiseAbs().maxCoeff() <= tol) {
+      signs(a) = 1.0;
+    } else if ((uf.col(a) + ue.col(a)).cwiseAbs().maxCoeff() <= tol) {
+      signs(a) = -1.0;
+    } else {
+      return {};
+    }
+  }
+  return signs;
+}
+
+void FindSignTwins(BdMoments* mo) {
+  const int count = static_cast<int>(mo->heads.size());
+  std::vector<int> twin_of(count, -1);
+  std::vector<char> taken(count, 0);
+  Eigen::VectorXd signs = Eigen::VectorXd::Zero(mo->m);
+  int found = 0;
+  for (int f = 1; f < count; ++f) {
+    for (int e = 0; e < f; ++e) {
+      if (taken[e] || twin_of[e] >= 0) continue;
+      const Eigen::VectorXd s = TwinSigns(mo->heads[e].u, mo->heads[f].u);
+      if (s.size() == 0) continue;
+      // One set of flips for every twin: where both are known they agree.
+      if (((s.array() * signs.array()) < 0.0).any()) continue;
+      signs = (signs.array() == 0.0).select(s, signs);
+      twin_of[f] = e;
+      taken[e] = taken[f] = 1;
+      ++found;
+      break;
+    }
+  }
+  if (found == 0) return;
+  mo->twin_of = std::move(twin_of);
+  // An input that is zero in every twin's head takes either sign.
+  mo->twin_signs = (signs.array() == 0.0).select(1.0, signs);
+}
+
+}  // namespace
+
 BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
   if (experiments.empty() || lags < 1 || lags > kMaxBdLags) {
     throw std::invalid_argument("BdMomentsOf: expected experiments and lags in [1, " +
@@ -57,6 +108,7 @@ BdMoments BdMomentsOf(const std::vector<Experiment>& experiments, int lags) {
     mo.heads.push_back(std::move(head));
   }
   mo.ends = std::move(ends);
+  FindSignTwins(&mo);
   return mo;
 }
 
@@ -340,14 +392,19 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     gramians[j + 1].noalias() += ca(j).transpose() * ca(j);
   }
   std::vector<Eigen::MatrixXd> v_of(lags + 1);  // by T: n^2 x (T - 1)
+  // A sign twin's coupling X_f is its original's with each column's sign: the input's sign of
+  // its B or D column (see the elimination below), so it is not formed.
+  const bool twins = static_cast<int>(mo.twin_of.size()) == heads && mo.twin_signs.size() == m;
+  auto twin_of = [&](int e) { return twins ? mo.twin_of[e] : -1; };
   report(0.6);
   for (const Experiment& h : mo.heads) {
     const int e = static_cast<int>(x_sh.size());
     report(0.6 + 0.1 * e / std::max(1, heads));
     const int t_count = static_cast<int>(h.y.rows());
-    Eigen::MatrixXd xs = Eigen::MatrixXd::Zero(n, shared);
+    Eigen::MatrixXd xs;
     Eigen::VectorXd rr = Eigen::VectorXd::Zero(n);
-    if (t_count > 1) {
+    if (twin_of(e) < 0) xs = Eigen::MatrixXd::Zero(n, shared);
+    if (t_count > 1 && twin_of(e) < 0) {
       Eigen::MatrixXd& v = v_of[t_count];
       if (v.size() == 0) {
         // V_T(s) = (A^(s+1))^T P(T-1-s), with P(N) the sum over j < N of (C A^j)^T C A^j.
@@ -364,8 +421,10 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
     const Eigen::MatrixXd& zz = gramians[t_count];
     if (t_count > 0) {
       const auto cat = ca_cols.leftCols(t_count);
-      const Eigen::MatrixXd xd = cat * h.u.topRows(t_count);  // (i + q n, b)
-      for (int b = 0; b < m; ++b) xs.middleCols(nb + b * p, p) = xd.col(b).reshaped(n, p);
+      if (twin_of(e) < 0) {
+        const Eigen::MatrixXd xd = cat * h.u.topRows(t_count);  // (i + q n, b)
+        for (int b = 0; b < m; ++b) xs.middleCols(nb + b * p, p) = xd.col(b).reshaped(n, p);
+      }
       const Eigen::MatrixXd yt = h.y.topRows(t_count).transpose();  // p x T
       rr.noalias() = cat.reshaped(n, p * t_count) * yt.reshaped();
     }
@@ -377,18 +436,69 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   const double q = shared + static_cast<double>(n) * mo.heads.size();
   const double ridge = relative_ridge * std::max(diag_sum / q, 1e-300);
   s.diagonal().array() += ridge;
-  // S - sum of X_e^T Z_e^-1 X_e as one product: with Z_e = L_e L_e^T, the rows L_e^-1 X_e of
-  // every experiment stacked (Z_e holds the ridge: it is positive definite).
-  Eigen::MatrixXd stacked(n * z.size(), shared);
-  for (size_t e = 0; e < z.size(); ++e) {
-    report(0.7 + 0.2 * e / z.size());
+  // S - sum of X_e^T Z_e^-1 X_e as products: with Z_e = L_e L_e^T, the rows L_e^-1 X_e of the
+  // experiments stacked (Z_e holds the ridge: it is positive definite). A sign twin f of e has
+  // the same head length, so the same Z, and X_f = X_e diag(sigma), sigma the sign of each
+  // column's input: the pair's X_e^T Z^-1 X_e + diag(sigma) X_e^T Z^-1 X_e diag(sigma) is twice
+  // X_e^T Z^-1 X_e where the two columns' signs agree and zero where they differ. So the pairs'
+  // originals are stacked apart, and only the blocks of equal signs are formed: a quarter of the
+  // products of stacking every experiment (the mirrored training's 32 of them: 2.5 of an order
+  // change's 10.8 ms in the plain x86-64 build).
+  const int count = static_cast<int>(z.size());
+  std::vector<int> block(count, -1);  // an original's or a lone experiment's place in its stack
+  int paired = 0, lone = 0;
+  for (int e = 0; e < count; ++e) {
+    if (twin_of(e) >= 0) {
+      block[twin_of(e)] = paired++;
+    }
+  }
+  for (int e = 0; e < count; ++e) {
+    if (twin_of(e) < 0 && block[e] < 0) block[e] = paired + lone++;
+  }
+  Eigen::MatrixXd stacked(static_cast<Eigen::Index>(n) * (paired + lone), shared);
+  Eigen::VectorXd sigma = Eigen::VectorXd::Ones(shared);
+  if (twins) {
+    for (int a = 0; a < m; ++a) {
+      sigma.segment(a * n, n).setConstant(mo.twin_signs(a));
+      sigma.segment(nb + a * p, p).setConstant(mo.twin_signs(a));
+    }
+  }
+  // Originals come before their twins (twin_of[f] < f), so a twin's rows are ready.
+  for (int e = 0; e < count; ++e) {
+    report(0.7 + 0.2 * e / count);
     z[e].diagonal().array() += ridge;
     const Eigen::LLT<Eigen::MatrixXd> ze(z[e]);
-    auto rows = stacked.middleRows(n * e, n);
-    rows = ze.matrixL().solve(x_sh[e]);
-    r.noalias() -= rows.transpose() * ze.matrixL().solve(rx[e]);
+    const Eigen::VectorXd ry = ze.matrixL().solve(rx[e]);
+    if (twin_of(e) >= 0) {
+      const auto rows = stacked.middleRows(static_cast<Eigen::Index>(n) * block[twin_of(e)], n);
+      r.array() -= sigma.array() * (rows.transpose() * ry).array();
+    } else {
+      auto rows = stacked.middleRows(static_cast<Eigen::Index>(n) * block[e], n);
+      rows = ze.matrixL().solve(x_sh[e]);
+      r.noalias() -= rows.transpose() * ry;
+    }
   }
-  s.selfadjointView<Eigen::Lower>().rankUpdate(stacked.transpose(), -1.0);
+  if (paired > 0) {
+    const auto pairs = stacked.topRows(static_cast<Eigen::Index>(n) * paired);
+    for (const double sign : {1.0, -1.0}) {
+      std::vector<int> cols;
+      for (int c = 0; c < shared; ++c)
+        if (sigma(c) == sign) cols.push_back(c);
+      if (cols.empty()) continue;
+      const int k = static_cast<int>(cols.size());
+      Eigen::MatrixXd part(pairs.rows(), k);
+      for (int c = 0; c < k; ++c) part.col(c) = pairs.col(cols[c]);
+      Eigen::MatrixXd g = Eigen::MatrixXd::Zero(k, k);
+      g.selfadjointView<Eigen::Lower>().rankUpdate(part.transpose(), -2.0);
+      // cols ascend, so g's lower triangle lands in s's.
+      for (int j = 0; j < k; ++j)
+        for (int i = j; i < k; ++i) s(cols[i], cols[j]) += g(i, j);
+    }
+  }
+  if (lone > 0) {
+    s.selfadjointView<Eigen::Lower>().rankUpdate(
+        stacked.bottomRows(static_cast<Eigen::Index>(n) * lone).transpose(), -1.0);
+  }
   report(0.9);
   // (Only the lower triangle of s is up to date from here.)
   const Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> s_llt(s);

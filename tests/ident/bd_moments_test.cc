@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <utility>
+#include <vector>
 
 #include "stride/engine/state_space_model.h"
 #include "test_systems.h"
@@ -95,6 +97,56 @@ TEST(BdMoments, TheModalFormAndAnyOtherBasisGiveTheExactPassesBAndD) {
       EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm()) << seed << " other " << other;
     }
   }
+}
+
+// Mirror training: each clip's mirror has its inputs with some signs flipped. Such sign twins
+// are found, one set of flips for all of them, and their initial states are eliminated in the
+// equal-sign blocks only: B and D are the exact pass's, and the same as without the twins. A
+// near twin (its inputs off by 1e-6) or a twin with other flips is not taken for one.
+TEST(BdMoments, MirroredExperimentsAreSignTwinsAndGiveTheExactPassesBAndD) {
+  StateSpaceModel truth = testing::RandomStableSystem(6, 4, 3, 11u);
+  truth.A *= 0.8 / SpectralRadius(truth.A);
+  std::vector<Experiment> exps = testing::SimulatedExperiments(truth, 4, 150, 0.05, 11u);
+  exps[1].u.conservativeResize(70, Eigen::NoChange);
+  exps[1].y.conservativeResize(70, Eigen::NoChange);
+  exps[2].u.col(2).setZero();  // an input that is zero in a pair: either sign fits it
+  exps[2].y = Simulate(truth, Eigen::VectorXd::Zero(6), exps[2].u, 150);
+  const Eigen::Vector4d flips(1.0, -1.0, 1.0, -1.0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  auto twin = [&](const Experiment& e, const Eigen::Vector4d& signs, double off) {
+    Experiment t;
+    t.u = e.u * signs.asDiagonal();
+    t.u(3, 0) += off;
+    Eigen::VectorXd x0(6);
+    for (int i = 0; i < 6; ++i) x0(i) = 2.0 * noise(rng) / 0.05;
+    t.y = Simulate(truth, x0, t.u, static_cast<int>(t.u.rows()));
+    for (int i = 0; i < t.y.size(); ++i) t.y.data()[i] += noise(rng);
+    return t;
+  };
+  exps.push_back(twin(exps[0], flips, 0.0));                             // 4: twin of 0
+  exps.push_back(twin(exps[1], flips, 0.0));                             // 5: twin of 1
+  exps.push_back(twin(exps[2], flips, 0.0));                             // 6: twin of 2
+  exps.push_back(twin(exps[3], flips, 1e-6));                            // 7: near twin only
+  exps.push_back(twin(exps[3], Eigen::Vector4d(-1, 1, 1, 1), 0.0));      // 8: other flips
+  const BdMoments mo = BdMomentsOf(exps, BdLags(0.8));
+  ASSERT_EQ(mo.twin_of.size(), exps.size());
+  EXPECT_EQ(mo.twin_of, (std::vector<int>{-1, -1, -1, -1, 0, 1, 2, -1, -1}));
+  ASSERT_EQ(mo.twin_signs.size(), 4);
+  EXPECT_EQ(mo.twin_signs, flips);
+  BdMoments plain = mo;
+  plain.twin_of.clear();
+  Eigen::MatrixXd b_exact, d_exact, b_fast, d_fast, b_plain, d_plain;
+  BdLeastSquares(exps, truth.A, truth.C, &b_exact, &d_exact, nullptr, 1e-3);
+  BdLeastSquaresFromMoments(mo, truth.A, truth.C, &b_fast, &d_fast, 1e-3);
+  BdLeastSquaresFromMoments(plain, truth.A, truth.C, &b_plain, &d_plain, 1e-3);
+  EXPECT_LT((b_fast - b_exact).norm(), 1e-5 * b_exact.norm());
+  EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm());
+  EXPECT_LT((b_fast - b_plain).norm(), 1e-12 * b_plain.norm());
+  EXPECT_LT((d_fast - d_plain).norm(), 1e-12 * d_plain.norm());
+  // Without twins nothing is marked.
+  const std::vector<Experiment> lone(exps.begin(), exps.begin() + 4);
+  EXPECT_TRUE(BdMomentsOf(lone, BdLags(0.8)).twin_of.empty());
 }
 
 TEST(BdMoments, ProgressGoesFromZeroToOneInSteps) {

@@ -32,6 +32,13 @@ struct BdMoments {
   Eigen::MatrixXd ends;
   // The first `lags` samples of each experiment (the initial-state terms).
   std::vector<Experiment> heads;
+  // Sign twins among the heads (a training clip and its mirror): twin_of[f] = e < f when head f's
+  // inputs are head e's with each input's sign flipped or kept, the same flips (twin_signs, +1 or
+  // -1 per input) for every twin; -1 for a head without one. An experiment is at most one
+  // other's twin. Their initial-state terms differ only in those signs, which halves and splits
+  // the elimination of the initial states (BdLeastSquaresFromMoments). Empty: no twins.
+  std::vector<int> twin_of;
+  Eigen::VectorXd twin_signs;
   bool empty() const { return lags == 0; }
 };
 
