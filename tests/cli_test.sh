@@ -71,6 +71,10 @@ refuse "missing args" "required" "$stride" sysid "$tmp/exp0.csv"
 refuse "unknown command" "unknown command" "$stride" frobnicate
 refuse "fit without out" "--out is required" "$stride" fit x.bvh
 refuse "bad order name" "--order: expects NAME=N" "$stride" fit x.bvh --out m.json --order foot=3
+refuse "ridge out of range" "--bd-ridge: expects R or NAME=R with R in \[0, 1)" "$stride" fit x.bvh \
+  --out m.json --bd-ridge 1.5
+refuse "ridge of no driven model" "got 'oscillator=0.1'" "$stride" fit x.bvh --out m.json \
+  --bd-ridge 0.03,oscillator=0.1
 printf 'HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.01\n1 2 3 4 5 6\n' > "$tmp/trunc.bvh"
 refuse "truncated bvh" "trunc.bvh:11: motion is truncated" "$stride" fit "$tmp/trunc.bvh" --out "$tmp/m.json"
 test ! -e "$tmp/m.json" && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: a failed fit left a file"; }
@@ -116,6 +120,13 @@ PY
   check "select, more inputs, few clips" "$stride" select --quiet --candidate "" \
     --candidate "--speed-harmonics 2 --turn-input --max-radius 0.7 --bd-ridge 0.03" \
     "$mocap/02_01.bvh" "$mocap/05_01.bvh" "$mocap/07_01.bvh" "$mocap/07_03.bvh"
+  # Per-subsystem ridges: "R" sets every one (and clears their own), "NAME=R" one, in order.
+  check "fit with ridges" "$stride" fit --quiet --no-held-out --out "$tmp/ridges.json" \
+    --bd-ridge 0.02,left_arm=0.2 --bd-ridge spine=0.25 "$mocap/07_01.bvh" "$mocap/02_01.bvh"
+  check "the model holds the ridges" python3 -c "
+import json, sys
+o = json.load(open('$tmp/ridges.json'))['options']
+assert o['bd_ridge'] == 0.02 and o['bd_ridges'] == {'left_arm': 0.2, 'spine': 0.25}, o"
   refuse "select needs a candidate" "at least one --candidate" "$stride" select "$mocap/07_01.bvh"
   refuse "select rejects a bad candidate" "not a model option" "$stride" select --candidate "--bogus" \
     "$mocap/07_01.bvh"

@@ -94,6 +94,7 @@ inline CLI::Option* AddItemLists(CLI::App* app, const std::string& name,
           ""))
       ->type_name(type)
       ->expected(1)
+      ->allow_extra_args(false)  // one list per use: the clips after it stay positional
       ->take_all();
 }
 
