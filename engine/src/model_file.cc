@@ -147,7 +147,8 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"turn_rate_limit", o.turn_rate_limit},
                   {"phase_lift", o.phase_lift},
                   {"trial_offsets", o.trial_offsets},
-                  {"mirror_training", o.mirror_training}};
+                  {"mirror_training", o.mirror_training},
+                  {"warm_up_gain", o.warm_up_gain}};
   if (!o.pole_radius.empty()) j["options"]["pole_radius"] = o.pole_radius;
   if (!o.bd_ridges.empty()) j["options"]["bd_ridges"] = o.bd_ridges;
   j["cadence"] = {{"intercept", m.cadence.intercept},
@@ -178,6 +179,7 @@ std::string WalkModelToJson(const WalkModel& m) {
                     {"reference_state", VectorJson(s.reference_state)},
                     {"held_out", s.held_out}});
     if (s.phase_readout.size() > 0) subs.back()["phase_readout"] = MatrixJson(s.phase_readout);
+    if (s.gain_var > 0.0) subs.back()["gain_var"] = s.gain_var;
   }
   j["subsystems"] = subs;
   return j.dump(1);
@@ -238,6 +240,7 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.phase_lift = 0;
     m.options.trial_offsets = false;
     m.options.mirror_training = false;
+    m.options.warm_up_gain = false;
     m.options.pole_radius.clear();
     if (o.contains("pole_radius")) {
       const json& radii = o["pole_radius"];
@@ -286,7 +289,8 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     }
     for (auto [key, flag] : {std::pair<const char*, bool*>{"turn_input", &m.options.turn_input},
                              {"trial_offsets", &m.options.trial_offsets},
-                             {"mirror_training", &m.options.mirror_training}}) {
+                             {"mirror_training", &m.options.mirror_training},
+                             {"warm_up_gain", &m.options.warm_up_gain}}) {
       if (!o.contains(key)) continue;
       if (!o[key].is_boolean())
         throw SchemaError(std::string("options.") + key + ": expected true or false");
@@ -330,6 +334,12 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
       sub.noise_var = Vector(Field(s, "noise_var", ws), ws + ".noise_var");
       sub.singular_values = Vector(Field(s, "singular_values", ws), ws + ".singular_values");
       sub.radius_before = Number(Field(s, "radius_before", ws), ws + ".radius_before");
+      sub.gain_var = 0.0;
+      if (s.contains("gain_var")) {
+        sub.gain_var = Number(s["gain_var"], ws + ".gain_var");
+        if (!(sub.gain_var >= 0.0 && sub.gain_var <= 1e6))
+          throw SchemaError(ws + ".gain_var: expected a variance in [0, 1e6]");
+      }
       if (s.contains("reference_state")) {
         sub.reference_state = Vector(s["reference_state"], ws + ".reference_state");
         if (sub.reference_state.size() != 0 && sub.reference_state.size() != sub.model.order())

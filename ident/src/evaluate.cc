@@ -130,7 +130,7 @@ void Evaluation::Add(const std::vector<ClipEvaluation>& more) {
 
 void WarmUp(const Subsystem& s, const Eigen::Ref<const Eigen::MatrixXd>& u,
             const Eigen::Ref<const Eigen::MatrixXd>& y, int warm, bool zero_b, Eigen::VectorXd* x0,
-            Eigen::VectorXd* bias) {
+            Eigen::VectorXd* bias, double* gain) {
   const StateSpaceModel& m = s.model;
   const int n = m.order(), p = m.outputs();
   warm = std::min<int>(warm, static_cast<int>(y.rows()));
@@ -163,16 +163,46 @@ void WarmUp(const Subsystem& s, const Eigen::Ref<const Eigen::MatrixXd>& u,
     *x0 = s.state_mean;
     bias->setZero();
   }
+  if (gain == nullptr) return;
+  *gain = 1.0;
+  if (s.gain_var <= 0.0 || zero_b || m.inputs() == 0 || warm == 0) return;
+  // The walker's amplitude: with that x0, the predicted deviations d(t) (the state's and the
+  // inputs' response together) scaled by a gain g, and the offset again beside it: MAP of [b; g]
+  // with the gain's prior N(1, gain_var). (Estimated jointly with x0, a gain on the inputs'
+  // response alone trades with the state's over half a stride and went to 0.)
+  const Eigen::MatrixXd d = Simulate(m, *x0, u.topRows(warm), warm);
+  Eigen::MatrixXd nbg = Eigen::MatrixXd::Zero(p + 1, p + 1);
+  Eigen::VectorXd rbg = Eigen::VectorXd::Zero(p + 1);
+  Eigen::MatrixXd rg(p, p + 1);
+  for (int t = 0; t < warm; ++t) {
+    rg.leftCols(p).setIdentity();
+    rg.col(p) = d.row(t).transpose();
+    nbg.noalias() += rg.transpose() * w.asDiagonal() * rg;
+    rbg.noalias() += rg.transpose() * w.asDiagonal() * y.row(t).transpose();
+  }
+  nbg.topLeftCorner(p, p).diagonal() += s.bias_var.cwiseInverse();
+  nbg(p, p) += 1.0 / s.gain_var;
+  rbg(p) += 1.0 / s.gain_var;
+  const Eigen::VectorXd bg = nbg.ldlt().solve(rbg);
+  if (bg.allFinite()) {
+    *bias = bg.head(p);
+    *gain = bg(p);
+  }
 }
 
 Eigen::MatrixXd Predict(const Subsystem& s, const Eigen::Ref<const Eigen::MatrixXd>& u,
                         const Eigen::Ref<const Eigen::MatrixXd>& y, int warm, bool zero_b) {
   Eigen::VectorXd x0, bias;
-  WarmUp(s, u, y, warm, zero_b, &x0, &bias);
+  double gain = 1.0;
+  WarmUp(s, u, y, warm, zero_b, &x0, &bias, &gain);
   StateSpaceModel m = s.model;
   if (zero_b) {
     m.B.setZero();
     m.D.setZero();
+  } else if (gain != 1.0) {
+    // The walker's amplitude scales the whole response, x0's and the inputs': C and D.
+    m.C *= gain;
+    m.D *= gain;
   }
   Eigen::MatrixXd yhat = Simulate(m, x0, u, static_cast<int>(y.rows()));
   yhat.rowwise() += (bias + s.output_mean).transpose();

@@ -424,7 +424,9 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
   Eigen::VectorXd state_sum = Eigen::VectorXd::Zero(n);
   Eigen::MatrixXd state_sq = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd bias_sq = Eigen::VectorXd::Zero(p), noise_sq = Eigen::VectorXd::Zero(p);
-  double count = 0.0;
+  double count = 0.0, gain_sq = 0.0;
+  int gains = 0;
+  const bool want_gain = options.warm_up_gain && sub.kind != SubsystemKind::kOscillator && f.m > 0;
   report(0.9);
   const std::vector<Eigen::VectorXd> starts = InitialStates(model, ident->experiments);
   const double experiments = static_cast<double>(ident->experiments.size());
@@ -441,6 +443,16 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
     bias_sq += bias.cwiseAbs2();
     noise_sq += (resid.rowwise() - bias.transpose()).colwise().squaredNorm().transpose();
     count += t_count;
+    if (want_gain) {
+      // The trial's own amplitude: least squares of its outputs less its offset on the
+      // predicted deviations (WarmUp's gain).
+      const Eigen::MatrixXd target = e.y.rowwise() - bias.transpose();
+      const double dd = yhat.squaredNorm();
+      if (dd > 0.0) {
+        gain_sq += std::pow((target.array() * yhat.array()).sum() / dd - 1.0, 2);
+        ++gains;
+      }
+    }
   }
   const Eigen::ArrayXd sy2 = ident->scaling.output_scale.array().square();
   sub.reference_state.resize(0);
@@ -479,6 +491,8 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
   if (options.trial_offsets && sub.kind != SubsystemKind::kOscillator)
     sub.bias_var = (sub.bias_var + ident->trial_offset_var).cwiseMax(1e-10);
   sub.noise_var = (noise_sq.array() / count * sy2).matrix().cwiseMax(1e-10);
+  // The training trials' gains around 1 (at least 1e-4: a gain prior is never a clamp).
+  sub.gain_var = want_gain && gains > 0 ? std::max(gain_sq / gains, 1e-4) : 0.0;
   // Back from unit-variance signals to physical units.
   ToPhysicalUnits(ident->scaling, &model);
   sub.model = model;

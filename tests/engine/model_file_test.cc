@@ -170,6 +170,34 @@ TEST(ModelFileTest, PerSubsystemRidgesTravelWithTheModel) {
   }
 }
 
+TEST(ModelFileTest, TheWarmUpGainAndItsPriorTravelWithTheModel) {
+  WalkModel m = SmallModel();
+  m.options.warm_up_gain = true;
+  m.subsystems[0].gain_var = 0.125;
+  std::string err;
+  WalkModel back;
+  const std::string text = WalkModelToJson(m);
+  ASSERT_TRUE(WalkModelFromJson(text, "mem", &back, &err)) << err;
+  EXPECT_TRUE(back.options.warm_up_gain);
+  EXPECT_EQ(back.subsystems[0].gain_var, 0.125);
+  EXPECT_EQ(back.subsystems[1].gain_var, 0.0);
+  // Off, as a model written before it: no flag read as off, no prior as 0.
+  m.options.warm_up_gain = false;
+  m.subsystems[0].gain_var = 0.0;
+  const std::string off = WalkModelToJson(m);
+  EXPECT_EQ(off.find("\"gain_var\""), std::string::npos);
+  ASSERT_TRUE(WalkModelFromJson(off, "old.json", &back, &err)) << err;
+  EXPECT_FALSE(back.options.warm_up_gain);
+  EXPECT_EQ(back.subsystems[0].gain_var, 0.0);
+  // A bad prior is named.
+  const std::string entry = "\"gain_var\": 0.125";
+  ASSERT_NE(text.find(entry), std::string::npos);
+  std::string bad = text;
+  bad.replace(bad.find(entry), entry.size(), "\"gain_var\": -1");
+  EXPECT_FALSE(WalkModelFromJson(bad, "m.json", &back, &err));
+  EXPECT_NE(err.find(".gain_var: expected a variance in [0, 1e6]"), std::string::npos) << err;
+}
+
 // A synthesized walker's turn rate into SP eases towards the model's limit (the rate a typical
 // training walker reaches) and never passes it: a corner's 2.3 rad/s is read as about the limit,
 // a gentle curve as itself. The limit travels with the model; a model written before it reads the

@@ -194,6 +194,50 @@ TEST_F(WalkFitData, MirrorTrainingIsTheMirroredWalkerAndAModelSymmetricLeftToRig
             0.01);
 }
 
+// Adaptation to the walker's amplitude (ModelOptions::warm_up_gain): a walker who swings at 0.6
+// of the model's amplitude is read as such on the warm-up, and the free simulation after it then
+// follows the walker; without a gain prior the warm-up reads no gain (1) and stays off by 40 %.
+TEST(WarmUpGain, AWalkersAmplitudeIsReadOnTheWarmUp) {
+  Subsystem s;
+  s.name = "left_arm";
+  s.model = testing::RandomStableSystem(4, 2, 3, 21u);
+  s.model.A *= 0.7 / SpectralRadius(s.model.A);
+  s.input_mean = Eigen::VectorXd::Zero(2);
+  s.output_mean = Eigen::VectorXd::Zero(3);
+  s.state_mean = Eigen::VectorXd::Zero(4);
+  s.state_cov = Eigen::MatrixXd::Identity(4, 4);
+  s.bias_var = Eigen::VectorXd::Constant(3, 1e-2);
+  s.noise_var = Eigen::VectorXd::Constant(3, 1e-4);
+  const int steps = 200, warm = 40;
+  Eigen::MatrixXd u(steps, 2);
+  for (int t = 0; t < steps; ++t) {  // gait-like: a stride of 32 samples and its harmonic
+    u(t, 0) = std::sin(2.0 * M_PI * t / 32.0);
+    u(t, 1) = std::cos(4.0 * M_PI * t / 32.0);
+  }
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Constant(4, 0.3);
+  const Eigen::MatrixXd y = 0.6 * Simulate(s.model, x0, u, steps);
+  auto late_error = [&](const Eigen::MatrixXd& yhat) {
+    return (yhat.bottomRows(steps - warm) - y.bottomRows(steps - warm)).norm() /
+           y.bottomRows(steps - warm).norm();
+  };
+  Eigen::VectorXd x, bias;
+  double gain = 0.0;
+  WarmUp(s, u, y, warm, false, &x, &bias, &gain);
+  EXPECT_EQ(gain, 1.0) << "no gain prior: no gain";
+  const double without = late_error(Predict(s, u, y, warm, false));
+  s.gain_var = 0.25;
+  WarmUp(s, u, y, warm, false, &x, &bias, &gain);
+  EXPECT_NEAR(gain, 0.6, 0.05);
+  const double with = late_error(Predict(s, u, y, warm, false));
+  std::printf("warm-up gain %.3f; late relative error %.3f with it, %.3f without\n", gain, with,
+              without);
+  EXPECT_GT(without, 0.3);
+  EXPECT_LT(with, 0.1);
+  // B = 0 ignores it (the state alone).
+  WarmUp(s, u, y, warm, true, &x, &bias, &gain);
+  EXPECT_EQ(gain, 1.0);
+}
+
 // The phase that drives the models in synthesis (read off the oscillator's state) is the phase
 // they were identified with (read off the pelvis): on a subject the model never saw, the
 // oscillator warmed up on the first 0.5 s and then run free agrees with the pelvis phase.

@@ -80,6 +80,11 @@ struct ModelOptions {
   // and right chains learn from both sides, and turns come in both directions. Held-out clips are
   // never mirrored. Model files written before it existed read as false.
   bool mirror_training = true;
+  // Adaptation to the walker's amplitude: the warm-up of an evaluation also estimates a gain on
+  // each driven model's predicted deviations (its C and D scaled), with a prior learnt from the
+  // training trials (Subsystem::gain_var). A synthesized walk has no warm-up: it never uses it, so
+  // it is off by default and measured as a variant. Model files written before it read as false.
+  bool warm_up_gain = false;
 };
 
 // Speed around which the speed inputs are centred, m/s.
@@ -101,6 +106,9 @@ struct Subsystem {
   Eigen::MatrixXd state_cov;
   Eigen::VectorXd bias_var;         // prior variance of a walker's output offset
   Eigen::VectorXd noise_var;        // output residual variance on training data
+  // Prior variance of a walker's gain on the predicted deviations around 1 (warm_up_gain);
+  // 0: the warm-up estimates no gain.
+  double gain_var = 0.0;
   Eigen::VectorXd singular_values;  // whole spectrum (for plots)
   double radius_before = 0.0;       // spectral radius of A as identified, before stabilising
   // A typical state on the oscillator's limit cycle (training trials aligned in phase and

@@ -51,12 +51,15 @@ struct Evaluation {
 // Warm-up: MAP estimate of the initial state x0 and an output bias b from the first `warm`
 // samples of (u, y), deviations from the model's means; the prior is the subsystem's training
 // state statistics and bias variance. With `zero_b`, the model's B and D are taken as zero.
+// When the subsystem has a gain prior (gain_var > 0) and `gain` is given, the walker's amplitude
+// is estimated too: with that x0, a gain on the predicted deviations (C and D scaled) and the
+// offset again, with the prior N(1, gain_var); else the gain is 1.
 void WarmUp(const Subsystem& s, const Eigen::Ref<const Eigen::MatrixXd>& u,
             const Eigen::Ref<const Eigen::MatrixXd>& y, int warm, bool zero_b, Eigen::VectorXd* x0,
-            Eigen::VectorXd* bias);
+            Eigen::VectorXd* bias, double* gain = nullptr);
 
 // Predicted outputs (absolute, not deviations) of a subsystem over all samples of (u, y), warmed
-// up on the first `warm` samples.
+// up on the first `warm` samples (with the walker's gain when the subsystem has a gain prior).
 Eigen::MatrixXd Predict(const Subsystem& s, const Eigen::Ref<const Eigen::MatrixXd>& u,
                         const Eigen::Ref<const Eigen::MatrixXd>& y, int warm, bool zero_b);
 
