@@ -188,9 +188,9 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
   cmd->add_flag_callback("--no-mirror", [&m] { m.mirror_training = false; },
                          "the training clips as recorded only");
   cmd->add_flag_callback("--warm-up-gain", [&m] { m.warm_up_gain = true; },
-                         "held-out figures also adapt each model's input response to the walker: "
-                         "a gain estimated on the warm-up (a synthesized walk has no warm-up and "
-                         "never uses it)");
+                         "held-out figures also read the walker's amplitude on the warm-up: a "
+                         "gain on each model's predicted deviations (a synthesized walk has no "
+                         "warm-up and never uses it)");
   AddChoice(cmd, "--bd", &m.bd_method, {"ls", "eq9"},
             "B and D by least squares (default) or by the paper's eq. 9");
   // "R" sets every driven subsystem's value (and clears their own); "NAME=R" one subsystem's.

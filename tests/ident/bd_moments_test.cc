@@ -124,11 +124,11 @@ TEST(BdMoments, MirroredExperimentsAreSignTwinsAndGiveTheExactPassesBAndD) {
     for (int i = 0; i < t.y.size(); ++i) t.y.data()[i] += noise(rng);
     return t;
   };
-  exps.push_back(twin(exps[0], flips, 0.0));                             // 4: twin of 0
-  exps.push_back(twin(exps[1], flips, 0.0));                             // 5: twin of 1
-  exps.push_back(twin(exps[2], flips, 0.0));                             // 6: twin of 2
-  exps.push_back(twin(exps[3], flips, 1e-6));                            // 7: near twin only
-  exps.push_back(twin(exps[3], Eigen::Vector4d(-1, 1, 1, 1), 0.0));      // 8: other flips
+  exps.push_back(twin(exps[0], flips, 0.0));                         // 4: twin of 0
+  exps.push_back(twin(exps[1], flips, 0.0));                         // 5: twin of 1
+  exps.push_back(twin(exps[2], flips, 0.0));                         // 6: twin of 2
+  exps.push_back(twin(exps[3], flips, 1e-6));                        // 7: near twin only
+  exps.push_back(twin(exps[3], Eigen::Vector4d(-1, 1, 1, 1), 0.0));  // 8: other flips
   const BdMoments mo = BdMomentsOf(exps, BdLags(0.8));
   ASSERT_EQ(mo.twin_of.size(), exps.size());
   EXPECT_EQ(mo.twin_of, (std::vector<int>{-1, -1, -1, -1, 0, 1, 2, -1, -1}));
