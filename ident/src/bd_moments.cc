@@ -394,7 +394,22 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   std::vector<Eigen::MatrixXd> v_of(lags + 1);  // by T: n^2 x (T - 1)
   // A sign twin's coupling X_f is its original's with each column's sign: the input's sign of
   // its B or D column (see the elimination below), so it is not formed.
-  const bool twins = static_cast<int>(mo.twin_of.size()) == heads && mo.twin_signs.size() == m;
+  const bool twins = !mo.twin_of.empty();
+  if (twins) {
+    bool ok = static_cast<int>(mo.twin_of.size()) == heads && mo.twin_signs.size() == m;
+    std::vector<char> used(mo.twin_of.size(), 0);
+    for (int f = 0; ok && f < heads; ++f) {
+      const int e = mo.twin_of[f];
+      if (e < 0) continue;
+      ok = e < f && mo.twin_of[e] < 0 && !used[e] && mo.heads[e].u.rows() == mo.heads[f].u.rows();
+      used[e] = 1;
+    }
+    if (!ok) {
+      throw std::invalid_argument(
+          "BdLeastSquaresFromMoments: twin_of must name, for a head, one earlier head of its "
+          "length that is no twin itself, and twin_signs one sign per input");
+    }
+  }
   auto twin_of = [&](int e) { return twins ? mo.twin_of[e] : -1; };
   report(0.6);
   for (const Experiment& h : mo.heads) {
@@ -442,8 +457,8 @@ void BdLeastSquaresFromMoments(const BdMoments& mo, const Eigen::Ref<const Eigen
   // column's input: the pair's X_e^T Z^-1 X_e + diag(sigma) X_e^T Z^-1 X_e diag(sigma) is twice
   // X_e^T Z^-1 X_e where the two columns' signs agree and zero where they differ. So the pairs'
   // originals are stacked apart, and only the blocks of equal signs are formed: a quarter of the
-  // products of stacking every experiment (the mirrored training's 32 of them: 2.5 of an order
-  // change's 10.8 ms in the plain x86-64 build).
+  // products of stacking every experiment (with the mirrored training's 32 of them, an order
+  // change of the left leg at n = 10 went 3.9 -> 2.9 ms, 7.2 -> 5.2 in the plain x86-64 build).
   const int count = static_cast<int>(z.size());
   std::vector<int> block(count, -1);  // an original's or a lone experiment's place in its stack
   int paired = 0, lone = 0;

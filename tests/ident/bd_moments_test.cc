@@ -144,6 +144,16 @@ TEST(BdMoments, MirroredExperimentsAreSignTwinsAndGiveTheExactPassesBAndD) {
   EXPECT_LT((d_fast - d_exact).norm(), 1e-5 * d_exact.norm());
   EXPECT_LT((b_fast - b_plain).norm(), 1e-12 * b_plain.norm());
   EXPECT_LT((d_fast - d_plain).norm(), 1e-12 * d_plain.norm());
+  // Twins that cannot be (a later head, a twin's twin) are refused, not read out of range.
+  for (const std::vector<int>& bad : {std::vector<int>{-1, -1, -1, -1, 5, 1, 2, -1, -1},
+                                      std::vector<int>{-1, -1, -1, -1, 0, 4, 2, -1, -1},
+                                      std::vector<int>{-1, -1, -1, -1, 0, 0, 2, -1, -1},
+                                      std::vector<int>{-1, -1, 7}}) {
+    BdMoments broken = mo;
+    broken.twin_of = bad;
+    EXPECT_THROW(BdLeastSquaresFromMoments(broken, truth.A, truth.C, &b_plain, &d_plain, 1e-3),
+                 std::invalid_argument);
+  }
   // Without twins nothing is marked.
   const std::vector<Experiment> lone(exps.begin(), exps.begin() + 4);
   EXPECT_TRUE(BdMomentsOf(lone, BdLags(0.8)).twin_of.empty());
