@@ -1,8 +1,10 @@
 #include "stride/engine/model_file.h"
 
 #include <algorithm>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <string>
 
 #include "stride/engine/atomic_file.h"
 #include "json_error.h"
@@ -241,36 +243,30 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.trial_offsets = false;
     m.options.mirror_training = false;
     m.options.warm_up_gain = false;
-    m.options.pole_radius.clear();
-    if (o.contains("pole_radius")) {
-      const json& radii = o["pole_radius"];
-      if (!radii.is_object())
-        throw SchemaError("options.pole_radius: expected an object of subsystem names to radii");
-      for (const auto& [name, value] : radii.items()) {
-        const std::string where = "options.pole_radius." + name;
+    // Per driven subsystem: {"left_arm": 0.7, ...}, each value checked by `ok`.
+    auto per_subsystem = [&o](const char* key, const char* what, const std::string& expects,
+                              bool (*ok)(double)) {
+      std::map<std::string, double> out;
+      if (!o.contains(key)) return out;
+      const std::string field = std::string("options.") + key;
+      const json& values = o[key];
+      if (!values.is_object())
+        throw SchemaError(field + ": expected an object of subsystem names to " + what);
+      for (const auto& [name, value] : values.items()) {
+        const std::string where = field + "." + name;
         if (!IsDrivenSubsystem(name))
           throw SchemaError(where + ": expected a driven subsystem (sp, left_leg, right_leg, "
                             "spine, left_arm, right_arm)");
-        const double r = Number(value, where);
-        if (!(r > 0.0 && r < 1.0)) throw SchemaError(where + ": expected a radius in (0, 1)");
-        m.options.pole_radius[name] = r;
+        const double v = Number(value, where);
+        if (!ok(v)) throw SchemaError(where + ": expected " + expects);
+        out[name] = v;
       }
-    }
-    m.options.bd_ridges.clear();
-    if (o.contains("bd_ridges")) {
-      const json& ridges = o["bd_ridges"];
-      if (!ridges.is_object())
-        throw SchemaError("options.bd_ridges: expected an object of subsystem names to ridges");
-      for (const auto& [name, value] : ridges.items()) {
-        const std::string where = "options.bd_ridges." + name;
-        if (!IsDrivenSubsystem(name))
-          throw SchemaError(where + ": expected a driven subsystem (sp, left_leg, right_leg, "
-                            "spine, left_arm, right_arm)");
-        const double r = Number(value, where);
-        if (!(r >= 0.0 && r < 1.0)) throw SchemaError(where + ": expected a number in [0, 1)");
-        m.options.bd_ridges[name] = r;
-      }
-    }
+      return out;
+    };
+    m.options.pole_radius = per_subsystem("pole_radius", "radii", "a radius in (0, 1)",
+                                          [](double r) { return r > 0.0 && r < 1.0; });
+    m.options.bd_ridges = per_subsystem("bd_ridges", "ridges", "a number in [0, 1)",
+                                        [](double r) { return r >= 0.0 && r < 1.0; });
     if (o.contains("speed_harmonics"))
       m.options.speed_harmonics = Integer(o["speed_harmonics"], "options.speed_harmonics");
     if (o.contains("bd_ridge")) {

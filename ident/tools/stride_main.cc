@@ -193,66 +193,49 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
                          "warm-up and never uses it)");
   AddChoice(cmd, "--bd", &m.bd_method, {"ls", "eq9"},
             "B and D by least squares (default) or by the paper's eq. 9");
-  // "R" sets every driven subsystem's value (and clears their own); "NAME=R" one subsystem's.
-  auto value_of = [](const std::string& item, std::string* name, double* r) {
-    const size_t eq = item.find('=');
-    *name = eq == std::string::npos ? std::string() : item.substr(0, eq);
-    if (!name->empty() && !stride::IsDrivenSubsystem(*name)) return false;
-    return ParseDouble(eq == std::string::npos ? item : item.substr(eq + 1), r);
+  // "R" sets every driven subsystem's value (and clears their own); "NAME=R" one subsystem's,
+  // each value checked by `ok`.
+  auto add_per_subsystem = [cmd](const std::string& option, double* all,
+                                 std::map<std::string, double>* each, bool (*ok)(double),
+                                 const std::string& range, const std::string& help) {
+    auto value_of = [ok](const std::string& item, std::string* name, double* r) {
+      const size_t eq = item.find('=');
+      *name = eq == std::string::npos ? std::string() : item.substr(0, eq);
+      if (!name->empty() && !stride::IsDrivenSubsystem(*name)) return false;
+      return ParseDouble(eq == std::string::npos ? item : item.substr(eq + 1), r) && ok(*r);
+    };
+    AddItemLists(
+        cmd, option,
+        [value_of](const std::string& item) {
+          std::string name;
+          double r = 0.0;
+          return value_of(item, &name, &r);
+        },
+        [all, each, value_of](const std::string& item) {
+          std::string name;
+          double r = 0.0;
+          if (!value_of(item, &name, &r)) return;
+          if (name.empty()) {
+            *all = r;
+            each->clear();
+          } else {
+            (*each)[name] = r;
+          }
+        },
+        "R or NAME=R with R in " + range +
+            " and NAME in sp, left_leg, right_leg, spine, left_arm, right_arm",
+        help, "R|NAME=R");
   };
-  auto ridge_of = [value_of](const std::string& item, std::string* name, double* r) {
-    return value_of(item, name, r) && *r >= 0 && *r < 1;
-  };
-  AddItemLists(
-      cmd, "--bd-ridge",
-      [ridge_of](const std::string& item) {
-        std::string name;
-        double r = 0.0;
-        return ridge_of(item, &name, &r);
-      },
-      [&m, ridge_of](const std::string& item) {
-        std::string name;
-        double r = 0.0;
-        if (!ridge_of(item, &name, &r)) return;
-        if (name.empty()) {
-          m.bd_ridge = r;
-          m.bd_ridges.clear();
-        } else {
-          m.bd_ridges[name] = r;
-        }
-      },
-      "R or NAME=R with R in [0, 1) and NAME in sp, left_leg, right_leg, spine, left_arm, "
-      "right_arm",
+  add_per_subsystem(
+      "--bd-ridge", &m.bd_ridge, &m.bd_ridges, [](double r) { return r >= 0 && r < 1; }, "[0, 1)",
       "ridge of the B, D least squares, relative to its mean diagonal: R for every driven "
       "model, NAME=R for one (a comma list, repeatable, in order; default 0.03, sp 0.01, the "
-      "spine and the arms 0.3)",
-      "R|NAME=R");
-  auto radius_of = [value_of](const std::string& item, std::string* name, double* r) {
-    return value_of(item, name, r) && *r > 0 && *r < 1;
-  };
-  AddItemLists(
-      cmd, "--max-radius",
-      [radius_of](const std::string& item) {
-        std::string name;
-        double r = 0.0;
-        return radius_of(item, &name, &r);
-      },
-      [&m, radius_of](const std::string& item) {
-        std::string name;
-        double r = 0.0;
-        if (!radius_of(item, &name, &r)) return;
-        if (name.empty()) {
-          m.max_pole_radius = r;
-          m.pole_radius.clear();
-        } else {
-          m.pole_radius[name] = r;
-        }
-      },
-      "R or NAME=R with R in (0, 1) and NAME in sp, left_leg, right_leg, spine, left_arm, "
-      "right_arm",
+      "spine and the arms 0.3)");
+  add_per_subsystem(
+      "--max-radius", &m.max_pole_radius, &m.pole_radius, [](double r) { return r > 0 && r < 1; },
+      "(0, 1)",
       "pole radius limit of the driven models: R for all of them, NAME=R for one (a comma list, "
-      "repeatable, in order; default 0.9, the spine and the arms 0.7)",
-      "R|NAME=R");
+      "repeatable, in order; default 0.9, the spine and the arms 0.7)");
   AddDouble(cmd, "--cutoff", &m.path_cutoff_hz, [](double v) { return v >= 0.05 && v <= 2; },
             "a frequency in Hz between 0.05 and 2",
             "low-pass cutoff of the main pelvis path (default 0.25)", "HZ");
