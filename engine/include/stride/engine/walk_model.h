@@ -28,10 +28,9 @@ struct ModelOptions {
   bool velocity_inputs = true;   // pelvis velocity and height (heading frame) as inputs
   double max_pole_radius = 0.9;  // poles of driven models are pulled inside this radius
   // Per driven subsystem (by name), a pole limit of its own in place of max_pole_radius. The
-  // arms keep 0.7: at 0.8 their held-out error is no lower and the elbow's range at 1.75 m/s
-  // grows past the clips' by more than a quarter. The spine keeps 0.7: at 0.9 its held-out error
-  // is 0.2 degrees higher (the legs' and the pelvis's are lower), and 0.7 beats 0.8 on every
-  // held-out subject. Model files written before it existed hold none (every driven model within
+  // arms keep 0.7: at 0.9 the elbow's range at 1.75 m/s grows past the clips' by more than a
+  // quarter, and at 0.8 (with their ridge of 0.3) the nested choice does not keep it. The spine
+  // keeps 0.7: it beats 0.8 on every held-out subject. Model files written before it existed hold none (every driven model within
   // max_pole_radius).
   std::map<std::string, double> pole_radius = {
       {"left_arm", 0.7}, {"right_arm", 0.7}, {"spine", 0.7}};
