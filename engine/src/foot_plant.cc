@@ -153,14 +153,17 @@ void StandAtEnd(const std::vector<LegSample>& legs, double toe_floor, double len
 }
 
 constexpr int kStartSteps = 2;  // the steps of each foot made while the walk blends in
+// The shortest of those steps, seconds: a walker's swing takes 0.35-0.45 s, and a step between
+// two plants a tenth of a second apart turned the knee at 750 degrees a second.
+constexpr double kStartStepSeconds = 0.25;
 
 // The first frame stands still (a walk's start): its toe is a plant, held while the toe stays
 // within 1.5 cm of it. The first steps, made while the walk blends in from standing, are low;
 // from plant to plant, as long as the toe stays within 8 cm of the floor between them, the foot
 // is stepped from one to the next instead of being drawn along the floor.
 
-void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double length_scale,
-                  std::vector<FootLock>* out) {
+void StandAtStart(const std::vector<LegSample>& legs, double dt, double toe_floor,
+                  double length_scale, std::vector<FootLock>* out) {
   std::vector<FootLock>& locks = *out;
   const int n = static_cast<int>(legs.size());
   if (n < 4 || legs[0].toe.y() > toe_floor + 0.04 * length_scale) return;
@@ -191,12 +194,23 @@ void StandAtStart(const std::vector<LegSample>& legs, double toe_floor, double l
       locks[i].target.z() = plant.z();
     }
   }
+  int hold = 0;  // the first frame of the plant held up to q
   for (int steps = first_step; steps < kStartSteps; ++steps) {
     int s = q + 1;
     while (s < n && !Held(locks[s])) ++s;
     if (s >= n || !StaysLow(legs, q, s, toe_floor + 0.08 * length_scale)) break;
-    if (s - q - 1 >= 1) StepBetween(legs, q, s, toe_floor, length_scale, &locks);
-    q = s;
+    if (s - q - 1 >= 1) {
+      // A step too quick for a foot lets go of its plant sooner (the plant keeps its first frame).
+      double seconds = 0.0;
+      int from = q;
+      for (int i = from + 1; i <= s; ++i) seconds += legs[i].dt > 0.0 ? legs[i].dt : dt;
+      while (from > hold && seconds < kStartStepSeconds) {
+        seconds += legs[from].dt > 0.0 ? legs[from].dt : dt;
+        --from;
+      }
+      StepBetween(legs, from, s, toe_floor, length_scale, &locks);
+    }
+    q = hold = s;
     while (q + 1 < n && Held(locks[q + 1]) && locks[q + 1].target == locks[s].target) ++q;
   }
 }
@@ -366,7 +380,7 @@ void PlanFootLocks(const std::vector<LegSample>& legs, double leg_length, double
     }
     k = e0 + 1;
   }
-  if (stands_at_start) StandAtStart(legs, toe_floor, length_scale, &locks);
+  if (stands_at_start) StandAtStart(legs, dt, toe_floor, length_scale, &locks);
   if (stands_at_end) StandAtEnd(legs, toe_floor, length_scale, ramp_in, &locks);
 }
 
