@@ -96,6 +96,21 @@ dump() {  # F2: the viewer writes s.json and s.json.png of the frame it has just
   echo "note: every dump fell in a cross-fade"
 }
 q() { python3 -c "import json,sys; s=json.load(open('s.json')); print($1)"; }
+# Scrolls the panel (mouse wheel over it) until widget $1 is inside the window: a walk warning
+# above it lengthens the panel.
+reveal() {
+  local i where
+  for i in $(seq 12); do
+    dump
+    where=$(q "'up' if s['widgets']['$1'][1] < 0 else 'down' if s['widgets']['$1'][3] > s['window']['height'] - 30 else 'in'")
+    case "$where" in
+      up) xdotool mousemove --window "$wid" 200 300 click 4 ;;
+      down) xdotool mousemove --window "$wid" 200 300 click 5 ;;
+      *) return 0 ;;
+    esac
+    sleep 0.2
+  done
+}
 dump
 [ "$(q 'len(s["path"]["control_points"])')" = 0 ] && ok "starts with the empty path" || bad "empty path at start"
 xdotool key space   # pause, so that only our actions change the picture
@@ -248,10 +263,11 @@ xdotool mousemove --window "$wid" "$x" "$y" click 1
 sleep 0.5
 dump
 if [ "$(q '"point_own_speed" in s["widgets"]')" = True ]; then
+  reveal point_own_speed
   read -r x y < <(python3 "$here/project.py" s.json widget point_own_speed 0.05)
   xdotool mousemove --window "$wid" "$x" "$y" click 1
   sleep 0.5
-  dump
+  reveal point_speed
   read -r x0 y0 < <(python3 "$here/project.py" s.json widget point_speed 0.3)
   read -r x1 y1 < <(python3 "$here/project.py" s.json widget point_speed 0.95)
   xdotool mousemove --window "$wid" "$x0" "$y0" mousedown 1
