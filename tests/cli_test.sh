@@ -73,6 +73,8 @@ refuse "fit without out" "--out is required" "$stride" fit x.bvh
 refuse "bad order name" "--order: expects NAME=N" "$stride" fit x.bvh --out m.json --order foot=3
 refuse "ridge out of range" "--bd-ridge: expects R or NAME=R with R in \[0, 1)" "$stride" fit x.bvh \
   --out m.json --bd-ridge 1.5
+refuse "slow margin out of range" "--slow-margin: expects a number in \[0, 10\], got '-1'" \
+  "$stride" fit x.bvh --out m.json --slow-margin -1
 refuse "ridge of no driven model" "got 'oscillator=0.1'" "$stride" fit x.bvh --out m.json \
   --bd-ridge 0.03,oscillator=0.1
 printf 'HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.01\n1 2 3 4 5 6\n' > "$tmp/trunc.bvh"
@@ -126,7 +128,14 @@ PY
   check "the model holds the ridges" python3 -c "
 import json, sys
 o = json.load(open('$tmp/ridges.json'))['options']
-assert o['bd_ridge'] == 0.02 and o['bd_ridges'] == {'left_arm': 0.2, 'spine': 0.25}, o"
+assert o['bd_ridge'] == 0.02 and o['bd_ridges'] == {'left_arm': 0.2, 'spine': 0.25}, o
+assert o['slow_margin'] == 0.5 and o['subject_balance'] == 0.1, o"
+  check "fit with a slow margin" "$stride" fit --quiet --no-held-out --out "$tmp/slow.json" \
+    --slow-margin 0.25 "$mocap/07_01.bvh" "$mocap/02_01.bvh"
+  check "the model holds the slow margin" python3 -c "
+import json
+o = json.load(open('$tmp/slow.json'))['options']
+assert o['slow_margin'] == 0.25 and o['speed_min'] < o['speed_max'], o"
   refuse "select needs a candidate" "at least one --candidate" "$stride" select "$mocap/07_01.bvh"
   refuse "select rejects a bad candidate" "not a model option" "$stride" select --candidate "--bogus" \
     "$mocap/07_01.bvh"

@@ -91,7 +91,7 @@ bool SubsystemInput(const ModelOptions& options, SubsystemKind kind, const Pelvi
   }
   // Speed scheduling: the speed and its products with the phase harmonics.
   const double speed = options.speed_max > options.speed_min
-                           ? std::clamp(pelvis.speed, options.speed_min, options.speed_max)
+                           ? std::clamp(pelvis.speed, options.SpeedInputLow(), options.speed_max)
                            : pelvis.speed;
   const double dv = speed - kReferenceSpeed;
   if (options.speed_harmonics >= 0) u[i++] = dv;

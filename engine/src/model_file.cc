@@ -145,6 +145,8 @@ std::string WalkModelToJson(const WalkModel& m) {
                   {"speed_harmonics", o.speed_harmonics},
                   {"speed_min", o.speed_min},
                   {"speed_max", o.speed_max},
+                  {"slow_margin", o.slow_margin},
+                  {"subject_balance", o.subject_balance},
                   {"turn_input", o.turn_input},
                   {"turn_rate_limit", o.turn_rate_limit},
                   {"phase_lift", o.phase_lift},
@@ -237,6 +239,8 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
     m.options.speed_harmonics = -1;
     m.options.bd_ridge = 1e-14;
     m.options.speed_min = m.options.speed_max = 0.0;
+    m.options.slow_margin = 0.0;
+    m.options.subject_balance = 0.0;
     m.options.turn_input = false;
     m.options.turn_rate_limit = 0.0;
     m.options.phase_lift = 0;
@@ -278,6 +282,16 @@ bool WalkModelFromJson(const std::string& text, const std::string& source, WalkM
       m.options.phase_lift = Integer(o["phase_lift"], "options.phase_lift");
     if (o.contains("speed_min")) m.options.speed_min = Number(o["speed_min"], "options.speed_min");
     if (o.contains("speed_max")) m.options.speed_max = Number(o["speed_max"], "options.speed_max");
+    if (o.contains("slow_margin")) {
+      m.options.slow_margin = Number(o["slow_margin"], "options.slow_margin");
+      if (!(m.options.slow_margin >= 0.0 && m.options.slow_margin <= 10.0))
+        throw SchemaError("options.slow_margin: expected a fraction of the speed range in [0, 10]");
+    }
+    if (o.contains("subject_balance")) {
+      m.options.subject_balance = Number(o["subject_balance"], "options.subject_balance");
+      if (!(m.options.subject_balance >= 0.0 && m.options.subject_balance <= 1.0))
+        throw SchemaError("options.subject_balance: expected a number in [0, 1]");
+    }
     if (o.contains("turn_rate_limit")) {
       m.options.turn_rate_limit = Number(o["turn_rate_limit"], "options.turn_rate_limit");
       if (!(m.options.turn_rate_limit >= 0.0 && m.options.turn_rate_limit < 100.0))

@@ -223,6 +223,8 @@ ModelOptions SeedFaithfulOptions() {
   o.pole_radius.clear();
   o.bd_ridge = 0.01;
   o.bd_ridges.clear();
+  o.slow_margin = 0.0;
+  o.subject_balance = 0.0;
   return o;
 }
 
@@ -307,6 +309,21 @@ ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
   return o;
 }
 
+std::vector<double> SubjectWeights(const std::vector<std::string>& subjects,
+                                   const std::vector<Experiment>& experiments, double balance) {
+  std::map<std::string, double> samples;
+  for (size_t k = 0; k < subjects.size(); ++k)
+    samples[subjects[k]] += static_cast<double>(experiments[k].y.rows());
+  double mean = 0.0;
+  for (const auto& [subject, n] : samples) mean += n / static_cast<double>(samples.size());
+  std::vector<double> w(subjects.size(), 1.0);
+  for (size_t k = 0; k < subjects.size(); ++k) {
+    const double n = samples[subjects[k]];
+    if (n > 0.0) w[k] = std::pow(mean / n, balance);
+  }
+  return w;
+}
+
 SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& options,
                                 const std::string& name, int alpha) {
   SubsystemIdent ident;
@@ -316,6 +333,7 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   sub.alpha = alpha;
   // Raw experiments, then deviations from the means, scaled to unit variance.
   std::vector<Experiment> raw;
+  std::vector<std::string> raw_subject;
   for (const SampledClip& c : data.clips) {
     // The oscillator from the clips as recorded: a mirror's sway fundamental is its original's
     // turned by half a stride against the same bob, so that the two together cancel the sway's
@@ -325,6 +343,7 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
     Experiment e;
     SubsystemData(c, options, sub.kind, sub.joints, nullptr, nullptr, &e.u, &e.y);
     raw.push_back(std::move(e));
+    raw_subject.push_back(c.subject);
   }
   if (raw.empty()) throw std::invalid_argument("no training clips");
   const int m = static_cast<int>(raw[0].u.cols()), p = static_cast<int>(raw[0].y.cols());
@@ -365,11 +384,24 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   };
   while (alpha > 2 && columns(alpha) < 2L * 2 * alpha * (m + p)) --alpha;
   sub.alpha = alpha;
-  ident.factorisation = Factorise(ident.experiments, alpha);
+  // Subject balance: each trial's rows weighted by its subject's share of the samples to the
+  // power -subject_balance, so that one subject with many clips does not decide the dynamics.
+  // The warm-up priors below stay the trials' own (every trial alike).
+  std::vector<Experiment> balanced;
+  if (options.subject_balance > 0.0 && sub.kind != SubsystemKind::kOscillator) {
+    balanced = ident.experiments;
+    const std::vector<double> w = SubjectWeights(raw_subject, balanced, options.subject_balance);
+    for (size_t k = 0; k < balanced.size(); ++k) {
+      balanced[k].u *= std::sqrt(w[k]);
+      balanced[k].y *= std::sqrt(w[k]);
+    }
+  }
+  const std::vector<Experiment>& weighted = balanced.empty() ? ident.experiments : balanced;
+  ident.factorisation = Factorise(weighted, alpha);
   // Lagged moments for B and D of models whose poles stay within the radius limit.
   const int lags = BdLags(options.PoleRadius(name));
   if (options.bd_method != "eq9" && m > 0 && lags > 0)
-    ident.bd_moments = BdMomentsOf(ident.experiments, lags);
+    ident.bd_moments = BdMomentsOf(weighted, lags);
   sub.singular_values = ident.factorisation.singular_values;
   sub.suggested_order =
       SuggestedOrder(sub.singular_values, std::min(30, ident.factorisation.MaxOrder()));

@@ -163,8 +163,19 @@ void AddModelOptions(CLI::App* cmd, stride::FitOptions* opts) {
   AddInt(cmd, "--speed-harmonics", &m.speed_harmonics, [](int v) { return v >= -1 && v <= 6; },
          "an integer in [-1, 6]",
          "walking speed as an input, and its products with sin/cos of S phase harmonics (-1 = no "
-         "speed input; default 2), clamped to the training clips' speed range",
+         "speed input; default 2), clamped to the training clips' speed range (below it, to "
+         "--slow-margin)",
          "S");
+  AddDouble(cmd, "--slow-margin", &m.slow_margin, [](double v) { return v >= 0 && v <= 10; },
+            "a number in [0, 10]",
+            "how far below the training clips' speed range the speed inputs may go, as a fraction "
+            "of its width (default 0.5; 0: clamped to it; above it they always are)",
+            "F");
+  AddDouble(cmd, "--subject-balance", &m.subject_balance,
+            [](double v) { return v >= 0 && v <= 1; }, "a number in [0, 1]",
+            "each training trial weighed by its subject's share of the samples to the power -G "
+            "(default 0.1; 0: every sample alike; 1: every subject alike)",
+            "G");
   cmd->add_flag_callback("--turn-input", [&m] { m.turn_input = true; },
                          "the main path's turn rate (rad/s) as SP's input (the default)");
   cmd->add_flag_callback("--no-turn-input", [&m] { m.turn_input = false; },

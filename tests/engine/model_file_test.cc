@@ -239,6 +239,56 @@ TEST(ModelFileTest, TheTurnRateInputSaturatesAtTheModelsLimit) {
       << err;
 }
 
+// The speed input is clamped to the training clips' range above; below it, a slow margin lets
+// it go on down by that fraction of the range's width (never below 0). The margin travels with
+// the model; a model written before it clamps at both ends.
+TEST(ModelFileTest, TheSpeedInputGoesBelowTheRangeByTheSlowMargin) {
+  ModelOptions o;
+  o.phase_harmonics = 0;
+  o.speed_harmonics = 0;
+  o.turn_input = false;
+  o.speed_min = 1.0;
+  o.speed_max = 1.8;
+  o.slow_margin = 0.0;
+  const SubsystemKind kind = SubsystemKind::kPelvisDriven;
+  ASSERT_EQ(InputNames(o, kind).back(), "speed");
+  auto speed_input = [&](double v) {
+    PelvisFeatures f;
+    f.speed = v;
+    Eigen::VectorXd u(InputCount(o, kind));
+    EXPECT_TRUE(SubsystemInput(o, kind, f, Eigen::Vector3d::Zero(), u));
+    return u[u.size() - 1] + kReferenceSpeed;
+  };
+  EXPECT_DOUBLE_EQ(speed_input(0.5), 1.0);
+  EXPECT_DOUBLE_EQ(speed_input(2.5), 1.8);
+  o.slow_margin = 0.5;  // down to 1.0 - 0.5 * 0.8 = 0.6
+  EXPECT_DOUBLE_EQ(speed_input(0.7), 0.7);
+  EXPECT_DOUBLE_EQ(speed_input(0.5), 0.6);
+  EXPECT_DOUBLE_EQ(speed_input(1.4), 1.4);
+  EXPECT_DOUBLE_EQ(speed_input(2.5), 1.8);
+  o.slow_margin = 10.0;
+  EXPECT_DOUBLE_EQ(speed_input(-1.0), 0.0);
+
+  WalkModel m = SmallModel();
+  m.options.slow_margin = 0.25;
+  std::string err;
+  WalkModel back;
+  const std::string text = WalkModelToJson(m);
+  ASSERT_TRUE(WalkModelFromJson(text, "mem", &back, &err)) << err;
+  EXPECT_DOUBLE_EQ(back.options.slow_margin, 0.25);
+  const std::string entry = "\"slow_margin\": 0.25";
+  ASSERT_NE(text.find(entry), std::string::npos);
+  std::string old = text, bad = text;
+  old.replace(old.find(entry), entry.size(), "\"unused_key\": 0");
+  ASSERT_TRUE(WalkModelFromJson(old, "old.json", &back, &err)) << err;
+  EXPECT_EQ(back.options.slow_margin, 0.0);
+  bad.replace(bad.find(entry), entry.size(), "\"slow_margin\": -0.1");
+  EXPECT_FALSE(WalkModelFromJson(bad, "m.json", &back, &err));
+  EXPECT_NE(err.find("options.slow_margin: expected a fraction of the speed range in [0, 10]"),
+            std::string::npos)
+      << err;
+}
+
 TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {
   const std::string good = WalkModelToJson(SmallModel());
   struct Case {

@@ -132,6 +132,50 @@ TEST_F(WalkFitData, HeldOutFoldsScoreEverySubsystem) {
   }
 }
 
+// Subject balance (ModelOptions::subject_balance): a trial weighs (mean over subjects / its
+// subject's samples)^balance, so that at 1 every subject weighs the same, whatever its clips.
+TEST(WalkFitTest, SubjectWeightsMakeEverySubjectWeighTheSameAtOne) {
+  std::vector<Experiment> e(4);
+  for (int k = 0; k < 4; ++k) e[k].y = Eigen::MatrixXd::Zero(k == 3 ? 300 : 100, 2);
+  const std::vector<std::string> subjects = {"07", "07", "07", "02"};  // 300 and 300 samples
+  for (double w : SubjectWeights(subjects, e, 1.0)) EXPECT_DOUBLE_EQ(w, 1.0);
+  e[3].y.resize(100, 2);  // 07: 300 samples, 02: 100; mean 200
+  const std::vector<double> one = SubjectWeights(subjects, e, 1.0);
+  EXPECT_DOUBLE_EQ(one[0], 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(one[3], 2.0);
+  EXPECT_DOUBLE_EQ(3 * 100 * one[0], 100 * one[3]);  // each subject's total weight the same
+  const std::vector<double> half = SubjectWeights(subjects, e, 0.5);
+  EXPECT_DOUBLE_EQ(half[1], std::sqrt(2.0 / 3.0));
+  EXPECT_DOUBLE_EQ(half[3], std::sqrt(2.0));
+  for (double w : SubjectWeights(subjects, e, 0.0)) EXPECT_DOUBLE_EQ(w, 1.0);
+}
+
+// With every subject alike, the walkers of one clip each are fitted closer and subject 07, with
+// four clips here, less close: the balance moves the identification towards the smaller subjects.
+TEST_F(WalkFitData, SubjectBalanceMovesTheFitTowardsTheSubjectsOfFewClips) {
+  FitOptions opts;
+  opts.held_out = false;
+  const WalkModel by_samples = FitWalkModel(clips_, opts, nullptr);
+  opts.model.subject_balance = 1.0;
+  const WalkModel by_subject = FitWalkModel(clips_, opts, nullptr);
+  EXPECT_EQ(by_subject.options.subject_balance, 1.0);
+  const TrainingData data = PrepareClips(clips_, by_samples.options);
+  const Evaluation a = Evaluate(by_samples, data.clips, data.fs);
+  const Evaluation b = Evaluate(by_subject, data.clips, data.fs);
+  for (const char* name : {"left_leg", "right_leg", "left_arm"}) {
+    auto err = [name](const Evaluation& e, const std::string& subject) {
+      return e.subjects.at(subject).at(name).measured.angle_err_deg;
+    };
+    double few_a = 0.0, few_b = 0.0;
+    for (const char* s : {"02", "05", "16"}) {
+      few_a += err(a, s) / 3.0;
+      few_b += err(b, s) / 3.0;
+    }
+    EXPECT_LT(few_b, few_a) << name;
+    EXPECT_GT(err(b, "07"), err(a, "07")) << name;
+  }
+}
+
 // Mirror training (ModelOptions::mirror_training): a clip's mirror is the walk a mirrored walker
 // makes (forward kinematics of the mirror is the mirror of forward kinematics, left for right),
 // a model fitted on clips and mirrors is left/right symmetric (its left leg scores on a clip as

@@ -5,6 +5,7 @@
 #define STRIDE_ENGINE_WALK_MODEL_H_
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
@@ -57,9 +58,20 @@ struct ModelOptions {
   // its products with sin/cos(h*phase), h = 1..speed_harmonics, so that amplitudes can change
   // with speed. -1 = no speed input at all.
   int speed_harmonics = 2;
-  // The training clips' range of walking speed (m/s): the speed inputs are clamped to it, so that
-  // a walk outside it does not extrapolate the speed products. Set by fitting.
+  // The training clips' range of walking speed (m/s, their mean speeds): the speed inputs are
+  // clamped to it above, so that a faster walk does not extrapolate the speed products, and to
+  // slow_margin below it. Set by fitting.
   double speed_min = 0.0, speed_max = 0.0;
+  // How far below that range the speed inputs may go, as a fraction of its width (0: clamped to
+  // it). A walk slower than every training clip, or the slow samples of one (starting, turning),
+  // still reads slower; above the range the inputs stay clamped (extrapolated, the speed products
+  // made the brisk subject 07's legs and pelvis worse held out). 0.5: held out, 0.25, 0.5 and 1
+  // score alike, and at 1 the arms of the 0.5 m/s walks out of the development set were worse.
+  // A synthesized walk keeps to the cadence's range. Model files written before it read as 0.
+  double slow_margin = 0.5;
+  double SpeedInputLow() const {
+    return std::max(0.0, speed_min - slow_margin * (speed_max - speed_min));
+  }
   bool turn_input = true;  // the main path's turn rate (yaw rate, rad/s) as SP's input
   // In synthesis the turn-rate input eases towards this and never passes it (LimitedTurnRate,
   // rad/s): the median over the training subjects of each one's largest |turn rate| (0.26 rad/s
@@ -79,6 +91,13 @@ struct ModelOptions {
   // and right chains learn from both sides, and turns come in both directions. Held-out clips are
   // never mirrored. Model files written before it existed read as false.
   bool mirror_training = true;
+  // Subject balance in the identification: each training trial weighed by its subject's share
+  // of the samples to the power -subject_balance (0: every sample alike, so that subject 07's 12
+  // clips decide; 1: every subject alike, so that one short clip weighs as much as 12). 0.1: from
+  // 0.25 on, the walk at 1.75 m/s, which only subject 07 walks, swings its ankle more than a
+  // quarter past the clips'. The warm-up priors stay every trial's alike. Model files written
+  // before it read as 0.
+  double subject_balance = 0.1;
   // Adaptation to the walker's amplitude: the warm-up of an evaluation also estimates a gain on
   // each driven model's predicted deviations (its C and D scaled), with a prior learnt from the
   // training trials (Subsystem::gain_var). A synthesized walk has no warm-up: it never uses it, so

@@ -69,6 +69,12 @@ struct SubsystemIdent {
   BdMoments bd_moments;  // for B, D by least squares in a few ms (empty: the exact pass)
 };
 
+// Each trial's weight in the identification when every subject's samples (those of its
+// trials, experiments[k] being subjects[k]'s) are weighed by (mean over subjects / the subject's
+// samples)^balance: 0, every sample alike; 1, every subject alike.
+std::vector<double> SubjectWeights(const std::vector<std::string>& subjects,
+                                   const std::vector<Experiment>& experiments, double balance);
+
 // Builds the factorisation of one subsystem (the expensive part).
 SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& options,
                                 const std::string& name, int alpha);
