@@ -197,6 +197,19 @@ Eigen::MatrixXd PhaseReadout(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c,
   return out;
 }
 
+// The experiments with each one's rows weighed by weights[k] (its u and y times the square root);
+// empty when there are no weights.
+std::vector<Experiment> Weighted(const std::vector<Experiment>& experiments,
+                                 const std::vector<double>& weights) {
+  if (weights.empty()) return {};
+  std::vector<Experiment> out = experiments;
+  for (size_t k = 0; k < out.size(); ++k) {
+    out[k].u *= std::sqrt(weights[k]);
+    out[k].y *= std::sqrt(weights[k]);
+  }
+  return out;
+}
+
 }  // namespace
 
 std::map<std::string, int> DefaultOrders() {
@@ -311,6 +324,8 @@ ModelOptions OptionsFor(const ModelOptions& options, const TrainingData& data) {
 
 std::vector<double> SubjectWeights(const std::vector<std::string>& subjects,
                                    const std::vector<Experiment>& experiments, double balance) {
+  if (subjects.size() != experiments.size())
+    throw std::invalid_argument("SubjectWeights: one subject per experiment expected");
   std::map<std::string, double> samples;
   for (size_t k = 0; k < subjects.size(); ++k)
     samples[subjects[k]] += static_cast<double>(experiments[k].y.rows());
@@ -387,15 +402,9 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   // Subject balance: each trial's rows weighted by its subject's share of the samples to the
   // power -subject_balance, so that one subject with many clips does not decide the dynamics.
   // The warm-up priors below stay the trials' own (every trial alike).
-  std::vector<Experiment> balanced;
-  if (options.subject_balance > 0.0 && sub.kind != SubsystemKind::kOscillator) {
-    balanced = ident.experiments;
-    const std::vector<double> w = SubjectWeights(raw_subject, balanced, options.subject_balance);
-    for (size_t k = 0; k < balanced.size(); ++k) {
-      balanced[k].u *= std::sqrt(w[k]);
-      balanced[k].y *= std::sqrt(w[k]);
-    }
-  }
+  if (options.subject_balance > 0.0 && sub.kind != SubsystemKind::kOscillator)
+    ident.weights = SubjectWeights(raw_subject, ident.experiments, options.subject_balance);
+  const std::vector<Experiment> balanced = Weighted(ident.experiments, ident.weights);
   const std::vector<Experiment>& weighted = balanced.empty() ? ident.experiments : balanced;
   ident.factorisation = Factorise(weighted, alpha);
   // Lagged moments for B and D of models whose poles stay within the radius limit.
@@ -445,8 +454,9 @@ void IdentifyOrder(SubsystemIdent* ident, const ModelOptions& options, int n,
                                 options.BdRidge(sub.name),
                                 [&report](double f) { report(0.4 + 0.5 * f); });
     } else {
-      BdLeastSquares(ident->experiments, model.A, model.C, &model.B, &model.D, nullptr,
-                     options.BdRidge(sub.name));
+      const std::vector<Experiment> balanced = Weighted(ident->experiments, ident->weights);
+      BdLeastSquares(balanced.empty() ? ident->experiments : balanced, model.A, model.C, &model.B,
+                     &model.D, nullptr, options.BdRidge(sub.name));
     }
   }
   // Warm-up priors from the training trials, computed on the normalised data with the normalised

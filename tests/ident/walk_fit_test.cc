@@ -176,6 +176,22 @@ TEST_F(WalkFitData, SubjectBalanceMovesTheFitTowardsTheSubjectsOfFewClips) {
   }
 }
 
+// B and D by the exact pass over every sample (a pole limit past the moments' lags, or none
+// formed) weigh the trials as the lagged moments do.
+TEST_F(WalkFitData, TheExactPassWeighsTheSubjectsAsTheMomentsDo) {
+  ModelOptions options;
+  options.subject_balance = 1.0;
+  const TrainingData data = PrepareClips(clips_, options);
+  SubsystemIdent from_moments = PrepareSubsystem(data, options, "left_leg", 10);
+  ASSERT_FALSE(from_moments.bd_moments.empty());
+  ASSERT_EQ(from_moments.weights.size(), from_moments.experiments.size());
+  SubsystemIdent exact = from_moments;
+  exact.bd_moments = BdMoments();
+  IdentifyOrder(&from_moments, options, 8);
+  IdentifyOrder(&exact, options, 8);
+  ExpectSameSystem(exact.subsystem, from_moments.subsystem, 1e-4);
+}
+
 // Mirror training (ModelOptions::mirror_training): a clip's mirror is the walk a mirrored walker
 // makes (forward kinematics of the mirror is the mirror of forward kinematics, left for right),
 // a model fitted on clips and mirrors is left/right symmetric (its left leg scores on a clip as

@@ -64,6 +64,8 @@ struct SubsystemIdent {
   MoespFactorisation factorisation;
   SignalScaling scaling;
   std::vector<Experiment> experiments;  // normalised training data (for B, D by least squares)
+  // Each experiment's weight in the identification (ModelOptions::subject_balance); empty: 1.
+  std::vector<double> weights;
   double stride_angle = 0.0;         // gait phase advance per sample (radians), for the oscillator
   Eigen::VectorXd trial_offset_var;  // spread of the trials' output means (physical units)
   BdMoments bd_moments;  // for B, D by least squares in a few ms (empty: the exact pass)
