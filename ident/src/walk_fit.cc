@@ -401,7 +401,8 @@ SubsystemIdent PrepareSubsystem(const TrainingData& data, const ModelOptions& op
   sub.alpha = alpha;
   // Subject balance: each trial's rows weighted by its subject's share of the samples to the
   // power -subject_balance, so that one subject with many clips does not decide the dynamics.
-  // The warm-up priors below stay the trials' own (every trial alike).
+  // The warm-up priors below stay the trials' own (every trial alike), and the oscillator, from
+  // the recorded clips alone, weighs every sample alike.
   if (options.subject_balance > 0.0 && sub.kind != SubsystemKind::kOscillator)
     ident.weights = SubjectWeights(raw_subject, ident.experiments, options.subject_balance);
   const std::vector<Experiment> balanced = Weighted(ident.experiments, ident.weights);

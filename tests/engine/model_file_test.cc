@@ -99,6 +99,28 @@ TEST(ModelFileTest, RoundTripIsExact) {
   EXPECT_NE(err.find("options.mirror_training: expected true or false"), std::string::npos) << err;
 }
 
+// A number among the model file's options: written for `m` as "KEY": VALUE and read back by
+// `get`; a file without it (one written before it) reads `absent`; "KEY": BAD is refused with
+// `message`.
+void ExpectOptionTravels(const WalkModel& m, const std::string& key, const std::string& value,
+                         double (*get)(const ModelOptions&), double absent, const std::string& bad,
+                         const std::string& message) {
+  std::string err;
+  WalkModel back;
+  const std::string text = WalkModelToJson(m);
+  ASSERT_TRUE(WalkModelFromJson(text, "mem", &back, &err)) << err;
+  EXPECT_DOUBLE_EQ(get(back.options), get(m.options)) << key;
+  const std::string entry = "\"" + key + "\": " + value;
+  ASSERT_NE(text.find(entry), std::string::npos) << entry;
+  std::string old = text, refused = text;
+  old.replace(old.find(entry), entry.size(), "\"unused_key\": 0");
+  ASSERT_TRUE(WalkModelFromJson(old, "old.json", &back, &err)) << err;
+  EXPECT_EQ(get(back.options), absent) << key;
+  refused.replace(refused.find(entry), entry.size(), "\"" + key + "\": " + bad);
+  EXPECT_FALSE(WalkModelFromJson(refused, "m.json", &back, &err)) << key;
+  EXPECT_NE(err.find(message), std::string::npos) << err;
+}
+
 TEST(ModelFileTest, PerSubsystemPoleLimitsTravelWithTheModel) {
   WalkModel m = SmallModel();
   m.options.max_pole_radius = 0.8;
@@ -221,22 +243,9 @@ TEST(ModelFileTest, TheTurnRateInputSaturatesAtTheModelsLimit) {
 
   WalkModel m = SmallModel();
   m.options.turn_rate_limit = 0.76;
-  std::string err;
-  WalkModel back;
-  const std::string text = WalkModelToJson(m);
-  ASSERT_TRUE(WalkModelFromJson(text, "mem", &back, &err)) << err;
-  EXPECT_DOUBLE_EQ(back.options.turn_rate_limit, 0.76);
-  const std::string entry = "\"turn_rate_limit\": 0.76";
-  ASSERT_NE(text.find(entry), std::string::npos);
-  std::string old = text, bad = text;
-  old.replace(old.find(entry), entry.size(), "\"unused_key\": 0");
-  ASSERT_TRUE(WalkModelFromJson(old, "old.json", &back, &err)) << err;
-  EXPECT_EQ(back.options.turn_rate_limit, 0.0);
-  bad.replace(bad.find(entry), entry.size(), "\"turn_rate_limit\": -1");
-  EXPECT_FALSE(WalkModelFromJson(bad, "m.json", &back, &err));
-  EXPECT_NE(err.find("options.turn_rate_limit: expected a turn rate in [0, 100) rad/s"),
-            std::string::npos)
-      << err;
+  ExpectOptionTravels(
+      m, "turn_rate_limit", "0.76", [](const ModelOptions& o) { return o.turn_rate_limit; }, 0.0,
+      "-1", "options.turn_rate_limit: expected a turn rate in [0, 100) rad/s");
 }
 
 // The speed input is clamped to the training clips' range above; below it, a slow margin lets
@@ -271,22 +280,19 @@ TEST(ModelFileTest, TheSpeedInputGoesBelowTheRangeByTheSlowMargin) {
 
   WalkModel m = SmallModel();
   m.options.slow_margin = 0.25;
-  std::string err;
-  WalkModel back;
-  const std::string text = WalkModelToJson(m);
-  ASSERT_TRUE(WalkModelFromJson(text, "mem", &back, &err)) << err;
-  EXPECT_DOUBLE_EQ(back.options.slow_margin, 0.25);
-  const std::string entry = "\"slow_margin\": 0.25";
-  ASSERT_NE(text.find(entry), std::string::npos);
-  std::string old = text, bad = text;
-  old.replace(old.find(entry), entry.size(), "\"unused_key\": 0");
-  ASSERT_TRUE(WalkModelFromJson(old, "old.json", &back, &err)) << err;
-  EXPECT_EQ(back.options.slow_margin, 0.0);
-  bad.replace(bad.find(entry), entry.size(), "\"slow_margin\": -0.1");
-  EXPECT_FALSE(WalkModelFromJson(bad, "m.json", &back, &err));
-  EXPECT_NE(err.find("options.slow_margin: expected a fraction of the speed range in [0, 10]"),
-            std::string::npos)
-      << err;
+  ExpectOptionTravels(
+      m, "slow_margin", "0.25", [](const ModelOptions& o) { return o.slow_margin; }, 0.0, "-0.1",
+      "options.slow_margin: expected a fraction of the speed range in [0, 10]");
+}
+
+// The subject balance travels with the model; a model written before it weighs every sample
+// alike.
+TEST(ModelFileTest, TheSubjectBalanceTravelsWithTheModel) {
+  WalkModel m = SmallModel();
+  m.options.subject_balance = 0.375;
+  ExpectOptionTravels(
+      m, "subject_balance", "0.375", [](const ModelOptions& o) { return o.subject_balance; }, 0.0,
+      "1.5", "options.subject_balance: expected a number in [0, 1]");
 }
 
 TEST(ModelFileTest, RejectsCorruptTruncatedAndMismatchedFiles) {

@@ -155,6 +155,7 @@ TEST(WalkFitTest, SubjectWeightsMakeEverySubjectWeighTheSameAtOne) {
 TEST_F(WalkFitData, SubjectBalanceMovesTheFitTowardsTheSubjectsOfFewClips) {
   FitOptions opts;
   opts.held_out = false;
+  opts.model.subject_balance = 0.0;  // every sample alike (the default weighs subjects a little)
   const WalkModel by_samples = FitWalkModel(clips_, opts, nullptr);
   opts.model.subject_balance = 1.0;
   const WalkModel by_subject = FitWalkModel(clips_, opts, nullptr);
